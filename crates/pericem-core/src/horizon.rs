@@ -1,0 +1,128 @@
+//! Horizon selection for the two-points-per-cell lattice (MODEL.md section 2).
+//!
+//! The lattice is `{(a s/2, b s/2) : a + b even}`, a square lattice of spacing `s/sqrt(2)`
+//! rotated by 45 degrees; every point carries `dV = s^2/2`. A horizon `h` is admissible
+//! for `N` neighbours when the zeroth-order quadrature error vanishes, `pi h^2 = N dV`,
+//! and `h` lies between the N-th neighbour shell and the next one. The table is computed
+//! here from the shell structure, never typed in.
+
+use crate::error::{input_err, Result};
+
+/// One neighbour shell: squared radius in units of `s^2` (exact, as `(a^2+b^2)/4`) and
+/// the number of lattice points on it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shell {
+    /// Radius divided by the cell size `s`.
+    pub radius_over_s: f64,
+    /// Points on the shell.
+    pub count: usize,
+    /// Points within the shell, cumulative.
+    pub cumulative: usize,
+}
+
+/// Neighbour shells of a lattice point out to `max_radius_over_s`.
+pub fn shells(max_radius_over_s: f64) -> Vec<Shell> {
+    let m = (2.0 * max_radius_over_s).ceil() as i64 + 1;
+    // key: a^2 + b^2 (integer), radius^2 = key/4 * s^2
+    let mut keys: Vec<i64> = Vec::new();
+    for a in -m..=m {
+        for b in -m..=m {
+            if (a + b).rem_euclid(2) != 0 || (a == 0 && b == 0) {
+                continue;
+            }
+            let k = a * a + b * b;
+            if (k as f64) / 4.0 <= max_radius_over_s * max_radius_over_s {
+                keys.push(k);
+            }
+        }
+    }
+    keys.sort_unstable();
+    let mut out: Vec<Shell> = Vec::new();
+    let mut cum = 0;
+    let mut i = 0;
+    while i < keys.len() {
+        let k = keys[i];
+        let mut j = i;
+        while j < keys.len() && keys[j] == k {
+            j += 1;
+        }
+        cum += j - i;
+        out.push(Shell { radius_over_s: (k as f64 / 4.0).sqrt(), count: j - i, cumulative: cum });
+        i = j;
+    }
+    out
+}
+
+/// Admissible `(N, h/s)` pairs with `h/s <= max_h_over_s`, in increasing order.
+pub fn admissible_horizons(max_h_over_s: f64) -> Vec<(usize, f64)> {
+    let sh = shells(max_h_over_s + 2.0);
+    let mut out = Vec::new();
+    for w in sh.windows(2) {
+        let n = w[0].cumulative;
+        // pi h^2 = N s^2 / 2
+        let h = (n as f64 / (2.0 * std::f64::consts::PI)).sqrt();
+        if h >= w[0].radius_over_s && h < w[1].radius_over_s && h <= max_h_over_s {
+            out.push((n, h));
+        }
+    }
+    out
+}
+
+/// The horizon `h/s` that makes the quadrature exact for `n` neighbours, or an error
+/// naming the admissible values.
+pub fn horizon_over_s(neighbours: usize) -> Result<f64> {
+    let table = admissible_horizons(12.0);
+    match table.iter().find(|(n, _)| *n == neighbours) {
+        Some((_, h)) => Ok(*h),
+        None => {
+            let allowed: Vec<String> = table.iter().take(14).map(|(n, _)| n.to_string()).collect();
+            input_err(
+                "neighbours",
+                format!("{neighbours} admits no horizon; allowed: {} ...", allowed.join(", ")),
+            )
+        }
+    }
+}
+
+/// Relative zeroth-order quadrature error `(N(h) dV - pi h^2)/(pi h^2)` at `h/s`.
+pub fn quadrature_error(h_over_s: f64) -> f64 {
+    let sh = shells(h_over_s + 1.0);
+    let n = sh
+        .iter()
+        .filter(|s| s.radius_over_s <= h_over_s * (1.0 + 1e-12))
+        .map(|s| s.count)
+        .sum::<usize>() as f64;
+    let area = std::f64::consts::PI * h_over_s * h_over_s;
+    (n * 0.5 - area) / area
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_shells_have_the_rotated_square_lattice_structure() {
+        let s = shells(2.0);
+        // nearest neighbours at s/sqrt(2): 4 of them; then 4 at s; 4 at sqrt(2)s; 8 at sqrt(10)/2 s
+        assert_eq!(s[0].count, 4);
+        assert!((s[0].radius_over_s - 0.5f64.sqrt()).abs() < 1e-15);
+        assert_eq!(s[1].count, 4);
+        assert!((s[1].radius_over_s - 1.0).abs() < 1e-15);
+        assert_eq!(s[3].count, 8);
+        assert_eq!(s[3].cumulative, 20);
+    }
+
+    #[test]
+    fn admissible_pairs_satisfy_their_definition() {
+        let t = admissible_horizons(4.5);
+        assert!(!t.is_empty());
+        for (n, h) in &t {
+            // zero quadrature error at h, and N(h) = n
+            assert!(quadrature_error(*h).abs() < 1e-12, "N={n} h={h}");
+        }
+        // N = 20 gives pi h^2 = 10 s^2
+        let h20 = horizon_over_s(20).unwrap();
+        assert!((std::f64::consts::PI * h20 * h20 - 10.0).abs() < 1e-12);
+        assert!(horizon_over_s(21).is_err());
+    }
+}

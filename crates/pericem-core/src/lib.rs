@@ -1,0 +1,18 @@
+//! pericem-core: a two-dimensional bond-based peridynamic model of hardened cement paste
+//! that degrades by leaching, with quasi-static brittle fracture coupled to peridynamic
+//! reactive diffusion. See MODEL.md of the specification. There is no global state:
+//! every simulation owns its data, so simulations in one process never interact.
+
+pub mod body;
+pub mod bond_law;
+pub mod constraints;
+pub mod error;
+pub mod geometry;
+pub mod horizon;
+pub mod lattice;
+pub mod linear_solver;
+pub mod properties;
+pub mod measures;
+pub mod mechanics;
+pub mod model;
+pub mod static_driver;

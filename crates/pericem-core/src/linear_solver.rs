@@ -1,0 +1,189 @@
+//! Sparse symmetric positive-definite solver on faer's Cholesky (LL^T).
+//!
+//! The symbolic analysis (AMD ordering, elimination tree, supernodes) is computed once
+//! per sparsity pattern in `new`; every `factorize` reuses it and only recomputes the
+//! numeric factor, in preallocated storage. Decision: the supernodal path is forced
+//! (faer would pick the simplicial one for these small, very sparse systems; the
+//! benchmark measures both). A non-positive pivot is reported as
+//! `NotPositiveDefinite`, which the mechanics classifies as a loss of stability.
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+
+use crate::error::{PericemError, Result};
+
+/// Upper-triangular CSC pattern of a symmetric matrix.
+#[derive(Clone, Debug)]
+pub struct Pattern {
+    pub n: usize,
+    pub col_ptr: Vec<usize>,
+    pub row_idx: Vec<usize>,
+}
+
+impl Pattern {
+    /// Builds the pattern from (row, col) pairs with row <= col (duplicates merged).
+    pub fn from_entries(n: usize, entries: &mut Vec<(usize, usize)>) -> Pattern {
+        entries.sort_unstable_by_key(|&(r, c)| (c, r));
+        entries.dedup();
+        let mut col_ptr = vec![0usize; n + 1];
+        let mut row_idx = Vec::with_capacity(entries.len());
+        for &(r, c) in entries.iter() {
+            debug_assert!(r <= c);
+            col_ptr[c + 1] += 1;
+            row_idx.push(r);
+        }
+        for c in 0..n {
+            col_ptr[c + 1] += col_ptr[c];
+        }
+        Pattern { n, col_ptr, row_idx }
+    }
+
+    /// Position of (r, c), r <= c, in the value array.
+    pub fn position(&self, r: usize, c: usize) -> usize {
+        let (r, c) = if r <= c { (r, c) } else { (c, r) };
+        let s = &self.row_idx[self.col_ptr[c]..self.col_ptr[c + 1]];
+        self.col_ptr[c] + s.binary_search(&r).expect("entry not in pattern")
+    }
+
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    fn symbolic(&self) -> SymbolicSparseColMatRef<'_, usize> {
+        SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx)
+    }
+
+    /// y = A x for the symmetric matrix stored as its upper triangle.
+    pub fn sym_matvec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for c in 0..self.n {
+            for p in self.col_ptr[c]..self.col_ptr[c + 1] {
+                let r = self.row_idx[p];
+                let a = values[p];
+                y[r] += a * x[c];
+                if r != c {
+                    y[c] += a * x[r];
+                }
+            }
+        }
+    }
+}
+
+pub struct SparseCholesky {
+    pattern: Pattern,
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    factor_mem: MemBuffer,
+    solve_mem: MemBuffer,
+    factorized: bool,
+    /// Numeric factorizations done.
+    pub n_factorizations: usize,
+}
+
+impl SparseCholesky {
+    pub fn new(pattern: Pattern, force_supernodal: bool) -> Result<SparseCholesky> {
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: if force_supernodal {
+                SupernodalThreshold::FORCE_SUPERNODAL
+            } else {
+                SupernodalThreshold::AUTO
+            },
+            ..Default::default()
+        };
+        let symbolic = factorize_symbolic_cholesky(pattern.symbolic(), Side::Upper, SymmetricOrdering::Amd, params)
+            .map_err(|e| PericemError::LinearAlgebra(format!("symbolic analysis: {e:?}")))?;
+        let l_values = vec![0.0; symbolic.len_val()];
+        let factor_mem = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
+        let solve_mem = MemBuffer::new(StackReq::any_of(&[symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)]));
+        Ok(SparseCholesky { pattern, symbolic, l_values, factor_mem, solve_mem, factorized: false, n_factorizations: 0 })
+    }
+
+    pub fn pattern(&self) -> &Pattern {
+        &self.pattern
+    }
+
+    /// Number of stored entries of the factor L.
+    pub fn factor_nnz(&self) -> usize {
+        self.l_values.len()
+    }
+
+    /// Numeric factorization of the matrix with the given upper-triangle values.
+    pub fn factorize(&mut self, values: &[f64]) -> Result<()> {
+        let p = &self.pattern;
+        let a = SparseColMatRef::new(p.symbolic(), values);
+        self.factorized = false;
+        let stack = MemStack::new(&mut self.factor_mem);
+        self.symbolic
+            .factorize_numeric_llt::<f64>(
+                &mut self.l_values,
+                a,
+                Side::Upper,
+                LltRegularization::default(),
+                Par::Seq,
+                stack,
+                Default::default(),
+            )
+            .map_err(|e| PericemError::NotPositiveDefinite(format!("{e:?}")))?;
+        self.factorized = true;
+        self.n_factorizations += 1;
+        Ok(())
+    }
+
+    /// Solves A x = b in place with the last factorization.
+    pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        assert!(self.factorized, "solve before a successful factorization");
+        let n = rhs.len();
+        let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
+        let stack = MemStack::new(&mut self.solve_mem);
+        llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(rhs, n, 1), Par::Seq, stack);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_tridiagonal_spd_system_and_reuses_the_symbolic_analysis() {
+        let n = 50;
+        let mut e = Vec::new();
+        for i in 0..n {
+            e.push((i, i));
+            if i + 1 < n {
+                e.push((i, i + 1));
+            }
+        }
+        let p = Pattern::from_entries(n, &mut e);
+        let mut solver = SparseCholesky::new(p.clone(), true).unwrap();
+        for shift in [2.0, 3.0] {
+            let mut v = vec![0.0; p.nnz()];
+            for i in 0..n {
+                v[p.position(i, i)] = shift;
+                if i + 1 < n {
+                    v[p.position(i, i + 1)] = -1.0;
+                }
+            }
+            solver.factorize(&v).unwrap();
+            let x: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+            let mut b = vec![0.0; n];
+            p.sym_matvec(&v, &x, &mut b);
+            solver.solve_in_place(&mut b);
+            for i in 0..n {
+                assert!((b[i] - x[i]).abs() < 1e-12);
+            }
+        }
+        assert_eq!(solver.n_factorizations, 2);
+        // indefinite: reported, not a panic
+        let mut v = vec![0.0; p.nnz()];
+        for i in 0..n {
+            v[p.position(i, i)] = if i == 7 { -1.0 } else { 2.0 };
+        }
+        assert!(solver.factorize(&v).is_err());
+    }
+}

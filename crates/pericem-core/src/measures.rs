@@ -1,0 +1,141 @@
+//! Derived outputs: non-local deformation gradient (P8), damage, and the exact
+//! homogeneous stiffness tensor of the lattice (SCENARIOS.md A2).
+
+use crate::body::Body;
+use crate::geometry::P2;
+use crate::horizon::{horizon_over_s, shells};
+use crate::error::Result;
+
+/// F_I = [sum_J (x_J - x_I) (x) Xi dV] [sum_J Xi (x) Xi dV]^-1 over all bonds of the
+/// body's bond list (intact or broken). Row-major 2x2 per point.
+pub fn deformation_gradient(body: &Body, u: &[P2]) -> Vec<[[f64; 2]; 2]> {
+    let n = body.n_points();
+    let mut a = vec![[[0.0; 2]; 2]; n];
+    let mut m = vec![[[0.0; 2]; 2]; n];
+    let bonds = &body.bonds;
+    for b in 0..bonds.len() {
+        let i = bonds.i[b] as usize;
+        let j = bonds.j[b] as usize;
+        let x0 = bonds.xi0[b];
+        let xc = [x0[0] + u[j][0] - u[i][0], x0[1] + u[j][1] - u[i][1]];
+        // the bond enters both ends with Xi -> -Xi, x -> -x: the products are unchanged
+        for p in [i, j] {
+            for r in 0..2 {
+                for c in 0..2 {
+                    a[p][r][c] += xc[r] * x0[c];
+                    m[p][r][c] += x0[r] * x0[c];
+                }
+            }
+        }
+    }
+    (0..n)
+        .map(|p| {
+            let mm = m[p];
+            let det = mm[0][0] * mm[1][1] - mm[0][1] * mm[1][0];
+            if det.abs() < 1e-300 {
+                return [[f64::NAN; 2]; 2];
+            }
+            let inv = [[mm[1][1] / det, -mm[0][1] / det], [-mm[1][0] / det, mm[0][0] / det]];
+            let aa = a[p];
+            let mut f = [[0.0; 2]; 2];
+            for r in 0..2 {
+                for c in 0..2 {
+                    f[r][c] = aa[r][0] * inv[0][c] + aa[r][1] * inv[1][c];
+                }
+            }
+            f
+        })
+        .collect()
+}
+
+/// phi_I = 1 - intact / initial mechanical bonds (0 where a point had none).
+pub fn damage(body: &Body, mech_bond: &[bool], intact: &[bool]) -> Vec<f64> {
+    let n = body.n_points();
+    let mut init = vec![0u32; n];
+    let mut now = vec![0u32; n];
+    for b in 0..body.bonds.len() {
+        let (i, j) = (body.bonds.i[b] as usize, body.bonds.j[b] as usize);
+        if mech_bond[b] {
+            init[i] += 1;
+            init[j] += 1;
+        }
+        if intact[b] {
+            now[i] += 1;
+            now[j] += 1;
+        }
+    }
+    (0..n).map(|p| if init[p] == 0 { 0.0 } else { 1.0 - now[p] as f64 / init[p] as f64 }).collect()
+}
+
+/// Independent components of C_ijkl = (k dV / (2 V_h)) sum_J |Xi_J| n_i n_j n_k n_l for
+/// an interior point: [C1111, C1122 (= C1212), C2222, C1112, C1222], per unit k.
+/// Depends on the lattice only through N and s (k is factored out).
+pub fn lattice_stiffness(neighbours: usize, spacing: f64) -> Result<[f64; 5]> {
+    let h = horizon_over_s(neighbours)? * spacing;
+    let dv = spacing * spacing / 2.0;
+    let vh = std::f64::consts::PI * h * h;
+    let m = (2.0 * h / spacing).ceil() as i64 + 1;
+    let mut c = [0.0; 5];
+    for a in -m..=m {
+        for b in -m..=m {
+            if (a + b).rem_euclid(2) != 0 || (a == 0 && b == 0) {
+                continue;
+            }
+            let x = [a as f64 * spacing / 2.0, b as f64 * spacing / 2.0];
+            let r = (x[0] * x[0] + x[1] * x[1]).sqrt();
+            if r > h * (1.0 + 1e-9) {
+                continue;
+            }
+            let n = [x[0] / r, x[1] / r];
+            c[0] += r * n[0].powi(4);
+            c[1] += r * n[0] * n[0] * n[1] * n[1];
+            c[2] += r * n[1].powi(4);
+            c[3] += r * n[0].powi(3) * n[1];
+            c[4] += r * n[0] * n[1].powi(3);
+        }
+    }
+    let f = dv / (2.0 * vh);
+    let _ = shells; // shells() is the tabulated view of the same sums
+    Ok(c.map(|v| v * f))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::BodySpec;
+    use crate::geometry::Shape;
+
+    #[test]
+    fn deformation_gradient_is_exact_for_affine_motion() {
+        let b = Body::build(&BodySpec {
+            shape: Shape::Rectangle { min: [0.0, 0.0], max: [4.0, 3.0] },
+            spacing: 0.5,
+            neighbours: 20,
+            slits: vec![],
+            anchor: None,
+        })
+        .unwrap();
+        let g = [[1.01, 0.003], [-0.002, 0.995]];
+        let u: Vec<P2> = b
+            .points
+            .iter()
+            .map(|x| [(g[0][0] - 1.0) * x[0] + g[0][1] * x[1], g[1][0] * x[0] + (g[1][1] - 1.0) * x[1]])
+            .collect();
+        for f in deformation_gradient(&b, &u) {
+            for r in 0..2 {
+                for c in 0..2 {
+                    assert!((f[r][c] - g[r][c]).abs() < 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn lattice_tensor_has_square_symmetry_and_n20_ratio() {
+        let c = lattice_stiffness(20, 0.5).unwrap();
+        assert!((c[0] - c[2]).abs() < 1e-12 * c[0]);
+        assert!(c[3].abs() < 1e-12 * c[0] && c[4].abs() < 1e-12 * c[0]);
+        // SCENARIOS.md A2: C1111/C1122 = 2.86 for N = 20 (3 would be isotropic)
+        assert!((c[0] / c[1] - 2.86).abs() < 0.01, "{}", c[0] / c[1]);
+    }
+}

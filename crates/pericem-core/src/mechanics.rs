@@ -1,0 +1,656 @@
+//! Quasi-static bond-based mechanics: the total potential (bond energy + penalty energy
+//! - slider work), its gradient (the residual of (P1) in nodal units) and its Hessian
+//! (the consistent tangent (P7) plus penalty terms), assembled into a fixed sparse
+//! pattern, and Newton's method with step cut-back on it.
+//!
+//! Sign and unit conventions. Unknowns are the displacements of the mechanical points
+//! (two per point, in point order) followed by one position per slider. The residual is
+//! the energy gradient in nodal force units [GPa cm^2 per cm of thickness... i.e. force
+//! density times dV]: bond weight w = dV^2 / V_h, penalty weight dV eps.
+//!
+//! Decisions:
+//! - The sparsity pattern holds every mechanical bond, intact or broken, so breakage and
+//!   degradation never change it and the symbolic factorization is computed once.
+//! - Hinge modes of dangling points (a point left with one bond has no stiffness across
+//!   it) are removed by a stabilizing spring of `stabilization` times the point
+//!   stiffness scale dV k/h on every unknown (default 1e-10: far below the Newton
+//!   tolerance; `tests` bound its effect).
+//! - Points in a fragment that no constraint reaches (after fracture, or with no intact
+//!   bond at all) are held by a spring of `detached_spring` times the point scale
+//!   toward their position at detachment; they are flagged `detached` and carry no
+//!   structural meaning.
+
+use serde::{Deserialize, Serialize};
+
+use crate::body::Body;
+use crate::bond_law::BondLaw;
+use crate::constraints::Constraint;
+use crate::error::{PericemError, Result};
+use crate::geometry::P2;
+use crate::linear_solver::{Pattern, SparseCholesky};
+
+const NONE: u32 = u32::MAX;
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverOptions {
+    /// Penalty factor beta: eps = beta k / h.
+    pub penalty_beta: f64,
+    /// Relative residual tolerance ||R|| <= rtol * force scale.
+    pub rtol: f64,
+    /// Displacement-increment tolerance, relative to the largest displacement (with a
+    /// floor of 1e-9 h): a negligible increment with a residual below 100 rtol also
+    /// counts as converged (the residual's round-off floor can exceed rtol when stiff
+    /// penalties are present).
+    pub utol: f64,
+    pub max_iterations: usize,
+    pub max_cutbacks: usize,
+    pub force_supernodal: bool,
+    pub stabilization: f64,
+    pub detached_spring: f64,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            penalty_beta: 1e3,
+            rtol: 1e-8,
+            utol: 1e-9,
+            max_iterations: 40,
+            max_cutbacks: 12,
+            force_supernodal: true,
+            stabilization: 1e-10,
+            detached_spring: 1e-6,
+        }
+    }
+}
+
+/// Why an equilibrium solve failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolveFailure {
+    /// Newton did not reach the tolerance within the iteration / cut-back budget.
+    NoConvergence,
+    /// The tangent of the constrained structure lost positive definiteness.
+    NotPositiveDefinite,
+    /// A NaN or infinity appeared in the residual.
+    NonFinite,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct NewtonReport {
+    pub iterations: usize,
+    pub cutbacks: usize,
+    pub residual: f64,
+    pub force_scale: f64,
+    pub failure: Option<SolveFailure>,
+}
+
+/// The mechanical system of one body: fixed pattern, state, and work arrays.
+pub struct Mechanics<L: BondLaw> {
+    pub law: L,
+    pub options: SolverOptions,
+    /// Point takes part in mechanics.
+    pub mech: Vec<bool>,
+    /// Bond is mechanical (both ends mechanical).
+    pub mech_bond: Vec<bool>,
+    /// Intact flag mu of each bond (false for non-mechanical bonds).
+    pub intact: Vec<bool>,
+    pub unbreakable: Vec<bool>,
+    pub constraints: Vec<Constraint>,
+    /// Displacement of every point (0 for non-mechanical points).
+    pub u: Vec<P2>,
+    /// Slider positions.
+    pub sliders: Vec<f64>,
+    /// Points held as detached fragments, with their hold positions.
+    pub detached: Vec<bool>,
+    hold: Vec<P2>,
+    dof: Vec<u32>,
+    n_dof: usize,
+    eps: f64,
+    bond_weight: f64,
+    point_scale: f64,
+    bond_pos: Vec<[usize; 10]>,
+    diag_pos: Vec<[usize; 3]>,
+    slider_pos: Vec<Vec<[usize; 2]>>,
+    slider_diag: Vec<usize>,
+    constrained: Vec<bool>,
+    solver: SparseCholesky,
+    values: Vec<f64>,
+    grad: Vec<f64>,
+    step: Vec<f64>,
+    u_trial: Vec<P2>,
+    s_trial: Vec<f64>,
+    pub n_solves: usize,
+}
+
+impl<L: BondLaw> Mechanics<L> {
+    pub fn new(body: &Body, law: L, mut constraints: Vec<Constraint>, mech: Vec<bool>, unbreakable: Vec<bool>, options: SolverOptions) -> Result<Self> {
+        let n = body.n_points();
+        let nb = body.bonds.len();
+        let mut dof = vec![NONE; n];
+        let mut n_dof = 0usize;
+        for p in 0..n {
+            if mech[p] {
+                dof[p] = n_dof as u32;
+                n_dof += 2;
+            }
+        }
+        let mut n_slider = 0;
+        for c in constraints.iter_mut() {
+            c.points.retain(|&p| mech[p as usize]);
+            if c.points.is_empty() {
+                return Err(PericemError::Input {
+                    field: format!("constraints.{}.region", c.name),
+                    message: "selects no mechanical point".into(),
+                });
+            }
+            if c.slider_direction().is_some() {
+                c.slider = Some(n_slider);
+                n_slider += 1;
+            }
+            let centre = c.centre(0.0, 0.0);
+            c.ref_dist = c
+                .points
+                .iter()
+                .map(|&p| match centre {
+                    Some(cc) => {
+                        let x = body.points[p as usize];
+                        let d = ((x[0] - cc[0]).powi(2) + (x[1] - cc[1]).powi(2)).sqrt();
+                        if d < 1e-9 * body.spacing { 0.0 } else { d }
+                    }
+                    None => 0.0,
+                })
+                .collect();
+        }
+        let n_total = n_dof + n_slider;
+        let mech_bond: Vec<bool> = (0..nb).map(|b| mech[body.bonds.i[b] as usize] && mech[body.bonds.j[b] as usize]).collect();
+        // pattern
+        let mut entries: Vec<(usize, usize)> = Vec::with_capacity(nb * 10 + n_dof * 2);
+        for p in 0..n {
+            if dof[p] != NONE {
+                let d = dof[p] as usize;
+                entries.extend_from_slice(&[(d, d), (d, d + 1), (d + 1, d + 1)]);
+            }
+        }
+        for b in 0..nb {
+            if mech_bond[b] {
+                let di = dof[body.bonds.i[b] as usize] as usize;
+                let dj = dof[body.bonds.j[b] as usize] as usize;
+                entries.extend_from_slice(&[(di, dj), (di, dj + 1), (di + 1, dj), (di + 1, dj + 1)]);
+            }
+        }
+        for c in &constraints {
+            if let Some(k) = c.slider {
+                let sd = n_dof + k;
+                entries.push((sd, sd));
+                for &p in &c.points {
+                    let d = dof[p as usize] as usize;
+                    entries.extend_from_slice(&[(d, sd), (d + 1, sd)]);
+                }
+            }
+        }
+        let pattern = Pattern::from_entries(n_total, &mut entries);
+        let diag_pos: Vec<[usize; 3]> = (0..n)
+            .map(|p| {
+                if dof[p] == NONE {
+                    [0; 3]
+                } else {
+                    let d = dof[p] as usize;
+                    [pattern.position(d, d), pattern.position(d, d + 1), pattern.position(d + 1, d + 1)]
+                }
+            })
+            .collect();
+        let bond_pos: Vec<[usize; 10]> = (0..nb)
+            .map(|b| {
+                if !mech_bond[b] {
+                    return [0; 10];
+                }
+                let i = body.bonds.i[b] as usize;
+                let j = body.bonds.j[b] as usize;
+                let di = dof[i] as usize;
+                let dj = dof[j] as usize;
+                let a = diag_pos[i];
+                let c = diag_pos[j];
+                [
+                    a[0], a[1], a[2], c[0], c[1], c[2],
+                    pattern.position(di, dj), pattern.position(di, dj + 1),
+                    pattern.position(di + 1, dj), pattern.position(di + 1, dj + 1),
+                ]
+            })
+            .collect();
+        let mut slider_pos = Vec::new();
+        let mut slider_diag = Vec::new();
+        for c in &constraints {
+            if let Some(k) = c.slider {
+                let sd = n_dof + k;
+                slider_diag.push(pattern.position(sd, sd));
+                slider_pos.push(
+                    c.points
+                        .iter()
+                        .map(|&p| {
+                            let d = dof[p as usize] as usize;
+                            [pattern.position(d, sd), pattern.position(d + 1, sd)]
+                        })
+                        .collect(),
+                );
+            }
+        }
+        let mut constrained = vec![false; n];
+        for c in &constraints {
+            for &p in &c.points {
+                constrained[p as usize] = true;
+            }
+        }
+        let k = law.stiffness_scale();
+        let h = body.horizon;
+        let eps = options.penalty_beta * k / h;
+        let solver = SparseCholesky::new(pattern.clone(), options.force_supernodal)?;
+        let nnz = pattern.nnz();
+        let mut m = Mechanics {
+            law,
+            options,
+            intact: mech_bond.clone(),
+            mech_bond,
+            mech,
+            unbreakable,
+            constraints,
+            u: vec![[0.0; 2]; n],
+            sliders: vec![0.0; n_slider],
+            detached: vec![false; n],
+            hold: vec![[0.0; 2]; n],
+            dof,
+            n_dof,
+            eps,
+            bond_weight: body.dv * body.dv / body.vh,
+            point_scale: body.dv * k / h,
+            bond_pos,
+            diag_pos,
+            slider_pos,
+            slider_diag,
+            constrained,
+            solver,
+            values: vec![0.0; nnz],
+            grad: vec![0.0; n_total],
+            step: vec![0.0; n_total],
+            u_trial: vec![[0.0; 2]; n],
+            s_trial: vec![0.0; n_slider],
+            n_solves: 0,
+        };
+        m.update_detached(body);
+        Ok(m)
+    }
+
+    pub fn n_unknowns(&self) -> usize {
+        self.grad.len()
+    }
+
+    pub fn penalty_eps(&self) -> f64 {
+        self.eps
+    }
+
+    pub fn pattern_nnz(&self) -> usize {
+        self.values.len()
+    }
+
+    pub fn factor_nnz(&self) -> usize {
+        self.solver.factor_nnz()
+    }
+
+    pub fn n_factorizations(&self) -> usize {
+        self.solver.n_factorizations
+    }
+
+    /// Reclassify fragments after bonds broke: union-find over intact mechanical bonds;
+    /// components with no constrained point are held (see the module docs).
+    pub fn update_detached(&mut self, body: &Body) {
+        let n = body.n_points();
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        fn find(parent: &mut [u32], mut x: u32) -> u32 {
+            while parent[x as usize] != x {
+                parent[x as usize] = parent[parent[x as usize] as usize];
+                x = parent[x as usize];
+            }
+            x
+        }
+        for b in 0..body.bonds.len() {
+            if self.intact[b] {
+                let a = find(&mut parent, body.bonds.i[b]);
+                let c = find(&mut parent, body.bonds.j[b]);
+                if a != c {
+                    parent[a.max(c) as usize] = a.min(c);
+                }
+            }
+        }
+        let mut anchored = vec![false; n];
+        for p in 0..n {
+            if self.mech[p] && self.constrained[p] {
+                let r = find(&mut parent, p as u32) as usize;
+                anchored[r] = true;
+            }
+        }
+        for p in 0..n {
+            if !self.mech[p] {
+                continue;
+            }
+            let r = find(&mut parent, p as u32) as usize;
+            let det = !anchored[r];
+            if det && !self.detached[p] {
+                self.hold[p] = self.u[p];
+            }
+            self.detached[p] = det;
+        }
+    }
+
+    /// Energy, gradient into `self.grad`, and (if `hessian`) the tangent into
+    /// `self.values`, at displacement `u`, sliders `s`, load factor `lambda`.
+    /// Returns (energy, force scale).
+    fn evaluate(&mut self, body: &Body, use_trial: bool, lambda: f64, hessian: bool) -> (f64, f64) {
+        let (u, s) = if use_trial { (&self.u_trial, &self.s_trial) } else { (&self.u, &self.sliders) };
+        let grad = &mut self.grad;
+        let values = &mut self.values;
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        if hessian {
+            values.iter_mut().for_each(|v| *v = 0.0);
+        }
+        let mut energy = 0.0;
+        let mut scale2 = 0.0;
+        let w = self.bond_weight;
+        let bonds = &body.bonds;
+        for b in 0..bonds.len() {
+            if !self.intact[b] {
+                continue;
+            }
+            let i = bonds.i[b] as usize;
+            let j = bonds.j[b] as usize;
+            let xi = [bonds.xi0[b][0] + u[j][0] - u[i][0], bonds.xi0[b][1] + u[j][1] - u[i][1]];
+            let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
+            let e = [xi[0] / r, xi[1] / r];
+            let (t, dt) = self.law.force(b, r);
+            energy += w * self.law.energy(b, r);
+            let f = [w * t * e[0], w * t * e[1]];
+            scale2 += f[0] * f[0] + f[1] * f[1];
+            let di = self.dof[i] as usize;
+            let dj = self.dof[j] as usize;
+            grad[di] -= f[0];
+            grad[di + 1] -= f[1];
+            grad[dj] += f[0];
+            grad[dj + 1] += f[1];
+            if hessian {
+                let a = w * dt;
+                let c = w * t / r;
+                let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
+                let kxy = (a - c) * e[0] * e[1];
+                let kyy = a * e[1] * e[1] + c * (1.0 - e[1] * e[1]);
+                let p = &self.bond_pos[b];
+                values[p[0]] += kxx;
+                values[p[1]] += kxy;
+                values[p[2]] += kyy;
+                values[p[3]] += kxx;
+                values[p[4]] += kxy;
+                values[p[5]] += kyy;
+                values[p[6]] -= kxx;
+                values[p[7]] -= kxy;
+                values[p[8]] -= kxy;
+                values[p[9]] -= kyy;
+            }
+        }
+        // stabilization and detached-fragment springs
+        let stab = self.options.stabilization * self.point_scale;
+        let det = self.options.detached_spring * self.point_scale;
+        for p in 0..u.len() {
+            if self.dof[p] == NONE {
+                continue;
+            }
+            let d = self.dof[p] as usize;
+            let mut kk = stab;
+            if self.detached[p] {
+                kk += det;
+                let g = [u[p][0] - self.hold[p][0], u[p][1] - self.hold[p][1]];
+                energy += 0.5 * det * (g[0] * g[0] + g[1] * g[1]);
+                grad[d] += det * g[0];
+                grad[d + 1] += det * g[1];
+            }
+            energy += 0.5 * stab * (u[p][0] * u[p][0] + u[p][1] * u[p][1]);
+            grad[d] += stab * u[p][0];
+            grad[d + 1] += stab * u[p][1];
+            if hessian {
+                values[self.diag_pos[p][0]] += kk;
+                values[self.diag_pos[p][2]] += kk;
+            }
+        }
+        // penalties
+        let wp = body.dv * self.eps;
+        let mut pen2 = 0.0;
+        for c in self.constraints.iter() {
+            let sv = c.slider.map(|k| s[k]).unwrap_or(0.0);
+            let dir = c.slider_direction();
+            let mut gs = 0.0;
+            let mut hss = 0.0;
+            let mut fsum = [0.0; 2];
+            for (k, &p) in c.points.iter().enumerate() {
+                let p = p as usize;
+                let t = c.point_term(k, body.points[p], u[p], lambda, sv, wp);
+                energy += t.energy;
+                let d = self.dof[p] as usize;
+                grad[d] += t.grad[0];
+                grad[d + 1] += t.grad[1];
+                fsum[0] += t.grad[0];
+                fsum[1] += t.grad[1];
+                if hessian {
+                    let q = self.diag_pos[p];
+                    values[q[0]] += t.hess[0][0];
+                    values[q[1]] += t.hess[0][1];
+                    values[q[2]] += t.hess[1][1];
+                }
+                if let Some(dv) = dir {
+                    // centre = c0 + s d: d(grad_x)/ds = -H d, d(energy)/ds = -grad_x . d
+                    gs -= t.grad[0] * dv[0] + t.grad[1] * dv[1];
+                    let hd = [t.hess[0][0] * dv[0] + t.hess[0][1] * dv[1], t.hess[1][0] * dv[0] + t.hess[1][1] * dv[1]];
+                    hss += dv[0] * hd[0] + dv[1] * hd[1];
+                    if hessian {
+                        let sp = self.slider_pos[c.slider.unwrap()][k];
+                        values[sp[0]] -= hd[0];
+                        values[sp[1]] -= hd[1];
+                    }
+                }
+            }
+            pen2 += fsum[0] * fsum[0] + fsum[1] * fsum[1];
+            if let Some(k) = c.slider {
+                let f = c.slider_force();
+                energy -= f * sv;
+                gs -= f;
+                pen2 += f * f;
+                grad[self.n_dof + k] += gs;
+                if hessian {
+                    values[self.slider_diag[k]] += hss;
+                }
+            }
+        }
+        (energy, scale2.sqrt() + pen2.sqrt())
+    }
+
+    /// Newton-Raphson solve of the equilibrium at load factor `lambda`, from the current
+    /// state. On failure the state is left at the last accepted iterate.
+    pub fn solve(&mut self, body: &Body, lambda: f64) -> NewtonReport {
+        self.n_solves += 1;
+        let mut rep = NewtonReport::default();
+        let h = body.horizon;
+        let opts = self.options.clone();
+        let floor = 1e-13 * self.point_scale * h;
+        for it in 0..=opts.max_iterations {
+            let (_, scale) = self.evaluate(body, false, lambda, true);
+            let rn = norm(&self.grad);
+            rep.residual = rn;
+            rep.force_scale = scale;
+            rep.iterations = it;
+            if !rn.is_finite() {
+                rep.failure = Some(SolveFailure::NonFinite);
+                return rep;
+            }
+            if rn <= opts.rtol * scale.max(floor) {
+                return rep;
+            }
+            if it == opts.max_iterations {
+                break;
+            }
+            if self.solver.factorize(&self.values).is_err() {
+                rep.failure = Some(SolveFailure::NotPositiveDefinite);
+                return rep;
+            }
+            for (s, g) in self.step.iter_mut().zip(self.grad.iter()) {
+                *s = -g;
+            }
+            self.solver.solve_in_place(&mut self.step);
+            let du_max = self.step.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            // backtracking on the residual norm
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            for _ in 0..=opts.max_cutbacks {
+                self.set_trial(alpha);
+                self.evaluate(body, true, lambda, false);
+                let rt = norm(&self.grad);
+                if rt.is_finite() && (rt < rn || rt <= opts.rtol * scale.max(floor)) {
+                    accepted = true;
+                    break;
+                }
+                alpha *= 0.5;
+                rep.cutbacks += 1;
+            }
+            if !accepted {
+                rep.failure = Some(SolveFailure::NoConvergence);
+                return rep;
+            }
+            std::mem::swap(&mut self.u, &mut self.u_trial);
+            std::mem::swap(&mut self.sliders, &mut self.s_trial);
+            let u_max = self.u.iter().fold(0.0f64, |a, v| a.max(v[0].abs()).max(v[1].abs()));
+            if alpha * du_max <= opts.utol * u_max.max(1e-9 * h) {
+                // increment negligible: accept if the residual is also small
+                let (_, scale) = self.evaluate(body, false, lambda, false);
+                let rn2 = norm(&self.grad);
+                if rn2 <= 1e2 * opts.rtol * scale.max(floor) {
+                    rep.iterations = it + 1;
+                    rep.residual = rn2;
+                    return rep;
+                }
+            }
+        }
+        rep.failure = Some(SolveFailure::NoConvergence);
+        rep
+    }
+
+    fn set_trial(&mut self, alpha: f64) {
+        for p in 0..self.u.len() {
+            if self.dof[p] == NONE {
+                self.u_trial[p] = self.u[p];
+                continue;
+            }
+            let d = self.dof[p] as usize;
+            self.u_trial[p] = [self.u[p][0] + alpha * self.step[d], self.u[p][1] + alpha * self.step[d + 1]];
+        }
+        for k in 0..self.sliders.len() {
+            self.s_trial[k] = self.sliders[k] + alpha * self.step[self.n_dof + k];
+        }
+    }
+
+    /// Force applied to the body by each constraint, summed over its group, at the
+    /// current state.
+    pub fn constraint_forces(&self, body: &Body, lambda: f64) -> Vec<P2> {
+        let wp = body.dv * self.eps;
+        self.constraints
+            .iter()
+            .map(|c| {
+                let sv = c.slider.map(|k| self.sliders[k]).unwrap_or(0.0);
+                let mut f = [0.0; 2];
+                for (k, &p) in c.points.iter().enumerate() {
+                    let p = p as usize;
+                    let t = c.point_term(k, body.points[p], self.u[p], lambda, sv, wp);
+                    f[0] -= t.grad[0];
+                    f[1] -= t.grad[1];
+                }
+                f
+            })
+            .collect()
+    }
+
+    /// Residual (energy gradient) at the current state, for tests and diagnostics.
+    pub fn residual(&mut self, body: &Body, lambda: f64) -> Vec<f64> {
+        self.evaluate(body, false, lambda, false);
+        self.grad.clone()
+    }
+
+    /// Dense copy of the tangent at the current state (tests only: O(n^2) memory).
+    pub fn dense_tangent(&mut self, body: &Body, lambda: f64) -> Vec<Vec<f64>> {
+        self.evaluate(body, false, lambda, true);
+        let n = self.grad.len();
+        let mut a = vec![vec![0.0; n]; n];
+        let p = self.solver.pattern();
+        for c in 0..n {
+            for q in p.col_ptr[c]..p.col_ptr[c + 1] {
+                let r = p.row_idx[q];
+                a[r][c] = self.values[q];
+                a[c][r] = self.values[q];
+            }
+        }
+        a
+    }
+
+    /// Sets unknown `k` (in solver order) to `v`; tests use it to perturb the state.
+    pub fn set_unknown(&mut self, k: usize, v: f64) {
+        if k >= self.n_dof {
+            self.sliders[k - self.n_dof] = v;
+            return;
+        }
+        let p = self.dof.iter().position(|&d| d as usize == k - k % 2).unwrap();
+        self.u[p][k % 2] = v;
+    }
+
+    pub fn get_unknown(&self, k: usize) -> f64 {
+        if k >= self.n_dof {
+            return self.sliders[k - self.n_dof];
+        }
+        let p = self.dof.iter().position(|&d| d as usize == k - k % 2).unwrap();
+        self.u[p][k % 2]
+    }
+
+    /// Intact mechanical bonds of each point.
+    pub fn intact_count(&self, body: &Body) -> Vec<u32> {
+        let mut c = vec![0u32; body.n_points()];
+        for b in 0..body.bonds.len() {
+            if self.intact[b] {
+                c[body.bonds.i[b] as usize] += 1;
+                c[body.bonds.j[b] as usize] += 1;
+            }
+        }
+        c
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Timing hooks for the benchmark: the three parts of one Newton iteration.
+impl<L: BondLaw> Mechanics<L> {
+    /// Assembles residual and tangent at the current state.
+    pub fn assemble(&mut self, body: &Body, lambda: f64) {
+        self.evaluate(body, false, lambda, true);
+    }
+    /// Numeric factorization of the last assembled tangent.
+    pub fn factorize_tangent(&mut self) -> Result<()> {
+        self.solver.factorize(&self.values)
+    }
+    /// Solves tangent * step = -residual with the last factorization; returns the step.
+    pub fn solve_step(&mut self) -> &[f64] {
+        for (s, g) in self.step.iter_mut().zip(self.grad.iter()) {
+            *s = -g;
+        }
+        self.solver.solve_in_place(&mut self.step);
+        &self.step
+    }
+    /// The assembled tangent (upper CSC) and residual.
+    pub fn tangent_csc(&self) -> (&[usize], &[usize], &[f64], &[f64]) {
+        let p = self.solver.pattern();
+        (&p.col_ptr, &p.row_idx, &self.values, &self.grad)
+    }
+}

@@ -1,0 +1,146 @@
+//! Mechanics checks against independent references: finite-difference tangent, rigid
+//! motions, the lattice's exact homogeneous response, and penalty insensitivity.
+
+use pericem_core::body::BodySpec;
+use pericem_core::constraints::{ConstraintKind, ConstraintSpec};
+use pericem_core::geometry::Shape;
+use pericem_core::measures::{deformation_gradient, lattice_stiffness};
+use pericem_core::model::{Model, ProblemSpec, StateRegion};
+use pericem_core::properties::{Coefficients, Material};
+use pericem_core::static_driver::run_static;
+
+fn rect(w: f64, h: f64) -> Shape {
+    Shape::Rectangle { min: [0.0, 0.0], max: [w, h] }
+}
+
+fn spec(shape: Shape, spacing: f64, constraints: Vec<ConstraintSpec>) -> ProblemSpec {
+    ProblemSpec {
+        body: BodySpec { shape, spacing, neighbours: 20, slits: vec![], anchor: None },
+        material: Material::nominal(),
+        coefficients: Coefficients::continuum(),
+        constraints,
+        state: vec![],
+        non_mechanical: vec![],
+        no_fail: vec![],
+        tension_limit: false,
+        compression_limit: false,
+        solver: Default::default(),
+    }
+}
+
+fn cs(name: &str, region: Shape, kind: ConstraintKind) -> ConstraintSpec {
+    ConstraintSpec { name: name.into(), region, kind }
+}
+
+#[test]
+fn tangent_matches_finite_difference_of_residual() {
+    let mut sp = spec(
+        rect(2.0, 1.5),
+        0.5,
+        vec![
+            cs("pin", Shape::Disk { centre: [0.0, 0.0], radius: 0.6 }, ConstraintKind::Pin { centre: [0.0, 0.0], displacement: [0.01, 0.0] }),
+            cs("slide", Shape::Disk { centre: [2.0, 1.5], radius: 0.6 }, ConstraintKind::SliderPin { centre: [2.0, 1.5], direction: [0.0, -1.0], force: 1e-3 }),
+            cs("roll", Shape::Disk { centre: [2.0, 0.0], radius: 0.3 }, ConstraintKind::Roller { normal: [0.0, 1.0], value: 0.0 }),
+        ],
+    );
+    sp.state = vec![StateRegion { region: Shape::Disk { centre: [1.0, 0.75], radius: 0.6 }, c: 0.3 }];
+    let mut m = Model::build(&sp).unwrap();
+    let n = m.mechanics.n_unknowns();
+    // a generic, non-symmetric state
+    for k in 0..n {
+        m.mechanics.set_unknown(k, 1e-2 * ((k as f64) * 1.7).sin());
+    }
+    let lf = 0.8;
+    let a = m.mechanics.dense_tangent(&m.body, lf);
+    let h = 1e-7;
+    let mut worst: f64 = 0.0;
+    let scale = a.iter().flatten().fold(0.0f64, |s, v| s.max(v.abs()));
+    for k in 0..n {
+        let v0 = m.mechanics.get_unknown(k);
+        m.mechanics.set_unknown(k, v0 + h);
+        let rp = m.mechanics.residual(&m.body, lf);
+        m.mechanics.set_unknown(k, v0 - h);
+        let rm = m.mechanics.residual(&m.body, lf);
+        m.mechanics.set_unknown(k, v0);
+        for r in 0..n {
+            let fd = (rp[r] - rm[r]) / (2.0 * h);
+            worst = worst.max((fd - a[r][k]).abs());
+        }
+    }
+    assert!(worst < 1e-6 * scale, "worst {worst} scale {scale}");
+}
+
+#[test]
+fn rigid_motions_produce_no_bond_force() {
+    let sp = spec(rect(3.0, 2.0), 0.5, vec![]);
+    let mut m = Model::build(&sp).unwrap();
+    let th: f64 = 0.3;
+    let (cth, sth) = (th.cos(), th.sin());
+    for p in 0..m.body.n_points() {
+        let x = m.body.points[p];
+        m.mechanics.u[p] = [cth * x[0] - sth * x[1] + 0.7 - x[0], sth * x[0] + cth * x[1] - 0.2 - x[1]];
+    }
+    // free body: switch off the (tiny, documented) stabilization and hold springs
+    m.mechanics.options.stabilization = 0.0;
+    m.mechanics.options.detached_spring = 0.0;
+    let r = m.mechanics.residual(&m.body, 0.0);
+    let fmax = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let k = pericem_core::bond_law::BondLaw::stiffness_scale(&m.mechanics.law);
+    assert!(fmax < 1e-12 * k * m.body.dv, "{fmax}");
+}
+
+/// Plane-strain tension (SCENARIOS.md A2): interior moduli against the lattice's exact
+/// homogeneous response.
+fn tension(beta: f64, spacing: f64) -> (f64, f64) {
+    let w = 4.0;
+    let hgt = 8.0;
+    let strain = 1e-4;
+    let layer = 0.6;
+    let mut sp = spec(
+        rect(w, hgt),
+        spacing,
+        vec![
+            cs("bottom", Shape::Rectangle { min: [-1.0, -1.0], max: [w + 1.0, layer] }, ConstraintKind::Roller { normal: [0.0, 1.0], value: 0.0 }),
+            cs("top", Shape::Rectangle { min: [-1.0, hgt - layer], max: [w + 1.0, hgt + 1.0] }, ConstraintKind::Roller { normal: [0.0, 1.0], value: strain * hgt }),
+            cs("fix_x", Shape::Disk { centre: [w / 2.0, 0.0], radius: 0.3 }, ConstraintKind::Roller { normal: [1.0, 0.0], value: 0.0 }),
+        ],
+    );
+    sp.solver.penalty_beta = beta;
+    let mut m = Model::build(&sp).unwrap();
+    let rec = run_static(&mut m, &[1.0]);
+    assert!(rec[0].newton.failure.is_none());
+    let f = deformation_gradient(&m.body, &m.mechanics.u);
+    // central region, away from penalty layers and free surfaces
+    let mut e11 = 0.0;
+    let mut e22 = 0.0;
+    let mut cnt = 0.0;
+    for p in 0..m.body.n_points() {
+        let x = m.body.points[p];
+        if (x[0] - w / 2.0).abs() < 0.6 && (x[1] - hgt / 2.0).abs() < 1.0 {
+            e11 += f[p][0][0] - 1.0;
+            e22 += f[p][1][1] - 1.0;
+            cnt += 1.0;
+        }
+    }
+    let (e11, e22) = (e11 / cnt, e22 / cnt);
+    // mean axial stress from the top reaction
+    let fy = rec[0].reactions[1][1];
+    let stress = fy / w;
+    (stress / e22, -e11 / e22)
+}
+
+#[test]
+fn tension_interior_poisson_ratio_matches_lattice_tensor() {
+    let c = lattice_stiffness(20, 0.5).unwrap();
+    let nu_lattice = c[1] / c[2];
+    let (_, nu) = tension(1e3, 0.5);
+    assert!((nu - nu_lattice).abs() / nu_lattice < 0.01, "nu {nu} lattice {nu_lattice}");
+}
+
+#[test]
+fn tension_is_insensitive_to_penalty_factor() {
+    let (e2, n2) = tension(1e2, 0.5);
+    let (e4, n4) = tension(1e4, 0.5);
+    assert!((e2 - e4).abs() / e4 < 0.01, "{e2} {e4}");
+    assert!((n2 - n4).abs() / n4 < 0.01, "{n2} {n4}");
+}

@@ -1,0 +1,187 @@
+//! Thin PyO3 binding of pericem-core. Specifications arrive as JSON text (built and
+//! validated by the Python package), results leave as flat NumPy arrays in a dict
+//! (the Python side reshapes them). Runs release the GIL. A core error becomes a
+//! `ValueError` (bad input, with the field named) or `RuntimeError`; a Rust panic is
+//! caught and re-raised as `RuntimeError` with its message, never an abort.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use numpy::PyArray1;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use pericem_core::error::PericemError;
+use pericem_core::{body, horizon, measures, model, static_driver};
+
+fn to_py(e: PericemError) -> PyErr {
+    match e {
+        PericemError::Input { .. } | PericemError::Spec(_) => PyValueError::new_err(e.to_string()),
+        other => PyRuntimeError::new_err(other.to_string()),
+    }
+}
+
+/// Runs `f` without the GIL, turning a panic into a RuntimeError.
+fn guarded<T: Send, F: FnOnce() -> Result<T, PericemError> + Send>(py: Python<'_>, f: F) -> PyResult<T> {
+    let r = py.detach(|| catch_unwind(AssertUnwindSafe(f)));
+    match r {
+        Ok(Ok(v)) => Ok(v),
+        Ok(Err(e)) => Err(to_py(e)),
+        Err(p) => {
+            let msg = p
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(PyRuntimeError::new_err(format!("pericem core panicked: {msg}")))
+        }
+    }
+}
+
+fn parse<T: serde::de::DeserializeOwned>(json: &str) -> Result<T, PericemError> {
+    serde_json::from_str(json).map_err(|e| PericemError::Spec(e.to_string()))
+}
+
+fn flat2(v: &[[f64; 2]]) -> Vec<f64> {
+    v.iter().flat_map(|p| p.iter().copied()).collect()
+}
+
+/// Admissible (N, h/s) pairs up to h/s = max_h_over_s.
+#[pyfunction]
+fn horizon_table(max_h_over_s: f64) -> Vec<(usize, f64)> {
+    horizon::admissible_horizons(max_h_over_s)
+}
+
+/// Relative zeroth-order quadrature error at each h/s.
+#[pyfunction]
+fn quadrature_error(h_over_s: Vec<f64>) -> Vec<f64> {
+    h_over_s.into_iter().map(horizon::quadrature_error).collect()
+}
+
+/// [C1111, C1122, C2222, C1112, C1222] per unit bond stiffness k.
+#[pyfunction]
+fn lattice_stiffness(neighbours: usize, spacing: f64) -> PyResult<Vec<f64>> {
+    measures::lattice_stiffness(neighbours, spacing).map(|c| c.to_vec()).map_err(to_py)
+}
+
+/// Builds a body from a BodySpec JSON: points, bonds and lattice constants.
+#[pyfunction]
+fn build_body<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyDict>> {
+    let spec: String = spec_json.to_string();
+    let b = guarded(py, move || {
+        let s: body::BodySpec = parse(&spec)?;
+        body::Body::build(&s)
+    })?;
+    let d = PyDict::new(py);
+    d.set_item("points", PyArray1::from_vec(py, flat2(&b.points)))?;
+    let pairs: Vec<u32> = b.bonds.i.iter().zip(b.bonds.j.iter()).flat_map(|(i, j)| [*i, *j]).collect();
+    d.set_item("bonds", PyArray1::from_vec(py, pairs))?;
+    d.set_item("dv", b.dv)?;
+    d.set_item("horizon", b.horizon)?;
+    d.set_item("vh", b.vh)?;
+    Ok(d)
+}
+
+/// Solves a quasi-static problem (ProblemSpec JSON) at each load factor.
+#[pyfunction]
+fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
+    let spec: String = problem_json.to_string();
+    let (m, recs, wall) = guarded(py, move || {
+        let s: model::ProblemSpec = parse(&spec)?;
+        let t0 = std::time::Instant::now();
+        let mut m = model::Model::build(&s)?;
+        let recs = static_driver::run_static(&mut m, &load_factors);
+        Ok((m, recs, t0.elapsed().as_secs_f64()))
+    })?;
+    let d = PyDict::new(py);
+    let body = &m.body;
+    let mech = &m.mechanics;
+    d.set_item("points", PyArray1::from_vec(py, flat2(&body.points)))?;
+    d.set_item("u", PyArray1::from_vec(py, flat2(&mech.u)))?;
+    let f = measures::deformation_gradient(body, &mech.u);
+    d.set_item("F", PyArray1::from_vec(py, f.iter().flat_map(|x| [x[0][0], x[0][1], x[1][0], x[1][1]]).collect::<Vec<f64>>()))?;
+    d.set_item("damage", PyArray1::from_vec(py, measures::damage(body, &mech.mech_bond, &mech.intact)))?;
+    d.set_item("c", PyArray1::from_vec(py, m.c.clone()))?;
+    d.set_item("mechanical", PyArray1::from_vec(py, mech.mech.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
+    d.set_item("detached", PyArray1::from_vec(py, mech.detached.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
+    d.set_item("load_factor", PyArray1::from_vec(py, recs.iter().map(|r| r.load_factor).collect::<Vec<f64>>()))?;
+    d.set_item("reactions", PyArray1::from_vec(py, recs.iter().flat_map(|r| flat2(&r.reactions)).collect::<Vec<f64>>()))?;
+    d.set_item("sliders", PyArray1::from_vec(py, recs.iter().flat_map(|r| r.sliders.clone()).collect::<Vec<f64>>()))?;
+    d.set_item("iterations", PyArray1::from_vec(py, recs.iter().map(|r| r.newton.iterations as u32).collect::<Vec<u32>>()))?;
+    d.set_item("residuals", PyArray1::from_vec(py, recs.iter().map(|r| r.newton.residual / r.newton.force_scale.max(1e-300)).collect::<Vec<f64>>()))?;
+    d.set_item("cutbacks", PyArray1::from_vec(py, recs.iter().map(|r| r.newton.cutbacks as u32).collect::<Vec<u32>>()))?;
+    let failures: Vec<Option<String>> = recs
+        .iter()
+        .map(|r| r.newton.failure.map(|f| serde_json::to_value(f).unwrap().as_str().unwrap().to_string()))
+        .collect();
+    d.set_item("failures", failures)?;
+    d.set_item("constraint_names", mech.constraints.iter().map(|c| c.name.clone()).collect::<Vec<String>>())?;
+    d.set_item("n_unknowns", mech.n_unknowns())?;
+    d.set_item("pattern_nnz", mech.pattern_nnz())?;
+    d.set_item("factor_nnz", mech.factor_nnz())?;
+    d.set_item("n_factorizations", mech.n_factorizations())?;
+    d.set_item("penalty_eps", mech.penalty_eps())?;
+    d.set_item("horizon", body.horizon)?;
+    d.set_item("dv", body.dv)?;
+    d.set_item("wall_s", wall)?;
+    Ok(d)
+}
+
+/// Times the parts of one Newton iteration (assembly, numeric factorization, solve),
+/// `repeats` times each, at the initial state of the problem; returns the times and
+/// the assembled matrix (upper CSC) and residual for a baseline on the same matrix.
+#[pyfunction]
+fn newton_iteration_timings<'py>(py: Python<'py>, problem_json: &str, load_factor: f64, repeats: usize) -> PyResult<Bound<'py, PyDict>> {
+    let spec: String = problem_json.to_string();
+    let (m, ta, tf, ts, step) = guarded(py, move || {
+        let s: model::ProblemSpec = parse(&spec)?;
+        let mut m = model::Model::build(&s)?;
+        let (mut ta, mut tf, mut ts) = (vec![], vec![], vec![]);
+        let mut step = vec![];
+        for _ in 0..repeats {
+            let t = std::time::Instant::now();
+            m.mechanics.assemble(&m.body, load_factor);
+            ta.push(t.elapsed().as_secs_f64());
+            let t = std::time::Instant::now();
+            m.mechanics.factorize_tangent()?;
+            tf.push(t.elapsed().as_secs_f64());
+            let t = std::time::Instant::now();
+            step = m.mechanics.solve_step().to_vec();
+            ts.push(t.elapsed().as_secs_f64());
+        }
+        Ok((m, ta, tf, ts, step))
+    })?;
+    let (cp, ri, v, g) = m.mechanics.tangent_csc();
+    let d = PyDict::new(py);
+    d.set_item("assembly_s", ta)?;
+    d.set_item("factorization_s", tf)?;
+    d.set_item("solve_s", ts)?;
+    d.set_item("col_ptr", PyArray1::from_vec(py, cp.iter().map(|&x| x as i64).collect::<Vec<i64>>()))?;
+    d.set_item("row_idx", PyArray1::from_vec(py, ri.iter().map(|&x| x as i64).collect::<Vec<i64>>()))?;
+    d.set_item("values", PyArray1::from_vec(py, v.to_vec()))?;
+    d.set_item("residual", PyArray1::from_vec(py, g.to_vec()))?;
+    d.set_item("step", PyArray1::from_vec(py, step))?;
+    d.set_item("factor_nnz", m.mechanics.factor_nnz())?;
+    d.set_item("n_bonds", m.body.bonds.len())?;
+    Ok(d)
+}
+
+/// Triggers a panic inside the core: lets the tests check that panics arrive as
+/// Python exceptions.
+#[pyfunction]
+fn _panic_for_test(py: Python<'_>) -> PyResult<()> {
+    guarded(py, || -> Result<(), PericemError> { panic!("deliberate test panic") })
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(horizon_table, m)?)?;
+    m.add_function(wrap_pyfunction!(quadrature_error, m)?)?;
+    m.add_function(wrap_pyfunction!(lattice_stiffness, m)?)?;
+    m.add_function(wrap_pyfunction!(build_body, m)?)?;
+    m.add_function(wrap_pyfunction!(solve_static, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
+    m.add_function(wrap_pyfunction!(newton_iteration_timings, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

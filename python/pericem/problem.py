@@ -1,0 +1,171 @@
+"""Small builders for core problem specifications and a wrapper of the static solve.
+
+A problem is a plain dict mirroring the core's ``ProblemSpec`` (serialized to JSON for
+the binding). Builders here are functions returning dicts, in the style of small
+composable helpers; nothing holds state.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _core
+from . import coefficients as _coefficients
+from .materials import NOMINAL, MaterialInputs
+
+
+def rectangle(x0: float, y0: float, x1: float, y1: float) -> dict:
+    return {"kind": "rectangle", "min": [x0, y0], "max": [x1, y1]}
+
+
+def disk(cx: float, cy: float, r: float) -> dict:
+    return {"kind": "disk", "centre": [cx, cy], "radius": r}
+
+
+def annulus(cx: float, cy: float, r_in: float, r_out: float) -> dict:
+    return {"kind": "annulus", "centre": [cx, cy], "inner": r_in, "outer": r_out}
+
+
+def half_disk(cx: float, cy: float, r: float = 1.0) -> dict:
+    """Support/load region: a disk on a surface point; only its part inside the body
+    selects points, so it acts as the half-disk of SCENARIOS.md."""
+    return disk(cx, cy, r)
+
+
+def slit(a: tuple[float, float], b: tuple[float, float], width: float) -> dict:
+    return {"a": list(a), "b": list(b), "width": width}
+
+
+def fixed(name: str, region: dict, value=(0.0, 0.0)) -> dict:
+    return {"name": name, "region": region, "kind": "fixed", "value": list(value)}
+
+
+def roller(name: str, region: dict, normal, value: float = 0.0) -> dict:
+    return {"name": name, "region": region, "kind": "roller", "normal": list(normal), "value": value}
+
+
+def pin(name: str, region: dict, centre, displacement=(0.0, 0.0)) -> dict:
+    return {"name": name, "region": region, "kind": "pin", "centre": list(centre), "displacement": list(displacement)}
+
+
+def slider_pin(name: str, region: dict, centre, direction, force: float) -> dict:
+    return {"name": name, "region": region, "kind": "slider_pin", "centre": list(centre), "direction": list(direction), "force": force}
+
+
+def problem(
+    shape: dict,
+    spacing: float,
+    constraints: list[dict],
+    *,
+    neighbours: int = 20,
+    material: MaterialInputs = NOMINAL,
+    coefficients: dict | None = None,
+    slits: list[dict] | None = None,
+    state: list[dict] | None = None,
+    non_mechanical: list[dict] | None = None,
+    no_fail: list[dict] | None = None,
+    tension_limit: bool = False,
+    compression_limit: bool = False,
+    solver: dict | None = None,
+) -> dict:
+    """A core ProblemSpec. Fracture limits are off unless asked for."""
+    return {
+        "body": {"shape": shape, "spacing": spacing, "neighbours": neighbours, "slits": slits or []},
+        "material": material.engine(),
+        "coefficients": coefficients or _coefficients.values(),
+        "constraints": constraints,
+        "state": state or [],
+        "non_mechanical": non_mechanical or [],
+        "no_fail": no_fail or [],
+        "tension_limit": tension_limit,
+        "compression_limit": compression_limit,
+        "solver": solver or {},
+    }
+
+
+@dataclass
+class StaticResult:
+    """Final fields (per point) and per-step records of a static run."""
+
+    points: np.ndarray
+    u: np.ndarray
+    F: np.ndarray
+    damage: np.ndarray
+    c: np.ndarray
+    mechanical: np.ndarray
+    detached: np.ndarray
+    load_factor: np.ndarray
+    reactions: np.ndarray  # (steps, constraints, 2): force applied to the body
+    iterations: np.ndarray
+    failures: list
+    constraint_names: list[str]
+    info: dict = field(default_factory=dict)
+
+    def reaction(self, name: str) -> np.ndarray:
+        """(steps, 2) force applied to the body by the named constraint."""
+        return self.reactions[:, self.constraint_names.index(name), :]
+
+
+def solve_static(spec: dict, load_factors) -> StaticResult:
+    d = _core.solve_static(json.dumps(spec), [float(x) for x in load_factors])
+    n = d["points"].size // 2
+    steps = d["load_factor"].size
+    names = list(d["constraint_names"])
+    info = {k: d[k] for k in ("residuals", "cutbacks", "n_unknowns", "pattern_nnz", "factor_nnz", "n_factorizations", "penalty_eps", "horizon", "dv", "wall_s")}
+    return StaticResult(
+        points=d["points"].reshape(n, 2),
+        u=d["u"].reshape(n, 2),
+        F=d["F"].reshape(n, 2, 2),
+        damage=d["damage"],
+        c=d["c"],
+        mechanical=d["mechanical"].astype(bool),
+        detached=d["detached"].astype(bool),
+        load_factor=d["load_factor"],
+        reactions=d["reactions"].reshape(steps, len(names), 2),
+        iterations=d["iterations"],
+        failures=list(d["failures"]),
+        constraint_names=names,
+        info=info,
+    )
+
+
+def build_body(shape: dict, spacing: float, neighbours: int = 20, slits: list[dict] | None = None) -> dict:
+    d = _core.build_body(json.dumps({"shape": shape, "spacing": spacing, "neighbours": neighbours, "slits": slits or []}))
+    d["points"] = d["points"].reshape(-1, 2)
+    d["bonds"] = d["bonds"].reshape(-1, 2).astype(np.int64)
+    return d
+
+
+def interior_traction(result: StaticResult, spec: dict, y_cut: float, x_window: tuple[float, float]) -> np.ndarray:
+    """Traction vector across the horizontal line y = y_cut, per unit length, from the
+    bond forces of pristine linear bonds crossing it within ``x_window`` (the PD force
+    flux: sum of nodal bond forces w t e over crossing bonds / window length)."""
+    body = build_body(spec["body"]["shape"], spec["body"]["spacing"], spec["body"]["neighbours"], spec["body"]["slits"])
+    X = body["points"]
+    # a cut through a row of points would miss the bonds of that row: move it off
+    s = spec["body"]["spacing"]
+    if np.any(np.abs(X[:, 1] - y_cut) < 1e-9 * s):
+        y_cut += s / 8.0
+    i, j = body["bonds"][:, 0], body["bonds"][:, 1]
+    below = X[i, 1] < y_cut
+    above = X[j, 1] > y_cut
+    crossing = (below & above) | ((X[j, 1] < y_cut) & (X[i, 1] > y_cut))
+    # crossing point of the bond's reference segment with the cut
+    t = (y_cut - X[i, 1]) / np.where(crossing, X[j, 1] - X[i, 1], 1.0)
+    xc = X[i, 0] + t * (X[j, 0] - X[i, 0])
+    sel = crossing & (xc >= x_window[0]) & (xc < x_window[1])
+    E = spec["material"]["youngs_modulus"]["pristine"]
+    h = body["horizon"]
+    k = spec["coefficients"]["c_k"] * E / h
+    xi = X[j] - X[i] + result.u[j] - result.u[i]
+    r = np.linalg.norm(xi, axis=1)
+    L = np.linalg.norm(X[j] - X[i], axis=1)
+    tt = k * (r / L - 1.0)
+    w = body["dv"] ** 2 / body["vh"]
+    # force on the part above the cut from the part below: bond pulls the upper end down
+    sign = np.where(X[j, 1] > X[i, 1], -1.0, 1.0)
+    f = (w * tt * sign / r)[:, None] * xi
+    return -f[sel].sum(axis=0) / (x_window[1] - x_window[0])
