@@ -1,0 +1,448 @@
+"""Analyses of finished studies: S1 local, S2 Sobol' (with convergence), S3 uncertainty.
+
+Decisions
+---------
+* **Sobol' indices** come from :func:`SALib.analyze.sobol.analyze` (Saltelli 2010
+  estimators for S_i and S_Ti, Saltelli 2002 for S_ij) with bootstrap confidence
+  intervals.  SALib reports a CI *half-width* ``Z * std(bootstrap)`` (normal
+  approximation), so the interval is ``[S - conf, S + conf]``.  A first-order index whose
+  interval contains zero (``|S_i| <= conf``) is flagged *not distinguishable from zero*
+  instead of being read as a (possibly negative) physical sensitivity.
+* SALib quirk: ``analyze(..., seed=0)`` is treated as "no seed" (it tests ``if seed:``)
+  and then draws the bootstrap from NumPy's *global* RNG.  The bootstrap seed here is
+  therefore always >= 1 (default: study seed + 1), which keeps CIs reproducible.
+* **Convergence** uses prefixes of the one design: the first ``N (2d + 2)`` rows of a
+  Saltelli design of base size ``N_total`` are the design of base size ``N``
+  (samplers.py), so indices for ``N = 2^9, 2^10, ...`` need no extra runs.
+* **Failed samples block** Sobol' (and every other) analysis with
+  :class:`FailedSamplesError`: dropping rows of a Saltelli design biases every index, and
+  silently imputing them would hide a solver problem.  Retry them
+  (``pericem study run DIR --retry-failed``).  Pending rows raise
+  :class:`IncompleteStudyError`.
+* **Censoring rule**: a run flagged ``censored`` has not failed by ``t_max``; each of its
+  QoIs that is missing, non-finite or ``>= t_max`` is replaced by ``factor * t_max``
+  (default ``factor = 1``: the documented t_max substitution), and the censored fraction
+  is reported with every result.  The substituted value is a lower bound, so means are
+  biased low and the minimum warning time is conservative.
+  :func:`censoring_effect` reruns the analysis with another factor (default 2) and reports
+  how far the indices move: if they move more than their CIs, the censored fraction is
+  too large for the indices to be trusted as such.  A non-censored run with a
+  non-finite QoI is an error.
+* **Log-normal fits** use ``scipy.stats.lognorm.fit(x, floc=0)`` (two parameters,
+  ``sigma = s`` and ``mu = log(scale)``), on strictly positive values only; the number of
+  values left out is reported.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from .inputs import InputTable
+from .samplers import oat_labels, sobol_base_size, sobol_rows
+from .study import Study
+
+__all__ = [
+    "FailedSamplesError",
+    "IncompleteStudyError",
+    "SobolIndices",
+    "qoi_values",
+    "sobol_from_outputs",
+    "sobol_indices",
+    "sobol_convergence",
+    "censoring_effect",
+    "local_sensitivities",
+    "lognormal_fit",
+    "uncertainty_summary",
+    "analyze_study",
+    "WARNING_TIME",
+]
+
+WARNING_TIME = "t_F - t_f"
+DEFAULT_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+
+
+class FailedSamplesError(RuntimeError):
+    """Some samples failed; analysis refuses to run on a design with holes."""
+
+
+class IncompleteStudyError(RuntimeError):
+    """Some samples have not run yet."""
+
+
+# ---------------------------------------------------------------------------------------
+# Loading and censoring
+# ---------------------------------------------------------------------------------------
+def _complete_frame(study: Study, n_rows: int | None = None) -> pd.DataFrame:
+    """The first ``n_rows`` samples, all done, or a clear error."""
+    df = study.dataframe()
+    if n_rows is not None:
+        df = df.iloc[:n_rows]
+    failed = df.index[df["status"] == "failed"]
+    if len(failed):
+        first = ", ".join(str(int(df.at[i, "sample"])) for i in failed[:10])
+        raise FailedSamplesError(
+            f"{len(failed)} of {len(df)} samples failed (first: {first}); analysis needs "
+            f"every sample. Inspect errors with `pericem study status {study.path}` and "
+            f"rerun them with `pericem study run {study.path} --retry-failed`."
+        )
+    pending = int((df["status"] == "pending").sum())
+    if pending:
+        raise IncompleteStudyError(
+            f"{pending} of {len(df)} samples have not run yet; "
+            f"run `pericem study run {study.path}` first"
+        )
+    return df
+
+
+def qoi_values(df: pd.DataFrame, qoi: str, t_max: float | None,
+               factor: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Values of ``qoi`` with the censoring rule applied, and the censored mask.
+
+    See the module docstring for the rule.  ``t_max`` may be None for models without
+    censoring, in which case every value must be finite.
+    """
+    if qoi not in df.columns:
+        raise KeyError(f"no output {qoi!r}; outputs are "
+                       f"{[c for c in df.columns if c not in ('sample', 'status')]}")
+    raw = pd.to_numeric(df[qoi], errors="coerce").to_numpy(dtype=float)
+    if "censored" in df.columns:
+        flag = df["censored"].astype("boolean").fillna(False).to_numpy(dtype=bool)
+    else:
+        flag = np.zeros(len(df), dtype=bool)
+    censored = np.zeros(len(df), dtype=bool)
+    if flag.any():
+        if t_max is None:
+            raise ValueError("censored runs present but no t_max given")
+        censored = flag & (~np.isfinite(raw) | (raw >= t_max))
+    values = raw.copy()
+    if censored.any():
+        values[censored] = factor * float(t_max)
+    bad = ~np.isfinite(values)
+    if bad.any():
+        first = df["sample"].to_numpy()[bad][:5].tolist()
+        raise ValueError(f"{qoi}: {int(bad.sum())} non-censored samples have no finite "
+                         f"value (first samples: {first})")
+    return values, censored
+
+
+def _t_max(study: Study) -> float | None:
+    return study.definition.t_max if study.definition.model_spec.censoring else None
+
+
+def _float_qois(study: Study) -> list[str]:
+    return list(study.definition.model_spec.qois)
+
+
+# ---------------------------------------------------------------------------------------
+# S2: Sobol' indices
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SobolIndices:
+    """First, total and second-order indices of one QoI with CI half-widths."""
+
+    qoi: str
+    names: tuple[str, ...]
+    n: int
+    S1: np.ndarray
+    S1_conf: np.ndarray
+    ST: np.ndarray
+    ST_conf: np.ndarray
+    S2: np.ndarray  # d x d, upper triangle filled, NaN elsewhere
+    S2_conf: np.ndarray
+    conf_level: float
+    censored_fraction: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def S1_indistinguishable_from_zero(self) -> np.ndarray:
+        """True where the CI of S_i contains zero."""
+        return np.abs(self.S1) <= self.S1_conf
+
+    def frame(self) -> pd.DataFrame:
+        """One row per input: S1, CI, zero flag, ST, CI."""
+        return pd.DataFrame({
+            "input": list(self.names),
+            "S1": self.S1,
+            "S1_conf": self.S1_conf,
+            "S1_lo": self.S1 - self.S1_conf,
+            "S1_hi": self.S1 + self.S1_conf,
+            "S1_not_distinguishable_from_zero": self.S1_indistinguishable_from_zero,
+            "ST": self.ST,
+            "ST_conf": self.ST_conf,
+        })
+
+    def s2_frame(self) -> pd.DataFrame:
+        d = len(self.names)
+        rows = [
+            {"input_i": self.names[i], "input_j": self.names[j], "S2": self.S2[i, j],
+             "S2_conf": self.S2_conf[i, j],
+             "S2_not_distinguishable_from_zero": bool(abs(self.S2[i, j]) <= self.S2_conf[i, j])}
+            for i in range(d) for j in range(i + 1, d)
+        ]
+        return pd.DataFrame(rows)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "qoi": self.qoi,
+            "N": self.n,
+            "runs": sobol_rows(self.n, len(self.names)),
+            "conf_level": self.conf_level,
+            "censored_fraction": self.censored_fraction,
+            "first_order": self.frame().to_dict(orient="records"),
+            "second_order": self.s2_frame().to_dict(orient="records"),
+        }
+
+
+def sobol_from_outputs(table: InputTable, y: np.ndarray, *, qoi: str = "y",
+                       num_resamples: int = 200, conf_level: float = 0.95,
+                       bootstrap_seed: int = 1,
+                       censored_fraction: float = 0.0) -> SobolIndices:
+    """Indices from outputs ``y`` of a second-order Saltelli design (SALib row order)."""
+    from SALib.analyze import sobol as salib_sobol
+
+    if bootstrap_seed < 1:
+        raise ValueError("bootstrap_seed must be >= 1 (SALib treats 0 as unseeded)")
+    y = np.asarray(y, dtype=float)
+    d = len(table)
+    n = sobol_base_size(y.size, d)
+    if n < 2:
+        raise ValueError("Sobol' analysis needs a base size N >= 2")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = salib_sobol.analyze(table.salib_problem(), y, calc_second_order=True,
+                                  num_resamples=num_resamples, conf_level=conf_level,
+                                  seed=bootstrap_seed)
+    return SobolIndices(
+        qoi=qoi, names=tuple(table.names), n=n,
+        S1=np.asarray(res["S1"], float), S1_conf=np.asarray(res["S1_conf"], float),
+        ST=np.asarray(res["ST"], float), ST_conf=np.asarray(res["ST_conf"], float),
+        S2=np.asarray(res["S2"], float), S2_conf=np.asarray(res["S2_conf"], float),
+        conf_level=conf_level, censored_fraction=censored_fraction,
+    )
+
+
+def _default_bootstrap_seed(study: Study) -> int:
+    return int(study.definition.seed or 0) + 1
+
+
+def _require_sobol(study: Study) -> None:
+    if study.definition.sampler != "sobol":
+        raise ValueError(f"Sobol' indices need a sobol study (this one is "
+                         f"{study.definition.sampler})")
+
+
+def sobol_indices(study: Study, qoi: str, *, n: int | None = None, factor: float = 1.0,
+                  num_resamples: int = 200, conf_level: float = 0.95,
+                  bootstrap_seed: int | None = None) -> SobolIndices:
+    """S_i, S_Ti, S_ij of ``qoi`` on the first ``n`` base points (all by default)."""
+    _require_sobol(study)
+    d = len(study.inputs)
+    n = study.definition.n if n is None else n
+    if not 2 <= n <= study.definition.n:
+        raise ValueError(f"n: must be in [2, {study.definition.n}] (got {n})")
+    df = _complete_frame(study, sobol_rows(n, d))
+    y, cens = qoi_values(df, qoi, _t_max(study), factor)
+    return sobol_from_outputs(
+        study.inputs, y, qoi=qoi, num_resamples=num_resamples, conf_level=conf_level,
+        bootstrap_seed=bootstrap_seed or _default_bootstrap_seed(study),
+        censored_fraction=float(cens.mean()),
+    )
+
+
+def convergence_sizes(n_total: int, n_min: int = 512) -> list[int]:
+    """``2^9, 2^10, ... <= n_total`` and ``n_total`` itself (or just ``n_total``)."""
+    sizes = []
+    k = n_min
+    while k < n_total:
+        sizes.append(k)
+        k *= 2
+    return sizes + [n_total]
+
+
+def sobol_convergence(study: Study, qoi: str, *, n_min: int = 512, factor: float = 1.0,
+                      num_resamples: int = 100) -> pd.DataFrame:
+    """S_i and S_Ti (with CIs) on prefixes N = n_min, 2 n_min, ..., N_total (long table)."""
+    _require_sobol(study)
+    d = len(study.inputs)
+    n_total = study.definition.n
+    df = _complete_frame(study, sobol_rows(n_total, d))
+    y, _ = qoi_values(df, qoi, _t_max(study), factor)
+    rows = []
+    for n in convergence_sizes(n_total, n_min):
+        si = sobol_from_outputs(study.inputs, y[: sobol_rows(n, d)], qoi=qoi,
+                                num_resamples=num_resamples,
+                                bootstrap_seed=_default_bootstrap_seed(study))
+        f = si.frame()
+        f.insert(0, "N", n)
+        f.insert(1, "qoi", qoi)
+        rows.append(f)
+    return pd.concat(rows, ignore_index=True)
+
+
+def censoring_effect(study: Study, qoi: str, factors: Sequence[float] = (1.0, 2.0),
+                     num_resamples: int = 100) -> pd.DataFrame:
+    """How much the censoring rule moves the indices of ``qoi``.
+
+    One row per input with S1/ST under each substitution ``factor * t_max`` and the
+    largest absolute change; ``censored_fraction`` is attached in ``.attrs``.
+    """
+    if len(factors) < 2:
+        raise ValueError("need at least two substitution factors to compare")
+    results = [sobol_indices(study, qoi, factor=f, num_resamples=num_resamples)
+               for f in factors]
+    out = pd.DataFrame({"input": list(study.inputs.names)})
+    for f, r in zip(factors, results):
+        out[f"S1@{f:g}tmax"] = r.S1
+        out[f"ST@{f:g}tmax"] = r.ST
+    s1 = np.vstack([r.S1 for r in results])
+    st = np.vstack([r.ST for r in results])
+    out["max_abs_dS1"] = s1.max(axis=0) - s1.min(axis=0)
+    out["max_abs_dST"] = st.max(axis=0) - st.min(axis=0)
+    out["S1_conf"] = results[0].S1_conf
+    out.attrs["censored_fraction"] = results[0].censored_fraction
+    out.attrs["qoi"] = qoi
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# S1: local one-at-a-time sensitivities
+# ---------------------------------------------------------------------------------------
+def local_sensitivities(study: Study, qois: Iterable[str] | None = None,
+                        factor: float = 1.0) -> pd.DataFrame:
+    """Change of each QoI when each input moves to its lower/upper bound (others mid).
+
+    Columns: qoi, input, unit, lower, upper, y_mid, y_lower, y_upper, delta_lower,
+    delta_upper, swing (``|y_upper - y_lower|``), censored (any of the three runs);
+    QoIs in model order, inputs sorted by swing within each QoI (the tornado order).
+    """
+    if study.definition.sampler != "oat":
+        raise ValueError(f"local sensitivities need an oat study (this one is "
+                         f"{study.definition.sampler})")
+    df = _complete_frame(study)
+    labels = oat_labels(study.inputs)
+    frames = []
+    for qoi in (list(qois) if qois is not None else _float_qois(study)):
+        y, cens = qoi_values(df, qoi, _t_max(study), factor)
+        out = []
+        for k, spec in enumerate(study.inputs):
+            lo, hi = 1 + 2 * k, 2 + 2 * k
+            assert labels[lo] == (spec.name, "lower") and labels[hi] == (spec.name, "upper")
+            out.append({
+                "qoi": qoi, "input": spec.name, "unit": spec.unit,
+                "lower": spec.lower, "upper": spec.upper,
+                "y_mid": y[0], "y_lower": y[lo], "y_upper": y[hi],
+                "delta_lower": y[lo] - y[0], "delta_upper": y[hi] - y[0],
+                "swing": abs(y[hi] - y[lo]),
+                "censored": bool(cens[0] or cens[lo] or cens[hi]),
+            })
+        frames.append(pd.DataFrame(out).sort_values("swing", ascending=False, kind="stable"))
+    return pd.concat(frames, ignore_index=True)
+
+
+# ---------------------------------------------------------------------------------------
+# S3: uncertainty
+# ---------------------------------------------------------------------------------------
+def lognormal_fit(x: np.ndarray) -> dict[str, Any] | None:
+    """Two-parameter log-normal fit (``floc=0``) of the positive values of ``x``."""
+    x = np.asarray(x, dtype=float)
+    pos = x[x > 0]
+    if pos.size < 2 or np.ptp(pos) == 0:
+        return None
+    s, loc, scale = stats.lognorm.fit(pos, floc=0)
+    return {
+        "s": float(s), "scale": float(scale), "mu": float(math.log(scale)),
+        "sigma": float(s), "median": float(scale),
+        "mean": float(scale * math.exp(s * s / 2)),
+        "n_used": int(pos.size), "n_excluded_nonpositive": int(x.size - pos.size),
+    }
+
+
+def _describe(x: np.ndarray, quantiles: Sequence[float]) -> dict[str, Any]:
+    return {
+        "n": int(x.size), "mean": float(np.mean(x)),
+        "std": float(np.std(x, ddof=1)) if x.size > 1 else 0.0,
+        "min": float(np.min(x)), "max": float(np.max(x)),
+        "quantiles": {f"{q:g}": float(np.quantile(x, q)) for q in quantiles},
+        "lognormal": lognormal_fit(x),
+    }
+
+
+def uncertainty_values(study: Study, factor: float = 1.0
+                       ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``{quantity: (values, censored mask)}`` for every QoI (+ ``t_F - t_f``)."""
+    df = _complete_frame(study)
+    vals = {q: qoi_values(df, q, _t_max(study), factor) for q in _float_qois(study)}
+    if "t_f" in vals and "t_F" in vals:
+        (tf, cf), (tF, cF) = vals["t_f"], vals["t_F"]
+        vals[WARNING_TIME] = (tF - tf, cf | cF)
+    return vals
+
+
+def uncertainty_summary(study: Study, quantiles: Sequence[float] = DEFAULT_QUANTILES,
+                        factor: float = 1.0) -> dict[str, Any]:
+    """Means, quantiles, log-normal fits, correlation and minimum warning time (S3)."""
+    df = _complete_frame(study)
+    vals = uncertainty_values(study, factor)
+    out: dict[str, Any] = {"n": len(df), "quantities": {}}
+    for name, (x, cens) in vals.items():
+        desc = _describe(x, quantiles)
+        desc["censored_fraction"] = float(cens.mean())
+        out["quantities"][name] = desc
+    qs = _float_qois(study)
+    if len(qs) >= 2 and len(df) > 2:
+        a, b = vals[qs[0]][0], vals[qs[1]][0]
+        out["correlation"] = {
+            "between": [qs[0], qs[1]],
+            "pearson": float(stats.pearsonr(a, b)[0]),
+            "spearman": float(stats.spearmanr(a, b)[0]),
+        }
+    if WARNING_TIME in vals:
+        w, cens = vals[WARNING_TIME]
+        k = int(np.argmin(w))
+        unc = w[~cens]
+        out["minimum_warning_time"] = {
+            "value": float(w[k]),
+            "sample": int(df["sample"].iloc[k]),
+            "note": "censored runs use the t_max substitution, so this is conservative",
+            "uncensored_minimum": float(unc.min()) if unc.size else None,
+        }
+    out["censoring"] = {"t_max": _t_max(study), "substitution_factor": factor}
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# One call per study kind (what `pericem study analyze` prints)
+# ---------------------------------------------------------------------------------------
+def analyze_study(study: Study, *, num_resamples: int = 200,
+                  convergence_n_min: int = 512) -> dict[str, Any]:
+    """The analysis that fits the study's sampler, as a JSON-able dict."""
+    d = study.definition
+    result: dict[str, Any] = {"study": str(study.path), "model": d.model, "sampler": d.sampler}
+    if d.sampler == "oat":
+        result["local_sensitivities"] = local_sensitivities(study).to_dict(orient="records")
+    elif d.sampler == "sobol":
+        result["sobol"] = {}
+        for q in _float_qois(study):
+            si = sobol_indices(study, q, num_resamples=num_resamples)
+            entry = si.to_json()
+            conv = sobol_convergence(study, q, n_min=convergence_n_min,
+                                     num_resamples=min(num_resamples, 100))
+            entry["convergence"] = conv.to_dict(orient="records")
+            if si.censored_fraction > 0:
+                ce = censoring_effect(study, q, num_resamples=min(num_resamples, 100))
+                entry["censoring_effect"] = {
+                    "max_abs_dS1": float(ce["max_abs_dS1"].max()),
+                    "max_abs_dST": float(ce["max_abs_dST"].max()),
+                    "table": ce.to_dict(orient="records"),
+                }
+            result["sobol"][q] = entry
+    elif d.sampler == "lhs":
+        result["uncertainty"] = uncertainty_summary(study)
+    return result

@@ -1,0 +1,379 @@
+"""``pericem study ...`` sub-commands.
+
+Mounting in the main CLI::
+
+    top = parser.add_subparsers(dest="command", required=True)
+    study = top.add_parser("study", help="uncertainty studies")
+    add_study_subparsers(study.add_subparsers(dest="study_command", required=True))
+    args = parser.parse_args(argv)
+    return args.func(args)          # every sub-command sets func -> exit code
+
+(or ``add_study_command(top)``, which does the first two lines).  Standalone:
+``python -m pericem.studies.cli create ...`` or ``main(argv)``.
+
+Exit codes: 0 success; 1 the command ran but the study is not in the required state
+(failed samples remain after ``run``, analysis blocked by failures, model unavailable);
+2 bad input (the message names the field and its allowed range; nothing is written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from .models import ModelUnavailableError, get_model, model_names
+from .samplers import SAMPLERS, is_power_of_two, sobol_rows
+from .study import Study, StudyBusyError, StudyError
+
+__all__ = ["add_study_subparsers", "add_study_command", "build_parser", "main", "UsageError"]
+
+MAX_SOBOL_N = 2**20
+MAX_LHS_N = 10**7
+MAX_SEED = 2**32 - 1
+EXPORT_FORMATS = ("parquet", "csv")
+
+
+class UsageError(ValueError):
+    """Bad command-line input: exit code 2."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field = field
+
+
+# ---------------------------------------------------------------------------------------
+# Validation helpers
+# ---------------------------------------------------------------------------------------
+def _parse_set(items: Sequence[str]) -> dict[str, Any]:
+    """``key=value`` pairs; values parsed as JSON (numbers, true/false, "strings"),
+    falling back to the raw text so ``--set log_file=/tmp/x`` needs no quotes."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        if not eq or not key:
+            raise UsageError("--set", f"expected key=value (got {item!r})")
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        if isinstance(value, float) and not math.isfinite(value):
+            raise UsageError(f"--set {key}", "must be finite")
+        out[key] = value
+    return out
+
+
+def _check_int(field: str, value: int | None, lo: int, hi: int) -> None:
+    if value is None or not lo <= value <= hi:
+        raise UsageError(field, f"must be an integer in [{lo}, {hi}] (got {value})")
+
+
+def _open(path: str) -> Study:
+    try:
+        return Study.open(path)
+    except (StudyError, OSError, ValueError, KeyError) as exc:
+        raise UsageError("DIR", f"{path}: {exc}") from None
+
+
+# ---------------------------------------------------------------------------------------
+# Commands
+# ---------------------------------------------------------------------------------------
+def cmd_create(args: argparse.Namespace) -> int:
+    spec = get_model(args.model)
+    d = len(spec.inputs)
+    if args.sampler == "oat":
+        if args.n is not None:
+            raise UsageError("--n", f"not used by sampler oat (its size is fixed at 2d+1 = "
+                                    f"{2 * d + 1}); leave it out")
+    elif args.sampler == "sobol":
+        _check_int("--n", args.n, 2, MAX_SOBOL_N)
+        if not is_power_of_two(args.n):
+            print(f"warning: --n {args.n} is not a power of two; Sobol' balance properties "
+                  "and the 2^k convergence prefixes prefer powers of two", file=sys.stderr)
+    else:
+        _check_int("--n", args.n, 2, MAX_LHS_N)
+    _check_int("--seed", args.seed, 0, MAX_SEED)
+    options = _parse_set(args.set or [])
+    try:
+        options = spec.validate_options(options)
+    except ValueError as exc:
+        raise UsageError("--set", str(exc)) from None
+    if os.path.exists(args.dir):
+        raise UsageError("DIR", f"{args.dir} already exists; choose a new directory")
+    study = Study.create(args.dir, model=args.model, sampler=args.sampler, n=args.n,
+                         seed=args.seed, options=options)
+    df = study.definition
+    size = f"N={df.n}, {df.n_rows} runs" if df.sampler == "sobol" else f"{df.n_rows} runs"
+    seed = "" if df.seed is None else f", seed {df.seed}"
+    print(f"created {study.path}: model {df.model}, sampler {df.sampler} ({size}){seed}")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .execution import SchedulerConnectError, run_study
+
+    if args.workers is not None:
+        _check_int("--workers", args.workers, 1, 4096)
+    if args.batch is not None:
+        _check_int("--batch", args.batch, 1, 1_000_000)
+    if not 0 < args.connect_timeout <= 3600:
+        raise UsageError("--connect-timeout",
+                         f"must be in (0, 3600] s (got {args.connect_timeout})")
+    study = _open(args.dir)
+    for diff in study.check_code_version():
+        print(f"warning: code changed since the study was created ({diff})", file=sys.stderr)
+    try:
+        summary = run_study(study, scheduler=args.scheduler, workers=args.workers,
+                            batch_size=args.batch, retry_failed=args.retry_failed,
+                            progress=not args.quiet,
+                            connect_timeout_s=args.connect_timeout)
+    except SchedulerConnectError as exc:
+        raise UsageError("--scheduler", str(exc)) from None
+    print(f"{summary.done}/{summary.total} done, {summary.failed} failed, "
+          f"{summary.pending} pending ({summary.ran} run now in {summary.elapsed_s:.1f} s)")
+    if summary.failed:
+        print(f"some samples failed; see `status {args.dir}` and rerun with --retry-failed",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    study = _open(args.dir)
+    st = study.status()
+    if args.json:
+        print(json.dumps(st, indent=2))
+        return 0
+    print(f"{st['path']}: model {st['model']}, sampler {st['sampler']}, n {st['n']}, "
+          f"seed {st['seed']}")
+    print(f"  {st['done']}/{st['rows']} done, {st['failed']} failed, {st['pending']} pending"
+          + ("  (complete)" if st["complete"] else ""))
+    for e in st["first_errors"]:
+        print(f"  sample {e['sample']}: {e['error']}")
+    return 0
+
+
+def cmd_extend(args: argparse.Namespace) -> int:
+    study = _open(args.dir)
+    if study.definition.sampler != "sobol":
+        raise UsageError("DIR", f"only sobol studies can be extended (this one is "
+                                f"{study.definition.sampler})")
+    if 2 * study.definition.n > MAX_SOBOL_N:
+        raise UsageError("DIR", f"N would exceed {MAX_SOBOL_N}")
+    old = study.definition.n
+    study.extend()
+    d = study.definition
+    print(f"extended {study.path}: N {old} -> {d.n} ({d.n_rows} runs, "
+          f"{d.n_rows - sobol_rows(old, len(study.inputs))} new, pending)")
+    return 0
+
+
+def _print_analysis(res: dict[str, Any]) -> None:
+    import pandas as pd
+
+    with pd.option_context("display.width", 160, "display.max_columns", 30,
+                           "display.precision", 4):
+        if "local_sensitivities" in res:
+            t = pd.DataFrame(res["local_sensitivities"])
+            print(t[["qoi", "input", "unit", "y_mid", "delta_lower", "delta_upper", "swing",
+                     "censored"]].to_string(index=False))
+        for q, e in res.get("sobol", {}).items():
+            print(f"\n== Sobol' indices of {q} (N = {e['N']}, {e['runs']} runs, "
+                  f"{int(100 * e['conf_level'])}% bootstrap CI, censored "
+                  f"{100 * e['censored_fraction']:.2f}%) ==")
+            t = pd.DataFrame(e["first_order"])
+            t["note"] = ["not distinguishable from zero" if z else ""
+                         for z in t["S1_not_distinguishable_from_zero"]]
+            print(t[["input", "S1", "S1_lo", "S1_hi", "ST", "ST_conf", "note"]]
+                  .to_string(index=False))
+            s2 = pd.DataFrame(e["second_order"])
+            if len(s2):
+                s2 = s2.reindex(s2["S2"].abs().sort_values(ascending=False).index).head(10)
+                print("largest second-order indices:")
+                print(s2.to_string(index=False))
+            if "censoring_effect" in e:
+                ce = e["censoring_effect"]
+                print(f"censoring rule t_max vs 2 t_max moves S_i by up to "
+                      f"{ce['max_abs_dS1']:.4f}, S_Ti by up to {ce['max_abs_dST']:.4f}")
+        if "uncertainty" in res:
+            u = res["uncertainty"]
+            for name, q in u["quantities"].items():
+                ln = q["lognormal"]
+                fit = (f"lognormal mu={ln['mu']:.4g} sigma={ln['sigma']:.4g}" if ln
+                       else "no lognormal fit")
+                qs = ", ".join(f"q{k}={v:.4g}" for k, v in q["quantiles"].items())
+                print(f"{name}: mean {q['mean']:.4g} std {q['std']:.4g}; {qs}; {fit}; "
+                      f"censored {100 * q['censored_fraction']:.2f}%")
+            if "correlation" in u:
+                c = u["correlation"]
+                print(f"correlation {c['between'][0]}-{c['between'][1]}: pearson "
+                      f"{c['pearson']:.4f}, spearman {c['spearman']:.4f}")
+            if "minimum_warning_time" in u:
+                w = u["minimum_warning_time"]
+                print(f"minimum warning time t_F - t_f: {w['value']:.4g} yr "
+                      f"(sample {w['sample']}; {w['note']})")
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from .analysis import FailedSamplesError, IncompleteStudyError, analyze_study
+
+    study = _open(args.dir)
+    try:
+        res = analyze_study(study)
+    except (FailedSamplesError, IncompleteStudyError) as exc:
+        print(f"pericem study analyze: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(res, indent=1, default=_json_default))
+    else:
+        _print_analysis(res)
+    return 0
+
+
+def _json_default(obj: Any) -> Any:
+    import numpy as np
+
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def _check_out(out: str) -> Path:
+    p = Path(out)
+    if p.is_dir():
+        raise UsageError("--out", f"{out} is a directory; give a file name")
+    if not p.parent.exists() and str(p.parent) != "":
+        raise UsageError("--out", f"directory {p.parent} does not exist")
+    return p
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    study = _open(args.dir)
+    out = _check_out(args.out)
+    with study.store_readonly() as st:
+        st.export(out, args.format)
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .analysis import FailedSamplesError, IncompleteStudyError
+    from .figures import FIGURE_KINDS, plot_study
+
+    study = _open(args.dir)
+    out = _check_out(args.out)
+    need = FIGURE_KINDS[args.kind][0]
+    if study.definition.sampler != need:
+        raise UsageError("KIND", f"{args.kind} needs a {need} study (this one is "
+                                 f"{study.definition.sampler})")
+    try:
+        plot_study(study, args.kind, out)
+    except (FailedSamplesError, IncompleteStudyError) as exc:
+        print(f"pericem study plot: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote {out}")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
+# Parser
+# ---------------------------------------------------------------------------------------
+def add_study_subparsers(subparsers: Any) -> None:
+    """Add create/run/status/extend/analyze/export/plot to an argparse subparsers action."""
+    from .figures import FIGURE_KINDS
+
+    def add(name: str, fn: Callable[[argparse.Namespace], int], help_: str) -> Any:
+        p = subparsers.add_parser(name, help=help_, description=help_)
+        p.set_defaults(func=_guarded(fn, name))
+        return p
+
+    p = add("create", cmd_create, "create a study directory (samples written before any run)")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--sampler", choices=SAMPLERS, required=True)
+    p.add_argument("--n", type=int, default=None,
+                   help=f"sobol: base size N (runs = N(2d+2)), 2..{MAX_SOBOL_N}; "
+                        f"lhs: number of runs, 2..{MAX_LHS_N}; oat: not used")
+    p.add_argument("--seed", type=int, default=0, help=f"0..{MAX_SEED} (default 0)")
+    p.add_argument("--model", choices=model_names(), required=True)
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="model option (repeatable); value parsed as JSON if possible")
+
+    p = add("run", cmd_run, "run the samples not done yet (resumable)")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--scheduler", metavar="ADDR",
+                   help="address or scheduler-file of an existing Dask scheduler")
+    p.add_argument("--workers", type=int, help="LocalCluster worker processes (default: CPUs)")
+    p.add_argument("--batch", type=int, help="samples per Dask task (default: adaptive)")
+    p.add_argument("--connect-timeout", type=float, default=60.0, metavar="S",
+                   help="seconds to wait for --scheduler (default 60)")
+    p.add_argument("--retry-failed", action="store_true", help="rerun failed samples too")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+
+    p = add("status", cmd_status, "done/failed/pending counts (safe while running)")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--json", action="store_true")
+
+    p = add("extend", cmd_extend, "double the Sobol' base size N, reusing finished runs")
+    p.add_argument("dir", metavar="DIR")
+
+    p = add("analyze", cmd_analyze, "analysis for the study's sampler (S1, S2 or S3)")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--json", action="store_true")
+
+    p = add("export", cmd_export, "export all samples and results")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--format", choices=EXPORT_FORMATS, required=True)
+    p.add_argument("--out", required=True, metavar="FILE")
+
+    p = add("plot", cmd_plot, "write a figure of the study as PNG")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("kind", metavar="KIND", choices=list(FIGURE_KINDS),
+                   help="one of: " + ", ".join(FIGURE_KINDS))
+    p.add_argument("--out", required=True, metavar="FILE")
+
+
+def add_study_command(top_subparsers: Any) -> argparse.ArgumentParser:
+    """Create the ``study`` command under a top-level subparsers action."""
+    study = top_subparsers.add_parser("study", help="uncertainty-quantification studies")
+    add_study_subparsers(study.add_subparsers(dest="study_command", required=True))
+    return study
+
+
+def _guarded(fn: Callable[[argparse.Namespace], int], name: str
+             ) -> Callable[[argparse.Namespace], int]:
+    """Map expected errors to messages and exit codes (2: bad input, 1: state)."""
+
+    def run(args: argparse.Namespace) -> int:
+        try:
+            return fn(args)
+        except UsageError as exc:
+            print(f"pericem study {name}: error: {exc}", file=sys.stderr)
+            return 2
+        except StudyBusyError as exc:
+            print(f"pericem study {name}: error: {exc}", file=sys.stderr)
+            return 1
+        except ModelUnavailableError as exc:
+            print(f"pericem study {name}: error: {exc}", file=sys.stderr)
+            return 1
+
+    return run
+
+
+def build_parser(prog: str = "pericem study") -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=prog, description="pericem uncertainty studies")
+    add_study_subparsers(parser.add_subparsers(dest="study_command", required=True))
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Parse ``argv`` (without the leading ``pericem study``) and run; returns exit code."""
+    args = build_parser().parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

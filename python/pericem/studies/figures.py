@@ -1,0 +1,262 @@
+"""Figures of the studies (matplotlib, Agg backend, one PNG per function).
+
+Every function takes analysis results (tables/arrays), writes ``out`` and returns its
+path, so figures can be regenerated from a finished study without rerunning anything;
+:func:`plot_study` maps a figure kind to the analysis it needs (``pericem study plot``).
+
+Decisions: figures are ``matplotlib.figure.Figure`` objects rendered by the Agg canvas
+directly (no ``pyplot``, no ``matplotlib.use``), so no global backend state is touched and
+no display is needed; files are written to a temporary name and renamed, so a failed plot
+leaves no partial PNG.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "FIGURE_KINDS",
+    "tornado",
+    "sobol_bars",
+    "s2_heatmap",
+    "joint",
+    "histograms",
+    "convergence",
+    "plot_study",
+]
+
+
+def _figure(**kwargs: Any) -> "Figure":
+    """A new Agg-backed figure (matplotlib is imported here, on first plot, not on import
+    of this module: the CLI lists the figure kinds without paying for matplotlib)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: "Figure", out: str | os.PathLike[str]) -> Path:
+    out = Path(out)
+    tmp = out.with_name(f".{out.stem}.tmp-{os.getpid()}.png")
+    try:
+        fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
+        os.replace(tmp, out)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return out
+
+
+def tornado(local: pd.DataFrame, out: str | os.PathLike[str]) -> Path:
+    """S1 tornado: change of each QoI [yr] at each input's lower/upper bound."""
+    qois = list(dict.fromkeys(local["qoi"]))
+    fig = _figure(figsize=(6 * len(qois), 0.4 * local["input"].nunique() + 1.5),
+                 layout="constrained")
+    for k, q in enumerate(qois):
+        ax = fig.add_subplot(1, len(qois), k + 1)
+        t = local[local["qoi"] == q].iloc[::-1]  # largest swing on top
+        ypos = np.arange(len(t))
+        ax.barh(ypos, t["delta_lower"], color="tab:blue", label="input at lower bound")
+        ax.barh(ypos, t["delta_upper"], color="tab:red", label="input at upper bound")
+        ax.set_yticks(ypos, t["input"])
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_xlabel(f"change of {q} from all-mid-point run")
+        ax.set_title(f"{q}: mid-point value {t['y_mid'].iloc[0]:.4g}")
+        ax.legend(loc="lower right", fontsize=8)
+    return _save(fig, out)
+
+
+def sobol_bars(results: Mapping[str, Any], out: str | os.PathLike[str]) -> Path:
+    """Bars of S_i and S_Ti with CI error bars, one panel per QoI.
+
+    ``results`` maps QoI -> :class:`~pericem.studies.analysis.SobolIndices`.  First-order
+    indices not distinguishable from zero are drawn hatched.
+    """
+    fig = _figure(figsize=(7, 3.2 * len(results)), layout="constrained")
+    for k, (q, r) in enumerate(results.items()):
+        ax = fig.add_subplot(len(results), 1, k + 1)
+        x = np.arange(len(r.names))
+        w = 0.38
+        bars = ax.bar(x - w / 2, r.S1, w, yerr=r.S1_conf, capsize=2, color="tab:blue")
+        for b, zero in zip(bars, r.S1_indistinguishable_from_zero):
+            if zero:
+                b.set_hatch("//")
+                b.set_alpha(0.5)
+        ax.bar(x + w / 2, r.ST, w, yerr=r.ST_conf, capsize=2, color="tab:orange")
+        ax.set_xticks(x, r.names, rotation=45, ha="right")
+        ax.axhline(0, color="k", lw=0.6)
+        ax.set_ylabel("index")
+        ax.set_title(f"{q} (N = {r.n}, {int(100 * r.conf_level)}% bootstrap CI)", fontsize=9)
+        from matplotlib.patches import Patch
+
+        ax.legend(handles=[Patch(color="tab:blue", label="S_i"),
+                           Patch(facecolor="tab:blue", alpha=0.5, hatch="//",
+                                 label="S_i, CI contains 0"),
+                           Patch(color="tab:orange", label="S_Ti")], fontsize=8)
+    return _save(fig, out)
+
+
+def s2_heatmap(results: Mapping[str, Any], out: str | os.PathLike[str]) -> Path:
+    """Heatmap of the second-order indices S_ij (upper triangle), one panel per QoI."""
+    fig = _figure(figsize=(5.5 * len(results), 5), layout="constrained")
+    for k, (q, r) in enumerate(results.items()):
+        ax = fig.add_subplot(1, len(results), k + 1)
+        m = np.array(r.S2, dtype=float)
+        lim = float(np.nanmax(np.abs(m))) if np.isfinite(m).any() else 1.0
+        im = ax.imshow(np.ma.masked_invalid(m), cmap="RdBu_r", vmin=-lim, vmax=lim,
+                       origin="upper")  # diverging: negative S_ij are estimator noise
+        d = len(r.names)
+        ax.set_xticks(range(d), r.names, rotation=90)
+        ax.set_yticks(range(d), r.names)
+        ax.set_title(f"S_ij of {q}")
+        fig.colorbar(im, ax=ax, shrink=0.8)
+    return _save(fig, out)
+
+
+def joint(x: np.ndarray, y: np.ndarray, out: str | os.PathLike[str],
+          xlabel: str = "t_f [yr]", ylabel: str = "t_F [yr]",
+          censored: np.ndarray | None = None) -> Path:
+    """Joint distribution (hexbin, scatter for small n) with marginal histograms."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    fig = _figure(figsize=(6, 6))
+    gs = fig.add_gridspec(2, 2, width_ratios=(4, 1), height_ratios=(1, 4),
+                          hspace=0.05, wspace=0.05)
+    ax = fig.add_subplot(gs[1, 0])
+    top = fig.add_subplot(gs[0, 0], sharex=ax)
+    right = fig.add_subplot(gs[1, 1], sharey=ax)
+    if x.size >= 2000:
+        ax.hexbin(x, y, gridsize=50, mincnt=1, cmap="viridis")
+    else:
+        ax.scatter(x, y, s=6, alpha=0.6)
+    if censored is not None and np.any(censored):
+        ax.scatter(x[censored], y[censored], s=8, marker="x", color="tab:red",
+                   label="censored (t_max substituted)")
+        ax.legend(fontsize=8)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    top.hist(x, bins=50, color="tab:blue")
+    right.hist(y, bins=50, orientation="horizontal", color="tab:blue")
+    top.tick_params(labelbottom=False)
+    right.tick_params(labelleft=False)
+    return _save(fig, out)
+
+
+def histograms(values: Mapping[str, np.ndarray], out: str | os.PathLike[str],
+               fits: Mapping[str, Mapping[str, float] | None] | None = None) -> Path:
+    """Histogram (density) of each quantity with its fitted log-normal density."""
+    from scipy import stats
+
+    fig = _figure(figsize=(4.5 * len(values), 3.6), layout="constrained")
+    for k, (name, v) in enumerate(values.items()):
+        ax = fig.add_subplot(1, len(values), k + 1)
+        v = np.asarray(v, float)
+        ax.hist(v, bins=60, density=True, alpha=0.6, label="runs")
+        fit = (fits or {}).get(name)
+        if fit:
+            grid = np.linspace(max(v.min(), 1e-12), v.max(), 400)
+            ax.plot(grid, stats.lognorm.pdf(grid, fit["s"], scale=fit["scale"]), "k-",
+                    label=f"log-normal mu={fit['mu']:.3g} sigma={fit['sigma']:.3g}")
+        ax.set_xlabel(f"{name} [yr]" if name.startswith("t_") else name)
+        ax.set_ylabel("density")
+        ax.legend(fontsize=7)
+    return _save(fig, out)
+
+
+def convergence(conv: pd.DataFrame, out: str | os.PathLike[str]) -> Path:
+    """S_i and S_Ti against N (log2 axis) for each input, from ``sobol_convergence``."""
+    qois = list(dict.fromkeys(conv["qoi"]))
+    fig = _figure(figsize=(6 * len(qois), 4), layout="constrained")
+    for k, q in enumerate(qois):
+        ax = fig.add_subplot(1, len(qois), k + 1)
+        c = conv[conv["qoi"] == q]
+        for name, g in c.groupby("input", sort=False):
+            line = ax.plot(g["N"], g["S1"], "-o", ms=3, label=f"S {name}")[0]
+            ax.plot(g["N"], g["ST"], "--", color=line.get_color())
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("Sobol' base size N")
+        ax.set_ylabel("index (solid S_i, dashed S_Ti)")
+        ax.set_title(q)
+        ax.legend(fontsize=6, ncol=2)
+    return _save(fig, out)
+
+
+# ---------------------------------------------------------------------------------------
+def _plot_tornado(study: Any, out: Path) -> Path:
+    from .analysis import local_sensitivities
+
+    return tornado(local_sensitivities(study), out)
+
+
+def _plot_sobol_bars(study: Any, out: Path) -> Path:
+    from .analysis import sobol_indices
+
+    return sobol_bars({q: sobol_indices(study, q) for q in study.definition.model_spec.qois}, out)
+
+
+def _plot_s2(study: Any, out: Path) -> Path:
+    from .analysis import sobol_indices
+
+    return s2_heatmap({q: sobol_indices(study, q) for q in study.definition.model_spec.qois}, out)
+
+
+def _plot_convergence(study: Any, out: Path) -> Path:
+    from .analysis import sobol_convergence
+
+    import pandas as pd
+
+    conv = pd.concat([sobol_convergence(study, q) for q in study.definition.model_spec.qois])
+    return convergence(conv, out)
+
+
+def _plot_joint(study: Any, out: Path) -> Path:
+    from .analysis import uncertainty_values
+
+    vals = uncertainty_values(study)
+    qois = list(study.definition.model_spec.qois)
+    if len(qois) < 2:
+        raise ValueError(f"joint plot needs two QoIs; model {study.definition.model} has {qois}")
+    (x, cx), (y, cy) = vals[qois[0]], vals[qois[1]]
+    return joint(x, y, out, xlabel=qois[0], ylabel=qois[1], censored=cx | cy)
+
+
+def _plot_histograms(study: Any, out: Path) -> Path:
+    from .analysis import lognormal_fit, uncertainty_values
+
+    vals = {k: v for k, (v, _) in uncertainty_values(study).items()}
+    return histograms(vals, out, {k: lognormal_fit(v) for k, v in vals.items()})
+
+
+FIGURE_KINDS: Mapping[str, tuple[str, Callable[[Any, Path], Path]]] = MappingProxyType({
+    "tornado": ("oat", _plot_tornado),
+    "sobol-bars": ("sobol", _plot_sobol_bars),
+    "s2-heatmap": ("sobol", _plot_s2),
+    "convergence": ("sobol", _plot_convergence),
+    "joint": ("lhs", _plot_joint),
+    "histograms": ("lhs", _plot_histograms),
+})
+
+
+def plot_study(study: Any, kind: str, out: str | os.PathLike[str]) -> Path:
+    """Write figure ``kind`` of ``study`` to ``out`` (PNG)."""
+    if kind not in FIGURE_KINDS:
+        raise ValueError(f"kind: must be one of {', '.join(FIGURE_KINDS)} (got {kind!r})")
+    sampler, fn = FIGURE_KINDS[kind]
+    if study.definition.sampler != sampler:
+        raise ValueError(f"kind: {kind} needs a {sampler} study (this one is "
+                         f"{study.definition.sampler})")
+    return fn(study, Path(out))
+
+
+def kinds() -> Sequence[str]:
+    return tuple(FIGURE_KINDS)

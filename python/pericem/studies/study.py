@@ -1,0 +1,394 @@
+"""A study is a directory: definition, sample matrix, results store.
+
+Layout::
+
+    DIR/study.json      definition: model + options (deck), inputs, sampler, seed, n,
+                        number of rows, code and library versions, creation time
+    DIR/samples.npy     the full float64 sample matrix, written before any run
+    DIR/results.sqlite  the results store (see store.py), WAL mode
+    DIR/.lock           flock held by the coordinator while it runs the study
+
+Decisions
+---------
+* JSON, not TOML, for the definition: the standard library reads and writes it (TOML
+  writing would need an extra package) and it round-trips floats exactly.
+* Creation is all-or-nothing: everything is written into a hidden sibling directory
+  which is renamed onto ``DIR`` at the end, so a failed or interrupted ``create`` leaves
+  no partial study behind.
+* The definition's ``n_rows`` is the source of truth for how many samples belong to the
+  study.  ``extend`` (Sobol' only, doubles N) writes, in order: the new ``samples.npy``
+  (whose first rows are the old ones, bit for bit), the new pending rows in the store
+  (idempotent), and last the definition.  Interrupted anywhere, the study is still the old
+  one and ``extend`` can be rerun.
+* A study may be run by one coordinator at a time (``flock`` on ``.lock``, released by
+  the kernel even on ``kill -9``).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import importlib.metadata
+import json
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import numpy as np
+
+from .inputs import InputTable
+from .models import ModelSpec, get_model
+from .samplers import (
+    extend_sobol_design,
+    make_design,
+    sobol_base_size,
+    sobol_rows,
+)
+from .store import ResultStore, StoreCounts
+
+__all__ = [
+    "DEFINITION_FILE",
+    "SAMPLES_FILE",
+    "RESULTS_FILE",
+    "StudyDefinition",
+    "Study",
+    "StudyError",
+    "StudyBusyError",
+    "code_version",
+]
+
+DEFINITION_FILE = "study.json"
+SAMPLES_FILE = "samples.npy"
+RESULTS_FILE = "results.sqlite"
+LOCK_FILE = ".lock"
+FORMAT_VERSION = 1
+
+
+class StudyError(RuntimeError):
+    """A study directory is missing, inconsistent, or the operation does not apply."""
+
+
+class StudyBusyError(StudyError):
+    """Another coordinator is running this study."""
+
+
+def _version_of(dist: str) -> str | None:
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def _git_commit() -> str | None:
+    """HEAD of the source tree this package was imported from, if it is a git checkout.
+
+    Only ``git rev-parse`` (read-only; unlike ``git status`` it never rewrites the index).
+    """
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if out.returncode != 0:
+        return None
+    return out.stdout.strip() or None
+
+
+def code_version() -> dict[str, Any]:
+    """Versions that determine the results: pericem (+ git commit) and the libraries."""
+    pericem_version = _version_of("pericem")
+    if pericem_version is None:
+        try:
+            import pericem  # noqa: PLC0415
+
+            pericem_version = getattr(pericem, "__version__", None)
+        except ImportError:
+            pericem_version = None
+    return {
+        "pericem": pericem_version or "unknown",
+        "git_commit": _git_commit(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": _version_of("scipy"),
+        "SALib": _version_of("SALib"),
+        "dask": _version_of("dask"),
+        "distributed": _version_of("distributed"),
+    }
+
+
+@dataclass(frozen=True)
+class StudyDefinition:
+    """Everything needed to regenerate the sample matrix and rerun every sample."""
+
+    model: str
+    options: dict[str, Any]
+    inputs: InputTable
+    sampler: str
+    n: int  # Sobol' base size, LHS size, or 2d+1 for OAT
+    seed: int | None
+    n_rows: int
+    code: dict[str, Any] = field(default_factory=dict)
+    created: float = 0.0
+    history: tuple[dict[str, Any], ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "format_version": FORMAT_VERSION,
+            "model": self.model,
+            "options": self.options,
+            "inputs": self.inputs.to_list(),
+            "sampler": self.sampler,
+            "n": self.n,
+            "seed": self.seed,
+            "n_rows": self.n_rows,
+            "code": self.code,
+            "created": self.created,
+            "history": list(self.history),
+        }
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> "StudyDefinition":
+        if data.get("format_version") != FORMAT_VERSION:
+            raise StudyError(f"unsupported study format {data.get('format_version')!r}")
+        return cls(
+            model=str(data["model"]),
+            options=dict(data["options"]),
+            inputs=InputTable.from_list(data["inputs"]),
+            sampler=str(data["sampler"]),
+            n=int(data["n"]),
+            seed=None if data["seed"] is None else int(data["seed"]),
+            n_rows=int(data["n_rows"]),
+            code=dict(data.get("code", {})),
+            created=float(data.get("created", 0.0)),
+            history=tuple(data.get("history", ())),
+        )
+
+    @property
+    def model_spec(self) -> ModelSpec:
+        return get_model(self.model)
+
+    @property
+    def t_max(self) -> float:
+        """Censoring time of the model (years), from the options or the model default."""
+        spec = self.model_spec.option("t_max")
+        default = spec.default if spec is not None else 10.0
+        return float(self.options.get("t_max", default))
+
+
+def _write_json_atomic(path: Path, data: Mapping[str, Any]) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "w") as fh:
+        json.dump(data, fh, indent=2, sort_keys=False)
+        fh.write("\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _write_npy_atomic(path: Path, matrix: np.ndarray) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}.npy")
+    with open(tmp, "wb") as fh:
+        np.save(fh, np.ascontiguousarray(matrix, dtype=np.float64))
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+@dataclass
+class Study:
+    """Handle on a study directory (cheap to open; the store is opened on demand)."""
+
+    path: Path
+    definition: StudyDefinition
+
+    # -- lifecycle -----------------------------------------------------------------------
+    @classmethod
+    def create(
+        cls,
+        path: str | os.PathLike[str],
+        *,
+        model: str,
+        sampler: str,
+        n: int | None = None,
+        seed: int | None = 0,
+        options: Mapping[str, Any] | None = None,
+    ) -> "Study":
+        """Validate, build the full sample matrix, and write the study atomically.
+
+        Raises ``ValueError`` (bad argument, message names the field) or ``StudyError``
+        (directory exists) before anything is written.
+        """
+        path = Path(path)
+        if path.exists():
+            raise StudyError(f"{path} already exists; choose a new directory")
+        spec = get_model(model)
+        opts = spec.validate_options(dict(options or {}))
+        table = spec.inputs
+        design = make_design(sampler, table, n, None if sampler == "oat" else seed)
+        definition = StudyDefinition(
+            model=model,
+            options=opts,
+            inputs=table,
+            sampler=sampler,
+            n=design.n,
+            seed=design.seed,
+            n_rows=design.n_rows,
+            code=code_version(),
+            created=time.time(),
+        )
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmpdir = Path(tempfile.mkdtemp(prefix=f".{path.name}.creating-", dir=path.parent))
+        try:
+            _write_npy_atomic(tmpdir / SAMPLES_FILE, design.matrix)
+            with ResultStore.create(tmpdir / RESULTS_FILE, table.names, design.matrix):
+                pass
+            _write_json_atomic(tmpdir / DEFINITION_FILE, definition.to_json())
+            os.rename(tmpdir, path)
+        except BaseException:
+            shutil.rmtree(tmpdir, ignore_errors=True)
+            raise
+        return cls(path, definition)
+
+    @classmethod
+    def open(cls, path: str | os.PathLike[str]) -> "Study":
+        path = Path(path)
+        deffile = path / DEFINITION_FILE
+        if not deffile.is_file():
+            raise StudyError(f"{path} is not a study directory (no {DEFINITION_FILE})")
+        with open(deffile) as fh:
+            definition = StudyDefinition.from_json(json.load(fh))
+        return cls(path, definition)
+
+    # -- parts ---------------------------------------------------------------------------
+    @property
+    def inputs(self) -> InputTable:
+        return self.definition.inputs
+
+    @property
+    def results_path(self) -> Path:
+        return self.path / RESULTS_FILE
+
+    def samples(self) -> np.ndarray:
+        """The study's sample matrix (``n_rows`` rows; a longer file after an interrupted
+        extend is cut to the definition)."""
+        m = np.load(self.path / SAMPLES_FILE, mmap_mode=None)
+        if m.shape[0] < self.definition.n_rows or m.shape[1] != len(self.inputs):
+            raise StudyError(
+                f"{SAMPLES_FILE} has shape {m.shape}, definition needs "
+                f"({self.definition.n_rows}, {len(self.inputs)})"
+            )
+        return m[: self.definition.n_rows]
+
+    def store(self) -> ResultStore:
+        """The results store opened for writing (coordinator only)."""
+        return ResultStore.open(self.results_path)
+
+    def store_readonly(self) -> ResultStore:
+        return ResultStore.open_readonly(self.results_path)
+
+    @contextmanager
+    def coordinator_lock(self) -> Iterator[None]:
+        """Exclusive right to write the store; ``StudyBusyError`` if already held."""
+        fd = os.open(self.path / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise StudyBusyError(
+                    f"{self.path} is being run by another coordinator"
+                ) from None
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+            yield
+        finally:
+            os.close(fd)
+
+    # -- queries -------------------------------------------------------------------------
+    def counts(self) -> StoreCounts:
+        with self.store_readonly() as st:
+            return st.counts(limit=self.definition.n_rows)
+
+    def status(self) -> dict[str, Any]:
+        """A JSON-able summary: definition essentials, counts, first errors."""
+        d = self.definition
+        with self.store_readonly() as st:
+            c = st.counts(limit=d.n_rows)
+            errors = st.errors(limit=5)
+        return {
+            "path": str(self.path),
+            "model": d.model,
+            "sampler": d.sampler,
+            "n": d.n,
+            "seed": d.seed,
+            "rows": d.n_rows,
+            "done": c.done,
+            "failed": c.failed,
+            "pending": c.pending,
+            "complete": c.finished,
+            "first_errors": [{"sample": i, "error": e.strip().splitlines()[-1]} for i, e in errors],
+        }
+
+    def dataframe(self):  # -> pandas.DataFrame
+        """All samples of the study (inputs, outputs, status, ...) as a DataFrame."""
+        with self.store_readonly() as st:
+            return st.to_dataframe(limit=self.definition.n_rows)
+
+    # -- extension -----------------------------------------------------------------------
+    def extend(self) -> "Study":
+        """Double the Sobol' base size, reusing every existing sample (see module doc)."""
+        d = self.definition
+        if d.sampler != "sobol":
+            raise StudyError("extend: only Sobol' studies can be extended "
+                             f"(this one is {d.sampler})")
+        assert d.seed is not None
+        n_new = 2 * d.n
+        existing = self.samples()
+        if sobol_base_size(existing.shape[0], len(self.inputs)) != d.n:
+            raise StudyError("sample matrix does not match the definition's base size")
+        with self.coordinator_lock():
+            new = extend_sobol_design(self.inputs, existing, n_new, d.seed)
+            _write_npy_atomic(self.path / SAMPLES_FILE, new)
+            with self.store() as st:
+                st.add_samples(existing.shape[0], new[existing.shape[0]:], self.inputs.names)
+            new_def = StudyDefinition(
+                model=d.model,
+                options=d.options,
+                inputs=d.inputs,
+                sampler=d.sampler,
+                n=n_new,
+                seed=d.seed,
+                n_rows=sobol_rows(n_new, len(self.inputs)),
+                code=d.code,
+                created=d.created,
+                history=d.history + ({"extended": time.time(), "from_n": d.n, "to_n": n_new,
+                                      "code": code_version()},),
+            )
+            _write_json_atomic(self.path / DEFINITION_FILE, new_def.to_json())
+        self.definition = new_def
+        return self
+
+    def check_code_version(self) -> list[str]:
+        """Differences between the creating and the current code (warn before running)."""
+        now = code_version()
+        then = self.definition.code
+        keys = ("pericem", "git_commit", "numpy", "scipy", "SALib")
+        return [f"{k}: {then.get(k)} -> {now.get(k)}" for k in keys if then.get(k) != now.get(k)]
+
+
+def default_worker_count() -> int:
+    """CPUs available to this process (dask's count honours cgroup quotas/affinity)."""
+    try:
+        from dask.system import CPU_COUNT
+
+        return max(1, int(CPU_COUNT))
+    except ImportError:  # pragma: no cover - dask is a dependency
+        return max(1, os.cpu_count() or 1)
+

@@ -1,0 +1,103 @@
+"""Results store (SQLite, WAL) and export round-trip."""
+
+from __future__ import annotations
+
+import math
+import sqlite3
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pericem.studies.execution import run_batch
+from pericem.studies.store import ResultStore, SampleResult, read_export
+from pericem.studies.study import Study
+
+
+def _store(tmp_path, n=5):
+    m = np.arange(2 * n, dtype=float).reshape(n, 2) / 7.0
+    return ResultStore.create(tmp_path / "r.sqlite", ["a", "b"], m), m
+
+
+def test_store_is_wal_with_one_pending_row_per_sample(tmp_path):
+    st, m = _store(tmp_path)
+    with st:
+        assert st._conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+        c = st.counts()
+        assert (c.total, c.pending, c.done, c.failed) == (5, 5, 0, 0)
+        df = st.to_dataframe()
+        np.testing.assert_array_equal(df[["a", "b"]].to_numpy(), m)  # inputs exact via JSON
+
+
+def test_done_rows_are_never_overwritten_and_batches_are_atomic(tmp_path):
+    st, _ = _store(tmp_path)
+    with st:
+        st.record_batch([SampleResult(0, "done", {"y": 1.5}, None, 0.1, "w1"),
+                         SampleResult(1, "failed", None, "boom", 0.1, "w1")])
+        # a duplicate delivery of sample 0 must not change it; failed 1 may be replaced
+        n = st.record_batch([SampleResult(0, "done", {"y": 99.0}, None, 0.1, "w2"),
+                             SampleResult(1, "done", {"y": 2.5}, None, 0.1, "w2")])
+        assert n == 1
+        df = st.to_dataframe().set_index("sample")
+        assert df.loc[0, "y"] == 1.5 and df.loc[0, "worker"] == "w1"
+        assert df.loc[1, "y"] == 2.5 and df.loc[1, "attempts"] == 2
+        # a batch that fails half-way leaves nothing behind
+        bad = SampleResult(3, "done", {"y": 4.0}, None, 0.1, "w")
+        object.__setattr__(bad, "status", "weird")  # violates the CHECK constraint in SQL
+        with pytest.raises(sqlite3.IntegrityError):
+            st.record_batch([SampleResult(2, "done", {"y": 3.0}, None, 0.1, "w"), bad])
+        assert st.counts().done == 2  # sample 2 rolled back with the batch
+    with ResultStore.open_readonly(tmp_path / "r.sqlite") as ro:
+        assert ro.counts().done == 2
+        with pytest.raises(PermissionError):
+            ro.record_batch([])
+
+
+def test_readonly_reader_sees_commits_while_writer_is_open(tmp_path):
+    st, _ = _store(tmp_path)
+    with st, ResultStore.open_readonly(tmp_path / "r.sqlite") as ro:
+        assert ro.counts().done == 0
+        st.record_batch([SampleResult(4, "done", {"y": 0.0}, None, 0.0, "w")])
+        assert ro.counts().done == 1
+
+
+def test_float_outputs_round_trip_bit_exact(tmp_path):
+    st, _ = _store(tmp_path, n=3)
+    values = [0.1 + 0.2, math.pi * 1e-300, float.fromhex("0x1.fffffffffffffp+1023")]
+    with st:
+        st.record_batch([SampleResult(i, "done", {"y": v}, None, 0.0, "w")
+                         for i, v in enumerate(values)])
+        got = st.to_dataframe()["y"].to_list()
+    assert [v.hex() for v in got] == [v.hex() for v in values]
+
+
+def test_export_round_trip_parquet_and_csv(tmp_path):
+    # toy_column with a low t_max gives floats, NaN, strings and booleans
+    study = Study.create(tmp_path / "s", model="toy_column", sampler="lhs", n=40, seed=4,
+                         options={"t_max": 1.0})
+    m = study.samples()
+    res = run_batch("toy_column", study.definition.options, study.inputs.names,
+                    np.arange(40), m)
+    res[3] = SampleResult(3, "failed", None, "Traceback ...\nRuntimeError: x", 0.0, "w")
+    with study.store() as st:
+        st.record_batch(res)
+    df = study.dataframe()
+    assert df["censored"].dtype == object or str(df["censored"].dtype) == "boolean"
+    assert df["censored"].sum() > 0 and df["t_F"].isna().sum() > 1
+    for fmt in ("parquet", "csv"):
+        out = tmp_path / f"out.{fmt}"
+        with study.store_readonly() as ro:
+            ro.export(out, fmt)
+        back = read_export(out)
+        assert list(back.columns) == list(df.columns)
+        assert len(back) == len(df)
+        for col in ["sample", "wall_s", "finished_at", *study.inputs.names, "t_f", "t_F"]:
+            np.testing.assert_array_equal(back[col].to_numpy(float), df[col].to_numpy(float),
+                                          err_msg=f"{fmt} {col}")
+        for col in ["status", "criterion"]:
+            assert back[col].fillna("").astype(str).tolist() == \
+                df[col].fillna("").astype(str).tolist()
+        cens = pd.array(back["censored"].tolist(), dtype="boolean")
+        assert cens.fillna(False).tolist() == \
+            pd.array(df["censored"].tolist(), dtype="boolean").fillna(False).tolist()
+        assert back.loc[3, "status"] == "failed" and "RuntimeError" in back.loc[3, "error"]
