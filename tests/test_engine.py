@@ -45,6 +45,17 @@ def test_a3_calibrated_slope_meets_timoshenko_within_2_percent():
     assert rec["c_k_if_bending_only_with_E"] != pytest.approx(rec["value"], rel=1e-3)
 
 
+def test_a3_slope_is_converged_in_resolution_with_rotation_free_supports():
+    slopes = {s: bending.run(s)["slope"] for s in (1.0, 0.5, 0.25)}
+    spread = (max(slopes.values()) - min(slopes.values())) / slopes[0.25]
+    assert spread < 0.01, slopes
+
+
+def test_a3_clamping_roller_regions_stiffen_the_beam():
+    # holding u_y on a whole half-disk restrains rotation: stiffer than a simple support
+    assert bending.run(0.5, support_kind="clamping_rollers")["slope"] > 1.1 * bending.run(0.5)["slope"]
+
+
 def test_a3_bending_solution_is_mirror_symmetric():
     assert bending.mirror_asymmetry(bending.run(0.5)) < 1e-8
 

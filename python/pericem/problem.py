@@ -70,6 +70,7 @@ def problem(
     tension_limit: bool = False,
     compression_limit: bool = False,
     solver: dict | None = None,
+    breakage: dict | None = None,
 ) -> dict:
     """A core ProblemSpec. Fracture limits are off unless asked for."""
     return {
@@ -83,6 +84,7 @@ def problem(
         "tension_limit": tension_limit,
         "compression_limit": compression_limit,
         "solver": solver or {},
+        "breakage": breakage or {},
     }
 
 
@@ -109,12 +111,19 @@ class StaticResult:
         return self.reactions[:, self.constraint_names.index(name), :]
 
 
-def solve_static(spec: dict, load_factors) -> StaticResult:
-    d = _core.solve_static(json.dumps(spec), [float(x) for x in load_factors])
+def solve_static(spec: dict, load_factors, stop_after_drop: tuple[str, int, float] | None = None) -> StaticResult:
+    """Runs the load factors in turn. ``stop_after_drop = (constraint, component,
+    fraction)`` ends the run once that reaction falls below ``fraction`` of its peak."""
+    stop = None
+    if stop_after_drop is not None:
+        name, comp, frac = stop_after_drop
+        idx = [c["name"] for c in spec["constraints"]].index(name)
+        stop = json.dumps({"constraint": idx, "component": comp, "fraction": frac})
+    d = _core.solve_static(json.dumps(spec), [float(x) for x in load_factors], stop)
     n = d["points"].size // 2
     steps = d["load_factor"].size
     names = list(d["constraint_names"])
-    info = {k: d[k] for k in ("residuals", "cutbacks", "n_unknowns", "pattern_nnz", "factor_nnz", "n_factorizations", "penalty_eps", "horizon", "dv", "wall_s")}
+    info = {k: d[k] for k in ("solves", "broken", "stages_broken", "n_unknowns", "pattern_nnz", "factor_nnz", "n_factorizations", "penalty_eps", "horizon", "dv", "wall_s")}
     return StaticResult(
         points=d["points"].reshape(n, 2),
         u=d["u"].reshape(n, 2),

@@ -4,6 +4,7 @@
 //! every simulation owns its data, so simulations in one process never interact.
 
 pub mod body;
+pub mod breakage;
 pub mod bond_law;
 pub mod constraints;
 pub mod error;
@@ -16,3 +17,5 @@ pub mod measures;
 pub mod mechanics;
 pub mod model;
 pub mod static_driver;
+pub mod reaction;
+pub mod transport;

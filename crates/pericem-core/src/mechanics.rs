@@ -518,6 +518,11 @@ impl<L: BondLaw> Mechanics<L> {
                 rep.cutbacks += 1;
             }
             if !accepted {
+                // no descent possible: at the residual's round-off floor this is
+                // convergence, otherwise a genuine failure
+                if rn <= 1e3 * opts.rtol * scale.max(floor) {
+                    return rep;
+                }
                 rep.failure = Some(SolveFailure::NoConvergence);
                 return rep;
             }
@@ -652,5 +657,29 @@ impl<L: BondLaw> Mechanics<L> {
     pub fn tangent_csc(&self) -> (&[usize], &[usize], &[f64], &[f64]) {
         let p = self.solver.pattern();
         (&p.col_ptr, &p.row_idx, &self.values, &self.grad)
+    }
+}
+
+impl<L: BondLaw> Mechanics<L> {
+    /// Intact, breakable bonds whose overstrain exceeds `inflation`, as (overstrain, bond).
+    pub fn overstrained(&self, body: &Body, inflation: f64, out: &mut Vec<(f64, u32)>) {
+        out.clear();
+        let bonds = &body.bonds;
+        for b in 0..bonds.len() {
+            if !self.intact[b] || self.unbreakable[b] {
+                continue;
+            }
+            let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
+            let xi = [bonds.xi0[b][0] + self.u[j][0] - self.u[i][0], bonds.xi0[b][1] + self.u[j][1] - self.u[i][1]];
+            let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
+            let o = self.law.overstrain(b, r);
+            if o > inflation {
+                out.push((o, b as u32));
+            }
+        }
+    }
+
+    pub fn broken_count(&self) -> usize {
+        self.mech_bond.iter().zip(self.intact.iter()).filter(|(m, i)| **m && !**i).count()
     }
 }

@@ -42,6 +42,8 @@ pub struct ProblemSpec {
     pub compression_limit: bool,
     #[serde(default)]
     pub solver: SolverOptions,
+    #[serde(default)]
+    pub breakage: crate::breakage::BreakageSchedule,
 }
 
 fn yes() -> bool {
@@ -49,6 +51,8 @@ fn yes() -> bool {
 }
 
 pub struct Model {
+    /// Whether any fracture limit is active (the breakage schedule runs).
+    pub fracture: bool,
     pub body: Body,
     pub c: Vec<f64>,
     pub mechanics: Mechanics<LinearBrittle>,
@@ -99,7 +103,7 @@ impl Model {
         law.compression_limit = spec.compression_limit;
         crate::bond_law::BondLaw::update(&mut law, &body.bonds, body.horizon, &c);
         let mechanics = Mechanics::new(&body, law, constraints, mech, unbreakable, spec.solver.clone())?;
-        Ok(Model { body, c, mechanics })
+        Ok(Model { fracture: spec.tension_limit || spec.compression_limit, body, c, mechanics })
     }
 }
 
@@ -122,6 +126,16 @@ fn validate(spec: &ProblemSpec) -> Result<()> {
         if !(v.is_finite() && v > 0.0) {
             return input_err(name, format!("must be > 0, got {v}"));
         }
+    }
+    let b = &spec.breakage;
+    if !(b.initial_inflation >= 1.0 && b.initial_inflation <= 100.0) {
+        return input_err("breakage.initial_inflation", format!("must be in [1, 100], got {}", b.initial_inflation));
+    }
+    if !(1..=50).contains(&b.stages) {
+        return input_err("breakage.stages", format!("must be in [1, 50], got {}", b.stages));
+    }
+    if !(b.batch_ratio > 0.0 && b.batch_ratio <= 1.0) {
+        return input_err("breakage.batch_ratio", format!("must be in (0, 1], got {}", b.batch_ratio));
     }
     let o = &spec.solver;
     if !(o.penalty_beta > 0.0) {

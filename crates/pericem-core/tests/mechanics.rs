@@ -25,6 +25,7 @@ fn spec(shape: Shape, spacing: f64, constraints: Vec<ConstraintSpec>) -> Problem
         tension_limit: false,
         compression_limit: false,
         solver: Default::default(),
+        breakage: Default::default(),
     }
 }
 
@@ -49,6 +50,20 @@ fn tangent_matches_finite_difference_of_residual() {
     // a generic, non-symmetric state
     for k in 0..n {
         m.mechanics.set_unknown(k, 1e-2 * ((k as f64) * 1.7).sin());
+    }
+    // pin groups stretched radially outward (g > 0), where the pin tangent is exact
+    // (for g < 0 its indefinite transverse part is dropped by design: constraints.rs)
+    for (c, ctr) in [(0usize, [0.0, 0.0]), (1usize, [2.0, 1.5])] {
+        let pts = m.mechanics.constraints[c].points.clone();
+        for p in pts {
+            let x = m.body.points[p as usize];
+            let d = [x[0] - ctr[0], x[1] - ctr[1]];
+            let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
+            if l > 0.0 {
+                let u = m.mechanics.u[p as usize];
+                m.mechanics.u[p as usize] = [u[0] + 0.05 * d[0] / l, u[1] + 0.05 * d[1] / l];
+            }
+        }
     }
     let lf = 0.8;
     let a = m.mechanics.dense_tangent(&m.body, lf);
@@ -107,8 +122,8 @@ fn tension(beta: f64, spacing: f64) -> (f64, f64) {
     );
     sp.solver.penalty_beta = beta;
     let mut m = Model::build(&sp).unwrap();
-    let rec = run_static(&mut m, &[1.0]);
-    assert!(rec[0].newton.failure.is_none());
+    let rec = run_static(&mut m, &[1.0], &Default::default(), None);
+    assert!(rec[0].report.failure.is_none());
     let f = deformation_gradient(&m.body, &m.mechanics.u);
     // central region, away from penalty layers and free surfaces
     let mut e11 = 0.0;

@@ -84,13 +84,16 @@ fn build_body<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyDi
 
 /// Solves a quasi-static problem (ProblemSpec JSON) at each load factor.
 #[pyfunction]
-fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
+#[pyo3(signature = (problem_json, load_factors, stop_rule_json=None))]
+fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>, stop_rule_json: Option<&str>) -> PyResult<Bound<'py, PyDict>> {
     let spec: String = problem_json.to_string();
+    let stop: Option<String> = stop_rule_json.map(|s| s.to_string());
     let (m, recs, wall) = guarded(py, move || {
         let s: model::ProblemSpec = parse(&spec)?;
+        let stop: Option<static_driver::StopRule> = match stop { Some(j) => Some(parse(&j)?), None => None };
         let t0 = std::time::Instant::now();
         let mut m = model::Model::build(&s)?;
-        let recs = static_driver::run_static(&mut m, &load_factors);
+        let recs = static_driver::run_static(&mut m, &load_factors, &s.breakage, stop.as_ref());
         Ok((m, recs, t0.elapsed().as_secs_f64()))
     })?;
     let d = PyDict::new(py);
@@ -107,12 +110,13 @@ fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>
     d.set_item("load_factor", PyArray1::from_vec(py, recs.iter().map(|r| r.load_factor).collect::<Vec<f64>>()))?;
     d.set_item("reactions", PyArray1::from_vec(py, recs.iter().flat_map(|r| flat2(&r.reactions)).collect::<Vec<f64>>()))?;
     d.set_item("sliders", PyArray1::from_vec(py, recs.iter().flat_map(|r| r.sliders.clone()).collect::<Vec<f64>>()))?;
-    d.set_item("iterations", PyArray1::from_vec(py, recs.iter().map(|r| r.newton.iterations as u32).collect::<Vec<u32>>()))?;
-    d.set_item("residuals", PyArray1::from_vec(py, recs.iter().map(|r| r.newton.residual / r.newton.force_scale.max(1e-300)).collect::<Vec<f64>>()))?;
-    d.set_item("cutbacks", PyArray1::from_vec(py, recs.iter().map(|r| r.newton.cutbacks as u32).collect::<Vec<u32>>()))?;
+    d.set_item("iterations", PyArray1::from_vec(py, recs.iter().map(|r| r.report.newton_iterations as u32).collect::<Vec<u32>>()))?;
+    d.set_item("solves", PyArray1::from_vec(py, recs.iter().map(|r| r.report.solves as u32).collect::<Vec<u32>>()))?;
+    d.set_item("broken", PyArray1::from_vec(py, recs.iter().map(|r| r.broken_total as u32).collect::<Vec<u32>>()))?;
+    d.set_item("stages_broken", recs.iter().map(|r| r.report.broken_per_stage.clone()).collect::<Vec<Vec<usize>>>())?;
     let failures: Vec<Option<String>> = recs
         .iter()
-        .map(|r| r.newton.failure.map(|f| serde_json::to_value(f).unwrap().as_str().unwrap().to_string()))
+        .map(|r| r.report.failure.map(|f| serde_json::to_value(f).unwrap().as_str().unwrap().to_string()))
         .collect();
     d.set_item("failures", failures)?;
     d.set_item("constraint_names", mech.constraints.iter().map(|c| c.name.clone()).collect::<Vec<String>>())?;

@@ -1,0 +1,251 @@
+//! Portlandite dissolution, (P11) of MODEL.md section 6, and fracture-driven infiltration.
+//!
+//! ```text
+//! dc_I/dt = -K(c_I) * H(w_I - 1/2) * c_I                              (P11)
+//! ```
+//!
+//! Decisions (documented):
+//! - The trigger is a hard step with `H(0) = 1`: a point reacts when `w >= 1/2`
+//!   (the reacting set `{w >= 1/2}` is closed). A point exactly on the diffusion front
+//!   therefore reacts; this is what keeps the reaction front (`c = 1/2`) on the
+//!   diffusion front (`w = 1/2`) rather than one lattice step behind it.
+//! - Time integration: over a step `dt`, the rate `r = K(c) H(w - 1/2)` is frozen at its
+//!   value at the step start and (P11) is integrated exactly for that frozen rate,
+//!   `c <- c exp(-r dt)`. This keeps `c` in `(0, 1]` for every `dt` (no stability limit,
+//!   no undershoot below 0) and is exact when `K` does not depend on `c` (`dK = 0`). With
+//!   `K(c) = K1 + dK (1 - c)` the frozen rate lags the true one (K grows as c falls), a
+//!   local error of `(dt^2/2) dK K c^2` per step, so the scheme is first order in `dt`:
+//!   it overestimates `c` by `O(dt)` (integration test: error ratio near 2 on halving
+//!   `dt`). The trigger is frozen too: `w` is whatever the transport step left.
+//! - A reaction law is anything implementing [`ReactionLaw`]: the rate coefficient
+//!   `r(c, w) >= 0` of `dc/dt = -r c`. The driver [`Reaction`] integrates any law with the
+//!   frozen-rate exponential, so a new law needs no driver change.
+//! - Points flagged non-reacting ([`Reaction::set_non_reacting`], the column's flaw: water,
+//!   not paste) keep their `c`.
+
+use crate::error::{input_err, Result};
+use crate::properties::{Linear, Material};
+
+/// A local reaction law: the first-order rate coefficient `r(c, w) >= 0` [1/yr] with
+/// `dc/dt = -r(c, w) c`.
+pub trait ReactionLaw {
+    fn rate(&self, c: f64, w: f64) -> f64;
+}
+
+impl<T: ReactionLaw + ?Sized> ReactionLaw for Box<T> {
+    #[inline]
+    fn rate(&self, c: f64, w: f64) -> f64 {
+        (**self).rate(c, w)
+    }
+}
+
+impl<T: ReactionLaw + ?Sized> ReactionLaw for &T {
+    #[inline]
+    fn rate(&self, c: f64, w: f64) -> f64 {
+        (**self).rate(c, w)
+    }
+}
+
+/// The law of (P11): `r = K(c)` where `w >= threshold` (default 1/2), else 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepTrigger {
+    /// K(c) = pristine + change (1 - c) [1/yr].
+    pub rate: Linear,
+    /// Trigger level of w; reacts when `w >= threshold`.
+    pub threshold: f64,
+}
+
+impl StepTrigger {
+    pub fn new(rate: Linear) -> StepTrigger {
+        StepTrigger { rate, threshold: 0.5 }
+    }
+
+    pub fn from_material(material: &Material) -> StepTrigger {
+        StepTrigger::new(material.reaction_rate)
+    }
+}
+
+impl ReactionLaw for StepTrigger {
+    #[inline]
+    fn rate(&self, c: f64, w: f64) -> f64 {
+        if w >= self.threshold {
+            self.rate.at(c)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The reaction driver: a law and the per-point reacting flags.
+#[derive(Clone, Debug)]
+pub struct Reaction<L: ReactionLaw = StepTrigger> {
+    law: L,
+    reacts: Vec<bool>,
+}
+
+impl<L: ReactionLaw> Reaction<L> {
+    /// Every one of the `n_points` points reacts.
+    pub fn new(law: L, n_points: usize) -> Reaction<L> {
+        Reaction { law, reacts: vec![true; n_points] }
+    }
+
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+
+    pub fn n_points(&self) -> usize {
+        self.reacts.len()
+    }
+
+    /// Point `p` never reacts (e.g. the column's flaw).
+    pub fn set_non_reacting(&mut self, p: usize) -> Result<()> {
+        if p >= self.reacts.len() {
+            return input_err("point", format!("{p} is not a point of the body ({} points)", self.reacts.len()));
+        }
+        self.reacts[p] = false;
+        Ok(())
+    }
+
+    pub fn reacts(&self, p: usize) -> bool {
+        self.reacts[p]
+    }
+
+    /// Advances (P11) by `dt` at every reacting point with the rate frozen at the step
+    /// start: `c <- c exp(-r(c, w) dt)`. A negative or non-finite rate is an error
+    /// naming `reaction.rate`, and `c` is left unchanged.
+    pub fn advance(&self, dt: f64, w: &[f64], c: &mut [f64]) -> Result<()> {
+        if !(dt.is_finite() && dt >= 0.0) {
+            return input_err("dt", format!("must be a finite step >= 0 yr, got {dt}"));
+        }
+        let n = self.reacts.len();
+        if w.len() != n || c.len() != n {
+            return input_err("c", format!("w has {} and c {} values for {} points", w.len(), c.len(), n));
+        }
+        // validate first so that a bad rate leaves c untouched
+        let mut ok = true;
+        for ((&ci, &wi), &on) in c.iter().zip(w).zip(&self.reacts) {
+            if on {
+                let r = self.law.rate(ci, wi);
+                ok &= r >= 0.0 && r.is_finite();
+            }
+        }
+        if !ok {
+            return input_err("reaction.rate", "the law returned a negative or non-finite rate");
+        }
+        for ((ci, &wi), &on) in c.iter_mut().zip(w).zip(&self.reacts) {
+            if on {
+                let r = self.law.rate(*ci, wi);
+                if r > 0.0 {
+                    *ci *= (-r * dt).exp();
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Fracture-driven infiltration (MODEL.md section 6): the points that have lost at least
+/// half of their initial bonds, `intact <= initial / 2` (exactly: `2 intact <= initial`),
+/// in increasing order. The caller holds them at `w = 1`. Points with no initial bond
+/// (e.g. the column's flaw, which has no mechanical bond) never qualify: they have
+/// lost nothing. Holding a point twice is harmless, so the caller may pass every point.
+pub fn exposed_points(intact: &[u32], initial: &[u32]) -> Result<Vec<u32>> {
+    if intact.len() != initial.len() {
+        return input_err("intact", format!("has {} values, initial has {}", intact.len(), initial.len()));
+    }
+    if intact.iter().zip(initial).any(|(a, b)| a > b) {
+        return input_err("intact", "exceeds the initial bond count at some point");
+    }
+    Ok(intact
+        .iter()
+        .zip(initial)
+        .enumerate()
+        .filter(|(_, (&a, &b))| b > 0 && 2 * (a as u64) <= b as u64)
+        .map(|(p, _)| p as u32)
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn step_trigger_reacts_from_one_half_on() {
+        let law = StepTrigger::new(Linear { pristine: 22.0, change: 31.0 });
+        assert_eq!(law.rate(1.0, 0.5), 22.0);
+        assert_eq!(law.rate(1.0, 0.5 - 1e-12), 0.0);
+        assert_eq!(law.rate(0.0, 1.0), 53.0);
+        assert_eq!(law.rate(0.5, 0.0), 0.0);
+    }
+
+    #[test]
+    fn constant_rate_is_integrated_exactly_whatever_the_step() {
+        let r = Reaction::new(StepTrigger::new(Linear::constant(22.0)), 3);
+        let w = [1.0, 0.2, 0.5];
+        let mut c = [1.0, 1.0, 1.0];
+        for _ in 0..10 {
+            r.advance(0.01, &w, &mut c).unwrap();
+        }
+        let exact = (-22.0f64 * 0.1).exp();
+        assert!((c[0] - exact).abs() < 1e-14);
+        assert_eq!(c[1], 1.0); // dry: no reaction
+        assert!((c[2] - exact).abs() < 1e-14); // w = 1/2 reacts
+        let mut c1 = [1.0; 3];
+        r.advance(0.1, &w, &mut c1).unwrap(); // one big step: the same answer
+        assert!((c1[0] - exact).abs() < 1e-14);
+    }
+
+    #[test]
+    fn non_reacting_points_keep_their_state_and_inputs_are_checked() {
+        let mut r = Reaction::new(StepTrigger::new(Linear::constant(22.0)), 2);
+        r.set_non_reacting(1).unwrap();
+        let mut c = [1.0, 0.7];
+        r.advance(0.05, &[1.0, 1.0], &mut c).unwrap();
+        assert_eq!(c[1], 0.7);
+        assert!(c[0] < 1.0);
+        assert!(r.set_non_reacting(2).is_err());
+        assert!(r.advance(0.05, &[1.0], &mut c).is_err());
+        assert!(r.advance(f64::NAN, &[1.0, 1.0], &mut c).is_err());
+    }
+
+    /// A new law plugs into the unchanged driver; a bad law is refused without damage.
+    #[test]
+    fn a_new_law_needs_no_driver_change() {
+        struct Linear01; // r = w (smooth trigger), independent of c
+        impl ReactionLaw for Linear01 {
+            fn rate(&self, _c: f64, w: f64) -> f64 {
+                w
+            }
+        }
+        let r = Reaction::new(Linear01, 2);
+        let mut c = [1.0, 1.0];
+        r.advance(2.0, &[0.25, 0.75], &mut c).unwrap();
+        assert!((c[0] - (-0.5f64).exp()).abs() < 1e-15);
+        assert!((c[1] - (-1.5f64).exp()).abs() < 1e-15);
+        let boxed: Reaction<Box<dyn ReactionLaw>> = Reaction::new(Box::new(Linear01), 2);
+        let mut c2 = [1.0, 1.0];
+        boxed.advance(2.0, &[0.25, 0.75], &mut c2).unwrap();
+        assert_eq!(c, c2);
+        struct Negative;
+        impl ReactionLaw for Negative {
+            fn rate(&self, _c: f64, _w: f64) -> f64 {
+                -1.0
+            }
+        }
+        let bad = Reaction::new(Negative, 2);
+        let mut c3 = [0.5, 0.5];
+        assert!(bad.advance(1.0, &[1.0, 1.0], &mut c3).is_err());
+        assert_eq!(c3, [0.5, 0.5]);
+    }
+
+    #[test]
+    fn exposure_at_half_the_initial_bonds() {
+        let initial = [20, 20, 20, 13, 13, 0, 7];
+        let intact = [20, 11, 10, 7, 6, 0, 3];
+        // 11/20 kept: no; 10/20: exactly half lost: yes; 7/13 kept > half: no; 6/13: yes;
+        // no initial bond: never; 3/7: yes
+        assert_eq!(exposed_points(&intact, &initial).unwrap(), vec![2, 4, 6]);
+        assert!(exposed_points(&intact[..2], &initial).is_err());
+        assert!(exposed_points(&[21], &[20]).is_err());
+    }
+}
