@@ -14,7 +14,9 @@ use pyo3::types::PyDict;
 use pericem_core::error::PericemError;
 use pericem_core::{body, horizon, measures, model, static_driver};
 
-fn to_py(e: PericemError) -> PyErr {
+mod transport_api;
+
+pub(crate) fn to_py(e: PericemError) -> PyErr {
     match e {
         PericemError::Input { .. } | PericemError::Spec(_) => PyValueError::new_err(e.to_string()),
         other => PyRuntimeError::new_err(other.to_string()),
@@ -22,7 +24,7 @@ fn to_py(e: PericemError) -> PyErr {
 }
 
 /// Runs `f` without the GIL, turning a panic into a RuntimeError.
-fn guarded<T: Send, F: FnOnce() -> Result<T, PericemError> + Send>(py: Python<'_>, f: F) -> PyResult<T> {
+pub(crate) fn guarded<T: Send, F: FnOnce() -> Result<T, PericemError> + Send>(py: Python<'_>, f: F) -> PyResult<T> {
     let r = py.detach(|| catch_unwind(AssertUnwindSafe(f)));
     match r {
         Ok(Ok(v)) => Ok(v),
@@ -38,11 +40,11 @@ fn guarded<T: Send, F: FnOnce() -> Result<T, PericemError> + Send>(py: Python<'_
     }
 }
 
-fn parse<T: serde::de::DeserializeOwned>(json: &str) -> Result<T, PericemError> {
+pub(crate) fn parse<T: serde::de::DeserializeOwned>(json: &str) -> Result<T, PericemError> {
     serde_json::from_str(json).map_err(|e| PericemError::Spec(e.to_string()))
 }
 
-fn flat2(v: &[[f64; 2]]) -> Vec<f64> {
+pub(crate) fn flat2(v: &[[f64; 2]]) -> Vec<f64> {
     v.iter().flat_map(|p| p.iter().copied()).collect()
 }
 
@@ -186,6 +188,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_static, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add_function(wrap_pyfunction!(newton_iteration_timings, m)?)?;
+    transport_api::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
