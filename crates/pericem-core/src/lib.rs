@@ -19,3 +19,4 @@ pub mod model;
 pub mod static_driver;
 pub mod reaction;
 pub mod transport;
+pub mod coupling;

@@ -53,6 +53,7 @@ fn yes() -> bool {
 pub struct Model {
     /// Whether any fracture limit is active (the breakage schedule runs).
     pub fracture: bool,
+    pub spec_breakage: crate::breakage::BreakageSchedule,
     pub body: Body,
     pub c: Vec<f64>,
     pub mechanics: Mechanics<LinearBrittle>,
@@ -103,7 +104,7 @@ impl Model {
         law.compression_limit = spec.compression_limit;
         crate::bond_law::BondLaw::update(&mut law, &body.bonds, body.horizon, &c);
         let mechanics = Mechanics::new(&body, law, constraints, mech, unbreakable, spec.solver.clone())?;
-        Ok(Model { fracture: spec.tension_limit || spec.compression_limit, body, c, mechanics })
+        Ok(Model { fracture: spec.tension_limit || spec.compression_limit, spec_breakage: spec.breakage.clone(), body, c, mechanics })
     }
 }
 

@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use pericem_core::error::PericemError;
-use pericem_core::{body, horizon, measures, model, static_driver};
+use pericem_core::{body, coupling, horizon, measures, model, static_driver};
 
 mod transport_api;
 
@@ -172,6 +172,59 @@ fn newton_iteration_timings<'py>(py: Python<'py>, problem_json: &str, load_facto
     Ok(d)
 }
 
+/// Runs a coupled chemo-mechanical simulation (CoupledSpec JSON): QoIs, solver
+/// statistics, optional per-cycle records and field snapshots.
+#[pyfunction]
+fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyDict>> {
+    let spec: String = spec_json.to_string();
+    let (out, points) = guarded(py, move || {
+        let s: coupling::CoupledSpec = parse(&spec)?;
+        let out = coupling::run_coupled(&s)?;
+        // points are needed only with snapshots: rebuild the body cheaply then
+        let points = if out.snapshots.is_empty() { vec![] } else { body::Body::build(&s.problem.body)?.points };
+        Ok((out, points))
+    })?;
+    let d = PyDict::new(py);
+    d.set_item("t_f", out.t_f)?;
+    d.set_item("t_F", out.t_failure)?;
+    d.set_item("criterion", out.criterion.map(|c| serde_json::to_value(c).unwrap().as_str().unwrap().to_string()))?;
+    d.set_item("censored", out.censored)?;
+    d.set_item("preload_broken", out.preload_broken)?;
+    let st = &out.stats;
+    d.set_item("cycles", st.cycles)?;
+    d.set_item("solves", st.solves)?;
+    d.set_item("skipped_solves", st.skipped_solves)?;
+    d.set_item("newton_iterations", st.newton_iterations)?;
+    d.set_item("breakage_rounds", st.breakage_rounds)?;
+    d.set_item("bonds_broken", st.bonds_broken)?;
+    d.set_item("transport_s", st.transport_s)?;
+    d.set_item("mechanics_s", st.mechanics_s)?;
+    d.set_item("wall_s", st.wall_s)?;
+    if !out.cycles.is_empty() {
+        d.set_item("cycle_time", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.time).collect::<Vec<f64>>()))?;
+        d.set_item("cycle_load", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.load_factor).collect::<Vec<f64>>()))?;
+        d.set_item("cycle_reactions", PyArray1::from_vec(py, out.cycles.iter().flat_map(|c| flat2(&c.reactions)).collect::<Vec<f64>>()))?;
+        d.set_item("cycle_sliders", PyArray1::from_vec(py, out.cycles.iter().flat_map(|c| c.sliders.clone()).collect::<Vec<f64>>()))?;
+        d.set_item("cycle_broken", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.broken as u32).collect::<Vec<u32>>()))?;
+    }
+    if !out.snapshots.is_empty() {
+        d.set_item("points", PyArray1::from_vec(py, flat2(&points)))?;
+        let snaps = pyo3::types::PyList::empty(py);
+        for s in &out.snapshots {
+            let e = PyDict::new(py);
+            e.set_item("label", s.label.clone())?;
+            e.set_item("time", s.time)?;
+            e.set_item("u", PyArray1::from_vec(py, flat2(&s.u)))?;
+            e.set_item("w", PyArray1::from_vec(py, s.w.clone()))?;
+            e.set_item("c", PyArray1::from_vec(py, s.c.clone()))?;
+            e.set_item("intact", PyArray1::from_vec(py, s.intact.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
+            snaps.append(e)?;
+        }
+        d.set_item("snapshots", snaps)?;
+    }
+    Ok(d)
+}
+
 /// Triggers a panic inside the core: lets the tests check that panics arrive as
 /// Python exceptions.
 #[pyfunction]
@@ -188,6 +241,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_static, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add_function(wrap_pyfunction!(newton_iteration_timings, m)?)?;
+    m.add_function(wrap_pyfunction!(run_coupled, m)?)?;
     transport_api::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -1,0 +1,393 @@
+//! The coupling driver (MODEL.md section 7): nested fractional steps of transport and
+//! quasi-static mechanics, with the failure-time detectors of SCENARIOS.md C.
+//!
+//! One cycle of length m dt: (1) m half steps of dt/2 of transport then reaction (Lie
+//! splitting within each half step) with the displacement held; (2) properties from the
+//! new c, the load of this cycle, and one equilibrium solve with the breakage schedule;
+//! fracture-driven infiltration holds points that lost half of their bonds at w = 1;
+//! transport then uses the new current bond lengths; (3) m more half steps. m = 0 is a
+//! purely mechanical load step.
+//!
+//! Decisions:
+//! - A solve is skipped when it provably changes nothing: no point reacted since the
+//!   last solve (so no property changed), the load factor is the same, and no bond broke
+//!   or point was newly held. The equilibrium is then the previous one.
+//! - t_f is the time of the first solve that ends with a broken bond; t_F the time of the
+//!   first solve with no force-controlled equilibrium: Newton failure after the full
+//!   schedule, a non-positive pivot of the constrained tangent, or a slider displacement
+//!   beyond `slider_bound`. Which one fired is recorded. A run that reaches t_max
+//!   without failing is censored; no failure time is invented for it.
+
+use serde::{Deserialize, Serialize};
+
+use crate::breakage::{solve_with_breakage, EquilibriumReport};
+use crate::error::{input_err, Result};
+use crate::geometry::{Shape, P2};
+use crate::mechanics::SolveFailure;
+use crate::model::{Model, ProblemSpec};
+use crate::reaction::{Reaction, StepTrigger};
+use crate::transport::{SteppingPolicy, Transport};
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransportOptions {
+    /// Transport step dt [yr]; a cycle is m dt.
+    pub dt: f64,
+    /// m: half steps of dt/2 before and after each solve.
+    pub half_steps: usize,
+    /// Points held at w = 1 (water sources).
+    #[serde(default)]
+    pub sources: Vec<Shape>,
+    /// Points that never react (e.g. the column's flaw: water, not paste).
+    #[serde(default)]
+    pub non_reacting: Vec<Shape>,
+    /// Fracture-driven infiltration (MODEL.md section 6).
+    #[serde(default = "yes")]
+    pub infiltration: bool,
+    /// Subcycle a dt above the stable bound (true) or refuse it (false).
+    #[serde(default)]
+    pub subcycle: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunOptions {
+    /// Stop at this time [yr] (censoring time).
+    pub t_max: f64,
+    /// Load factor of cycle k is `load_start + k * load_increment` (0: constant load).
+    #[serde(default)]
+    pub load_start: f64,
+    #[serde(default)]
+    pub load_increment: f64,
+    /// Stop after this many cycles (None: until t_max or failure).
+    #[serde(default)]
+    pub max_cycles: Option<usize>,
+    /// Slider runaway bound [cm] on |slider position|.
+    #[serde(default = "default_slider_bound")]
+    pub slider_bound: f64,
+    /// Stop at total failure (true) or continue recording (false).
+    #[serde(default = "yes")]
+    pub stop_at_failure: bool,
+    /// Times at which full fields are kept (nearest cycle end).
+    #[serde(default)]
+    pub snapshot_times: Vec<f64>,
+    /// Keep the per-cycle records (reactions, load, broken count).
+    #[serde(default)]
+    pub record_cycles: bool,
+}
+
+fn default_slider_bound() -> f64 {
+    0.1
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoupledSpec {
+    pub problem: ProblemSpec,
+    pub transport: TransportOptions,
+    pub run: RunOptions,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureCriterion {
+    NoConvergence,
+    NotPositiveDefinite,
+    NonFinite,
+    SliderRunaway,
+}
+
+impl From<SolveFailure> for FailureCriterion {
+    fn from(f: SolveFailure) -> Self {
+        match f {
+            SolveFailure::NoConvergence => FailureCriterion::NoConvergence,
+            SolveFailure::NotPositiveDefinite => FailureCriterion::NotPositiveDefinite,
+            SolveFailure::NonFinite => FailureCriterion::NonFinite,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Snapshot {
+    pub label: String,
+    pub time: f64,
+    pub u: Vec<P2>,
+    pub w: Vec<f64>,
+    pub c: Vec<f64>,
+    pub intact: Vec<bool>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CycleRecord {
+    pub time: f64,
+    pub load_factor: f64,
+    pub reactions: Vec<P2>,
+    pub sliders: Vec<f64>,
+    pub broken: usize,
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RunStats {
+    pub cycles: usize,
+    pub solves: usize,
+    pub skipped_solves: usize,
+    pub newton_iterations: usize,
+    pub breakage_rounds: usize,
+    pub bonds_broken: usize,
+    pub transport_s: f64,
+    pub mechanics_s: f64,
+    pub wall_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CoupledOutcome {
+    pub t_f: Option<f64>,
+    pub t_failure: Option<f64>,
+    pub criterion: Option<FailureCriterion>,
+    pub censored: bool,
+    /// Bonds broken by the preload alone (must be 0 for the column).
+    pub preload_broken: usize,
+    pub stats: RunStats,
+    pub cycles: Vec<CycleRecord>,
+    pub snapshots: Vec<Snapshot>,
+}
+
+/// A coupled simulation: model, transport and reaction state, and the clock.
+pub struct Coupled {
+    pub model: Model,
+    pub transport: Transport,
+    pub reaction: Reaction<StepTrigger>,
+    pub time: f64,
+    opts: TransportOptions,
+    initial_bonds: Vec<u32>,
+    intact_buf: Vec<u32>,
+    work: Vec<(f64, u32)>,
+    /// A point reacted after the last solve: the next solve is needed.
+    reaction_pending: bool,
+}
+
+impl Coupled {
+    pub fn build(spec: &CoupledSpec) -> Result<Coupled> {
+        let t = &spec.transport;
+        if !(t.dt.is_finite() && t.dt > 0.0) {
+            return input_err("transport.dt", format!("must be > 0 yr, got {}", t.dt));
+        }
+        let r = &spec.run;
+        if !(r.t_max.is_finite() && r.t_max >= 0.0) {
+            return input_err("run.t_max", format!("must be >= 0 yr, got {}", r.t_max));
+        }
+        if !(r.slider_bound > 0.0) {
+            return input_err("run.slider_bound", format!("must be > 0 cm, got {}", r.slider_bound));
+        }
+        let model = Model::build(&spec.problem)?;
+        let body = &model.body;
+        let mut transport = Transport::from_material(body, &spec.problem.material, &spec.problem.coefficients)?;
+        if t.subcycle {
+            transport.set_policy(SteppingPolicy::Subcycle { safety: 1.0 })?;
+        }
+        let mut reaction = Reaction::new(StepTrigger::from_material(&spec.problem.material), body.n_points());
+        for s in &t.sources {
+            for p in body.select(s) {
+                transport.hold(p as usize)?;
+            }
+        }
+        for s in &t.non_reacting {
+            for p in body.select(s) {
+                reaction.set_non_reacting(p as usize)?;
+            }
+        }
+        transport.update_properties(body, &model.c)?;
+        let mut initial_bonds = vec![0u32; body.n_points()];
+        for b in 0..body.bonds.len() {
+            if model.mechanics.mech_bond[b] {
+                initial_bonds[body.bonds.i[b] as usize] += 1;
+                initial_bonds[body.bonds.j[b] as usize] += 1;
+            }
+        }
+        let n = body.n_points();
+        Ok(Coupled { model, transport, reaction, time: 0.0, opts: t.clone(), initial_bonds, intact_buf: vec![0; n], work: Vec::new(), reaction_pending: false })
+    }
+
+    /// m half steps of transport and reaction; returns whether any point reacted.
+    fn half_cycle(&mut self) -> Result<bool> {
+        let h = 0.5 * self.opts.dt;
+        let mut reacted = false;
+        for _ in 0..self.opts.half_steps {
+            self.transport.advance(h, 1)?;
+            let w = self.transport.w();
+            let c = &self.model.c;
+            for p in 0..c.len() {
+                if self.reaction.reacts(p) && w[p] >= 0.5 && c[p] > 0.0 {
+                    reacted = true;
+                    break;
+                }
+            }
+            self.reaction.advance(h, self.transport.w(), &mut self.model.c)?;
+            self.time += h;
+        }
+        Ok(reacted)
+    }
+
+    /// Properties from c, equilibrium with breakage, infiltration, current lengths.
+    fn solve(&mut self, lambda: f64) -> Result<EquilibriumReport> {
+        let m = &mut self.model;
+        crate::bond_law::BondLaw::update(&mut m.mechanics.law, &m.body.bonds, m.body.horizon, &m.c);
+        self.transport.update_properties(&m.body, &m.c)?;
+        let before = m.mechanics.broken_count();
+        let rep = if m.fracture {
+            solve_with_breakage(&mut m.mechanics, &m.body, lambda, &m.spec_breakage, &mut self.work)
+        } else {
+            let nr = m.mechanics.solve(&m.body, lambda);
+            EquilibriumReport { newton_iterations: nr.iterations, solves: 1, failure: nr.failure, ..Default::default() }
+        };
+        if self.opts.infiltration && m.mechanics.broken_count() > before {
+            self.intact_buf.iter_mut().for_each(|v| *v = 0);
+            let b = &m.body.bonds;
+            for k in 0..b.len() {
+                if m.mechanics.intact[k] {
+                    self.intact_buf[b.i[k] as usize] += 1;
+                    self.intact_buf[b.j[k] as usize] += 1;
+                }
+            }
+            for p in crate::reaction::exposed_points(&self.intact_buf, &self.initial_bonds)? {
+                if !self.transport.is_held(p as usize) {
+                    self.transport.hold(p as usize)?;
+                }
+            }
+        }
+        if rep.failure.is_none() {
+            self.transport.set_lengths(&m.body, &m.mechanics.u)?;
+        }
+        Ok(rep)
+    }
+
+    fn snapshot(&self, label: &str) -> Snapshot {
+        Snapshot {
+            label: label.to_string(),
+            time: self.time,
+            u: self.model.mechanics.u.clone(),
+            w: self.transport.w().to_vec(),
+            c: self.model.c.clone(),
+            intact: self.model.mechanics.intact.clone(),
+        }
+    }
+}
+
+/// Runs a coupled simulation to t_max, failure or the cycle limit.
+pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
+    let t0 = std::time::Instant::now();
+    let mut sim = Coupled::build(spec)?;
+    let ro = &spec.run;
+    let mut stats = RunStats::default();
+    let mut out = CoupledOutcome {
+        t_f: None,
+        t_failure: None,
+        criterion: None,
+        censored: false,
+        preload_broken: 0,
+        stats: RunStats::default(),
+        cycles: Vec::new(),
+        snapshots: Vec::new(),
+    };
+    let mut snaps: Vec<f64> = ro.snapshot_times.clone();
+    snaps.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let mut next_snap = 0;
+    let cycle_len = spec.transport.half_steps as f64 * spec.transport.dt;
+    // preload (cycle 0 load) at t = 0
+    let mut lambda = ro.load_start;
+    let tm = std::time::Instant::now();
+    let rep = sim.solve(lambda)?;
+    stats.mechanics_s += tm.elapsed().as_secs_f64();
+    stats.solves += rep.solves;
+    stats.newton_iterations += rep.newton_iterations;
+    out.preload_broken = sim.model.mechanics.broken_count();
+    if out.preload_broken > 0 {
+        out.t_f = Some(0.0);
+        out.snapshots.push(sim.snapshot("first_breakage"));
+    }
+    if let Some(f) = rep.failure {
+        out.t_failure = Some(0.0);
+        out.criterion = Some(f.into());
+    }
+    let mut last_good = sim.snapshot("last_equilibrium");
+    let mut cycle = 0usize;
+    while out.criterion.is_none() || !ro.stop_at_failure {
+        if let Some(mc) = ro.max_cycles {
+            if cycle >= mc {
+                break;
+            }
+        }
+        if cycle_len > 0.0 && sim.time + 0.5 * cycle_len > ro.t_max + 1e-12 {
+            break;
+        }
+        if cycle_len == 0.0 && ro.max_cycles.is_none() {
+            return input_err("run.max_cycles", "required when transport.half_steps = 0 (pure mechanics)");
+        }
+        cycle += 1;
+        let tt = std::time::Instant::now();
+        let reacted1 = sim.half_cycle()?;
+        stats.transport_s += tt.elapsed().as_secs_f64();
+        let new_lambda = ro.load_start + cycle as f64 * ro.load_increment;
+        let must_solve = reacted1 || new_lambda != lambda || sim.reaction_pending;
+        lambda = new_lambda;
+        if must_solve {
+            let tm = std::time::Instant::now();
+            let before = sim.model.mechanics.broken_count();
+            let rep = sim.solve(lambda)?;
+            stats.mechanics_s += tm.elapsed().as_secs_f64();
+            stats.solves += rep.solves;
+            stats.newton_iterations += rep.newton_iterations;
+            stats.breakage_rounds += rep.rounds;
+            let broken = sim.model.mechanics.broken_count();
+            sim.reaction_pending = false;
+            if broken > 0 && out.t_f.is_none() {
+                out.t_f = Some(sim.time);
+                out.snapshots.push(sim.snapshot("first_breakage"));
+            }
+            let runaway = sim.model.mechanics.sliders.iter().any(|s| s.abs() > ro.slider_bound);
+            let failure = rep.failure.map(FailureCriterion::from).or(if runaway { Some(FailureCriterion::SliderRunaway) } else { None });
+            if let Some(f) = failure {
+                if out.criterion.is_none() {
+                    out.t_failure = Some(sim.time);
+                    out.criterion = Some(f);
+                    out.snapshots.push(last_good.clone());
+                    out.snapshots.push(sim.snapshot("failure"));
+                }
+                if ro.stop_at_failure {
+                    break;
+                }
+            } else if broken != before || next_snap < snaps.len() {
+                last_good = sim.snapshot("last_equilibrium");
+            }
+        } else {
+            stats.skipped_solves += 1;
+        }
+        let tt = std::time::Instant::now();
+        let reacted2 = sim.half_cycle()?;
+        stats.transport_s += tt.elapsed().as_secs_f64();
+        sim.reaction_pending = reacted2;
+        if ro.record_cycles {
+            out.cycles.push(CycleRecord {
+                time: sim.time,
+                load_factor: lambda,
+                reactions: sim.model.mechanics.constraint_forces(&sim.model.body, lambda),
+                sliders: sim.model.mechanics.sliders.clone(),
+                broken: sim.model.mechanics.broken_count(),
+            });
+        }
+        while next_snap < snaps.len() && sim.time + 1e-12 >= snaps[next_snap] {
+            out.snapshots.push(sim.snapshot(&format!("t={}", snaps[next_snap])));
+            next_snap += 1;
+        }
+    }
+    out.censored = out.criterion.is_none();
+    stats.cycles = cycle;
+    stats.bonds_broken = sim.model.mechanics.broken_count();
+    stats.wall_s = t0.elapsed().as_secs_f64();
+    out.stats = stats;
+    Ok(out)
+}

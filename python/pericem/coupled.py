@@ -1,0 +1,45 @@
+"""Coupled chemo-mechanical runs: a thin wrapper of the core's coupling driver."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _core
+
+
+@dataclass
+class CoupledResult:
+    """QoIs and solver statistics of one coupled run; fields only if asked for."""
+
+    t_f: float | None
+    t_F: float | None
+    criterion: str | None
+    censored: bool
+    preload_broken: int
+    stats: dict
+    cycles: dict = field(default_factory=dict)
+    points: np.ndarray | None = None
+    snapshots: list[dict] = field(default_factory=list)
+
+
+def run_coupled(spec: dict) -> CoupledResult:
+    d = _core.run_coupled(json.dumps(spec))
+    stats = {k: d[k] for k in ("cycles", "solves", "skipped_solves", "newton_iterations", "breakage_rounds", "bonds_broken", "transport_s", "mechanics_s", "wall_s")}
+    cycles = {}
+    if "cycle_time" in d:
+        nt = d["cycle_time"].size
+        cycles = {
+            "time": d["cycle_time"],
+            "load": d["cycle_load"],
+            "reactions": d["cycle_reactions"].reshape(nt, -1, 2),
+            "sliders": d["cycle_sliders"].reshape(nt, -1) if d["cycle_sliders"].size else np.zeros((nt, 0)),
+            "broken": d["cycle_broken"],
+        }
+    points = d["points"].reshape(-1, 2) if "points" in d else None
+    snaps = []
+    for s in d.get("snapshots", []):
+        snaps.append({"label": s["label"], "time": s["time"], "u": s["u"].reshape(-1, 2), "w": s["w"], "c": s["c"], "intact": s["intact"].astype(bool)})
+    return CoupledResult(d["t_f"], d["t_F"], d["criterion"], bool(d["censored"]), int(d["preload_broken"]), stats, cycles, points, snaps)

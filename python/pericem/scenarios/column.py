@@ -1,0 +1,108 @@
+"""C: the attacked column (SCENARIOS.md part C), the uncertainty-quantification model.
+
+A 4 x 24 column, pinned at the bottom (half-disk at (2, 0)) and pinned on a vertical
+slider at the top (half-disk at (2, 24)) under the constant compressive force
+P = 0.1 sigma_c(nominal) * width. Water enters through a permeable, non-mechanical,
+non-reacting flaw: the points within `flaw_radius` of (4, 12). Bonds with an end within
+`no_fail_radius` of the support/load points never break. dt = 0.001 yr, a solve every 2
+transport steps (m = 2 half-step pairs per cycle, cycles of 0.002 yr).
+
+Returns t_f (first bond breakage), t_F (no force-controlled equilibrium: Newton failure,
+loss of positive definiteness, or slider runaway; the criterion is recorded), a
+censoring flag at t_max, and solver statistics. Material inputs in table units.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict
+
+from .. import coefficients as _coefficients
+from ..coupled import CoupledResult, run_coupled
+from ..materials import NOMINAL, MaterialInputs
+from ..problem import disk, problem, rectangle, slider_pin, pin
+
+WIDTH, HEIGHT = 4.0, 24.0
+FLAW_CENTRE = (WIDTH, HEIGHT / 2)
+BOTTOM, TOP = (WIDTH / 2, 0.0), (WIDTH / 2, HEIGHT)
+
+DEFAULTS = {
+    "spacing": 0.5,
+    "neighbours": 20,
+    "flaw_radius": 0.5,
+    "no_fail_radius": 3.0,
+    "dt": 0.001,
+    "half_steps": 2,
+    "t_max": 10.0,
+    "load_scale": 1.0,
+    "slider_bound": 0.1,
+    "water_source": True,
+}
+
+
+def nominal_force() -> float:
+    """P = 0.1 sigma_c(nominal) * width [GPa cm], fixed for every sample."""
+    return 0.1 * NOMINAL.sigma_c * 1e-3 * WIDTH
+
+
+def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: bool = False, **options) -> dict:
+    unknown = set(options) - set(DEFAULTS)
+    if unknown:
+        raise ValueError(f"column option(s) {sorted(unknown)} unknown; allowed: {sorted(DEFAULTS)}")
+    o = {**DEFAULTS, **options}
+    for k in ("spacing", "flaw_radius", "dt", "t_max", "load_scale", "slider_bound"):
+        if not (isinstance(o[k], (int, float)) and o[k] > 0 and math.isfinite(o[k])):
+            raise ValueError(f"{k}: must be a positive number, got {o[k]!r}")
+    flaw = disk(*FLAW_CENTRE, o["flaw_radius"])
+    prob = problem(
+        rectangle(0, 0, WIDTH, HEIGHT),
+        o["spacing"],
+        [
+            pin("bottom", disk(*BOTTOM, 1.0), BOTTOM),
+            slider_pin("top", disk(*TOP, 1.0), TOP, (0.0, -1.0), o["load_scale"] * nominal_force()),
+        ],
+        neighbours=o["neighbours"],
+        material=material,
+        coefficients=_coefficients.values(),
+        non_mechanical=[flaw],
+        no_fail=[disk(*BOTTOM, o["no_fail_radius"]), disk(*TOP, o["no_fail_radius"])],
+        tension_limit=True,
+        compression_limit=True,
+    )
+    return {
+        "problem": prob,
+        "transport": {
+            "dt": o["dt"],
+            "half_steps": o["half_steps"],
+            "sources": [flaw] if o["water_source"] else [],
+            "non_reacting": [flaw],
+            "infiltration": True,
+        },
+        "run": {
+            "t_max": o["t_max"],
+            "slider_bound": o["slider_bound"],
+            "snapshot_times": list(snapshot_times),
+            "record_cycles": record_cycles,
+        },
+    }
+
+
+def run(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: bool = False, **options) -> CoupledResult:
+    return run_coupled(spec(material, snapshot_times, record_cycles, **options))
+
+
+def run_qois(inputs: dict, options: dict | None = None) -> dict:
+    """Study entry point: the 11 STUDIES.md inputs (table units) -> QoIs.
+
+    A censored run returns t_F = NaN with censored = True (no invented time)."""
+    m = NOMINAL.with_(**{k: float(v) for k, v in inputs.items()})
+    r = run(m, **(options or {}))
+    return {
+        "t_f": math.nan if r.t_f is None else float(r.t_f),
+        "t_F": math.nan if r.t_F is None else float(r.t_F),
+        "criterion": r.criterion or "censored",
+        "censored": bool(r.censored),
+        "wall_s": float(r.stats["wall_s"]),
+        "cycles": int(r.stats["cycles"]),
+        "newton_iterations": int(r.stats["newton_iterations"]),
+    }
