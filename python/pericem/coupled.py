@@ -27,7 +27,7 @@ class CoupledResult:
 
 def run_coupled(spec: dict) -> CoupledResult:
     d = _core.run_coupled(json.dumps(spec))
-    stats = {k: d[k] for k in ("cycles", "solves", "skipped_solves", "newton_iterations", "breakage_rounds", "bonds_broken", "transport_s", "mechanics_s", "wall_s")}
+    stats = {k: d[k] for k in ("cycles", "solves", "skipped_solves", "newton_iterations", "breakage_rounds", "bonds_broken", "factorizations", "pcg_iterations", "transport_s", "mechanics_s", "wall_s")}
     cycles = {}
     if "cycle_time" in d:
         nt = d["cycle_time"].size

@@ -1,7 +1,9 @@
 """`pericem reproduce`: regenerates the verification figures and a markdown report.
 
-Until the column scenario exists, the main job is the verification suite (A1, A2, A3,
-A6) with its figures and coefficient report.
+The main job (``--quick``): the verification cases with their figures, and the
+nominal attacked column to failure with its field pictures. The full mode adds the
+finer A3 resolutions and the column's sensitivity to flaw radius, no-fail radius and
+resolution.
 """
 
 from __future__ import annotations
@@ -11,6 +13,27 @@ from pathlib import Path
 
 from . import coefficients
 from .scenarios import bending, horizon_table, shrinkage_cylinder, tension
+
+
+def column_section(out: Path, quick: bool) -> list[str]:
+    from .scenarios import column, column_figures
+
+    spec, res = column_figures.run_with_snapshots()
+    column_figures.plot(spec, res, out / "C_column_fields.png")
+    lines = ["## C nominal attacked column", "",
+             f"- t_f = {res.t_f} yr, t_F = {res.t_F} yr, criterion: {res.criterion}, censored: {res.censored}",
+             f"- warning time t_F - t_f = {None if res.t_F is None else res.t_F - res.t_f} yr",
+             f"- bonds broken by the preload alone: {res.preload_broken}",
+             f"- solver: {res.stats}", "", "![column](C_column_fields.png)", ""]
+    variants = [("flaw_radius", v) for v in (0.25, 1.0)] + [("no_fail_radius", v) for v in (2.0, 4.0)]
+    if not quick:
+        variants += [("spacing", 0.25)]
+    lines += ["| option | value | t_f [yr] | t_F [yr] | criterion | wall [s] |", "|---|---|---|---|---|---|",
+              f"| nominal | | {res.t_f} | {res.t_F} | {res.criterion} | {res.stats['wall_s']:.2f} |"]
+    for k, v in variants:
+        r = column.run(**{k: v})
+        lines.append(f"| {k} | {v} | {r.t_f} | {r.t_F} | {r.criterion} | {r.stats['wall_s']:.2f} |")
+    return lines + [""]
 
 
 def reproduce(out: Path, quick: bool = False) -> int:
@@ -30,6 +53,7 @@ def reproduce(out: Path, quick: bool = False) -> int:
     a6 = shrinkage_cylinder.run()
     shrinkage_cylinder.plot(a6, out / "A6_shrinkage.png")
     lines += ["## A6 shrinkage cylinder", "", f"- max relative error of u_r away from interface and surface: {a6['max_rel_error']:.4f}", ""]
+    lines += column_section(out, quick)
     lines += ["## Coefficients in use", "", "```", json.dumps(coefficients.load(), indent=1, default=str), "```", ""]
     (out / "report.md").write_text("\n".join(lines))
     print(f"wrote {out / 'report.md'}")

@@ -138,6 +138,8 @@ pub struct RunStats {
     pub newton_iterations: usize,
     pub breakage_rounds: usize,
     pub bonds_broken: usize,
+    pub factorizations: usize,
+    pub pcg_iterations: usize,
     pub transport_s: f64,
     pub mechanics_s: f64,
     pub wall_s: f64,
@@ -387,6 +389,8 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
     out.censored = out.criterion.is_none();
     stats.cycles = cycle;
     stats.bonds_broken = sim.model.mechanics.broken_count();
+    stats.factorizations = sim.model.mechanics.n_factorizations();
+    stats.pcg_iterations = sim.model.mechanics.n_pcg_iterations;
     stats.wall_s = t0.elapsed().as_secs_f64();
     out.stats = stats;
     Ok(out)

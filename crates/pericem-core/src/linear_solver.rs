@@ -108,6 +108,10 @@ impl SparseCholesky {
         &self.pattern
     }
 
+    pub fn is_factorized(&self) -> bool {
+        self.factorized
+    }
+
     /// Number of stored entries of the factor L.
     pub fn factor_nnz(&self) -> usize {
         self.l_values.len()

@@ -48,6 +48,13 @@ pub struct SolverOptions {
     pub force_supernodal: bool,
     pub stabilization: f64,
     pub detached_spring: f64,
+    /// Reuse the last factorization as a preconditioner (PCG) while it still works;
+    /// refactorize when PCG needs more than `pcg_max_iterations` or meets a direction
+    /// of non-positive curvature.
+    pub reuse_factorization: bool,
+    pub pcg_max_iterations: usize,
+    /// PCG tolerance relative to the right-hand side (the Newton step's accuracy).
+    pub pcg_rtol: f64,
 }
 
 impl Default for SolverOptions {
@@ -61,6 +68,9 @@ impl Default for SolverOptions {
             force_supernodal: true,
             stabilization: 1e-10,
             detached_spring: 1e-6,
+            reuse_factorization: true,
+            pcg_max_iterations: 5,
+            pcg_rtol: 1e-10,
         }
     }
 }
@@ -121,7 +131,9 @@ pub struct Mechanics<L: BondLaw> {
     step: Vec<f64>,
     u_trial: Vec<P2>,
     s_trial: Vec<f64>,
+    pcg: [Vec<f64>; 4],
     pub n_solves: usize,
+    pub n_pcg_iterations: usize,
 }
 
 impl<L: BondLaw> Mechanics<L> {
@@ -275,7 +287,9 @@ impl<L: BondLaw> Mechanics<L> {
             step: vec![0.0; n_total],
             u_trial: vec![[0.0; 2]; n],
             s_trial: vec![0.0; n_slider],
+            pcg: [vec![0.0; n_total], vec![0.0; n_total], vec![0.0; n_total], vec![0.0; n_total]],
             n_solves: 0,
+            n_pcg_iterations: 0,
         };
         m.update_detached(body);
         Ok(m)
@@ -494,14 +508,17 @@ impl<L: BondLaw> Mechanics<L> {
             if it == opts.max_iterations {
                 break;
             }
-            if self.solver.factorize(&self.values).is_err() {
-                rep.failure = Some(SolveFailure::NotPositiveDefinite);
-                return rep;
+            let reused = opts.reuse_factorization && self.solver.is_factorized() && self.pcg_step(opts.pcg_max_iterations, opts.pcg_rtol);
+            if !reused {
+                if self.solver.factorize(&self.values).is_err() {
+                    rep.failure = Some(SolveFailure::NotPositiveDefinite);
+                    return rep;
+                }
+                for (s, g) in self.step.iter_mut().zip(self.grad.iter()) {
+                    *s = -g;
+                }
+                self.solver.solve_in_place(&mut self.step);
             }
-            for (s, g) in self.step.iter_mut().zip(self.grad.iter()) {
-                *s = -g;
-            }
-            self.solver.solve_in_place(&mut self.step);
             let du_max = self.step.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             // backtracking on the residual norm
             let mut alpha = 1.0;
@@ -542,6 +559,56 @@ impl<L: BondLaw> Mechanics<L> {
         }
         rep.failure = Some(SolveFailure::NoConvergence);
         rep
+    }
+
+    /// Newton step by conjugate gradients on the current tangent, preconditioned with
+    /// the last factorization (of an earlier tangent). Returns false (step unusable)
+    /// when it does not reach `rtol` within `max_it` or meets p^T K p <= 0. The step
+    /// then comes from a fresh factorization, which also decides positive definiteness.
+    fn pcg_step(&mut self, max_it: usize, rtol: f64) -> bool {
+        let n = self.grad.len();
+        let [r, z, p, q] = &mut self.pcg;
+        let x = &mut self.step;
+        x.iter_mut().for_each(|v| *v = 0.0);
+        for i in 0..n {
+            r[i] = -self.grad[i];
+        }
+        let bnorm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if bnorm == 0.0 {
+            return true;
+        }
+        z.copy_from_slice(r);
+        self.solver.solve_in_place(z);
+        p.copy_from_slice(z);
+        let mut rz: f64 = r.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
+        for it in 0..max_it {
+            self.solver.pattern().sym_matvec(&self.values, p, q);
+            let pq: f64 = p.iter().zip(q.iter()).map(|(a, b)| a * b).sum();
+            if !(pq > 0.0) {
+                self.n_pcg_iterations += it + 1;
+                return false;
+            }
+            let alpha = rz / pq;
+            for i in 0..n {
+                x[i] += alpha * p[i];
+                r[i] -= alpha * q[i];
+            }
+            let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if rn <= rtol * bnorm {
+                self.n_pcg_iterations += it + 1;
+                return true;
+            }
+            z.copy_from_slice(r);
+            self.solver.solve_in_place(z);
+            let rz_new: f64 = r.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for i in 0..n {
+                p[i] = z[i] + beta * p[i];
+            }
+        }
+        self.n_pcg_iterations += max_it;
+        false
     }
 
     fn set_trial(&mut self, alpha: f64) {

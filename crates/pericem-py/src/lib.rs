@@ -197,6 +197,8 @@ fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyD
     d.set_item("newton_iterations", st.newton_iterations)?;
     d.set_item("breakage_rounds", st.breakage_rounds)?;
     d.set_item("bonds_broken", st.bonds_broken)?;
+    d.set_item("factorizations", st.factorizations)?;
+    d.set_item("pcg_iterations", st.pcg_iterations)?;
     d.set_item("transport_s", st.transport_s)?;
     d.set_item("mechanics_s", st.mechanics_s)?;
     d.set_item("wall_s", st.wall_s)?;

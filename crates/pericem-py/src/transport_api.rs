@@ -1,7 +1,342 @@
-//! Binding of transport-only runs (A7, A8, conservation checks).
+//! Binding of transport-only runs (A7, A8, conservation checks): water diffusion (P9)-(P10)
+//! with optional portlandite dissolution (P11), no mechanics.
+//!
+//! `run_transport(spec_json)` takes a [`TransportSpec`] as JSON (unknown fields are
+//! refused) and returns a dict of flat NumPy arrays (the Python wrapper
+//! `pericem.transport` reshapes them).
+//!
+//! Decisions (documented):
+//! - Output times. The run visits the requested `times` in order (increasing, `>= 0`);
+//!   each interval `T` between consecutive output times (the first from `t = 0`) is
+//!   covered by `m = ceil(T / dt)` equal steps of `T / m <= dt`, so every snapshot is
+//!   taken exactly at its time and no step exceeds the requested `dt`. A time equal to
+//!   the previous one takes no step.
+//! - Stability. With `policy = "refuse"` a `dt` above the stable explicit step of the
+//!   initial state (`Transport::stable_dt`, 1 / max row sum of the free points) is an
+//!   error (a `ValueError` naming `dt` and the bound) before anything runs. When `D`
+//!   grows with degradation (`dD > 0`) the bound shrinks as `c` falls; a step that
+//!   becomes unstable during the run is refused by the core's own check (again naming
+//!   `dt` and the bound), never taken. `policy = "subcycle"` instead splits each step
+//!   into the fewest equal transport substeps within the current bound (safety 1, which
+//!   already keeps the discrete maximum principle, see `transport.rs`).
+//! - Fractional steps. One step of length `h` is: transport (P9) over `h` (possibly
+//!   subcycled), then, with `reaction = true`, (P11) over `h` with the rate frozen at
+//!   the new `w` and the current `c` (`c <- c exp(-K(c) H(w - 1/2) h)`, `reaction.rs`),
+//!   then the conductances from the new `c` (P10) when `D` depends on `c`. This is the
+//!   first-order (Lie) splitting; the transport part of MODEL.md section 7 without the
+//!   mechanical solve.
+//! - Boundary conditions. Every point inside a source region is held at that source's
+//!   value from `t = 0` (a later source in the list wins where regions overlap); all
+//!   other points start at `initial_w`, or at the `w` of the last `initial` region that
+//!   contains them; the remaining surface is impermeable. A source
+//!   region that selects no point is an error (it would silently do nothing).
+//! - Initial state `c`: 1 everywhere, then each `state` region in order sets `c` (values
+//!   in `[0, 1]`); the conductances use that state from the first step.
+//! - `c` below the smallest normal double is set to 0 after each reaction step
+//!   ([`flush_subnormal`]: subnormal arithmetic is slow; the change is below 1e-307).
+//! - Bookkeeping. `total_water[k]` is `sum w dV` at `times[k]`, `inflow[k]` the water
+//!   given by the held points since `t = 0` (`Transport::inflow`), so
+//!   `total_water[k] - total_water0 = inflow[k]` up to round-off; `total_water0` is the
+//!   total after the held values are set.
 
+use numpy::PyArray1;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use serde::Deserialize;
 
-pub(crate) fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+use pericem_core::body::{Body, BodySpec};
+use pericem_core::error::PericemError;
+use pericem_core::geometry::Shape;
+use pericem_core::properties::{Coefficients, Material};
+use pericem_core::reaction::{Reaction, StepTrigger};
+use pericem_core::transport::{SteppingPolicy, Transport};
+
+use crate::{flat2, guarded, parse};
+
+/// A held-`w` region.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Source {
+    pub region: Shape,
+    /// Held value of `w` (1: environmental water).
+    #[serde(default = "one")]
+    pub value: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// An initial-`c` region.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateRegion {
+    pub region: Shape,
+    pub c: f64,
+}
+
+/// An initial-`w` region (on top of `initial_w`; lets a closed body start out of
+/// equilibrium).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialRegion {
+    pub region: Shape,
+    pub w: f64,
+}
+
+/// What a step above the stable bound does.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum Policy {
+    #[default]
+    Refuse,
+    Subcycle,
+}
+
+/// A transport-only run.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransportSpec {
+    pub body: BodySpec,
+    pub material: Material,
+    pub coefficients: Coefficients,
+    #[serde(default)]
+    pub sources: Vec<Source>,
+    #[serde(default)]
+    pub initial_w: f64,
+    /// Regions of other initial `w`, applied in order after `initial_w`.
+    #[serde(default)]
+    pub initial: Vec<InitialRegion>,
+    /// Largest step [yr].
+    pub dt: f64,
+    /// Output times [yr], increasing, >= 0.
+    pub times: Vec<f64>,
+    /// Whether (P11) runs (step trigger at w = 1/2, K(c) of the material).
+    #[serde(default)]
+    pub reaction: bool,
+    #[serde(default)]
+    pub policy: Policy,
+    #[serde(default)]
+    pub state: Vec<StateRegion>,
+}
+
+/// The run's results, flat.
+pub struct TransportOut {
+    pub points: Vec<[f64; 2]>,
+    pub held: Vec<u8>,
+    pub w: Vec<f64>,
+    pub c: Vec<f64>,
+    pub total_water: Vec<f64>,
+    pub inflow: Vec<f64>,
+    pub total_water0: f64,
+    pub stable_dt: f64,
+    /// Steps of the outer loop per interval.
+    pub steps: Vec<u64>,
+    /// Largest number of transport substeps per step in each interval.
+    pub substeps: Vec<u64>,
+    pub dv: f64,
+    pub horizon: f64,
+    pub wall_s: f64,
+}
+
+fn err<T>(field: &str, message: String) -> Result<T, PericemError> {
+    Err(PericemError::Input { field: field.to_string(), message })
+}
+
+/// Sets the values of `c` below the smallest normal double (2.2e-308) to 0. Reason:
+/// `c = exp(-K t)` underflows after about 32 yr of wetting at K = 22/yr, and arithmetic
+/// on subnormal numbers is about two orders of magnitude slower (measured: the nominal
+/// A8 run took 11 s instead of 2 s); the change of `c` is below 2.2e-308.
+fn flush_subnormal(c: &mut [f64]) {
+    for x in c.iter_mut() {
+        if x.abs() < f64::MIN_POSITIVE {
+            *x = 0.0;
+        }
+    }
+}
+
+/// Upper bound on the outer steps of one run (a guard against a mistyped `dt`).
+const MAX_STEPS: f64 = 1.0e8;
+
+/// The fewest equal steps of length `<= dt` that cover `span` (0 for an empty span);
+/// the floating-point quotient is corrected so that e.g. 10 / 0.1 gives 100 steps, not 101.
+fn steps_for(span: f64, dt: f64) -> usize {
+    if span <= 0.0 {
+        return 0;
+    }
+    let mut m = (span / dt).ceil().max(1.0) as usize;
+    if m > 1 && span / (m - 1) as f64 <= dt {
+        m -= 1;
+    }
+    m
+}
+
+/// Runs a [`TransportSpec`].
+pub fn run(spec: &TransportSpec) -> Result<TransportOut, PericemError> {
+    let t0 = std::time::Instant::now();
+    if !(spec.dt.is_finite() && spec.dt > 0.0) {
+        return err("dt", format!("must be a finite step > 0 yr, got {}", spec.dt));
+    }
+    if spec.times.is_empty() {
+        return err("times", "must list at least one output time".into());
+    }
+    let mut prev = 0.0;
+    for (k, &t) in spec.times.iter().enumerate() {
+        if !(t.is_finite() && t >= prev) {
+            return err(&format!("times[{k}]"), format!("must be finite, >= 0 and non-decreasing, got {t} after {prev}"));
+        }
+        prev = t;
+    }
+    let last = *spec.times.last().unwrap();
+    if last / spec.dt > MAX_STEPS {
+        return err("dt", format!("{} yr needs {:.3e} steps to reach {last} yr; the limit is {MAX_STEPS:e}", spec.dt, last / spec.dt));
+    }
+    if !(spec.initial_w.is_finite()) {
+        return err("initial_w", format!("must be finite, got {}", spec.initial_w));
+    }
+    let body = Body::build(&spec.body)?;
+    let n = body.n_points();
+    let mut t = Transport::from_material(&body, &spec.material, &spec.coefficients)?;
+
+    let mut c = vec![1.0; n];
+    for (k, s) in spec.state.iter().enumerate() {
+        if !(s.c >= 0.0 && s.c <= 1.0) {
+            return err(&format!("state[{k}].c"), format!("must be in [0, 1], got {}", s.c));
+        }
+        for p in body.select(&s.region) {
+            c[p as usize] = s.c;
+        }
+    }
+    t.update_properties(&body, &c)?;
+
+    let mut w0 = vec![spec.initial_w; n];
+    for (k, r) in spec.initial.iter().enumerate() {
+        if !r.w.is_finite() {
+            return err(&format!("initial[{k}].w"), format!("must be finite, got {}", r.w));
+        }
+        for p in body.select(&r.region) {
+            w0[p as usize] = r.w;
+        }
+    }
+    t.set_w(&w0)?;
+    for (k, s) in spec.sources.iter().enumerate() {
+        if !s.value.is_finite() {
+            return err(&format!("sources[{k}].value"), format!("must be finite, got {}", s.value));
+        }
+        let sel = body.select(&s.region);
+        if sel.is_empty() {
+            return err(&format!("sources[{k}].region"), "selects no point of the body".into());
+        }
+        for p in sel {
+            t.hold_value(p as usize, s.value)?;
+        }
+    }
+
+    let stable_dt = t.stable_dt();
+    match spec.policy {
+        Policy::Refuse => {
+            if spec.dt > stable_dt {
+                return err(
+                    "dt",
+                    format!(
+                        "{} yr exceeds the stable explicit transport step {stable_dt:.6e} yr \
+                         (1 / max row sum of the free points); reduce dt or use policy \"subcycle\"",
+                        spec.dt
+                    ),
+                );
+            }
+        }
+        Policy::Subcycle => t.set_policy(SteppingPolicy::Subcycle { safety: 1.0 })?,
+    }
+
+    let reaction = if spec.reaction { Some(Reaction::new(StepTrigger::from_material(&spec.material), n)) } else { None };
+    let d_depends_on_c = spec.material.diffusivity.change != 0.0;
+
+    let nt = spec.times.len();
+    let mut out = TransportOut {
+        points: body.points.clone(),
+        held: (0..n).map(|p| t.is_held(p) as u8).collect(),
+        w: Vec::with_capacity(nt * n),
+        c: Vec::with_capacity(nt * n),
+        total_water: Vec::with_capacity(nt),
+        inflow: Vec::with_capacity(nt),
+        total_water0: t.total_water(),
+        stable_dt,
+        steps: Vec::with_capacity(nt),
+        substeps: Vec::with_capacity(nt),
+        dv: body.dv,
+        horizon: body.horizon,
+        wall_s: 0.0,
+    };
+
+    let mut time = 0.0;
+    for &target in &spec.times {
+        let span = target - time;
+        let m = steps_for(span, spec.dt);
+        let mut most_sub = 0u64;
+        if m > 0 {
+            let h = span / m as f64;
+            if reaction.is_none() && !d_depends_on_c {
+                // pure diffusion with fixed conductances: one call for the whole interval
+                let r = t.advance(h, m)?;
+                most_sub = r.substeps_per_step as u64;
+            } else {
+                for _ in 0..m {
+                    let r = t.advance(h, 1)?;
+                    most_sub = most_sub.max(r.substeps_per_step as u64);
+                    if let Some(re) = &reaction {
+                        re.advance(h, t.w(), &mut c)?;
+                        flush_subnormal(&mut c);
+                        if d_depends_on_c {
+                            t.update_properties(&body, &c)?;
+                        }
+                    }
+                }
+            }
+        }
+        time = target;
+        out.steps.push(m as u64);
+        out.substeps.push(most_sub);
+        out.w.extend_from_slice(t.w());
+        out.c.extend_from_slice(&c);
+        out.total_water.push(t.total_water());
+        out.inflow.push(t.inflow());
+    }
+    out.wall_s = t0.elapsed().as_secs_f64();
+    Ok(out)
+}
+
+/// Runs a transport-only simulation (TransportSpec JSON) without the GIL and returns
+/// flat arrays: `points` (n x 2), `held` (n, 1 = held), `times`, `w` and `c`
+/// (times x n), `total_water`, `inflow` (per time), `total_water0`, `stable_dt`,
+/// `steps` and `substeps` (per interval), `dv`, `horizon`, `wall_s`.
+#[pyfunction]
+fn run_transport<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyDict>> {
+    let text: String = spec_json.to_string();
+    let (out, times) = guarded(py, move || {
+        let s: TransportSpec = parse(&text)?;
+        let out = run(&s)?;
+        Ok((out, s.times))
+    })?;
+    let d = PyDict::new(py);
+    d.set_item("points", PyArray1::from_vec(py, flat2(&out.points)))?;
+    d.set_item("held", PyArray1::from_vec(py, out.held))?;
+    d.set_item("times", PyArray1::from_vec(py, times))?;
+    d.set_item("w", PyArray1::from_vec(py, out.w))?;
+    d.set_item("c", PyArray1::from_vec(py, out.c))?;
+    d.set_item("total_water", PyArray1::from_vec(py, out.total_water))?;
+    d.set_item("inflow", PyArray1::from_vec(py, out.inflow))?;
+    d.set_item("total_water0", out.total_water0)?;
+    d.set_item("stable_dt", out.stable_dt)?;
+    d.set_item("steps", PyArray1::from_vec(py, out.steps))?;
+    d.set_item("substeps", PyArray1::from_vec(py, out.substeps))?;
+    d.set_item("dv", out.dv)?;
+    d.set_item("horizon", out.horizon)?;
+    d.set_item("wall_s", out.wall_s)?;
+    Ok(d)
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(run_transport, m)?)?;
     Ok(())
 }

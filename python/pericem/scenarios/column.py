@@ -102,7 +102,6 @@ def run_qois(inputs: dict, options: dict | None = None) -> dict:
         "t_F": math.nan if r.t_F is None else float(r.t_F),
         "criterion": r.criterion or "censored",
         "censored": bool(r.censored),
-        "wall_s": float(r.stats["wall_s"]),
         "cycles": int(r.stats["cycles"]),
         "newton_iterations": int(r.stats["newton_iterations"]),
     }

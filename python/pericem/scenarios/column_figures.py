@@ -1,0 +1,64 @@
+"""Pictures of the attacked column: damage, water w and solid state c at first
+breakage, in between, and at total failure (deformation magnified)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..problem import build_body
+from . import column
+
+
+def damage_from_intact(spec: dict, intact: np.ndarray) -> np.ndarray:
+    b = spec["problem"]["body"]
+    body = build_body(b["shape"], b["spacing"], b["neighbours"], b["slits"])
+    i, j = body["bonds"][:, 0], body["bonds"][:, 1]
+    n = len(body["points"])
+    mech = np.ones(n, bool)
+    X = body["points"]
+    for r in spec["problem"]["non_mechanical"]:
+        mech &= np.hypot(X[:, 0] - r["centre"][0], X[:, 1] - r["centre"][1]) > r["radius"] + 1e-9 * b["spacing"]
+    mb = mech[i] & mech[j]
+    init = np.bincount(i[mb], minlength=n) + np.bincount(j[mb], minlength=n)
+    now = np.bincount(i[intact], minlength=n) + np.bincount(j[intact], minlength=n)
+    return np.where(init > 0, 1.0 - now / np.maximum(init, 1), 0.0)
+
+
+def run_with_snapshots(**options):
+    """Nominal run twice: once for t_f and t_F, once with a snapshot between them."""
+    first = column.run(**options)
+    mid = [] if first.t_f is None or first.t_F is None else [0.5 * (first.t_f + first.t_F)]
+    spec = column.spec(snapshot_times=mid, **options)
+    from ..coupled import run_coupled
+
+    return spec, run_coupled(spec)
+
+
+def plot(spec: dict, result, path, magnify: float = 200.0) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    order = {"first_breakage": 0, "last_equilibrium": 2, "failure": 3}
+    snaps = sorted(result.snapshots, key=lambda s: (s["time"], order.get(s["label"], 1)))
+    snaps = [s for s in snaps if s["label"] != "failure"] or snaps
+    fig, axes = plt.subplots(3, len(snaps), figsize=(2.0 * len(snaps) + 1, 9), squeeze=False)
+    X = result.points
+    for k, s in enumerate(snaps):
+        x = X + magnify * s["u"]
+        fields = (("damage", damage_from_intact(spec, s["intact"]), 0, 0.5), ("w", s["w"], 0, 1), ("c", s["c"], 0, 1))
+        for row, (name, v, lo, hi) in enumerate(fields):
+            ax = axes[row][k]
+            sc = ax.scatter(x[:, 0], x[:, 1], c=v, s=4, vmin=lo, vmax=hi, cmap="viridis" if name != "damage" else "inferno_r")
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if row == 0:
+                ax.set_title(f"{s['label']}\nt = {s['time']:.3f} yr", fontsize=8)
+            if k == 0:
+                ax.set_ylabel(name)
+            if k == len(snaps) - 1:
+                fig.colorbar(sc, ax=ax, shrink=0.6)
+    fig.suptitle(f"column: t_f = {result.t_f:.3f} yr, t_F = {result.t_F:.3f} yr ({result.criterion}); u x {magnify:g}", fontsize=9)
+    fig.savefig(path, dpi=150)
+    plt.close(fig)

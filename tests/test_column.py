@@ -1,0 +1,78 @@
+"""The attacked column (SCENARIOS.md C): failure-time detection and its responses to
+load, diffusivity and water, determinism, and the factorization-reuse shortcut."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from pericem.coupled import run_coupled
+from pericem.materials import NOMINAL
+from pericem.scenarios import column
+
+CLASSIFIED = {"no_convergence", "not_positive_definite", "non_finite", "slider_runaway"}
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    return column.run()
+
+
+def test_nominal_column_breaks_before_it_fails_under_force_control(nominal):
+    assert nominal.preload_broken == 0  # preload alone breaks no bond
+    assert not nominal.censored
+    assert nominal.criterion in CLASSIFIED
+    assert 0.0 < nominal.t_f < nominal.t_F < column.DEFAULTS["t_max"]
+
+
+def test_raising_the_load_shortens_t_F(nominal):
+    heavier = column.run(load_scale=1.5)
+    assert heavier.t_F < nominal.t_F
+
+
+def test_raising_D_shortens_t_f(nominal):
+    slow = column.run(NOMINAL.with_(D=0.7))
+    assert slow.t_f > nominal.t_f
+
+
+def test_without_water_the_column_is_censored_at_t_max():
+    r = column.run(water_source=False, t_max=1.0)
+    assert r.censored and r.t_F is None and r.t_f is None and r.criterion is None
+    q = column.run_qois({}, {"water_source": False, "t_max": 1.0})
+    assert q["censored"] and math.isnan(q["t_F"]) and q["criterion"] == "censored"
+
+
+def test_repeated_runs_give_bit_identical_qois(nominal):
+    again = column.run()
+    assert (again.t_f, again.t_F, again.criterion) == (nominal.t_f, nominal.t_F, nominal.criterion)
+    assert again.stats["bonds_broken"] == nominal.stats["bonds_broken"]
+
+
+def test_factorization_reuse_does_not_change_the_qois(nominal):
+    sp = column.spec()
+    sp["problem"]["solver"] = {"reuse_factorization": False}
+    direct = run_coupled(sp)
+    assert (direct.t_f, direct.t_F, direct.criterion) == (nominal.t_f, nominal.t_F, nominal.criterion)
+    assert direct.stats["factorizations"] > nominal.stats["factorizations"]
+
+
+def test_skipped_solves_are_exact():
+    # with no reaction before wetting, skipping cannot change the state: a run that is
+    # forced to solve each cycle (a tiny load ramp) gives the same first breakage time
+    r = column.run(t_max=0.5)
+    assert r.stats["skipped_solves"] > 0
+    sp = column.spec(t_max=0.5)
+    sp["run"]["load_start"] = 1.0
+    sp["run"]["load_increment"] = 1e-15  # forces a solve every cycle, negligible load change
+    # the slider force is not scaled by the load factor, so this only defeats the skip
+    forced = run_coupled(sp)
+    assert forced.stats["skipped_solves"] == 0
+    assert forced.t_f == r.t_f
+
+
+def test_bad_column_option_is_rejected():
+    with pytest.raises(ValueError, match="flaw_radius"):
+        column.spec(flaw_radius=-1.0)
+    with pytest.raises(ValueError, match="unknown"):
+        column.spec(bogus=1)
