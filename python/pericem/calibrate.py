@@ -1,4 +1,5 @@
-"""`pericem calibrate`: pericem computes its own PD coefficients (MODEL.md section 8).
+"""`pericem calibrate`: pericem computes its own PD coefficients (MODEL.md section 8),
+in order: C_k (A3), C_t (A4), C_c (A5), C_d (A7, `scenarios/radial_diffusion.py`).
 
 C_k from the elastic slope of un-notched three-point bending (A3) at s = 0.5 against
 the shear-corrected (Timoshenko) beam solution. Every stiffness of the discrete problem
@@ -34,7 +35,23 @@ def calibrate_c_k(spacing: float = 0.5) -> dict:
 
 
 def run(path=None) -> dict:
+    """Calibrates in the order of MODEL.md section 8 and writes each result as soon as
+    it is known (the later runs use the earlier coefficients)."""
+    from .scenarios.radial_diffusion import calibrate_c_d
+
     rec = _coefficients.load(path)
     rec["c_k"] = calibrate_c_k()
+    _coefficients.save(rec, path)
+    try:  # fracture calibration lands with the A4/A5 scenarios
+        from .scenarios.compression import calibrate_c_c
+        from .scenarios.notched_bending import calibrate_c_t
+    except ImportError:
+        calibrate_c_t = calibrate_c_c = None
+    if calibrate_c_t is not None:
+        rec["c_t"] = calibrate_c_t()
+        _coefficients.save(rec, path)
+        rec["c_c"] = calibrate_c_c()
+        _coefficients.save(rec, path)
+    rec["c_d"] = calibrate_c_d()
     _coefficients.save(rec, path)
     return rec

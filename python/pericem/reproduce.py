@@ -53,6 +53,14 @@ def reproduce(out: Path, quick: bool = False) -> int:
     a6 = shrinkage_cylinder.run()
     shrinkage_cylinder.plot(a6, out / "A6_shrinkage.png")
     lines += ["## A6 shrinkage cylinder", "", f"- max relative error of u_r away from interface and surface: {a6['max_rel_error']:.4f}", ""]
+    from .scenarios import radial_diffusion, reaction_front
+
+    a7 = radial_diffusion.run()
+    radial_diffusion.plot(a7, out / "A7_radial_diffusion.png")
+    lines += ["## A7 radial transient diffusion", ""] + [f"- {r.quantity}: {r.value:.4g}" + ("" if r.reference is None else f" (reference {r.reference:.4g})") for r in radial_diffusion.records(a7)] + ["", "![A7](A7_radial_diffusion.png)", ""]
+    a8 = reaction_front.run()
+    reaction_front.plot(a8, out / "A8_reaction_front.png")
+    lines += ["## A8 reaction-diffusion front", ""] + [f"- {r.quantity}: {r.value:.4g}" + ("" if r.reference is None else f" (reference {r.reference:.4g})") for r in reaction_front.records(a8)] + ["", "![A8](A8_reaction_front.png)", ""]
     lines += column_section(out, quick)
     lines += ["## Coefficients in use", "", "```", json.dumps(coefficients.load(), indent=1, default=str), "```", ""]
     (out / "report.md").write_text("\n".join(lines))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Callable
 
-from .scenarios import bending, horizon_table, shrinkage_cylinder, tension
+from .scenarios import bending, horizon_table, radial_diffusion, reaction_front, shrinkage_cylinder, tension
 from .scenarios.record import Record
 
 
@@ -24,7 +24,15 @@ def _a6() -> list[Record]:
     return shrinkage_cylinder.records(shrinkage_cylinder.run())
 
 
-CASES: dict[str, Callable[[], list[Record]]] = {"A1": _a1, "A2": _a2, "A3": _a3, "A6": _a6}
+def _a7() -> list[Record]:
+    return radial_diffusion.records(radial_diffusion.run())
+
+
+def _a8() -> list[Record]:
+    return reaction_front.records(reaction_front.run())
+
+
+CASES: dict[str, Callable[[], list[Record]]] = {"A1": _a1, "A2": _a2, "A3": _a3, "A6": _a6, "A7": _a7, "A8": _a8}
 
 
 def run(cases: list[str] | None = None) -> list[Record]:

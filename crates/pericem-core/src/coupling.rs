@@ -75,6 +75,9 @@ pub struct RunOptions {
     /// Times at which full fields are kept (nearest cycle end).
     #[serde(default)]
     pub snapshot_times: Vec<f64>,
+    /// Also keep full fields every this many cycles (e.g. for a PVD series).
+    #[serde(default)]
+    pub snapshot_every_cycles: Option<usize>,
     /// Keep the per-cycle records (reactions, load, broken count).
     #[serde(default)]
     pub record_cycles: bool,
@@ -380,6 +383,11 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
                 sliders: sim.model.mechanics.sliders.clone(),
                 broken: sim.model.mechanics.broken_count(),
             });
+        }
+        if let Some(k) = ro.snapshot_every_cycles {
+            if k > 0 && cycle % k == 0 {
+                out.snapshots.push(sim.snapshot(&format!("cycle={cycle}")));
+            }
         }
         while next_snap < snaps.len() && sim.time + 1e-12 >= snaps[next_snap] {
             out.snapshots.push(sim.snapshot(&format!("t={}", snaps[next_snap])));

@@ -55,6 +55,12 @@ pub struct SolverOptions {
     pub pcg_max_iterations: usize,
     /// PCG tolerance relative to the right-hand side (the Newton step's accuracy).
     pub pcg_rtol: f64,
+    /// Drop the (negative) initial-stress term t/r (I - e e^T) of compressed bonds from
+    /// the Newton matrix. The residual, hence the equilibrium, is unchanged; the matrix
+    /// stays positive definite through local instabilities of isolated points held by
+    /// compressed bonds in a shattered zone, at the price of not detecting a genuine
+    /// geometric (buckling) instability by a pivot: use it under displacement control.
+    pub drop_compressive_geometric_stiffness: bool,
 }
 
 impl Default for SolverOptions {
@@ -71,6 +77,7 @@ impl Default for SolverOptions {
             reuse_factorization: true,
             pcg_max_iterations: 5,
             pcg_rtol: 1e-10,
+            drop_compressive_geometric_stiffness: false,
         }
     }
 }
@@ -370,6 +377,7 @@ impl<L: BondLaw> Mechanics<L> {
         let mut energy = 0.0;
         let mut scale2 = 0.0;
         let w = self.bond_weight;
+        let drop_geo = self.options.drop_compressive_geometric_stiffness;
         let bonds = &body.bonds;
         for b in 0..bonds.len() {
             if !self.intact[b] {
@@ -392,7 +400,7 @@ impl<L: BondLaw> Mechanics<L> {
             grad[dj + 1] += f[1];
             if hessian {
                 let a = w * dt;
-                let c = w * t / r;
+                let c = if drop_geo && t < 0.0 { 0.0 } else { w * t / r };
                 let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
                 let kxy = (a - c) * e[0] * e[1];
                 let kyy = a * e[1] * e[1] + c * (1.0 - e[1] * e[1]);

@@ -155,6 +155,20 @@ fn flush_subnormal(c: &mut [f64]) {
     }
 }
 
+/// Adds the time to a step refusal met during the run (the bound shrank as `D(c)` grew).
+fn during_run(e: PericemError, at: f64) -> PericemError {
+    match e {
+        PericemError::Input { field, message } if field == "dt" => PericemError::Input {
+            field,
+            message: format!(
+                "{message} (at t = {at} yr: the stable step shrinks as D(c) grows with degradation; \
+                 use policy \"subcycle\" or the stable step of the fully degraded state)"
+            ),
+        },
+        other => other,
+    }
+}
+
 /// Upper bound on the outer steps of one run (a guard against a mistyped `dt`).
 const MAX_STEPS: f64 = 1.0e8;
 
@@ -281,8 +295,8 @@ pub fn run(spec: &TransportSpec) -> Result<TransportOut, PericemError> {
                 let r = t.advance(h, m)?;
                 most_sub = r.substeps_per_step as u64;
             } else {
-                for _ in 0..m {
-                    let r = t.advance(h, 1)?;
+                for k in 0..m {
+                    let r = t.advance(h, 1).map_err(|e| during_run(e, time + k as f64 * h))?;
                     most_sub = most_sub.max(r.substeps_per_step as u64);
                     if let Some(re) = &reaction {
                         re.advance(h, t.w(), &mut c)?;

@@ -35,11 +35,25 @@ Decisions (documented, measured at s = 0.5, N = 20):
   mean is the profile along the axis) and the first crossing of 1/2 from the left end is
   interpolated linearly between columns.
 - Time step: the largest stable explicit step, policy refuse. With dD = 0 it is the
-  pristine body's bound (0.064 yr at C_d = 5.70: 1560 steps to 100 yr); with dD = 15.3 it
-  is the bound of the fully degraded body (c = 0 everywhere, 12 times smaller), which no
-  later state can undercut since D(c) is largest at c = 0. Within a step: transport,
-  then reaction with the new w (rate frozen over the step, exact exponential), then the
-  conductances from the new c (``transport_api.rs``).
+  pristine body's bound (0.064 yr at C_d = 5.70: 1570 steps to 100 yr, 0.1 s); with
+  dD = 15.3 it is the bound of the fully degraded body (c = 0 everywhere, 12 times
+  smaller: 18720 steps, 2-3 s), which no later state can undercut since D(c) is largest
+  at c = 0. Within a step: transport, then reaction with the new w (rate frozen over the
+  step, exact exponential), then the conductances from the new c (``transport_api.rs``).
+
+Measured (s = 0.5, N = 20, C_d = 5.697 from A7): with dD = 0 the diffusion front is at
+3.56, 4.99, 6.08, ..., 11.02 cm at 10, 20, 30, ..., 100 yr, 0.107-0.109 cm ahead of
+0.954 sqrt(D_bar t) at every time (the fixed offset of the held layer) and within 0.29 cm
+of the bulk law; the front speed gives D_bar to 0.1 %; the reaction front is within 0.12 cm
+of it. With dD = 15.3 the degraded zone behind the front conducts 12 times more and the
+front runs at about 4.7 sqrt(t) cm (14.8 cm at 10 yr, 33.4 cm at 50 yr): faster even than
+erfc diffusion at the degraded D (3.8 sqrt(t)), because ahead of the front the pristine
+paste nearly blocks the water, so the wet zone fills up like a one-phase Stefan problem
+(a water balance with a linear profile from 1 to 1/2 behind it gives
+x = sqrt(4/3 D_degraded t), about 4.6 sqrt(t) with the bar factor).
+The front reaches the impermeable far end of the 40 cm bar between 60 and 70 yr; from
+then on there is no front inside the bar (reported, not judged). The reaction front stays
+within 0.06 cm of the diffusion front as long as both exist.
 """
 
 from __future__ import annotations
@@ -187,10 +201,24 @@ def records(res: dict) -> list[Record]:
                       bool(abs(res["d_from_front_speed"] / res["d_bar"] - 1) <= 0.03),
                       f"bar factor {res['bar_factor']:.4f}, D_eff {res['d_eff']:.4f}"))
     for name, case in res["cases"].items():
-        gap = np.abs(case["reaction_front"] - case["diffusion_front"])
-        out.append(Record("A8", f"{name}: max |reaction front - diffusion front|, 10-100 yr, abs [cm]",
-                          float(gap.max()), 0.0, s, bool(gap.max() <= s)))
-        out.append(report("A8", f"{name}: diffusion front at 100 yr [cm]", float(case["diffusion_front"][-1])))
+        t = case["times"]
+        both = np.isfinite(case["reaction_front"]) & np.isfinite(case["diffusion_front"])
+        gap = np.abs(case["reaction_front"] - case["diffusion_front"])[both]
+        span = f"{t[both].min():g}-{t[both].max():g} yr" if both.any() else "no time"
+        worst = float(gap.max()) if both.any() else float("nan")
+        out.append(Record("A8", f"{name}: max |reaction front - diffusion front|, {span}, abs [cm]",
+                          worst, 0.0, s, bool(both.sum() >= 5 and worst <= s),
+                          "judged where both fronts lie inside the bar (at least 5 times)"))
+        last = int(np.nonzero(both)[0].max()) if both.any() else None
+        if last is not None:
+            out.append(report("A8", f"{name}: diffusion front at {t[last]:g} yr [cm]", float(case["diffusion_front"][last])))
+        if not both.all():
+            out.append(report("A8", f"{name}: first output time with no front inside the bar [yr]",
+                              float(t[~both].min()), "the bar is wetted beyond w = 1/2 to its far end"))
+        lam = case["diffusion_front"][both] / np.sqrt(t[both])
+        if lam.size:
+            out.append(report("A8", f"{name}: front / sqrt(t) over {span} [cm/yr^0.5] (spread max-min in note)",
+                              float(np.median(lam)), f"spread {lam.max() - lam.min():.3f}"))
         out.append(report("A8", f"{name}: run time [s]", case["wall_s"], f"{case['steps']} steps of {case['dt']:.4g} yr"))
     return out
 
@@ -210,7 +238,7 @@ def plot(res: dict, path) -> None:
         for k, (t, c) in enumerate(zip(case["times"], colors)):
             ax.plot(case["x"], case["w_profile"][k], "-", color=c, lw=1, label=f"{t:g} yr" if k % 3 == 0 else None)
             ax.plot(case["x"], case["c_profile"][k], "--", color=c, lw=1)
-        ax.set_xlim(0, 25 if col else 16)
+        ax.set_xlim(0, LENGTH if col else 16)
         ax.set_xlabel("x [cm]")
         ax.set_ylabel("w (solid), c (dashed)")
         ax.set_title(f"A8 profiles, {name}, every 10 yr")
@@ -220,9 +248,8 @@ def plot(res: dict, path) -> None:
         ax.plot(t, case["diffusion_front"], "o", ms=4, label="diffusion front w = 1/2")
         ax.plot(t, case["reaction_front"], "x", ms=6, label="reaction front c = 1/2")
         tt = np.linspace(0, t[-1], 200)
-        if col == 0:
-            ax.plot(tt, FRONT_FACTOR * np.sqrt(res["d_bar"] * tt), "k-", lw=0.8, label="0.954 sqrt(D_bar t)")
-            ax.plot(tt, FRONT_FACTOR * np.sqrt(res["d_eff"] * tt), "k:", lw=0.8, label="0.954 sqrt(D_eff t)")
+        ax.plot(tt, FRONT_FACTOR * np.sqrt(res["d_bar"] * tt), "k-", lw=0.8, label="0.954 sqrt(D_bar t), D_bar at dD = 0")
+        ax.plot(tt, FRONT_FACTOR * np.sqrt(res["d_eff"] * tt), "k:", lw=0.8, label="0.954 sqrt(D_eff t), bulk, dD = 0")
         ax.set_xlabel("t [yr]")
         ax.set_ylabel("front position [cm]")
         ax.set_title(f"A8 fronts, {name}")
