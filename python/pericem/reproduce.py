@@ -15,6 +15,33 @@ from . import coefficients
 from .scenarios import bending, horizon_table, shrinkage_cylinder, tension
 
 
+def beam_demo_section(out: Path, quick: bool) -> list[str]:
+    from .output import SeriesWriter
+    from .scenarios import beam_demo
+
+    spacing = 1.0 if quick else 0.5
+    durations = (0.0, 4.0, 48.0) if quick else beam_demo.DURATIONS
+    runs = {}
+    lines = ["## B notched beam under chemical attack", "",
+             f"s = {spacing} cm{' (quick mode: 3 durations, no-shrinkage case only; the shrinkage cases shatter the degraded zone and take minutes)' if quick else ''}; published window U = 0.001 cm in 80 increments.", "",
+             "| shrinkage | duration [yr] | F at end of window [MPa cm] | max F [MPa cm] | bonds broken | end |", "|---|---|---|---|---|---|"]
+    cases = {"none": 0.0} if quick else beam_demo.SHRINKAGE
+    for case, da in cases.items():
+        for t in durations:
+            snap = 10 if t in (4.0, 48.0) else None
+            r = beam_demo.run(t, da, spacing=spacing, snapshot_every=snap)
+            runs[(case, t)] = r
+            end = r["criterion"] or "window reached"
+            lines.append(f"| {case} | {t:g} | {1e3 * r['force'][-1]:.4g} | {1e3 * r['force'].max():.4g} | {int(r['broken'][-1])} | {end} |")
+            res = r["result"]
+            if res.snapshots:
+                w = SeriesWriter(out / "beam_series", f"beam_{case}_{int(t)}yr")
+                for snp in res.snapshots:
+                    w.write(snp["time"], res.points, {"u": snp["u"], "w": snp["w"], "c": snp["c"]})
+    beam_demo.plot_panels(runs, out / "B_force_displacement.png", f"B: force-displacement, window 0.001 cm, s = {spacing}")
+    return lines + ["", "![B](B_force_displacement.png)", "", "PVD series of the 4 yr and 48 yr runs: `beam_series/*.pvd`.", ""]
+
+
 def column_section(out: Path, quick: bool) -> list[str]:
     from .scenarios import column, column_figures
 
@@ -61,6 +88,7 @@ def reproduce(out: Path, quick: bool = False) -> int:
     a8 = reaction_front.run()
     reaction_front.plot(a8, out / "A8_reaction_front.png")
     lines += ["## A8 reaction-diffusion front", ""] + [f"- {r.quantity}: {r.value:.4g}" + ("" if r.reference is None else f" (reference {r.reference:.4g})") for r in reaction_front.records(a8)] + ["", "![A8](A8_reaction_front.png)", ""]
+    lines += beam_demo_section(out, quick)
     lines += column_section(out, quick)
     lines += ["## Coefficients in use", "", "```", json.dumps(coefficients.load(), indent=1, default=str), "```", ""]
     (out / "report.md").write_text("\n".join(lines))
