@@ -76,3 +76,20 @@ def test_bad_column_option_is_rejected():
         column.spec(flaw_radius=-1.0)
     with pytest.raises(ValueError, match="unknown"):
         column.spec(bogus=1)
+
+
+def test_cli_run_column_prints_json_qois_and_rejects_bad_sets(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "pericem.cli", "run", "column", "--json", "--set", "t_max=0.2"],
+                       capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert {"t_f", "t_F", "criterion", "censored", "wall_s", "cycles", "newton_iterations"} <= set(out)
+    assert out["censored"] is True  # nothing can fail within 0.2 yr
+    for bad, field in (("D=-1", "D"), ("bogus=1", "bogus"), ("spacing=abc", "spacing")):
+        r = subprocess.run([sys.executable, "-m", "pericem.cli", "run", "column", "--set", bad],
+                           capture_output=True, text=True, cwd=tmp_path)
+        assert r.returncode == 2 and field in r.stderr

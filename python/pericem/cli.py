@@ -48,10 +48,69 @@ def _run_deck(deck) -> dict:
     return {"summary": summary, "result": r["result"]}
 
 
+def _parse_sets(pairs: list[str]) -> tuple[dict, dict]:
+    """--set name=value for the column: material inputs (table units) or options."""
+    from .deck import MATERIAL_FIELDS, DeckError
+    from .scenarios.column import DEFAULTS
+
+    material, options = {}, {}
+    for item in pairs or []:
+        if "=" not in item:
+            raise DeckError(f"--set {item!r}: expected name=value")
+        name, raw = item.split("=", 1)
+        if name in MATERIAL_FIELDS:
+            try:
+                material[name] = MATERIAL_FIELDS[name].check(f"--set {name}", float(raw))
+            except ValueError as e:
+                raise DeckError(str(e) if isinstance(e, DeckError) else f"--set {name}: {raw!r} is not a number") from None
+        elif name in DEFAULTS:
+            d = DEFAULTS[name]
+            if isinstance(d, bool):
+                if raw.lower() not in ("true", "false"):
+                    raise DeckError(f"--set {name}: expected true or false, got {raw!r}")
+                options[name] = raw.lower() == "true"
+            else:
+                try:
+                    options[name] = type(d)(raw)
+                except ValueError:
+                    raise DeckError(f"--set {name}: expected {type(d).__name__}, got {raw!r}") from None
+        else:
+            raise DeckError(f"--set {name}: unknown; allowed: {', '.join(sorted(MATERIAL_FIELDS) + sorted(DEFAULTS))}")
+    return material, options
+
+
+def _cmd_run_column(a) -> int:
+    from .deck import DeckError
+    from .materials import NOMINAL
+    from .scenarios import column
+
+    try:
+        material, options = _parse_sets(a.set)
+        spec_check = column.spec(NOMINAL.with_(**material), **options)  # validates options
+    except (DeckError, ValueError) as e:
+        print(f"pericem: invalid input: {e}", file=sys.stderr)
+        return 2
+    del spec_check
+    r = column.run(NOMINAL.with_(**material), **options)
+    out = {"t_f": r.t_f, "t_F": r.t_F, "criterion": r.criterion, "censored": r.censored,
+           "preload_broken": r.preload_broken, **r.stats}
+    if a.json:
+        print(json.dumps(out))
+    else:
+        for k, v in out.items():
+            print(f"{k:>18}: {v}")
+    return 0
+
+
 def _cmd_run(a) -> int:
     from .deck import DeckError, load
     from .output import write_vtu
 
+    if a.deck == "column":
+        return _cmd_run_column(a)
+    if a.set:
+        print("pericem: invalid input: --set applies to `pericem run column` only", file=sys.stderr)
+        return 2
     try:
         deck = load(a.deck)
     except DeckError as e:
@@ -94,9 +153,11 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("calibrate", help="compute the PD coefficients and write the coefficient file")
     c.add_argument("--file", default=None, help="coefficient file (default: the packaged one)")
     c.set_defaults(func=_cmd_calibrate)
-    r = sub.add_parser("run", help="run an input deck (TOML)")
-    r.add_argument("deck")
+    r = sub.add_parser("run", help="run an input deck (TOML), or `run column [--set name=value ...] [--json]`")
+    r.add_argument("deck", help="a deck file, or the scenario name `column`")
     r.add_argument("--out", default=None)
+    r.add_argument("--set", action="append", metavar="NAME=VALUE", help="column: material input (table units) or option")
+    r.add_argument("--json", action="store_true")
     r.set_defaults(func=_cmd_run)
     q = sub.add_parser("reproduce", help="regenerate figures and a report")
     q.add_argument("--quick", action="store_true")
