@@ -21,14 +21,15 @@ def _spec(shape, constraints, sources, t_end, material=NOMINAL, spacing=0.5, dt=
 
 def test_uniformly_degrading_free_disk_shrinks_by_alpha_without_stress():
     cx = cy = 3.0
-    m = NOMINAL.with_(d_alpha=0.002)
+    m = NOMINAL.with_(d_alpha=0.002, dK=0.0)  # constant rate: c = exp(-K t) exactly
+    t_end, dt = 0.03, 0.01  # cycles of m dt = 0.01 yr; the last solve is at t_end - dt/2
     sp = _spec(disk(cx, cy, 3.0), [fixed("centre", disk(cx, cy, 0.05)), roller("rot", disk(cx + 1.0, cy, 0.05), (0, 1))],
-               [disk(cx, cy, 10.0)], 0.1, material=m)
+               [disk(cx, cy, 10.0)], t_end, material=m, dt=dt)
     r = run_coupled(sp)
     s = r.snapshots[-1]
-    c = s["c"]
-    assert np.ptp(c) < 1e-12 and 0.05 < c[0] < 0.95  # uniform, part-way degraded
-    alpha = -m.d_alpha * (1 - c[0])
+    assert np.abs(s["c"] - np.exp(-m.K * t_end)).max() < 1e-12  # exact frozen-rate integration
+    c_solve = np.exp(-m.K * (t_end - dt / 2))
+    alpha = -m.d_alpha * (1 - c_solve)
     d = r.points - [cx, cy]
     rad = np.linalg.norm(d, axis=1)
     sel = rad > 0.5

@@ -123,7 +123,7 @@ def solve_static(spec: dict, load_factors, stop_after_drop: tuple[str, int, floa
     n = d["points"].size // 2
     steps = d["load_factor"].size
     names = list(d["constraint_names"])
-    info = {k: d[k] for k in ("solves", "broken", "stages_broken", "n_unknowns", "pattern_nnz", "factor_nnz", "n_factorizations", "penalty_eps", "horizon", "dv", "wall_s")}
+    info = {"intact": d["intact"].astype(bool)} | {k: d[k] for k in ("solves", "broken", "stages_broken", "n_unknowns", "pattern_nnz", "factor_nnz", "n_factorizations", "penalty_eps", "horizon", "dv", "wall_s")}
     return StaticResult(
         points=d["points"].reshape(n, 2),
         u=d["u"].reshape(n, 2),

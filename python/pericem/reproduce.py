@@ -88,6 +88,10 @@ def reproduce(out: Path, quick: bool = False) -> int:
     a8 = reaction_front.run()
     reaction_front.plot(a8, out / "A8_reaction_front.png")
     lines += ["## A8 reaction-diffusion front", ""] + [f"- {r.quantity}: {r.value:.4g}" + ("" if r.reference is None else f" (reference {r.reference:.4g})") for r in reaction_front.records(a8)] + ["", "![A8](A8_reaction_front.png)", ""]
+    from .scenarios import fracture_figures
+
+    figs = fracture_figures.make_all(out, spacings=(1.0, 0.5) if quick else (1.0, 0.5, 1 / 3, 0.25))
+    lines += ["## A4 / A5 fracture", ""] + [f"![{p.stem}]({p.name})" for p in figs] + [""]
     lines += beam_demo_section(out, quick)
     lines += column_section(out, quick)
     lines += ["## Coefficients in use", "", "```", json.dumps(coefficients.load(), indent=1, default=str), "```", ""]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from typing import Callable
 
-from .scenarios import bending, horizon_table, radial_diffusion, reaction_front, shrinkage_cylinder, tension
+from .scenarios import (bending, compression, horizon_table, notched_bending, radial_diffusion, reaction_front,
+                        shrinkage_cylinder, tension)
 from .scenarios.record import Record
 
 
@@ -24,6 +25,16 @@ def _a6() -> list[Record]:
     return shrinkage_cylinder.records(shrinkage_cylinder.run())
 
 
+def _a4() -> list[Record]:
+    # s = 1/3 and 0.25 take minutes: `python benchmarks/bench_fracture_curve.py` and
+    # `pericem reproduce` (full mode) run the whole series
+    return notched_bending.records(notched_bending.convergence_series((1.0, 0.5)))
+
+
+def _a5() -> list[Record]:
+    return compression.records(compression.run(0.5), compression.calibrate_c_c())
+
+
 def _a7() -> list[Record]:
     return radial_diffusion.records(radial_diffusion.run())
 
@@ -32,7 +43,8 @@ def _a8() -> list[Record]:
     return reaction_front.records(reaction_front.run())
 
 
-CASES: dict[str, Callable[[], list[Record]]] = {"A1": _a1, "A2": _a2, "A3": _a3, "A6": _a6, "A7": _a7, "A8": _a8}
+CASES: dict[str, Callable[[], list[Record]]] = {"A1": _a1, "A2": _a2, "A3": _a3, "A4": _a4, "A5": _a5, "A6": _a6,
+                                               "A7": _a7, "A8": _a8}
 
 
 def run(cases: list[str] | None = None) -> list[Record]:

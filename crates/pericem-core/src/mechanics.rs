@@ -510,7 +510,9 @@ impl<L: BondLaw> Mechanics<L> {
                 rep.failure = Some(SolveFailure::NonFinite);
                 return rep;
             }
-            if rn <= opts.rtol * scale.max(floor) {
+            // relative test, with an absolute floor (not scaled by rtol: at zero load the
+            // scale vanishes and rtol * floor would sit below round-off)
+            if rn <= (opts.rtol * scale).max(floor) {
                 return rep;
             }
             if it == opts.max_iterations {
@@ -535,7 +537,7 @@ impl<L: BondLaw> Mechanics<L> {
                 self.set_trial(alpha);
                 self.evaluate(body, true, lambda, false);
                 let rt = norm(&self.grad);
-                if rt.is_finite() && (rt < rn || rt <= opts.rtol * scale.max(floor)) {
+                if rt.is_finite() && (rt < rn || rt <= (opts.rtol * scale).max(floor)) {
                     accepted = true;
                     break;
                 }
@@ -545,7 +547,7 @@ impl<L: BondLaw> Mechanics<L> {
             if !accepted {
                 // no descent possible: at the residual's round-off floor this is
                 // convergence, otherwise a genuine failure
-                if rn <= 1e3 * opts.rtol * scale.max(floor) {
+                if rn <= (1e3 * opts.rtol * scale).max(floor) {
                     return rep;
                 }
                 rep.failure = Some(SolveFailure::NoConvergence);
@@ -558,7 +560,7 @@ impl<L: BondLaw> Mechanics<L> {
                 // increment negligible: accept if the residual is also small
                 let (_, scale) = self.evaluate(body, false, lambda, false);
                 let rn2 = norm(&self.grad);
-                if rn2 <= 1e2 * opts.rtol * scale.max(floor) {
+                if rn2 <= (1e2 * opts.rtol * scale).max(floor) {
                     rep.iterations = it + 1;
                     rep.residual = rn2;
                     return rep;

@@ -106,6 +106,7 @@ fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>
     let f = measures::deformation_gradient(body, &mech.u);
     d.set_item("F", PyArray1::from_vec(py, f.iter().flat_map(|x| [x[0][0], x[0][1], x[1][0], x[1][1]]).collect::<Vec<f64>>()))?;
     d.set_item("damage", PyArray1::from_vec(py, measures::damage(body, &mech.mech_bond, &mech.intact)))?;
+    d.set_item("intact", PyArray1::from_vec(py, mech.intact.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
     d.set_item("c", PyArray1::from_vec(py, m.c.clone()))?;
     d.set_item("mechanical", PyArray1::from_vec(py, mech.mech.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
     d.set_item("detached", PyArray1::from_vec(py, mech.detached.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
