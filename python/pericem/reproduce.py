@@ -11,6 +11,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
 from . import coefficients
 from .scenarios import bending, horizon_table, shrinkage_cylinder, tension
 
@@ -35,9 +37,17 @@ def beam_demo_section(out: Path, quick: bool) -> list[str]:
             lines.append(f"| {case} | {t:g} | {1e3 * r['force'][-1]:.4g} | {1e3 * r['force'].max():.4g} | {int(r['broken'][-1])} | {end} |")
             res = r["result"]
             if res.snapshots:
+                from .fields import damage, deformation_gradient
+                from .problem import build_body
+
+                bb = r["spec"]["problem"]["body"]
+                bonds = build_body(bb["shape"], bb["spacing"], bb["neighbours"], bb["slits"])["bonds"]
                 w = SeriesWriter(out / "beam_series", f"beam_{case}_{int(t)}yr")
                 for snp in res.snapshots:
-                    w.write(snp["time"], res.points, {"u": snp["u"], "w": snp["w"], "c": snp["c"]})
+                    F = deformation_gradient(res.points, bonds, snp["u"])
+                    dmg = damage(len(res.points), bonds, np.ones(len(bonds), bool), snp["intact"])
+                    w.write(snp["time"], res.points, {"u": snp["u"], "w": snp["w"], "c": snp["c"], "damage": dmg, "F": F,
+                                                      "F11_minus_1": F[:, 0, 0] - 1.0})
     beam_demo.plot_panels(runs, out / "B_force_displacement.png", f"B: force-displacement, window 0.001 cm, s = {spacing}")
     return lines + ["", "![B](B_force_displacement.png)", "", "PVD series of the 4 yr and 48 yr runs: `beam_series/*.pvd`.", ""]
 
