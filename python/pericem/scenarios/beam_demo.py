@@ -70,8 +70,10 @@ def plot_panels(runs: dict, path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(SHRINKAGE), figsize=(13, 3.8), sharey=True)
-    for ax, (case, da) in zip(axes, SHRINKAGE.items()):
+    cases = {k: v for k, v in SHRINKAGE.items() if any(key[0] == k for key in runs)}
+    fig, axes = plt.subplots(1, len(cases), figsize=(4.5 * len(cases) + 1, 3.8), sharey=True, squeeze=False)
+    axes = axes[0]
+    for ax, (case, da) in zip(axes, cases.items()):
         for t in DURATIONS:
             r = runs.get((case, t))
             if r is not None:
