@@ -80,11 +80,13 @@ def reproduce(out: Path, quick: bool = False) -> int:
     horizon_table.plot(a1, out / "A1_horizon.png")
     lines += ["## A1 admissible horizons", "", "| N | h/s |", "|---|---|"] + [f"| {n} | {h:.4f} |" for n, h in a1["table"]] + [""]
     a2 = tension.run()
+    tension.plot(a2, out / "A2_tension.png")
     lines += ["## A2 tension", ""] + [f"- {r.quantity}: {r.value:.5g}" + ("" if r.reference is None else f" (reference {r.reference:.5g})") for r in tension.records(a2)] + [""]
     lines += ["| N | C1111/C1122 | E45/E0 | nu axis | nu 45 |", "|---|---|---|---|---|"]
     lines += [f"| {r['N']} | {r['C1111/C1122']:.3f} | {r['E_45/E_axis']:.3f} | {r['nu_axis']:.3f} | {r['nu_45']:.3f} |" for r in tension.anisotropy_table()] + [""]
     spacings = (1.0, 0.5) if quick else (1.0, 0.5, 1 / 3, 0.25)
     a3 = {s: bending.run(s) for s in spacings}
+    bending.plot(a3, out / "A3_bending_slope.png")
     lines += ["## A3 bending slope", "", "| s | slope | Timoshenko | bending-only |", "|---|---|---|---|"]
     lines += [f"| {s:.3g} | {r['slope']:.5g} | {r['slope_timoshenko']:.5g} | {r['slope_bending_only']:.5g} |" for s, r in a3.items()] + [""]
     a6 = shrinkage_cylinder.run()

@@ -119,3 +119,24 @@ def records(res_by_s: dict[float, dict]) -> list[Record]:
         spread = (max(slopes) - min(slopes)) / res_by_s[ss[0]]["slope"]
         out.append(Record("A3", "spread of slopes over s = 1 ... 0.25 / finest slope", spread, 0.0, 0.01, bool(spread <= 0.01)))
     return out
+
+
+def plot(res_by_s: dict[float, dict], path) -> None:
+    """Elastic slope against resolution, with the Timoshenko and bending-only references."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ss = sorted(res_by_s)
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    ax.plot(ss, [res_by_s[s]["slope"] for s in ss], "o-", label="pericem (neutral-axis deflection)")
+    ax.plot(ss, [res_by_s[s]["load_point_slope"] for s in ss], "s--", label="pericem (load-point displacement)")
+    ax.axhline(res_by_s[ss[0]]["slope_timoshenko"], color="k", lw=1, label="Timoshenko (shear-corrected, E')")
+    ax.axhline(res_by_s[ss[0]]["slope_bending_only"], color="0.5", ls=":", label="bending only with E (published)")
+    ax.set_xlabel("s [cm]")
+    ax.set_ylabel("F / U [GPa]")
+    ax.set_title(f"A3: elastic slope, C_k = {res_by_s[ss[0]]['c_k']:.3f}", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)

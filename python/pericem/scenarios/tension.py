@@ -109,3 +109,24 @@ def records(res: dict) -> list[Record]:
         report("A2", "free-surface eps_xx / interior eps_xx", res["surface_eps_xx_ratio"]),
     ]
     return out
+
+
+def plot(res: dict, path) -> None:
+    """Axial strain field and the lateral/axial strain ratio against the lattice value."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    r = res["result"]
+    e22 = r.F[:, 1, 1] - 1.0
+    ratio = -(r.F[:, 0, 0] - 1.0) / np.where(np.abs(e22) > 0, e22, np.nan)
+    fig, axes = plt.subplots(1, 2, figsize=(7, 4.5))
+    for ax, v, title, lim in ((axes[0], e22 * 1e4, "eps_yy [1e-4]", None), (axes[1], ratio, "-eps_xx / eps_yy", (0.25, 0.45))):
+        sc = ax.scatter(r.points[:, 0], r.points[:, 1], c=v, s=8, cmap="viridis", vmin=None if lim is None else lim[0], vmax=None if lim is None else lim[1])
+        ax.set_aspect("equal")
+        ax.set_title(title, fontsize=9)
+        fig.colorbar(sc, ax=ax, shrink=0.8)
+    fig.suptitle(f"A2 tension: interior nu = {res['nu_interior']:.4f} (lattice {res['lattice']['nu_axis']:.4f}, isotropic 1/3)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
