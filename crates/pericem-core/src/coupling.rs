@@ -298,6 +298,8 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
         cycles: Vec::new(),
         snapshots: Vec::new(),
     };
+    // fields are copied only when the caller asked for any: a study run allocates none
+    let keep_fields = !ro.snapshot_times.is_empty() || ro.snapshot_every_cycles.is_some();
     let mut snaps: Vec<f64> = ro.snapshot_times.clone();
     snaps.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let mut next_snap = 0;
@@ -312,13 +314,15 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
     out.preload_broken = sim.model.mechanics.broken_count();
     if out.preload_broken > 0 {
         out.t_f = Some(0.0);
-        out.snapshots.push(sim.snapshot("first_breakage"));
+        if keep_fields {
+            out.snapshots.push(sim.snapshot("first_breakage"));
+        }
     }
     if let Some(f) = rep.failure {
         out.t_failure = Some(0.0);
         out.criterion = Some(f.into());
     }
-    let mut last_good = sim.snapshot("last_equilibrium");
+    let mut last_good = if keep_fields { Some(sim.snapshot("last_equilibrium")) } else { None };
     let mut cycle = 0usize;
     while out.criterion.is_none() || !ro.stop_at_failure {
         if let Some(mc) = ro.max_cycles {
@@ -351,7 +355,9 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
             sim.reaction_pending = false;
             if broken > 0 && out.t_f.is_none() {
                 out.t_f = Some(sim.time);
-                out.snapshots.push(sim.snapshot("first_breakage"));
+                if keep_fields {
+                    out.snapshots.push(sim.snapshot("first_breakage"));
+                }
             }
             let runaway = sim.model.mechanics.sliders.iter().any(|s| s.abs() > ro.slider_bound);
             let failure = rep.failure.map(FailureCriterion::from).or(if runaway { Some(FailureCriterion::SliderRunaway) } else { None });
@@ -359,14 +365,16 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
                 if out.criterion.is_none() {
                     out.t_failure = Some(sim.time);
                     out.criterion = Some(f);
-                    out.snapshots.push(last_good.clone());
-                    out.snapshots.push(sim.snapshot("failure"));
+                    if let Some(g) = last_good.take() {
+                        out.snapshots.push(g);
+                        out.snapshots.push(sim.snapshot("failure"));
+                    }
                 }
                 if ro.stop_at_failure {
                     break;
                 }
-            } else if broken != before || next_snap < snaps.len() {
-                last_good = sim.snapshot("last_equilibrium");
+            } else if keep_fields && (broken != before || next_snap < snaps.len()) {
+                last_good = Some(sim.snapshot("last_equilibrium"));
             }
         } else {
             stats.skipped_solves += 1;
