@@ -40,13 +40,27 @@ pub struct LinearBrittle {
 }
 
 impl LinearBrittle {
+    /// A law with both limits active; see `with_limits`.
     pub fn new(material: Material, coefficients: Coefficients, bonds: &Bonds, horizon: f64, c: &[f64]) -> Self {
+        Self::with_limits(material, coefficients, bonds, horizon, c, true, true)
+    }
+
+    /// A law whose tension / compression limits are switched on or off.
+    pub fn with_limits(
+        material: Material,
+        coefficients: Coefficients,
+        bonds: &Bonds,
+        horizon: f64,
+        c: &[f64],
+        tension_limit: bool,
+        compression_limit: bool,
+    ) -> Self {
         let n = bonds.len();
         let mut law = LinearBrittle {
             material,
             coefficients,
-            tension_limit: true,
-            compression_limit: true,
+            tension_limit,
+            compression_limit,
             k: vec![0.0; n],
             rest: vec![0.0; n],
             lam_max: vec![0.0; n],

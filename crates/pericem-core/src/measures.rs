@@ -3,7 +3,7 @@
 
 use crate::body::Body;
 use crate::geometry::P2;
-use crate::horizon::{horizon_over_s, shells};
+use crate::horizon::horizon_over_s;
 use crate::error::Result;
 
 /// F_I = [sum_J (x_J - x_I) (x) Xi dV] [sum_J Xi (x) Xi dV]^-1 over all bonds of the
@@ -95,7 +95,6 @@ pub fn lattice_stiffness(neighbours: usize, spacing: f64) -> Result<[f64; 5]> {
         }
     }
     let f = dv / (2.0 * vh);
-    let _ = shells; // shells() is the tabulated view of the same sums
     Ok(c.map(|v| v * f))
 }
 

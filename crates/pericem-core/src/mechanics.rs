@@ -695,17 +695,6 @@ impl<L: BondLaw> Mechanics<L> {
         self.u[p][k % 2]
     }
 
-    /// Intact mechanical bonds of each point.
-    pub fn intact_count(&self, body: &Body) -> Vec<u32> {
-        let mut c = vec![0u32; body.n_points()];
-        for b in 0..body.bonds.len() {
-            if self.intact[b] {
-                c[body.bonds.i[b] as usize] += 1;
-                c[body.bonds.j[b] as usize] += 1;
-            }
-        }
-        c
-    }
 }
 
 fn norm(v: &[f64]) -> f64 {

@@ -99,10 +99,15 @@ impl Model {
                 slider: None,
             })
             .collect();
-        let mut law = LinearBrittle::new(spec.material, spec.coefficients, &body.bonds, body.horizon, &c);
-        law.tension_limit = spec.tension_limit;
-        law.compression_limit = spec.compression_limit;
-        crate::bond_law::BondLaw::update(&mut law, &body.bonds, body.horizon, &c);
+        let law = LinearBrittle::with_limits(
+            spec.material,
+            spec.coefficients,
+            &body.bonds,
+            body.horizon,
+            &c,
+            spec.tension_limit,
+            spec.compression_limit,
+        );
         let mechanics = Mechanics::new(&body, law, constraints, mech, unbreakable, spec.solver.clone())?;
         Ok(Model { fracture: spec.tension_limit || spec.compression_limit, spec_breakage: spec.breakage.clone(), body, c, mechanics })
     }
