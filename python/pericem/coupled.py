@@ -23,11 +23,15 @@ class CoupledResult:
     cycles: dict = field(default_factory=dict)
     points: np.ndarray | None = None
     snapshots: list[dict] = field(default_factory=list)
+    #: For a loss of positive definiteness: the soft mode's eigenvalue (relative to the
+    #: point stiffness), participation (effective number of points), centre, peak point,
+    #: slider share, and its shape (per point) when fields were asked for.
+    failure_mode: dict | None = None
 
 
 def run_coupled(spec: dict) -> CoupledResult:
     d = _core.run_coupled(json.dumps(spec))
-    stats = {k: d[k] for k in ("cycles", "solves", "skipped_solves", "newton_iterations", "breakage_rounds", "bonds_broken", "factorizations", "pcg_iterations", "transport_s", "mechanics_s", "wall_s")}
+    stats = {k: d[k] for k in ("cycles", "solves", "skipped_solves", "newton_iterations", "breakage_rounds", "bonds_broken", "factorizations", "pcg_iterations", "local_modes", "stabilized_points", "transport_s", "mechanics_s", "wall_s")}
     cycles = {}
     if "cycle_time" in d:
         nt = d["cycle_time"].size
@@ -42,4 +46,7 @@ def run_coupled(spec: dict) -> CoupledResult:
     snaps = []
     for s in d.get("snapshots", []):
         snaps.append({"label": s["label"], "time": s["time"], "u": s["u"].reshape(-1, 2), "w": s["w"], "c": s["c"], "intact": s["intact"].astype(bool)})
-    return CoupledResult(d["t_f"], d["t_F"], d["criterion"], bool(d["censored"]), int(d["preload_broken"]), stats, cycles, points, snaps)
+    mode = d.get("failure_mode")
+    if mode is not None and "shape" in mode:
+        mode["shape"] = mode["shape"].reshape(-1, 2)
+    return CoupledResult(d["t_f"], d["t_F"], d["criterion"], bool(d["censored"]), int(d["preload_broken"]), stats, cycles, points, snaps, mode)

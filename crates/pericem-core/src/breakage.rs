@@ -25,11 +25,24 @@ pub struct BreakageSchedule {
     pub batch_ratio: f64,
     /// Safety cap on break-and-resolve rounds per solve.
     pub max_rounds: usize,
+    /// Between breaks, predict the new state by one linearized step (the reused
+    /// factorization with an exact low-rank correction for the broken bonds) instead of
+    /// a full Newton solve; a full solve is made whenever the prediction shows no bond
+    /// beyond the stage's limit, so every stage still ends in a converged equilibrium
+    /// with no overstrained bond. Only the order of breakage inside a cascade can differ
+    /// (decisions are made on predicted strains).
+    pub linear_prediction: bool,
+    /// Bonds whose overstrain is within this relative distance of the round's largest are
+    /// tied with it and break together, whatever `batch_ratio` says. Newton converges to
+    /// a tolerance, not exactly, so mirror-image bonds of a symmetric specimen differ by
+    /// about the solver tolerance (and by the elimination order's rounding): without the
+    /// tie, `batch_ratio = 1` would break one of them first and make the crack asymmetric.
+    pub tie_tolerance: f64,
 }
 
 impl Default for BreakageSchedule {
     fn default() -> Self {
-        BreakageSchedule { initial_inflation: 1.5, stages: 4, batch_ratio: 0.95, max_rounds: 20000 }
+        BreakageSchedule { initial_inflation: 1.5, stages: 4, batch_ratio: 0.95, max_rounds: 20000, linear_prediction: false, tie_tolerance: 1e-6 }
     }
 }
 
@@ -50,7 +63,32 @@ pub struct EquilibriumReport {
     /// Bonds broken in each stage of this solve.
     pub broken_per_stage: Vec<usize>,
     pub broken: usize,
+    /// Linear predictions made in place of full solves (`linear_prediction`).
+    pub predictions: usize,
     pub failure: Option<SolveFailure>,
+    /// Local mechanisms stabilized during this solve, and the points they involved
+    /// (`stability::equilibrium`).
+    pub local_modes: usize,
+    pub stabilized_points: usize,
+    /// The soft mode of a loss of positive definiteness that was judged structural.
+    pub soft_mode: Option<crate::stability::SoftMode>,
+}
+
+impl EquilibriumReport {
+    /// Adds the counts of a resumed solve to this one.
+    pub fn absorb(&mut self, o: &EquilibriumReport) {
+        self.newton_iterations += o.newton_iterations;
+        self.solves += o.solves;
+        self.rounds += o.rounds;
+        self.broken += o.broken;
+        self.predictions += o.predictions;
+        if self.broken_per_stage.len() < o.broken_per_stage.len() {
+            self.broken_per_stage.resize(o.broken_per_stage.len(), 0);
+        }
+        for (a, b) in self.broken_per_stage.iter_mut().zip(o.broken_per_stage.iter()) {
+            *a += b;
+        }
+    }
 }
 
 /// Equilibrium at load factor `lambda` with staged breakage. `work` is reusable scratch.
@@ -66,21 +104,36 @@ pub fn solve_with_breakage<L: BondLaw>(
     // the state is in equilibrium (and unchanged) after a converged solve with no
     // breakage since: a new stage then only needs the overstrain check, not a solve
     let mut equilibrated = false;
+    // the state is a linear prediction (not yet an equilibrium)
+    let mut predicted = false;
+    let mut confirm = false;
     for k in 0..stages {
         let g = schedule.inflation(k);
         loop {
-            if !equilibrated {
-                let nr = mech.solve(body, lambda);
-                rep.solves += 1;
-                rep.newton_iterations += nr.iterations;
-                if let Some(f) = nr.failure {
-                    rep.failure = Some(f);
-                    return rep;
+            if !equilibrated && !predicted {
+                if schedule.linear_prediction && rep.rounds > 0 && !confirm && mech.predict(body, lambda).is_ok() {
+                    predicted = true;
+                    rep.predictions += 1;
+                } else {
+                    let nr = mech.solve(body, lambda);
+                    rep.solves += 1;
+                    rep.newton_iterations += nr.iterations;
+                    if let Some(f) = nr.failure {
+                        rep.failure = Some(f);
+                        return rep;
+                    }
+                    equilibrated = true;
+                    confirm = false;
                 }
-                equilibrated = true;
             }
             mech.overstrained(body, g, work);
             if work.is_empty() {
+                if predicted {
+                    // confirm on the converged state before leaving the stage
+                    predicted = false;
+                    confirm = true;
+                    continue;
+                }
                 break;
             }
             rep.rounds += 1;
@@ -89,16 +142,17 @@ pub fn solve_with_breakage<L: BondLaw>(
                 return rep;
             }
             let top = work.iter().fold(0.0f64, |a, w| a.max(w.0));
-            let cut = (schedule.batch_ratio * top).max(g);
+            let cut = (schedule.batch_ratio.min(1.0 - schedule.tie_tolerance) * top).max(g);
             let mut n = 0;
             for &(o, b) in work.iter() {
                 if o >= cut {
-                    mech.intact[b as usize] = false;
+                    mech.break_bond(b as usize);
                     n += 1;
                 }
             }
             rep.broken_per_stage[k] += n;
             equilibrated = false;
+            predicted = false;
             rep.broken += n;
             mech.update_detached(body);
         }

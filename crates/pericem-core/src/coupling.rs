@@ -20,12 +20,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::breakage::{solve_with_breakage, EquilibriumReport};
+use crate::breakage::EquilibriumReport;
 use crate::error::{input_err, Result};
 use crate::geometry::{Shape, P2};
 use crate::mechanics::SolveFailure;
 use crate::model::{Model, ProblemSpec};
 use crate::reaction::{Reaction, StepTrigger};
+use crate::stability::{equilibrium, SoftMode};
 use crate::transport::{SteppingPolicy, Transport};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -143,6 +144,9 @@ pub struct RunStats {
     pub bonds_broken: usize,
     pub factorizations: usize,
     pub pcg_iterations: usize,
+    /// Local lattice mechanisms stabilized (not failures), and their points.
+    pub local_modes: usize,
+    pub stabilized_points: usize,
     pub transport_s: f64,
     pub mechanics_s: f64,
     pub wall_s: f64,
@@ -159,6 +163,8 @@ pub struct CoupledOutcome {
     pub stats: RunStats,
     pub cycles: Vec<CycleRecord>,
     pub snapshots: Vec<Snapshot>,
+    /// For a loss of positive definiteness: the mode that went soft (`stability.rs`).
+    pub failure_mode: Option<SoftMode>,
 }
 
 /// A coupled simulation: model, transport and reaction state, and the clock.
@@ -243,12 +249,7 @@ impl Coupled {
         crate::bond_law::BondLaw::update(&mut m.mechanics.law, &m.body.bonds, m.body.horizon, &m.c);
         self.transport.update_properties(&m.body, &m.c)?;
         let before = m.mechanics.broken_count();
-        let rep = if m.fracture {
-            solve_with_breakage(&mut m.mechanics, &m.body, lambda, &m.spec_breakage, &mut self.work)
-        } else {
-            let nr = m.mechanics.solve(&m.body, lambda);
-            EquilibriumReport { newton_iterations: nr.iterations, solves: 1, failure: nr.failure, ..Default::default() }
-        };
+        let rep = equilibrium(&mut m.mechanics, &m.body, lambda, m.fracture, &m.spec_breakage, &mut self.work);
         if self.opts.infiltration && m.mechanics.broken_count() > before {
             self.intact_buf.iter_mut().for_each(|v| *v = 0);
             let b = &m.body.bonds;
@@ -297,6 +298,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
         stats: RunStats::default(),
         cycles: Vec::new(),
         snapshots: Vec::new(),
+        failure_mode: None,
     };
     // fields are copied only when the caller asked for any: a study run allocates none
     let keep_fields = !ro.snapshot_times.is_empty() || ro.snapshot_every_cycles.is_some();
@@ -346,11 +348,13 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
         if must_solve {
             let tm = std::time::Instant::now();
             let before = sim.model.mechanics.broken_count();
-            let rep = sim.solve(lambda)?;
+            let mut rep = sim.solve(lambda)?;
             stats.mechanics_s += tm.elapsed().as_secs_f64();
             stats.solves += rep.solves;
             stats.newton_iterations += rep.newton_iterations;
             stats.breakage_rounds += rep.rounds;
+            stats.local_modes += rep.local_modes;
+            stats.stabilized_points += rep.stabilized_points;
             let broken = sim.model.mechanics.broken_count();
             sim.reaction_pending = false;
             if broken > 0 && out.t_f.is_none() {
@@ -365,6 +369,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
                 if out.criterion.is_none() {
                     out.t_failure = Some(sim.time);
                     out.criterion = Some(f);
+                    out.failure_mode = rep.soft_mode.take();
                     if let Some(g) = last_good.take() {
                         out.snapshots.push(g);
                         out.snapshots.push(sim.snapshot("failure"));

@@ -1,7 +1,7 @@
 //! Sparse symmetric positive-definite solver on faer's Cholesky (LL^T).
 //!
-//! The symbolic analysis (AMD ordering, elimination tree, supernodes) is computed once
-//! per sparsity pattern in `new`; every `factorize` reuses it and only recomputes the
+//! The symbolic analysis (fill-reducing ordering, elimination tree, supernodes) is
+//! computed once per sparsity pattern in `new`; every `factorize` reuses it and only recomputes the
 //! numeric factor, in preallocated storage. Decision: the supernodal path is forced
 //! (faer would pick the simplicial one for these small, very sparse systems; the
 //! benchmark measures both). A non-positive pivot is reported as
@@ -75,6 +75,15 @@ impl Pattern {
     }
 }
 
+/// Candidate fill-reducing orderings: AMD, plus any caller-supplied permutations (for
+/// example banded orderings along each axis of a slender body). `new` keeps the one
+/// with the fewest factor entries.
+#[derive(Clone, Debug, Default)]
+pub struct OrderingCandidates {
+    /// Permutations as new position -> old index (`fwd[k]` is the unknown eliminated k-th).
+    pub custom: Vec<Vec<usize>>,
+}
+
 pub struct SparseCholesky {
     pattern: Pattern,
     symbolic: SymbolicCholesky<usize>,
@@ -88,6 +97,12 @@ pub struct SparseCholesky {
 
 impl SparseCholesky {
     pub fn new(pattern: Pattern, force_supernodal: bool) -> Result<SparseCholesky> {
+        Self::with_orderings(pattern, force_supernodal, &OrderingCandidates::default())
+    }
+
+    /// As `new`, trying AMD and each custom ordering; the smallest factor wins (ties:
+    /// AMD). Each try is one symbolic analysis, done once per pattern.
+    pub fn with_orderings(pattern: Pattern, force_supernodal: bool, candidates: &OrderingCandidates) -> Result<SparseCholesky> {
         let params = CholeskySymbolicParams {
             supernodal_flop_ratio_threshold: if force_supernodal {
                 SupernodalThreshold::FORCE_SUPERNODAL
@@ -96,8 +111,27 @@ impl SparseCholesky {
             },
             ..Default::default()
         };
-        let symbolic = factorize_symbolic_cholesky(pattern.symbolic(), Side::Upper, SymmetricOrdering::Amd, params)
+        let mut symbolic = factorize_symbolic_cholesky(pattern.symbolic(), Side::Upper, SymmetricOrdering::Amd, params)
             .map_err(|e| PericemError::LinearAlgebra(format!("symbolic analysis: {e:?}")))?;
+        for fwd in &candidates.custom {
+            let n = pattern.n;
+            if fwd.len() != n {
+                return Err(PericemError::LinearAlgebra(format!("ordering of length {} for {} unknowns", fwd.len(), n)));
+            }
+            let mut inv = vec![usize::MAX; n];
+            for (k, &i) in fwd.iter().enumerate() {
+                if i >= n || inv[i] != usize::MAX {
+                    return Err(PericemError::LinearAlgebra("custom ordering is not a permutation".into()));
+                }
+                inv[i] = k;
+            }
+            let perm = faer::perm::PermRef::new_checked(fwd, &inv, n);
+            let s = factorize_symbolic_cholesky(pattern.symbolic(), Side::Upper, SymmetricOrdering::Custom(perm), params)
+                .map_err(|e| PericemError::LinearAlgebra(format!("symbolic analysis: {e:?}")))?;
+            if s.len_val() < symbolic.len_val() {
+                symbolic = s;
+            }
+        }
         let l_values = vec![0.0; symbolic.len_val()];
         let factor_mem = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
         let solve_mem = MemBuffer::new(StackReq::any_of(&[symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)]));

@@ -27,7 +27,8 @@ use crate::bond_law::BondLaw;
 use crate::constraints::Constraint;
 use crate::error::{PericemError, Result};
 use crate::geometry::P2;
-use crate::linear_solver::{Pattern, SparseCholesky};
+use crate::linear_solver::{OrderingCandidates, Pattern, SparseCholesky};
+use crate::low_rank::LowRankUpdate;
 
 const NONE: u32 = u32::MAX;
 
@@ -61,6 +62,18 @@ pub struct SolverOptions {
     /// compressed bonds in a shattered zone, at the price of not detecting a genuine
     /// geometric (buckling) instability by a pivot: use it under displacement control.
     pub drop_compressive_geometric_stiffness: bool,
+    /// A loss of positive definiteness whose soft mode spreads over at most this many
+    /// points (participation, `stability.rs`) is a local lattice mechanism, not a failure
+    /// of the connected structure: the initial-stress term of the compressed bonds at
+    /// those points is dropped from the Newton matrix and the solve goes on. 0 disables.
+    /// Default 21: one point's family at N = 20 neighbours.
+    pub local_mode_points: f64,
+    /// Cap on such local stabilizations per equilibrium solve.
+    pub max_local_modes: usize,
+    /// Rank budget of the Woodbury correction of the reused factorization for bonds
+    /// broken and points detached since it was computed (`low_rank.rs`; two columns per
+    /// bond, two per point). 0 disables the correction.
+    pub low_rank_max: usize,
 }
 
 impl Default for SolverOptions {
@@ -78,6 +91,9 @@ impl Default for SolverOptions {
             pcg_max_iterations: 5,
             pcg_rtol: 1e-10,
             drop_compressive_geometric_stiffness: false,
+            local_mode_points: 21.0,
+            max_local_modes: 50,
+            low_rank_max: 96,
         }
     }
 }
@@ -121,6 +137,9 @@ pub struct Mechanics<L: BondLaw> {
     pub sliders: Vec<f64>,
     /// Points held as detached fragments, with their hold positions.
     pub detached: Vec<bool>,
+    /// Points whose compressed bonds carry no initial-stress term in the Newton matrix
+    /// (members of a local mechanism, see `SolverOptions::local_mode_points`).
+    pub stabilized: Vec<bool>,
     hold: Vec<P2>,
     dof: Vec<u32>,
     n_dof: usize,
@@ -131,6 +150,8 @@ pub struct Mechanics<L: BondLaw> {
     diag_pos: Vec<[usize; 3]>,
     slider_pos: Vec<Vec<[usize; 2]>>,
     slider_diag: Vec<usize>,
+    /// Position of every unknown's diagonal entry in the pattern.
+    diag_all: Vec<usize>,
     constrained: Vec<bool>,
     solver: SparseCholesky,
     values: Vec<f64>,
@@ -139,6 +160,11 @@ pub struct Mechanics<L: BondLaw> {
     u_trial: Vec<P2>,
     s_trial: Vec<f64>,
     pcg: [Vec<f64>; 4],
+    low_rank: LowRankUpdate,
+    /// Bonds broken and points detached since the last factorization, not yet in
+    /// `low_rank`.
+    pending_bonds: Vec<u32>,
+    pending_points: Vec<u32>,
     pub n_solves: usize,
     pub n_pcg_iterations: usize,
 }
@@ -255,6 +281,7 @@ impl<L: BondLaw> Mechanics<L> {
                 );
             }
         }
+        let diag_all: Vec<usize> = (0..n_total).map(|d| pattern.position(d, d)).collect();
         let mut constrained = vec![false; n];
         for c in &constraints {
             for &p in &c.points {
@@ -264,8 +291,9 @@ impl<L: BondLaw> Mechanics<L> {
         let k = law.stiffness_scale();
         let h = body.horizon;
         let eps = options.penalty_beta * k / h;
-        let solver = SparseCholesky::new(pattern.clone(), options.force_supernodal)?;
+        let solver = SparseCholesky::with_orderings(pattern.clone(), options.force_supernodal, &band_orderings(body, &dof, n_dof, n_total))?;
         let nnz = pattern.nnz();
+        let options_low_rank_max = options.low_rank_max;
         let mut m = Mechanics {
             law,
             options,
@@ -277,6 +305,7 @@ impl<L: BondLaw> Mechanics<L> {
             u: vec![[0.0; 2]; n],
             sliders: vec![0.0; n_slider],
             detached: vec![false; n],
+            stabilized: vec![false; n],
             hold: vec![[0.0; 2]; n],
             dof,
             n_dof,
@@ -287,6 +316,7 @@ impl<L: BondLaw> Mechanics<L> {
             diag_pos,
             slider_pos,
             slider_diag,
+            diag_all,
             constrained,
             solver,
             values: vec![0.0; nnz],
@@ -295,6 +325,9 @@ impl<L: BondLaw> Mechanics<L> {
             u_trial: vec![[0.0; 2]; n],
             s_trial: vec![0.0; n_slider],
             pcg: [vec![0.0; n_total], vec![0.0; n_total], vec![0.0; n_total], vec![0.0; n_total]],
+            low_rank: LowRankUpdate::new(n_total, options_low_rank_max),
+            pending_bonds: Vec::new(),
+            pending_points: Vec::new(),
             n_solves: 0,
             n_pcg_iterations: 0,
         };
@@ -358,6 +391,7 @@ impl<L: BondLaw> Mechanics<L> {
             let det = !anchored[r];
             if det && !self.detached[p] {
                 self.hold[p] = self.u[p];
+                self.pending_points.push(p as u32);
             }
             self.detached[p] = det;
         }
@@ -400,7 +434,7 @@ impl<L: BondLaw> Mechanics<L> {
             grad[dj + 1] += f[1];
             if hessian {
                 let a = w * dt;
-                let c = if drop_geo && t < 0.0 { 0.0 } else { w * t / r };
+                let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
                 let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
                 let kxy = (a - c) * e[0] * e[1];
                 let kyy = a * e[1] * e[1] + c * (1.0 - e[1] * e[1]);
@@ -518,8 +552,14 @@ impl<L: BondLaw> Mechanics<L> {
             if it == opts.max_iterations {
                 break;
             }
-            let reused = opts.reuse_factorization && self.solver.is_factorized() && self.pcg_step(opts.pcg_max_iterations, opts.pcg_rtol);
+            let reused = opts.reuse_factorization
+                && self.solver.is_factorized()
+                && self.flush_pending(body)
+                && self.pcg_step(opts.pcg_max_iterations, opts.pcg_rtol);
             if !reused {
+                self.low_rank.clear();
+                self.pending_bonds.clear();
+                self.pending_points.clear();
                 if self.solver.factorize(&self.values).is_err() {
                     rep.failure = Some(SolveFailure::NotPositiveDefinite);
                     return rep;
@@ -533,12 +573,20 @@ impl<L: BondLaw> Mechanics<L> {
             // backtracking on the residual norm
             let mut alpha = 1.0;
             let mut accepted = false;
+            let mut converged = false;
             for _ in 0..=opts.max_cutbacks {
                 self.set_trial(alpha);
-                self.evaluate(body, true, lambda, false);
+                let (_, st) = self.evaluate(body, true, lambda, false);
                 let rt = norm(&self.grad);
                 if rt.is_finite() && (rt < rn || rt <= (opts.rtol * scale).max(floor)) {
                     accepted = true;
+                    // the next iteration's first test, made here: it would evaluate the
+                    // same state again (the scale is that of the trial state)
+                    if rt <= (opts.rtol * st).max(floor) {
+                        converged = true;
+                        rep.residual = rt;
+                        rep.force_scale = st;
+                    }
                     break;
                 }
                 alpha *= 0.5;
@@ -555,6 +603,10 @@ impl<L: BondLaw> Mechanics<L> {
             }
             std::mem::swap(&mut self.u, &mut self.u_trial);
             std::mem::swap(&mut self.sliders, &mut self.s_trial);
+            if converged {
+                rep.iterations = it + 1;
+                return rep;
+            }
             let u_max = self.u.iter().fold(0.0f64, |a, v| a.max(v[0].abs()).max(v[1].abs()));
             if alpha * du_max <= opts.utol * u_max.max(1e-9 * h) {
                 // increment negligible: accept if the residual is also small
@@ -588,7 +640,9 @@ impl<L: BondLaw> Mechanics<L> {
             return true;
         }
         z.copy_from_slice(r);
-        self.solver.solve_in_place(z);
+        if !self.low_rank.apply(&mut self.solver, z) {
+            return false;
+        }
         p.copy_from_slice(z);
         let mut rz: f64 = r.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
         for it in 0..max_it {
@@ -609,7 +663,10 @@ impl<L: BondLaw> Mechanics<L> {
                 return true;
             }
             z.copy_from_slice(r);
-            self.solver.solve_in_place(z);
+            if !self.low_rank.apply(&mut self.solver, z) {
+                self.n_pcg_iterations += it + 1;
+                return false;
+            }
             let rz_new: f64 = r.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
             let beta = rz_new / rz;
             rz = rz_new;
@@ -619,6 +676,110 @@ impl<L: BondLaw> Mechanics<L> {
         }
         self.n_pcg_iterations += max_it;
         false
+    }
+
+    /// One linearized step from the current state, without line search or convergence
+    /// test: u <- u - M^-1 R(u), with M the last factorization corrected (Woodbury) for
+    /// the bonds broken and points detached since; when that is unusable, the tangent
+    /// at the current state is factorized first. Used by the breakage schedule to
+    /// predict the state after a break (`BreakageSchedule::linear_prediction`); the
+    /// schedule always finishes with a full `solve`. Err (state unchanged) on a
+    /// non-positive pivot, a non-finite residual, or a step larger than 5 % of the
+    /// horizon anywhere: the linearization is not to be trusted that far, and the
+    /// caller makes a full solve instead.
+    pub fn predict(&mut self, body: &Body, lambda: f64) -> std::result::Result<(), SolveFailure> {
+        self.evaluate(body, false, lambda, false);
+        if !self.grad.iter().all(|g| g.is_finite()) {
+            return Err(SolveFailure::NonFinite);
+        }
+        let usable = self.solver.is_factorized() && self.flush_pending(body);
+        if usable {
+            for (s, g) in self.step.iter_mut().zip(self.grad.iter()) {
+                *s = -g;
+            }
+            if self.low_rank.apply(&mut self.solver, &mut self.step) {
+                return self.take_predicted_step(body);
+            }
+        }
+        self.evaluate(body, false, lambda, true);
+        self.low_rank.clear();
+        self.pending_bonds.clear();
+        self.pending_points.clear();
+        if self.solver.factorize(&self.values).is_err() {
+            return Err(SolveFailure::NotPositiveDefinite);
+        }
+        for (s, g) in self.step.iter_mut().zip(self.grad.iter()) {
+            *s = -g;
+        }
+        self.solver.solve_in_place(&mut self.step);
+        self.take_predicted_step(body)
+    }
+
+    fn take_predicted_step(&mut self, body: &Body) -> std::result::Result<(), SolveFailure> {
+        let big = self.step.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if !big.is_finite() {
+            return Err(SolveFailure::NonFinite);
+        }
+        if big > 0.05 * body.horizon {
+            return Err(SolveFailure::NoConvergence);
+        }
+        self.set_trial(1.0);
+        std::mem::swap(&mut self.u, &mut self.u_trial);
+        std::mem::swap(&mut self.sliders, &mut self.s_trial);
+        Ok(())
+    }
+
+    /// Breaks bond `b` (permanently) and queues it for the low-rank correction.
+    pub fn break_bond(&mut self, b: usize) {
+        if self.intact[b] {
+            self.intact[b] = false;
+            self.pending_bonds.push(b as u32);
+        }
+    }
+
+    /// Moves the queued bond breaks and detachments into the Woodbury correction of the
+    /// current factorization: a broken bond removes its tangent at the current state
+    /// (material term along e, initial-stress term across it), a detached point adds its
+    /// hold spring. Returns false when the correction cannot be used (disabled or over
+    /// budget): the caller refactorizes.
+    fn flush_pending(&mut self, body: &Body) -> bool {
+        if self.pending_bonds.is_empty() && self.pending_points.is_empty() {
+            return !self.low_rank.exhausted;
+        }
+        if self.options.low_rank_max == 0 {
+            return false;
+        }
+        let w = self.bond_weight;
+        let drop_geo = self.options.drop_compressive_geometric_stiffness;
+        let bonds = &body.bonds;
+        for k in 0..self.pending_bonds.len() {
+            let b = self.pending_bonds[k] as usize;
+            let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
+            let u = &self.u;
+            let xi = [bonds.xi0[b][0] + u[j][0] - u[i][0], bonds.xi0[b][1] + u[j][1] - u[i][1]];
+            let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
+            let e = [xi[0] / r, xi[1] / r];
+            let (t, dt) = self.law.force(b, r);
+            let a = w * dt;
+            let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
+            let (di, dj) = (self.dof[i] as usize, self.dof[j] as usize);
+            let n = [-e[1], e[0]];
+            let ok = self.low_rank.push(&mut self.solver, &[(di, -e[0]), (di + 1, -e[1]), (dj, e[0]), (dj + 1, e[1])], -a)
+                && self.low_rank.push(&mut self.solver, &[(di, -n[0]), (di + 1, -n[1]), (dj, n[0]), (dj + 1, n[1])], -c);
+            if !ok {
+                return false;
+            }
+        }
+        self.pending_bonds.clear();
+        let det = self.options.detached_spring * self.point_scale;
+        for k in 0..self.pending_points.len() {
+            let d = self.dof[self.pending_points[k] as usize] as usize;
+            if !(self.low_rank.push(&mut self.solver, &[(d, 1.0)], det) && self.low_rank.push(&mut self.solver, &[(d + 1, 1.0)], det)) {
+                return false;
+            }
+        }
+        self.pending_points.clear();
+        true
     }
 
     fn set_trial(&mut self, alpha: f64) {
@@ -697,6 +858,29 @@ impl<L: BondLaw> Mechanics<L> {
 
 }
 
+/// Banded orderings along each axis: unknowns sorted by the point's coordinate along
+/// the axis (then across it), sliders last. For a slender body (the column) a band
+/// along its length has less fill than AMD; the solver keeps whichever is smallest.
+fn band_orderings(body: &Body, dof: &[u32], n_dof: usize, n_total: usize) -> OrderingCandidates {
+    let pts: Vec<usize> = (0..dof.len()).filter(|&p| dof[p] != NONE).collect();
+    let mut custom = Vec::new();
+    for axis in 0..2 {
+        let mut order = pts.clone();
+        order.sort_by(|&a, &b| {
+            let (xa, xb) = (body.points[a], body.points[b]);
+            (xa[axis], xa[1 - axis]).partial_cmp(&(xb[axis], xb[1 - axis])).unwrap()
+        });
+        let mut fwd = Vec::with_capacity(n_total);
+        for p in order {
+            fwd.push(dof[p] as usize);
+            fwd.push(dof[p] as usize + 1);
+        }
+        fwd.extend(n_dof..n_total);
+        custom.push(fwd);
+    }
+    OrderingCandidates { custom }
+}
+
 fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
@@ -709,6 +893,9 @@ impl<L: BondLaw> Mechanics<L> {
     }
     /// Numeric factorization of the last assembled tangent.
     pub fn factorize_tangent(&mut self) -> Result<()> {
+        self.low_rank.clear();
+        self.pending_bonds.clear();
+        self.pending_points.clear();
         self.solver.factorize(&self.values)
     }
     /// Solves tangent * step = -residual with the last factorization; returns the step.
@@ -723,6 +910,42 @@ impl<L: BondLaw> Mechanics<L> {
     pub fn tangent_csc(&self) -> (&[usize], &[usize], &[f64], &[f64]) {
         let p = self.solver.pattern();
         (&p.col_ptr, &p.row_idx, &self.values, &self.grad)
+    }
+}
+
+/// Access for the stability analysis (`stability.rs`), which works on the assembled
+/// tangent with the same pattern and factorization.
+impl<L: BondLaw> Mechanics<L> {
+    /// Point stiffness scale dV k / h [GPa cm of thickness... nodal stiffness units].
+    pub fn point_stiffness_scale(&self) -> f64 {
+        self.point_scale
+    }
+    /// Upper-triangle values of the last assembled tangent.
+    pub fn tangent_values(&self) -> &[f64] {
+        &self.values
+    }
+    pub fn diagonal_positions(&self) -> &[usize] {
+        &self.diag_all
+    }
+    /// Factorizes a matrix with the tangent's pattern (replaces the preconditioner).
+    pub fn factorize_values(&mut self, values: &[f64]) -> Result<()> {
+        self.low_rank.clear();
+        self.pending_bonds.clear();
+        self.pending_points.clear();
+        self.solver.factorize(values)
+    }
+    pub fn solve_values_in_place(&mut self, rhs: &mut [f64]) {
+        self.solver.solve_in_place(rhs)
+    }
+    pub fn tangent_matvec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        self.solver.pattern().sym_matvec(values, x, y)
+    }
+    /// Per-point displacement view of a vector of unknowns (0 off the mechanical system).
+    pub fn unknowns_to_points(&self, v: &[f64]) -> Vec<P2> {
+        self.dof
+            .iter()
+            .map(|&d| if d == NONE { [0.0; 2] } else { [v[d as usize], v[d as usize + 1]] })
+            .collect()
     }
 }
 

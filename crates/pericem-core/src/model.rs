@@ -143,6 +143,9 @@ fn validate(spec: &ProblemSpec) -> Result<()> {
     if !(b.batch_ratio > 0.0 && b.batch_ratio <= 1.0) {
         return input_err("breakage.batch_ratio", format!("must be in (0, 1], got {}", b.batch_ratio));
     }
+    if !(b.tie_tolerance >= 0.0 && b.tie_tolerance <= 1e-3) {
+        return input_err("breakage.tie_tolerance", format!("must be in [0, 1e-3], got {}", b.tie_tolerance));
+    }
     let o = &spec.solver;
     if !(o.penalty_beta > 0.0) {
         return input_err("solver.penalty_beta", format!("must be > 0, got {}", o.penalty_beta));

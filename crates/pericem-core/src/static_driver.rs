@@ -4,7 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::breakage::{solve_with_breakage, BreakageSchedule, EquilibriumReport};
+use crate::breakage::{BreakageSchedule, EquilibriumReport};
+use crate::stability::equilibrium;
 use crate::geometry::P2;
 use crate::model::Model;
 
@@ -36,12 +37,7 @@ pub fn run_static(model: &mut Model, load_factors: &[f64], schedule: &BreakageSc
     let fracture = model.fracture;
     let mut peak = 0.0f64;
     for &lf in load_factors {
-        let report = if fracture {
-            solve_with_breakage(&mut model.mechanics, &model.body, lf, schedule, &mut work)
-        } else {
-            let nr = model.mechanics.solve(&model.body, lf);
-            EquilibriumReport { newton_iterations: nr.iterations, solves: 1, failure: nr.failure, ..Default::default() }
-        };
+        let report = equilibrium(&mut model.mechanics, &model.body, lf, fracture, schedule, &mut work);
         let failed = report.failure.is_some();
         let reactions = model.mechanics.constraint_forces(&model.body, lf);
         let done = match stop {

@@ -116,6 +116,7 @@ fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>
     d.set_item("iterations", PyArray1::from_vec(py, recs.iter().map(|r| r.report.newton_iterations as u32).collect::<Vec<u32>>()))?;
     d.set_item("solves", PyArray1::from_vec(py, recs.iter().map(|r| r.report.solves as u32).collect::<Vec<u32>>()))?;
     d.set_item("broken", PyArray1::from_vec(py, recs.iter().map(|r| r.broken_total as u32).collect::<Vec<u32>>()))?;
+    d.set_item("local_modes", PyArray1::from_vec(py, recs.iter().map(|r| r.report.local_modes as u32).collect::<Vec<u32>>()))?;
     d.set_item("stages_broken", recs.iter().map(|r| r.report.broken_per_stage.clone()).collect::<Vec<Vec<usize>>>())?;
     let failures: Vec<Option<String>> = recs
         .iter()
@@ -200,9 +201,25 @@ fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyD
     d.set_item("bonds_broken", st.bonds_broken)?;
     d.set_item("factorizations", st.factorizations)?;
     d.set_item("pcg_iterations", st.pcg_iterations)?;
+    d.set_item("local_modes", st.local_modes)?;
+    d.set_item("stabilized_points", st.stabilized_points)?;
     d.set_item("transport_s", st.transport_s)?;
     d.set_item("mechanics_s", st.mechanics_s)?;
     d.set_item("wall_s", st.wall_s)?;
+    if let Some(m) = &out.failure_mode {
+        let e = PyDict::new(py);
+        e.set_item("eigenvalue", m.eigenvalue)?;
+        e.set_item("participation", m.participation)?;
+        e.set_item("centre", (m.centre[0], m.centre[1]))?;
+        e.set_item("peak_point", m.peak_point)?;
+        e.set_item("slider_share", m.slider_share)?;
+        e.set_item("iterations", m.iterations)?;
+        e.set_item("converged", m.converged)?;
+        if !out.snapshots.is_empty() {
+            e.set_item("shape", PyArray1::from_vec(py, flat2(&m.shape)))?;
+        }
+        d.set_item("failure_mode", e)?;
+    }
     if !out.cycles.is_empty() {
         d.set_item("cycle_time", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.time).collect::<Vec<f64>>()))?;
         d.set_item("cycle_load", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.load_factor).collect::<Vec<f64>>()))?;
