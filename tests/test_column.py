@@ -26,6 +26,26 @@ def test_nominal_column_breaks_before_it_fails_under_force_control(nominal):
     assert 0.0 < nominal.t_f < nominal.t_F < column.DEFAULTS["t_max"]
 
 
+def test_nominal_failure_is_a_structural_mode_not_a_local_mechanism(nominal):
+    # the soft mode of the last Newton matrix spreads over the cracked section, far more
+    # points than one family (21 at 20 neighbours, the local-mechanism limit)
+    mode = nominal.failure_mode
+    assert mode is not None and mode["converged"]
+    assert mode["participation"] > 5 * 21, mode["participation"]
+    assert mode["slider_share"] < 0.5
+
+
+def test_t_f_and_t_F_do_not_depend_on_the_breakage_schedule():
+    rows = column.schedule_sensitivity()
+    assert len(rows) == 6
+    t_f = {r["t_f"] for r in rows}
+    assert len(t_f) == 1, rows  # the first break comes from a full solve in every schedule
+    t_F = [r["t_F"] for r in rows]
+    assert all(r["criterion"] in CLASSIFIED for r in rows)
+    assert max(t_F) / min(t_F) - 1 < 0.02, rows
+    assert all(r["mode_points"] > 5 * 21 for r in rows), rows
+
+
 def test_raising_the_load_shortens_t_F(nominal):
     heavier = column.run(load_scale=1.5)
     assert heavier.t_F < nominal.t_F

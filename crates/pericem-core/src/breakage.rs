@@ -42,7 +42,7 @@ pub struct BreakageSchedule {
 
 impl Default for BreakageSchedule {
     fn default() -> Self {
-        BreakageSchedule { initial_inflation: 1.5, stages: 4, batch_ratio: 0.95, max_rounds: 20000, linear_prediction: false, tie_tolerance: 1e-6 }
+        BreakageSchedule { initial_inflation: 1.5, stages: 4, batch_ratio: 0.95, max_rounds: 20000, linear_prediction: true, tie_tolerance: 1e-6 }
     }
 }
 

@@ -63,14 +63,18 @@ impl Pattern {
     pub fn sym_matvec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
         y.iter_mut().for_each(|v| *v = 0.0);
         for c in 0..self.n {
-            for p in self.col_ptr[c]..self.col_ptr[c + 1] {
-                let r = self.row_idx[p];
-                let a = values[p];
-                y[r] += a * x[c];
+            let (lo, hi) = (self.col_ptr[c], self.col_ptr[c + 1]);
+            let xc = x[c];
+            // the column's transpose part accumulates in a register: one scatter per
+            // entry instead of two
+            let mut acc = 0.0;
+            for (&r, &a) in self.row_idx[lo..hi].iter().zip(&values[lo..hi]) {
+                y[r] += a * xc;
                 if r != c {
-                    y[c] += a * x[r];
+                    acc += a * x[r];
                 }
             }
+            y[c] += acc;
         }
     }
 }

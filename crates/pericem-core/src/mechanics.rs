@@ -140,6 +140,9 @@ pub struct Mechanics<L: BondLaw> {
     /// Points whose compressed bonds carry no initial-stress term in the Newton matrix
     /// (members of a local mechanism, see `SolverOptions::local_mode_points`).
     pub stabilized: Vec<bool>,
+    /// Points of a local mechanism that had no equilibrium: held by the detached
+    /// fragments' spring (`stability::equilibrium`).
+    pub held: Vec<bool>,
     hold: Vec<P2>,
     dof: Vec<u32>,
     n_dof: usize,
@@ -306,6 +309,7 @@ impl<L: BondLaw> Mechanics<L> {
             sliders: vec![0.0; n_slider],
             detached: vec![false; n],
             stabilized: vec![false; n],
+            held: vec![false; n],
             hold: vec![[0.0; 2]; n],
             dof,
             n_dof,
@@ -388,7 +392,7 @@ impl<L: BondLaw> Mechanics<L> {
                 continue;
             }
             let r = find(&mut parent, p as u32) as usize;
-            let det = !anchored[r];
+            let det = !anchored[r] || self.held[p];
             if det && !self.detached[p] {
                 self.hold[p] = self.u[p];
                 self.pending_points.push(p as u32);
@@ -941,6 +945,16 @@ impl<L: BondLaw> Mechanics<L> {
         self.solver.pattern().sym_matvec(values, x, y)
     }
     /// Per-point displacement view of a vector of unknowns (0 off the mechanical system).
+    /// Zeroes the unknowns of detached (or held) points in `v`.
+    pub fn zero_detached(&self, v: &mut [f64]) {
+        for (p, &d) in self.dof.iter().enumerate() {
+            if d != NONE && self.detached[p] {
+                v[d as usize] = 0.0;
+                v[d as usize + 1] = 0.0;
+            }
+        }
+    }
+
     pub fn unknowns_to_points(&self, v: &[f64]) -> Vec<P2> {
         self.dof
             .iter()

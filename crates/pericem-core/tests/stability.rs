@@ -60,7 +60,7 @@ fn mode_at(p: f64, l: f64) -> pericem_core::stability::SoftMode {
     let mut m = column(p, l);
     let r = m.mechanics.solve(&m.body, 1.0);
     assert!(r.failure.is_none(), "{:?}", r.failure);
-    lowest_mode(&mut m.mechanics, &m.body).expect("a mode")
+    lowest_mode(&mut m.mechanics, &m.body, false).expect("a mode")
 }
 
 /// Buckling load over Euler's for a column of length l, from the zero of the lowest

@@ -105,3 +105,26 @@ def run_qois(inputs: dict, options: dict | None = None) -> dict:
         "cycles": int(r.stats["cycles"]),
         "newton_iterations": int(r.stats["newton_iterations"]),
     }
+
+
+def schedule_sensitivity(schedules=None, **options) -> list[dict]:
+    """The nominal column under each breakage schedule (default: the A4 box corners of
+    `notched_bending.SCHEDULES`, plus the default without linear prediction, the exact
+    solve-every-round path). One row per schedule: t_f, t_F, criterion, bonds broken,
+    the failure mode's participation (effective number of points) and wall time."""
+    from .notched_bending import SCHEDULES
+
+    if schedules is None:
+        schedules = [dict(s) for s in SCHEDULES] + [dict(SCHEDULES[0], linear_prediction=False)]
+    rows = []
+    for sch in schedules:
+        sp = spec(NOMINAL, **options)
+        sp["problem"]["breakage"] = dict(sch)
+        r = run_coupled(sp)
+        rows.append({
+            "schedule": dict(sch), "t_f": r.t_f, "t_F": r.t_F, "criterion": r.criterion,
+            "bonds_broken": int(r.stats["bonds_broken"]),
+            "mode_points": None if r.failure_mode is None else float(r.failure_mode["participation"]),
+            "local_modes": int(r.stats["local_modes"]), "wall_s": float(r.stats["wall_s"]),
+        })
+    return rows
