@@ -143,6 +143,18 @@ pub struct RunStats {
     pub breakage_rounds: usize,
     pub bonds_broken: usize,
     pub factorizations: usize,
+    /// Profile of the mechanics: bond-loop evaluations (with the tangent), seconds in
+    /// them, in numeric factorizations and in triangular solves (count), the factor's
+    /// entries, unknowns and mechanical bonds (for the lower bound of the benchmark).
+    pub evaluations: usize,
+    pub hessian_evaluations: usize,
+    pub assembly_s: f64,
+    pub factorization_s: f64,
+    pub triangular_solves: usize,
+    pub solve_s: f64,
+    pub factor_nnz: usize,
+    pub unknowns: usize,
+    pub bonds: usize,
     pub pcg_iterations: usize,
     /// Local lattice mechanisms stabilized (not failures), and their points.
     pub local_modes: usize,
@@ -412,6 +424,19 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
     stats.bonds_broken = sim.model.mechanics.broken_count();
     stats.factorizations = sim.model.mechanics.n_factorizations();
     stats.pcg_iterations = sim.model.mechanics.n_pcg_iterations;
+    {
+        let m = &sim.model.mechanics;
+        let (fs, ns, ss, nnz) = m.solver_profile();
+        stats.evaluations = m.n_evaluations;
+        stats.hessian_evaluations = m.n_hessian_evaluations;
+        stats.assembly_s = m.assembly_s;
+        stats.factorization_s = fs;
+        stats.triangular_solves = ns;
+        stats.solve_s = ss;
+        stats.factor_nnz = nnz;
+        stats.unknowns = m.n_unknowns();
+        stats.bonds = sim.model.body.bonds.len();
+    }
     stats.wall_s = t0.elapsed().as_secs_f64();
     out.stats = stats;
     Ok(out)

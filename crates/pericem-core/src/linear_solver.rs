@@ -88,6 +88,9 @@ pub struct OrderingCandidates {
     pub custom: Vec<Vec<usize>>,
 }
 
+/// Right-hand sides solved together (one pass over the factor) by `solve_columns_in_place`.
+pub const MAX_RHS: usize = 32;
+
 pub struct SparseCholesky {
     pattern: Pattern,
     symbolic: SymbolicCholesky<usize>,
@@ -97,6 +100,11 @@ pub struct SparseCholesky {
     factorized: bool,
     /// Numeric factorizations done.
     pub n_factorizations: usize,
+    /// Seconds in numeric factorizations (failed ones included), triangular solve pairs
+    /// and their time (the profile of `RunStats`).
+    pub factor_s: f64,
+    pub n_solves: usize,
+    pub solve_s: f64,
 }
 
 impl SparseCholesky {
@@ -138,8 +146,8 @@ impl SparseCholesky {
         }
         let l_values = vec![0.0; symbolic.len_val()];
         let factor_mem = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
-        let solve_mem = MemBuffer::new(StackReq::any_of(&[symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)]));
-        Ok(SparseCholesky { pattern, symbolic, l_values, factor_mem, solve_mem, factorized: false, n_factorizations: 0 })
+        let solve_mem = MemBuffer::new(StackReq::any_of(&[symbolic.solve_in_place_scratch::<f64>(MAX_RHS, Par::Seq)]));
+        Ok(SparseCholesky { pattern, symbolic, l_values, factor_mem, solve_mem, factorized: false, n_factorizations: 0, factor_s: 0.0, n_solves: 0, solve_s: 0.0 })
     }
 
     pub fn pattern(&self) -> &Pattern {
@@ -157,6 +165,13 @@ impl SparseCholesky {
 
     /// Numeric factorization of the matrix with the given upper-triangle values.
     pub fn factorize(&mut self, values: &[f64]) -> Result<()> {
+        let t0 = std::time::Instant::now();
+        let r = self.factorize_untimed(values);
+        self.factor_s += t0.elapsed().as_secs_f64();
+        r
+    }
+
+    fn factorize_untimed(&mut self, values: &[f64]) -> Result<()> {
         let p = &self.pattern;
         let a = SparseColMatRef::new(p.symbolic(), values);
         self.factorized = false;
@@ -180,10 +195,31 @@ impl SparseCholesky {
     /// Solves A x = b in place with the last factorization.
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         assert!(self.factorized, "solve before a successful factorization");
+        let t0 = std::time::Instant::now();
         let n = rhs.len();
         let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.solve_mem);
         llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(rhs, n, 1), Par::Seq, stack);
+        self.n_solves += 1;
+        self.solve_s += t0.elapsed().as_secs_f64();
+    }
+
+    /// Solves A X = B in place for `ncols` right-hand sides stored column-major in `rhs`
+    /// (length n * ncols), up to `MAX_RHS` per pass over the factor: a supernodal solve
+    /// with several columns reads the factor once for all of them.
+    pub fn solve_columns_in_place(&mut self, rhs: &mut [f64], ncols: usize) {
+        assert!(self.factorized, "solve before a successful factorization");
+        let n = self.pattern.n;
+        assert_eq!(rhs.len(), n * ncols);
+        let t0 = std::time::Instant::now();
+        for chunk in rhs.chunks_mut(n * MAX_RHS) {
+            let k = chunk.len() / n;
+            let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
+            let stack = MemStack::new(&mut self.solve_mem);
+            llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(chunk, n, k), Par::Seq, stack);
+            self.n_solves += 1;
+        }
+        self.solve_s += t0.elapsed().as_secs_f64();
     }
 }
 

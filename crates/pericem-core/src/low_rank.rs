@@ -76,41 +76,62 @@ impl LowRankUpdate {
     /// Adds sigma u u^T, u given by up to 4 (index, value) pairs. Needs the factorization
     /// of K (the matrix the corrections refer to). Returns false when the budget is full.
     pub fn push(&mut self, solver: &mut SparseCholesky, entries: &[(usize, f64)], sigma: f64) -> bool {
-        if sigma == 0.0 || entries.is_empty() {
-            return true;
-        }
-        if self.rank == self.max_rank || entries.len() > 4 {
+        if entries.len() > 4 {
             self.exhausted = true;
             return false;
         }
-        let k = self.rank;
-        let mut col = [(0u32, 0.0); 4];
-        for (c, &(i, v)) in col.iter_mut().zip(entries.iter()) {
-            *c = (i as u32, v);
+        let mut col = [(0usize, 0.0); 4];
+        col[..entries.len()].copy_from_slice(entries);
+        self.push_many(solver, &[(col, entries.len(), sigma)])
+    }
+
+    /// Adds several columns (entries, number of entries used, sigma) at once: their
+    /// Z = K^-1 U columns come from one multi-column solve. Columns with sigma = 0 are
+    /// skipped. Returns false (and adds nothing) when they exceed the budget.
+    pub fn push_many(&mut self, solver: &mut SparseCholesky, new: &[([(usize, f64); 4], usize, f64)]) -> bool {
+        let m = new.iter().filter(|c| c.2 != 0.0 && c.1 > 0).count();
+        if m == 0 {
+            return true;
         }
-        let zk = &mut self.z[k * self.n..(k + 1) * self.n];
-        zk.iter_mut().for_each(|v| *v = 0.0);
-        for &(i, v) in entries {
-            zk[i] += v;
+        if self.rank + m > self.max_rank {
+            self.exhausted = true;
+            return false;
         }
-        solver.solve_in_place(zk);
-        // S row/column k: u_j^T z_k for j <= k (symmetric), plus 1/sigma on the diagonal
-        let m = self.max_rank;
-        self.cols.push(col);
-        self.col_len.push(entries.len() as u8);
-        self.sigma.push(sigma);
-        for j in 0..=k {
-            let zk = &self.z[k * self.n..(k + 1) * self.n];
-            let mut d = 0.0;
-            for q in 0..self.col_len[j] as usize {
-                let (i, v) = self.cols[j][q];
-                d += v * zk[i as usize];
+        let (n, k0) = (self.n, self.rank);
+        let mut k = k0;
+        for &(entries, len, sigma) in new {
+            if sigma == 0.0 || len == 0 {
+                continue;
             }
-            self.s[j * m + k] = d;
-            self.s[k * m + j] = d;
+            let mut col = [(0u32, 0.0); 4];
+            let zk = &mut self.z[k * n..(k + 1) * n];
+            zk.iter_mut().for_each(|v| *v = 0.0);
+            for (c, &(i, v)) in col.iter_mut().zip(entries[..len].iter()) {
+                *c = (i as u32, v);
+                zk[i] += v;
+            }
+            self.cols.push(col);
+            self.col_len.push(len as u8);
+            self.sigma.push(sigma);
+            k += 1;
         }
-        self.s[k * m + k] += 1.0 / sigma;
-        self.rank += 1;
+        solver.solve_columns_in_place(&mut self.z[k0 * n..(k0 + m) * n], m);
+        // S rows/columns k: u_j^T z_k for j <= k (symmetric), plus 1/sigma on the diagonal
+        let mr = self.max_rank;
+        for k in k0..k0 + m {
+            let zk = &self.z[k * n..(k + 1) * n];
+            for j in 0..=k {
+                let mut d = 0.0;
+                for q in 0..self.col_len[j] as usize {
+                    let (i, v) = self.cols[j][q];
+                    d += v * zk[i as usize];
+                }
+                self.s[j * mr + k] = d;
+                self.s[k * mr + j] = d;
+            }
+            self.s[k * mr + k] += 1.0 / self.sigma[k];
+        }
+        self.rank += m;
         self.lu_valid = false;
         true
     }

@@ -170,6 +170,13 @@ pub struct Mechanics<L: BondLaw> {
     pending_points: Vec<u32>,
     pub n_solves: usize,
     pub n_pcg_iterations: usize,
+    /// Bond-loop evaluations (energy, gradient, and with `hessian` the tangent) and the
+    /// seconds spent in them.
+    pub n_evaluations: usize,
+    pub n_hessian_evaluations: usize,
+    pub assembly_s: f64,
+    /// Scratch: low-rank columns of the pending breaks (no allocation per flush).
+    lr_cols: Vec<([(usize, f64); 4], usize, f64)>,
 }
 
 impl<L: BondLaw> Mechanics<L> {
@@ -334,6 +341,10 @@ impl<L: BondLaw> Mechanics<L> {
             pending_points: Vec::new(),
             n_solves: 0,
             n_pcg_iterations: 0,
+            n_evaluations: 0,
+            n_hessian_evaluations: 0,
+            assembly_s: 0.0,
+            lr_cols: Vec::new(),
         };
         m.update_detached(body);
         Ok(m)
@@ -353,6 +364,11 @@ impl<L: BondLaw> Mechanics<L> {
 
     pub fn factor_nnz(&self) -> usize {
         self.solver.factor_nnz()
+    }
+
+    /// (seconds in factorizations, triangular solve pairs, seconds in them, factor entries)
+    pub fn solver_profile(&self) -> (f64, usize, f64, usize) {
+        (self.solver.factor_s, self.solver.n_solves, self.solver.solve_s, self.solver.factor_nnz())
     }
 
     pub fn n_factorizations(&self) -> usize {
@@ -405,6 +421,15 @@ impl<L: BondLaw> Mechanics<L> {
     /// `self.values`, at displacement `u`, sliders `s`, load factor `lambda`.
     /// Returns (energy, force scale).
     fn evaluate(&mut self, body: &Body, use_trial: bool, lambda: f64, hessian: bool) -> (f64, f64) {
+        let t0 = std::time::Instant::now();
+        let r = self.evaluate_untimed(body, use_trial, lambda, hessian);
+        self.assembly_s += t0.elapsed().as_secs_f64();
+        self.n_evaluations += 1;
+        self.n_hessian_evaluations += hessian as usize;
+        r
+    }
+
+    fn evaluate_untimed(&mut self, body: &Body, use_trial: bool, lambda: f64, hessian: bool) -> (f64, f64) {
         let (u, s) = if use_trial { (&self.u_trial, &self.s_trial) } else { (&self.u, &self.sliders) };
         let grad = &mut self.grad;
         let values = &mut self.values;
@@ -756,6 +781,8 @@ impl<L: BondLaw> Mechanics<L> {
         let w = self.bond_weight;
         let drop_geo = self.options.drop_compressive_geometric_stiffness;
         let bonds = &body.bonds;
+        let cols = &mut self.lr_cols;
+        cols.clear();
         for k in 0..self.pending_bonds.len() {
             let b = self.pending_bonds[k] as usize;
             let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
@@ -768,20 +795,19 @@ impl<L: BondLaw> Mechanics<L> {
             let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
             let (di, dj) = (self.dof[i] as usize, self.dof[j] as usize);
             let n = [-e[1], e[0]];
-            let ok = self.low_rank.push(&mut self.solver, &[(di, -e[0]), (di + 1, -e[1]), (dj, e[0]), (dj + 1, e[1])], -a)
-                && self.low_rank.push(&mut self.solver, &[(di, -n[0]), (di + 1, -n[1]), (dj, n[0]), (dj + 1, n[1])], -c);
-            if !ok {
-                return false;
-            }
+            cols.push(([(di, -e[0]), (di + 1, -e[1]), (dj, e[0]), (dj + 1, e[1])], 4, -a));
+            cols.push(([(di, -n[0]), (di + 1, -n[1]), (dj, n[0]), (dj + 1, n[1])], 4, -c));
         }
-        self.pending_bonds.clear();
         let det = self.options.detached_spring * self.point_scale;
         for k in 0..self.pending_points.len() {
             let d = self.dof[self.pending_points[k] as usize] as usize;
-            if !(self.low_rank.push(&mut self.solver, &[(d, 1.0)], det) && self.low_rank.push(&mut self.solver, &[(d + 1, 1.0)], det)) {
-                return false;
-            }
+            cols.push(([(d, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, det));
+            cols.push(([(d + 1, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, det));
         }
+        if !self.low_rank.push_many(&mut self.solver, cols) {
+            return false;
+        }
+        self.pending_bonds.clear();
         self.pending_points.clear();
         true
     }

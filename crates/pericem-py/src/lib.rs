@@ -205,6 +205,15 @@ fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyD
     d.set_item("stabilized_points", st.stabilized_points)?;
     d.set_item("transport_s", st.transport_s)?;
     d.set_item("mechanics_s", st.mechanics_s)?;
+    d.set_item("evaluations", st.evaluations)?;
+    d.set_item("hessian_evaluations", st.hessian_evaluations)?;
+    d.set_item("assembly_s", st.assembly_s)?;
+    d.set_item("factorization_s", st.factorization_s)?;
+    d.set_item("triangular_solves", st.triangular_solves)?;
+    d.set_item("solve_s", st.solve_s)?;
+    d.set_item("factor_nnz", st.factor_nnz)?;
+    d.set_item("unknowns", st.unknowns)?;
+    d.set_item("bonds", st.bonds)?;
     d.set_item("wall_s", st.wall_s)?;
     if let Some(m) = &out.failure_mode {
         let e = PyDict::new(py);
