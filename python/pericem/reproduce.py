@@ -24,13 +24,14 @@ def beam_demo_section(out: Path, quick: bool) -> list[str]:
     spacing = 1.0 if quick else 0.5
     durations = (0.0, 4.0, 48.0) if quick else beam_demo.DURATIONS
     runs = {}
+    snapshot_figs = []
     lines = ["## B notched beam under chemical attack", "",
              f"s = {spacing} cm{' (quick mode: 3 durations, no-shrinkage case only; the shrinkage cases shatter the degraded zone and take minutes)' if quick else ''}; published window U = 0.001 cm in 80 increments.", "",
              "| shrinkage | duration [yr] | F at end of window [MPa cm] | max F [MPa cm] | bonds broken | end |", "|---|---|---|---|---|---|"]
     cases = {"none": 0.0} if quick else beam_demo.SHRINKAGE
     for case, da in cases.items():
         for t in durations:
-            snap = 10 if t in (4.0, 48.0) else None
+            snap = beam_demo.SNAPSHOT_EVERY if t in (4.0, 48.0) else None  # every 0.000125 cm (SCENARIOS.md B)
             r = beam_demo.run(t, da, spacing=spacing, snapshot_every=snap)
             runs[(case, t)] = r
             end = r["criterion"] or "window reached"
@@ -48,8 +49,26 @@ def beam_demo_section(out: Path, quick: bool) -> list[str]:
                     dmg = damage(len(res.points), bonds, np.ones(len(bonds), bool), snp["intact"])
                     w.write(snp["time"], res.points, {"u": snp["u"], "w": snp["w"], "c": snp["c"], "damage": dmg, "F": F,
                                                       "F11_minus_1": F[:, 0, 0] - 1.0})
+                png = f"B_snapshots_{case}_{int(t)}yr.png"
+                key = beam_demo.plot_snapshots(r, out / png, f"B snapshots: shrinkage {case} (d_alpha = {da:g}), {t:g} yr, s = {spacing}",
+                                               max_panels=len(res.snapshots))
+                snapshot_figs.append((case, t, png, key))
     beam_demo.plot_panels(runs, out / "B_force_displacement.png", f"B: force-displacement, window 0.001 cm, s = {spacing}")
-    return lines + ["", "![B](B_force_displacement.png)", "", "PVD series of the 4 yr and 48 yr runs: `beam_series/*.pvd`.", ""]
+    lines += ["", "![B](B_force_displacement.png)", "", "PVD series of the 4 yr and 48 yr runs: `beam_series/*.pvd`.", ""]
+    if snapshot_figs:
+        lines += [f"Field snapshots of w (scale 0 to 1) and F_11 - 1 (scale -1e-5 to 1e-5, saturating beyond) every "
+                  f"{beam_demo.SNAPSHOT_INTERVAL:g} cm of load-point displacement ({beam_demo.SNAPSHOT_EVERY} increments):", "",
+                  "| shrinkage | duration [yr] | snapshot | t [yr] | U [cm] | max w | mean w | min F11-1 | max F11-1 |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for case, t, png, key in snapshot_figs:
+            for s in key["snapshots"]:
+                u = "" if s["U"] is None else f"{s['U']:.4g}"
+                lines.append(f"| {case} | {t:g} | {s['label']} | {s['time']:.3g} | {u} | {s['max_w']:.3g} | {s['mean_w']:.3g} | "
+                             f"{s['min_f11']:.3g} | {s['max_f11']:.3g} |")
+        lines.append("")
+        for case, t, png, key in snapshot_figs:
+            lines += [f"![B snapshots {case} {t:g} yr]({png})", ""]
+    return lines
 
 
 def column_section(out: Path, quick: bool) -> list[str]:
