@@ -1,17 +1,30 @@
 """Benchmark: one nominal column run to failure at s = 0.5 (SCENARIOS.md C).
 
-Median wall time over several runs, the split into transport and mechanics (assembly +
-factorization + solves + breakage bookkeeping), solver counts, and the projected wall
-time of the 240,000-run Sobol study on this machine's cores from the median.
+Median wall time over several runs, the split into transport, bond-loop assembly,
+numeric factorization, triangular solves and the rest (PCG vector work, Woodbury dense
+products, breakage bookkeeping), solver counts, the projected wall time of the
+240,000-run Sobol study on this machine's cores, and the ratio of the measured time to a
+lower bound from the same run's work counts:
 
-    python benchmarks/bench_column.py [--repeats 5]
+- factorization: flops >= nnz(L)^2 / n per factorization (Cauchy-Schwarz on the column
+  counts: sum c_j^2 >= (sum c_j)^2 / n), at the single-core dgemm rate measured here;
+- triangular solves: each pass reads the factor twice (forward and backward), 8 bytes
+  per entry, at the cache-resident copy bandwidth measured here (the factor, 0.9 MB,
+  stays in cache);
+- bond loop: 40 bytes read per bond and evaluation (ends, reference vector, limits),
+  plus 128 bytes of tangent blocks written per bond and tangent evaluation.
+
+    python benchmarks/bench_column.py [--repeats 7]
 """
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # single-core peak, like the core's Par::Seq
+
 import argparse
 import json
-import os
 import platform
 import time
 
@@ -20,34 +33,81 @@ import numpy as np
 from pericem.scenarios import column
 
 
+def dgemm_rate(n: int = 768, repeats: int = 5) -> float:
+    a = np.random.default_rng(0).standard_normal((n, n))
+    b = a.T.copy()
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        a @ b
+        best = min(best, time.perf_counter() - t)
+    return 2.0 * n**3 / best
+
+
+def cache_copy_bandwidth(nbytes: int = 1 << 20, repeats: int = 200) -> float:
+    """Read + write bytes per second of a copy whose working set stays in cache."""
+    src = np.ones(nbytes // 8)
+    dst = np.empty_like(src)
+    np.copyto(dst, src)
+    t = time.perf_counter()
+    for _ in range(repeats):
+        np.copyto(dst, src)
+    return 2.0 * nbytes * repeats / (time.perf_counter() - t)
+
+
+def lower_bound(st: dict, flops: float, bw: float) -> dict:
+    nnz, n = st["factor_nnz"], st["unknowns"]
+    fact = st["factorizations"] * (nnz**2 / n) / flops
+    solve = st["triangular_solves"] * 2 * nnz * 8 / bw
+    bonds = (st["evaluations"] * 40 + st["hessian_evaluations"] * 128) * st["bonds"] / bw
+    return {"factorization_s": fact, "solves_s": solve, "bond_loop_s": bonds, "total_s": fact + solve + bonds}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=7)
     a = ap.parse_args()
     runs = [column.run() for _ in range(a.repeats)]
     wall = [r.stats["wall_s"] for r in runs]
     k = int(np.argsort(wall)[len(wall) // 2])
     med = runs[k]
+    st = med.stats
+    flops = dgemm_rate()
+    bw = cache_copy_bandwidth()
+    lb = lower_bound(st, flops, bw)
     cores = os.cpu_count() or 1
+    median = float(np.median(wall))
+    split = {
+        "transport_s": st["transport_s"],
+        "assembly_s": st["assembly_s"],
+        "factorization_s": st["factorization_s"],
+        "triangular_solves_s": st["solve_s"],
+        "rest_of_mechanics_s": st["mechanics_s"] - st["assembly_s"] - st["factorization_s"] - st["solve_s"],
+        "outside_mechanics_and_transport_s": st["wall_s"] - st["transport_s"] - st["mechanics_s"],
+    }
     res = {
         "case": "nominal column 4 x 24, s = 0.5, dt = 0.001 yr, m = 2",
         "t_f": med.t_f, "t_F": med.t_F, "criterion": med.criterion,
-        "median_wall_s": float(np.median(wall)),
+        "median_wall_s": median,
         "all_wall_s": wall,
-        "transport_s": med.stats["transport_s"],
-        "mechanics_s": med.stats["mechanics_s"],
-        "other_s": med.stats["wall_s"] - med.stats["transport_s"] - med.stats["mechanics_s"],
-        "stats": med.stats,
+        "split_of_median_run": split,
+        "stats": st,
+        "measured_dgemm_gflops": flops / 1e9,
+        "measured_cache_copy_gbs": bw / 1e9,
+        "lower_bound": lb,
+        "ratio_to_lower_bound": median / lb["total_s"],
         "target_s": 0.3,
-        "ratio_to_target": float(np.median(wall)) / 0.3,
-        "projected_240k_study_h": 240000 * float(np.median(wall)) / cores / 3600,
+        "ratio_to_target": median / 0.3,
+        "projected_240k_study_h": 240000 * median / cores / 3600,
         "machine": f"{platform.machine()} {platform.system()}, {cores} cores",
         "date": time.strftime("%Y-%m-%d"),
     }
     print(json.dumps(res, indent=1))
-    print(f"\nmedian {res['median_wall_s']:.3f} s (target 0.3 s, ratio {res['ratio_to_target']:.2f}); "
-          f"transport {res['transport_s']:.3f} s, mechanics {res['mechanics_s']:.3f} s; "
-          f"240k-run study ~{res['projected_240k_study_h']:.1f} h on {cores} cores")
+    print(f"\nmedian {median:.3f} s (target 0.3 s, ratio {res['ratio_to_target']:.2f}); "
+          + ", ".join(f"{k[:-2]} {v:.3f} s" for k, v in split.items())
+          + f"\nlower bound {lb['total_s']:.3f} s (factorization {lb['factorization_s']:.3f}, solves {lb['solves_s']:.3f}, "
+          f"bond loop {lb['bond_loop_s']:.3f}) at {flops / 1e9:.1f} GFLOP/s and {bw / 1e9:.1f} GB/s: measured / bound = "
+          f"{res['ratio_to_lower_bound']:.1f}\n240k-run study ~{res['projected_240k_study_h']:.1f} h on {cores} cores")
 
 
 if __name__ == "__main__":
