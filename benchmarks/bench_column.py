@@ -44,15 +44,19 @@ def dgemm_rate(n: int = 768, repeats: int = 5) -> float:
     return 2.0 * n**3 / best
 
 
-def cache_copy_bandwidth(nbytes: int = 1 << 20, repeats: int = 200) -> float:
-    """Read + write bytes per second of a copy whose working set stays in cache."""
+def cache_copy_bandwidth(nbytes: int = 1 << 20, repeats: int = 100, batches: int = 7) -> float:
+    """Read + write bytes per second of a copy whose working set stays in cache: the
+    best of several batches (the fastest observed rate keeps the bound a bound)."""
     src = np.ones(nbytes // 8)
     dst = np.empty_like(src)
     np.copyto(dst, src)
-    t = time.perf_counter()
-    for _ in range(repeats):
-        np.copyto(dst, src)
-    return 2.0 * nbytes * repeats / (time.perf_counter() - t)
+    best = float("inf")
+    for _ in range(batches):
+        t = time.perf_counter()
+        for _ in range(repeats):
+            np.copyto(dst, src)
+        best = min(best, time.perf_counter() - t)
+    return 2.0 * nbytes * repeats / best
 
 
 def lower_bound(st: dict, flops: float, bw: float) -> dict:

@@ -7,7 +7,9 @@
    `--repeats` runs, and the ratio against the published code's 29 CPU-minutes for
    this resolution (SCENARIOS.md A4). The single-pass cost (one curve on the 1e-4 grid)
    is reported beside it.
-2. Cost growth over s = 1, 0.5 (and 1/3 with `--finest 0.3333`): number of points,
+   In the same run, a NumPy/SciPy baseline: its cost per Newton iteration on the same
+   system (NumPy assembly, SciPy LU, solve), times the curve's Newton iterations.
+2. Cost growth over s = 1, 0.5 (and 1/3, 1/4 with `--finest 0.3333` / `--finest 0.25`): number of points,
    median wall time of the same production run, and the exponent p of wall ~ n^p fitted
    by least squares in log-log; the published times (3, 29, 155 CPU-minutes) give
    their own exponent for comparison.
@@ -37,6 +39,42 @@ def timed_run(spacing: float, refine: int) -> dict:
     w0, c0 = time.perf_counter(), time.process_time()
     r = notched_bending.run(spacing, refine=refine)
     return {"wall_s": time.perf_counter() - w0, "cpu_s": time.process_time() - c0, "run": r}
+
+
+def baseline_per_iteration(spacing: float, repeats: int = 5) -> dict:
+    """One Newton iteration of the A4 beam at its first load step (1e-4 cm), core against
+    a plain NumPy/SciPy path (vectorised NumPy bond assembly, COO -> CSC, and
+    `scipy.sparse.linalg.splu` + solve on the core's assembled matrix), same run."""
+    import os
+    import sys
+
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from pericem import _core
+    from pericem.problem import build_body
+
+    sys.path.insert(0, os.path.dirname(__file__))
+    from bench_newton_iteration import numpy_bond_assembly
+
+    spec = notched_bending.spec(spacing)
+    d = _core.newton_iteration_timings(json.dumps(spec), 1e-4, repeats)
+    n = len(d["col_ptr"]) - 1
+    upper = sp.csc_matrix((d["values"], d["row_idx"], d["col_ptr"]), shape=(n, n))
+    full = (upper + sp.triu(upper, 1).T).tocsc()
+    bb = spec["body"]
+    body = build_body(bb["shape"], bb["spacing"], bb["neighbours"], bb["slits"])
+    X = body["points"]
+    k = spec["coefficients"]["c_k"] * spec["material"]["youngs_modulus"]["pristine"] / body["horizon"]
+    t_b = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        numpy_bond_assembly(X, body["bonds"], np.zeros_like(X), k, body["dv"], body["vh"])
+        lu = spla.splu(full)
+        lu.solve(-d["residual"])
+        t_b.append(time.perf_counter() - t)
+    core = float(np.median(d["assembly_s"]) + np.median(d["factorization_s"]) + np.median(d["solve_s"]))
+    return {"unknowns": n, "core_iteration_s": core, "baseline_iteration_s": float(np.median(t_b))}
 
 
 def fit_exponent(n, t) -> float:
@@ -75,7 +113,18 @@ def main() -> None:
         "single_pass_peak_force": single[0]["run"]["peak_force"],
     }
 
-    spacings = [s for s in (1.0, 0.5, 1.0 / 3.0) if s >= a.finest - 1e-9]
+    # NumPy/SciPy baseline: the curve's Newton iterations, each at the baseline's cost
+    # per iteration measured now on the same system (the baseline has no factorization
+    # reuse, so a Newton iteration costs it one assembly, one LU and one solve)
+    # (compared on the single-pass curve: its Newton iterations and its wall time)
+    b = baseline_per_iteration(0.5)
+    iters = int(single[0]["run"]["newton_iterations"])
+    wall1 = curve["single_pass_median_wall_s"]
+    curve["baseline"] = dict(b, newton_iterations_single_pass=iters, projected_single_pass_s=iters * b["baseline_iteration_s"],
+                             ratio_projected_baseline_over_core=iters * b["baseline_iteration_s"] / wall1,
+                             ratio_per_iteration=b["baseline_iteration_s"] / b["core_iteration_s"])
+
+    spacings = [s for s in (1.0, 0.5, 1.0 / 3.0, 0.25) if s >= a.finest - 1e-9]
     growth = []
     for s in spacings:
         rs = runs if abs(s - 0.5) < 1e-12 else [timed_run(s, 2) for _ in range(a.growth_repeats)]
@@ -98,6 +147,11 @@ def main() -> None:
     print(f"A4 curve, s = 0.5 ({curve['n_points']} points, {curve['passes']} passes, peak to {curve['peak_resolution']:.0e} cm): "
           f"median {curve['median_wall_s']:.1f} s wall, {curve['median_cpu_s']:.1f} s CPU over {a.repeats} runs; "
           f"published 29 CPU-min -> {curve['speedup_vs_published']:.0f}x faster; one pass {curve['single_pass_median_wall_s']:.1f} s")
+    bl = curve["baseline"]
+    print(f"NumPy/SciPy baseline: {bl['baseline_iteration_s'] * 1e3:.0f} ms per Newton iteration against the core's "
+          f"{bl['core_iteration_s'] * 1e3:.1f} ms (x{bl['ratio_per_iteration']:.0f}); the single-pass curve's "
+          f"{bl['newton_iterations_single_pass']} iterations would take it {bl['projected_single_pass_s']:.0f} s, "
+          f"x{bl['ratio_projected_baseline_over_core']:.0f} the core's single pass")
     print(f"{'s [cm]':>8} {'points':>8} {'wall [s]':>10} {'CPU [s]':>10} {'published [s]':>14} {'K_I [MPa cm^1/2]':>17}")
     for g in growth:
         print(f"{g['spacing']:8.3g} {g['n_points']:8d} {g['median_wall_s']:10.1f} {g['median_cpu_s']:10.1f} {g['published_cpu_s']:14.0f} {g['K_I'] * 1e3:17.3f}")
