@@ -74,6 +74,10 @@ pub struct SolverOptions {
     /// broken and points detached since it was computed (`low_rank.rs`; two columns per
     /// bond, two per point). 0 disables the correction.
     pub low_rank_max: usize,
+    /// A linear prediction (`BreakageSchedule::linear_prediction`) whose largest
+    /// displacement change exceeds this fraction of the horizon is rejected and a full
+    /// Newton solve is made instead.
+    pub prediction_step_cap: f64,
 }
 
 impl Default for SolverOptions {
@@ -94,6 +98,7 @@ impl Default for SolverOptions {
             local_mode_points: 21.0,
             max_local_modes: 50,
             low_rank_max: 96,
+            prediction_step_cap: 0.05,
         }
     }
 }
@@ -177,6 +182,9 @@ pub struct Mechanics<L: BondLaw> {
     pub assembly_s: f64,
     /// Scratch: low-rank columns of the pending breaks (no allocation per flush).
     lr_cols: Vec<([(usize, f64); 4], usize, f64)>,
+    /// Scratch of `update_detached` (union-find parents, anchored roots).
+    uf_parent: Vec<u32>,
+    uf_anchored: Vec<bool>,
 }
 
 impl<L: BondLaw> Mechanics<L> {
@@ -345,6 +353,8 @@ impl<L: BondLaw> Mechanics<L> {
             n_hessian_evaluations: 0,
             assembly_s: 0.0,
             lr_cols: Vec::new(),
+            uf_parent: Vec::new(),
+            uf_anchored: Vec::new(),
         };
         m.update_detached(body);
         Ok(m)
@@ -379,7 +389,13 @@ impl<L: BondLaw> Mechanics<L> {
     /// components with no constrained point are held (see the module docs).
     pub fn update_detached(&mut self, body: &Body) {
         let n = body.n_points();
-        let mut parent: Vec<u32> = (0..n as u32).collect();
+        // scratch kept between calls: no allocation per breakage round
+        let mut parent = std::mem::take(&mut self.uf_parent);
+        let mut anchored = std::mem::take(&mut self.uf_anchored);
+        parent.clear();
+        parent.extend(0..n as u32);
+        anchored.clear();
+        anchored.resize(n, false);
         fn find(parent: &mut [u32], mut x: u32) -> u32 {
             while parent[x as usize] != x {
                 parent[x as usize] = parent[parent[x as usize] as usize];
@@ -396,7 +412,6 @@ impl<L: BondLaw> Mechanics<L> {
                 }
             }
         }
-        let mut anchored = vec![false; n];
         for p in 0..n {
             if self.mech[p] && self.constrained[p] {
                 let r = find(&mut parent, p as u32) as usize;
@@ -415,6 +430,8 @@ impl<L: BondLaw> Mechanics<L> {
             }
             self.detached[p] = det;
         }
+        self.uf_parent = parent;
+        self.uf_anchored = anchored;
     }
 
     /// Energy, gradient into `self.grad`, and (if `hessian`) the tangent into
@@ -749,7 +766,7 @@ impl<L: BondLaw> Mechanics<L> {
         if !big.is_finite() {
             return Err(SolveFailure::NonFinite);
         }
-        if big > 0.05 * body.horizon {
+        if big > self.options.prediction_step_cap * body.horizon {
             return Err(SolveFailure::NoConvergence);
         }
         self.set_trial(1.0);

@@ -150,6 +150,9 @@ fn validate(spec: &ProblemSpec) -> Result<()> {
     if !(o.penalty_beta > 0.0) {
         return input_err("solver.penalty_beta", format!("must be > 0, got {}", o.penalty_beta));
     }
+    if !(o.prediction_step_cap > 0.0 && o.prediction_step_cap <= 1.0) {
+        return input_err("solver.prediction_step_cap", format!("must be in (0, 1], got {}", o.prediction_step_cap));
+    }
     Ok(())
 }
 
