@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.stats import qmc
 
@@ -15,9 +17,14 @@ from pericem.studies.samplers import sobol_design
 from pericem.studies.surrogate import (
     fit_pce,
     fit_pce_select,
+    hyperbolic_indices,
     legendre_design_matrix,
+    pool_from_study,
     runs_needed,
+    sobol_reference,
+    study_runs_needed,
     total_degree_indices,
+    transform_values,
     validate,
 )
 
@@ -100,3 +107,170 @@ def test_least_squares_refuses_underdetermined_fit():
         fit_pce(x, f_ishigami(x), ISHIGAMI_INPUTS, degree=3)
     ridge = fit_pce(x, f_ishigami(x), ISHIGAMI_INPUTS, degree=3, ridge=1e-3)
     assert np.isfinite(ridge.coef).all()
+
+
+# ---------------------------------------------------------------------------------------
+# transform="log" and the hyperbolic basis
+# ---------------------------------------------------------------------------------------
+UVW = InputTable((InputSpec("u", -1, 1, "-"), InputSpec("v", -1, 1, "-"),
+                  InputSpec("w", -1, 1, "-")))
+
+
+def g_uvw(x):
+    """g = 2 (u + u v) on U(-1, 1)^3: S1 = (3/4, 0, 0), ST = (1, 1/4, 0), S_uv = 1/4."""
+    return 2.0 * (x[:, 0] + x[:, 0] * x[:, 1])
+
+
+G_S1, G_ST = np.array([0.75, 0.0, 0.0]), np.array([1.0, 0.25, 0.0])
+
+
+def test_log_transform_pce_has_the_indices_of_log_y():
+    x = qmc.LatinHypercube(3, rng=np.random.default_rng(3)).random(16) * 2 - 1
+    y = np.exp(g_uvw(x))
+    pce = fit_pce(x, y, UVW, degree=2, transform="log")
+    s = pce.sobol()
+    np.testing.assert_allclose(s["S1"], G_S1, atol=1e-8)
+    np.testing.assert_allclose(s["ST"], G_ST, atol=1e-8)
+    assert s["S2"][0, 1] == pytest.approx(0.25, abs=1e-8)
+    assert pce.transform == "log" and pce.mean == pytest.approx(0.0, abs=1e-8)
+    assert pce.variance == pytest.approx(4 * (1 / 3 + 1 / 9), rel=1e-8)
+    xt = qmc.LatinHypercube(3, rng=np.random.default_rng(4)).random(50) * 2 - 1
+    np.testing.assert_allclose(pce.predict(xt), np.exp(g_uvw(xt)), rtol=1e-8)
+    np.testing.assert_allclose(pce.predict(xt, transformed=True), g_uvw(xt), atol=1e-8)
+    v = validate(pce, xt, np.exp(g_uvw(xt)))
+    assert v["r2"] > 1 - 1e-12 and v["r2_qoi"] > 1 - 1e-12 and v["rel_rmse_qoi"] < 1e-6
+    # the same runs, untransformed: indices of exp(g), which are not g's, and a poor fit
+    raw = fit_pce(x, y, UVW, degree=2)
+    r = raw.sobol()
+    assert max(np.abs(r["S1"] - G_S1).max(), np.abs(r["ST"] - G_ST).max()) > 0.05
+    vr = validate(raw, xt, np.exp(g_uvw(xt)))
+    assert "r2_qoi" not in vr and vr["r2"] < 0.99
+    # selection and runs_needed pass the transform through; refs are log-y indices
+    sel = fit_pce_select(x, y, UVW, degrees=(1, 2), transform="log")
+    assert sel.degree == 2 and sel.transform == "log"
+    rn = runs_needed(x, y, UVW, G_S1, G_ST, sizes=[8, 16], degrees=(1, 2), transform="log")
+    assert rn.n_stable == 16 and not rn.table.set_index("n").loc[8, "within_tol"]
+    assert runs_needed(x, y, UVW, G_S1, G_ST, sizes=[16], degrees=(1, 2)).n_stable is None
+
+
+def test_transform_values_refuses_bad_input():
+    np.testing.assert_allclose(transform_values([1.0, math.e], "log"), [0.0, 1.0])
+    assert transform_values([0.0, -1.0], None).tolist() == [0.0, -1.0]
+    with pytest.raises(ValueError, match="positive"):
+        transform_values([1.0, 0.0], "log")
+    with pytest.raises(ValueError, match="transform"):
+        transform_values([1.0], "sqrt")
+
+
+def test_hyperbolic_basis():
+    for d, p in [(1, 5), (4, 3), (11, 2)]:
+        np.testing.assert_array_equal(hyperbolic_indices(d, p, 1.0), total_degree_indices(d, p))
+    sizes = [hyperbolic_indices(11, p, 0.5).shape[0] for p in range(1, 7)]
+    assert sizes == [12, 23, 34, 100, 111, 232]
+    a = hyperbolic_indices(11, 4, 0.5)
+    assert (a[0] == 0).all() and np.all(np.diff(a.sum(axis=1)) >= 0)
+    assert len({tuple(r) for r in a}) == a.shape[0]
+    kinds = {tuple(sorted(r[r > 0].tolist())) for r in a}
+    assert kinds == {(), (1,), (2,), (3,), (4,), (1, 1)}  # (1,2): (1 + sqrt 2)^2 > 4
+    with pytest.raises(ValueError):
+        hyperbolic_indices(3, 2, 0.0)
+    with pytest.raises(ValueError):
+        hyperbolic_indices(3, 2, 1.5)
+
+
+def test_hyperbolic_basis_fits_a_strongly_curved_input_with_few_runs():
+    # y = psi_6(x1) + 0.5 psi_1(x2) on U(-1, 1)^6: S1 = (0.8, 0.2, 0, 0, 0, 0)
+    t = InputTable(tuple(InputSpec(f"x{i}", -1, 1, "-") for i in range(6)))
+    x = qmc.LatinHypercube(6, rng=np.random.default_rng(5)).random(150) * 2 - 1
+    one = np.eye(6, dtype=np.int64)
+    y = legendre_design_matrix(x, np.array([6 * one[0], one[1]])) @ np.array([1.0, 0.5])
+    ref = np.array([0.8, 0.2, 0, 0, 0, 0])
+    hyp = fit_pce_select(x, y, t, q=0.5)
+    assert hyp.q == 0.5 and hyp.degree >= 6 and hyp.loo_error < 1e-20
+    np.testing.assert_allclose(hyp.sobol()["S1"], ref, atol=1e-8)
+    np.testing.assert_allclose(hyp.sobol()["ST"], ref, atol=1e-8)
+    tot = fit_pce_select(x, y, t)  # total degree: 150 runs allow degree 3 at most
+    assert tot.degree <= 3 and np.abs(tot.sobol()["S1"] - ref).max() > 0.1
+    both = fit_pce_select(x, y, t, q=(1.0, 0.5))  # the LOO error picks the basis too
+    assert both.q == 0.5 and both.degree == hyp.degree
+
+
+def test_selection_ignores_a_fit_whose_loo_error_is_undefined():
+    # x1 takes 3 values, one of them once: without that run, degree 2 in x1 is singular
+    rng = np.random.default_rng(6)
+    x1 = np.r_[np.full(10, -1.0), np.full(10, 0.0), 1.0]
+    x = np.c_[x1, rng.uniform(-1, 1, x1.size)]
+    y = x[:, 0] + x[:, 1] + 0.1 * np.sin(3 * x[:, 1])
+    t = InputTable((InputSpec("a", -1, 1, "-"), InputSpec("b", -1, 1, "-")))
+    assert fit_pce(x, y, t, degree=2).loo_error == math.inf
+    best = fit_pce_select(x, y, t, degrees=(2, 1))  # the undefined one first
+    assert best.degree == 1 and math.isfinite(best.loo_error)
+
+
+def test_selection_is_not_stuck_on_a_nan_loo_error(monkeypatch):
+    import dataclasses
+
+    import pericem.studies.surrogate as sur
+
+    real = sur.fit_pce
+
+    def nan_for_degree_1(*a, **k):
+        fit = real(*a, **k)
+        return dataclasses.replace(fit, loo_error=math.nan) if fit.degree == 1 else fit
+
+    monkeypatch.setattr(sur, "fit_pce", nan_for_degree_1)
+    x = ISHIGAMI_INPUTS.scale(qmc.LatinHypercube(3, rng=np.random.default_rng(8)).random(60))
+    best = sur.fit_pce_select(x, f_ishigami(x), ISHIGAMI_INPUTS, degrees=(1, 2, 3))
+    assert best.degree > 1 and math.isfinite(best.loo_error)
+    # nothing finite at all (constant y): the first admissible fit, not an error
+    flat = sur.fit_pce_select(x, np.ones(60), ISHIGAMI_INPUTS, degrees=(1, 2))
+    assert flat.degree == 1
+
+
+def _stub_sobol_study(n, seed, f):
+    """What pool_from_study / sobol_reference read from a finished sobol study."""
+    x = sobol_design(UVW, n, seed)
+    df = pd.DataFrame(x, columns=UVW.names)
+    df.insert(0, "sample", np.arange(len(df)))
+    df["status"] = "done"
+    df["y"] = f(x)
+    definition = SimpleNamespace(sampler="sobol", n=n, seed=seed, t_max=None,
+                                 model_spec=SimpleNamespace(censoring=False, qois=("y",)))
+    return SimpleNamespace(inputs=UVW, definition=definition, path="stub",
+                           dataframe=lambda: df.copy()), x
+
+
+def test_pool_from_study_all_rows_holds_out_whole_base_points():
+    study, x = _stub_sobol_study(16, 2, lambda x: np.exp(g_uvw(x)))
+    xa, ya, xta, _ = pool_from_study(study, "y")  # default: A rows train, B rows test
+    np.testing.assert_array_equal(xa, x[0::8])
+    np.testing.assert_array_equal(xta, x[7::8])
+    xp, yp, xt, yt = pool_from_study(study, "y", pool="all", holdout=0.25)
+    assert xp.shape[0] == 12 * 8 and xt.shape[0] == 4 * 8
+    np.testing.assert_array_equal(xp[:12], x[0:96:8])  # A rows of base points 0..11
+    np.testing.assert_array_equal(xp[12:24], x[7:96:8])  # then their B rows
+    np.testing.assert_array_equal(xp[24:30], x[1:7])  # then AB/BA rows of base point 0
+    np.testing.assert_array_equal(xt, x[96:])
+    # no held-out row shares a coordinate value with a training row
+    for j in range(3):
+        assert not set(xt[:, j]) & set(xp[:, j])
+    np.testing.assert_allclose(yp, np.exp(g_uvw(xp)))
+    with pytest.raises(ValueError, match="pool"):
+        pool_from_study(study, "y", pool="B")
+
+
+def test_study_runs_needed_uses_the_reference_of_the_transformed_qoi():
+    study, x = _stub_sobol_study(16, 2, lambda x: np.exp(g_uvw(x)))
+    ref = sobol_reference(study, "y", transform="log", num_resamples=20)
+    direct = sobol_from_outputs(UVW, g_uvw(x), num_resamples=20, bootstrap_seed=3)
+    np.testing.assert_allclose(ref.S1, direct.S1, atol=1e-12)
+    np.testing.assert_allclose(ref.ST_conf, direct.ST_conf, atol=1e-12)
+    assert ref.qoi == "log(y)"
+    r = study_runs_needed(study, "y", transform="log", sizes=[16, 32], degrees=(2,),
+                          num_resamples=20)
+    np.testing.assert_allclose(r.reference["ST"], ref.ST, atol=1e-12)
+    t = r.table.set_index("n")
+    assert (t["test_r2"] > 1 - 1e-10).all() and (t["test_r2_qoi"] > 1 - 1e-10).all()
+    # the PCE is exact, so its errors are the N = 16 Monte-Carlo errors themselves
+    np.testing.assert_allclose(t.loc[32, "max_err_ST"], np.abs(G_ST - ref.ST).max(),
+                               atol=1e-8)
