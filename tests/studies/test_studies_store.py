@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from pericem.studies.execution import run_batch
-from pericem.studies.store import ResultStore, SampleResult, read_export
+from pericem.studies.store import ResultStore, SampleResult, read_export, to_xarray
 from pericem.studies.study import Study
 
 
@@ -101,3 +101,29 @@ def test_export_round_trip_parquet_and_csv(tmp_path):
         assert cens.fillna(False).tolist() == \
             pd.array(df["censored"].tolist(), dtype="boolean").fillna(False).tolist()
         assert back.loc[3, "status"] == "failed" and "RuntimeError" in back.loc[3, "error"]
+
+
+def test_results_load_as_an_xarray_dataset_bit_exact(tmp_path):
+    study = Study.create(tmp_path / "s", model="toy_column", sampler="lhs", n=12, seed=5,
+                         options={"t_max": 1.0})
+    m = study.samples()
+    res = run_batch("toy_column", study.definition.options, study.inputs.names,
+                    np.arange(12), m)
+    with study.store() as st:
+        st.record_batch(res)
+    df = study.dataframe()
+    ds = study.dataset()
+    assert ds.sizes["sample"] == 12 and ds.attrs["inputs"] == list(study.inputs.names)
+    np.testing.assert_array_equal(ds["sample"].to_numpy(), df["sample"].to_numpy())
+    for col in [*study.inputs.names, "t_f", "t_F", "wall_s"]:
+        np.testing.assert_array_equal(ds[col].to_numpy().astype(float), df[col].to_numpy(float), err_msg=col)
+    # the inputs are exactly the sample matrix written before the runs
+    np.testing.assert_array_equal(np.column_stack([ds[n].to_numpy() for n in ds.attrs["inputs"]]), m)
+    # an export loads back into the same dataset
+    out = tmp_path / "r.parquet"
+    with study.store_readonly() as ro:
+        ro.export(out, "parquet")
+    back = to_xarray(read_export(out), study.inputs.names)
+    np.testing.assert_array_equal(back["t_F"].to_numpy().astype(float), ds["t_F"].to_numpy().astype(float))
+    with pytest.raises(ValueError, match="sample"):
+        to_xarray(df.drop(columns="sample"))

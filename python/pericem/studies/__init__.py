@@ -31,7 +31,7 @@ _EXPORTS = MappingProxyType({
                "load_model", "model_names"),
     "samplers": ("SAMPLERS", "extend_sobol_design", "lhs_design", "make_design",
                  "oat_design", "oat_labels", "sobol_design", "sobol_rows"),
-    "store": ("ResultStore", "SampleResult", "read_export"),
+    "store": ("ResultStore", "SampleResult", "read_export", "to_xarray"),
     "study": ("Study", "StudyBusyError", "StudyDefinition", "StudyError"),
     "execution": ("RunSummary", "run_batch", "run_study"),
     "analysis": ("FailedSamplesError", "IncompleteStudyError", "SobolIndices",
@@ -39,7 +39,7 @@ _EXPORTS = MappingProxyType({
                  "qoi_values", "sobol_convergence", "sobol_from_outputs", "sobol_indices",
                  "uncertainty_summary"),
     "surrogate": ("PCE", "fit_pce", "fit_pce_select", "pool_from_study", "runs_needed",
-                  "validate"),
+                  "sobol_reference", "study_runs_needed", "validate"),
     "figures": ("FIGURE_KINDS", "convergence", "histograms", "joint", "plot_study",
                 "s2_heatmap", "sobol_bars", "tornado"),
 })

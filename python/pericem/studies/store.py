@@ -350,3 +350,24 @@ def read_export(path: str | os.PathLike[str]) -> "pd.DataFrame":
     if int(pd.__version__.split(".")[0]) >= 3:
         return pd.read_csv(path)  # pandas 3 parses round-trip by default (option deprecated)
     return pd.read_csv(path, float_precision="round_trip")
+
+
+def to_xarray(df: "pd.DataFrame", input_names: Sequence[str] | None = None) -> Any:
+    """A results table (``Study.dataframe()``, ``ResultStore.to_dataframe()`` or
+    ``read_export``) as an ``xarray.Dataset`` on the ``sample`` dimension.
+
+    Inputs and outputs become data variables; with ``input_names`` the inputs are also
+    listed in the dataset's ``inputs`` attribute, so a user can tell them apart
+    (``ds[ds.attrs["inputs"]]``). Object columns (criterion, error) stay object arrays.
+    """
+    import xarray as xr
+
+    if "sample" not in df.columns:
+        raise ValueError("results table: needs a 'sample' column")
+    ds = xr.Dataset.from_dataframe(df.set_index("sample"))
+    if input_names is not None:
+        missing = [n for n in input_names if n not in ds]
+        if missing:
+            raise ValueError(f"results table: inputs {missing} are not columns")
+        ds.attrs["inputs"] = list(input_names)
+    return ds

@@ -341,6 +341,13 @@ class Study:
         with self.store_readonly() as st:
             return st.to_dataframe(limit=self.definition.n_rows)
 
+    def dataset(self):  # -> xarray.Dataset
+        """All samples as an ``xarray.Dataset`` on the ``sample`` dimension, with the
+        input names in ``attrs["inputs"]`` (``store.to_xarray``)."""
+        from .store import to_xarray
+
+        return to_xarray(self.dataframe(), list(self.inputs.names))
+
     # -- extension -----------------------------------------------------------------------
     def extend(self) -> "Study":
         """Double the Sobol' base size, reusing every existing sample (see module doc)."""
