@@ -25,10 +25,17 @@ def damage_from_intact(spec: dict, intact: np.ndarray) -> np.ndarray:
 
 
 def run_with_snapshots(**options):
-    """Nominal run twice: once for t_f and t_F, once with a snapshot between them."""
+    """Nominal run twice: once for t_f and t_F, once with snapshots around the collapse.
+
+    The second run keeps the first breakage, two times before collapse (t_F - 0.02 and
+    t_F - 0.006 yr, on the 0.002 yr solve grid, where they fall after t_f) and the last
+    equilibrium before t_F: the damage field at three times around collapse, as
+    SCENARIOS.md C's picture shows it."""
     first = column.run(**options)
-    mid = [] if first.t_f is None or first.t_F is None else [0.5 * (first.t_f + first.t_F)]
-    spec = column.spec(snapshot_times=mid, **options)
+    times = []
+    if first.t_f is not None and first.t_F is not None:
+        times = [round(first.t_F - d, 3) for d in (0.02, 0.006) if first.t_F - d > first.t_f]
+    spec = column.spec(snapshot_times=times, **options)
     from ..coupled import run_coupled
 
     return spec, run_coupled(spec)
@@ -54,7 +61,8 @@ def plot(spec: dict, result, path, magnify: float = 200.0) -> None:
             ax.set_xticks([])
             ax.set_yticks([])
             if row == 0:
-                ax.set_title(f"{s['label']}\nt = {s['time']:.3f} yr", fontsize=8)
+                label = "snapshot" if s["label"].startswith("t=") else s["label"].replace("_", " ")
+                ax.set_title(f"{label}\nt = {s['time']:.3f} yr", fontsize=8)
             if k == 0:
                 ax.set_ylabel(name)
             if k == len(snaps) - 1:
