@@ -109,6 +109,7 @@ def test_cli_run_column_prints_json_qois_and_rejects_bad_sets(tmp_path):
     out = json.loads(r.stdout)
     assert {"t_f", "t_F", "criterion", "censored", "wall_s", "cycles", "newton_iterations"} <= set(out)
     assert out["censored"] is True  # nothing can fail within 0.2 yr
+    assert out["failure_mode"] is None  # no failure, no mode
     for bad, field in (("D=-1", "D"), ("bogus=1", "bogus"), ("spacing=abc", "spacing")):
         r = subprocess.run([sys.executable, "-m", "pericem.cli", "run", "column", "--set", bad],
                            capture_output=True, text=True, cwd=tmp_path)

@@ -92,8 +92,11 @@ def _cmd_run_column(a) -> int:
         return 2
     del spec_check
     r = column.run(NOMINAL.with_(**material), **options)
+    mode = None
+    if r.failure_mode is not None:  # the soft mode at failure, without its shape
+        mode = {k: (list(v) if isinstance(v, tuple) else v) for k, v in r.failure_mode.items() if k != "shape"}
     out = {"t_f": r.t_f, "t_F": r.t_F, "criterion": r.criterion, "censored": r.censored,
-           "preload_broken": r.preload_broken, **r.stats}
+           "preload_broken": r.preload_broken, "failure_mode": mode, **r.stats}
     if a.json:
         print(json.dumps(out))
     else:
