@@ -71,13 +71,19 @@ def test_float_outputs_round_trip_bit_exact(tmp_path):
     assert [v.hex() for v in got] == [v.hex() for v in values]
 
 
-def test_export_round_trip_parquet_and_csv(tmp_path):
-    # toy_column with a low t_max gives floats, NaN, strings and booleans
-    study = Study.create(tmp_path / "s", model="toy_column", sampler="lhs", n=40, seed=4,
+def _toy_study_results(tmp_path, n, seed):
+    """A toy_column LHS study (t_max 1 yr: floats, NaN, strings, booleans), its sample
+    matrix and its run results, not yet recorded."""
+    study = Study.create(tmp_path / "s", model="toy_column", sampler="lhs", n=n, seed=seed,
                          options={"t_max": 1.0})
     m = study.samples()
-    res = run_batch("toy_column", study.definition.options, study.inputs.names,
-                    np.arange(40), m)
+    res = run_batch("toy_column", study.definition.options, study.inputs.names, np.arange(n), m)
+    return study, m, res
+
+
+def test_export_round_trip_parquet_and_csv(tmp_path):
+    # toy_column with a low t_max gives floats, NaN, strings and booleans
+    study, m, res = _toy_study_results(tmp_path, n=40, seed=4)
     res[3] = SampleResult(3, "failed", None, "Traceback ...\nRuntimeError: x", 0.0, "w")
     with study.store() as st:
         st.record_batch(res)
@@ -104,11 +110,7 @@ def test_export_round_trip_parquet_and_csv(tmp_path):
 
 
 def test_results_load_as_an_xarray_dataset_bit_exact(tmp_path):
-    study = Study.create(tmp_path / "s", model="toy_column", sampler="lhs", n=12, seed=5,
-                         options={"t_max": 1.0})
-    m = study.samples()
-    res = run_batch("toy_column", study.definition.options, study.inputs.names,
-                    np.arange(12), m)
+    study, m, res = _toy_study_results(tmp_path, n=12, seed=5)
     with study.store() as st:
         st.record_batch(res)
     df = study.dataframe()

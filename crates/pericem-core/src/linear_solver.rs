@@ -224,12 +224,9 @@ impl SparseCholesky {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn solves_a_tridiagonal_spd_system_and_reuses_the_symbolic_analysis() {
-        let n = 50;
+impl Pattern {
+    /// The tridiagonal pattern of an n-point chain (unit tests).
+    pub(crate) fn chain(n: usize) -> Pattern {
         let mut e = Vec::new();
         for i in 0..n {
             e.push((i, i));
@@ -237,7 +234,18 @@ mod tests {
                 e.push((i, i + 1));
             }
         }
-        let p = Pattern::from_entries(n, &mut e);
+        Pattern::from_entries(n, &mut e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_tridiagonal_spd_system_and_reuses_the_symbolic_analysis() {
+        let n = 50;
+        let p = Pattern::chain(n);
         let mut solver = SparseCholesky::new(p.clone(), true).unwrap();
         for shift in [2.0, 3.0] {
             let mut v = vec![0.0; p.nnz()];

@@ -247,14 +247,7 @@ mod tests {
     #[test]
     fn woodbury_equals_a_fresh_factorization_of_the_changed_matrix() {
         let n = 40;
-        let mut e = Vec::new();
-        for i in 0..n {
-            e.push((i, i));
-            if i + 1 < n {
-                e.push((i, i + 1));
-            }
-        }
-        let p = Pattern::from_entries(n, &mut e);
+        let p = Pattern::chain(n);
         let k = |i: usize| 1.0 + 0.1 * (i as f64).sin().abs();
         let assemble = |removed: &[usize], extra: &[(usize, f64)]| {
             let mut v = vec![0.0; p.nnz()];

@@ -2,40 +2,31 @@
 //! predicted path, the solve ends in a converged equilibrium with no bond beyond its
 //! limit, and broken bonds stay broken and carry no force.
 
-use pericem_core::body::BodySpec;
 use pericem_core::breakage::BreakageSchedule;
-use pericem_core::constraints::{ConstraintKind, ConstraintSpec};
+use pericem_core::constraints::ConstraintKind;
 use pericem_core::geometry::Shape;
-use pericem_core::model::{Model, ProblemSpec};
-use pericem_core::properties::{Coefficients, Material};
+use pericem_core::model::Model;
 use pericem_core::stability::equilibrium;
+
+mod common;
+use common::{cs, rect, spec};
 
 /// A 4 x 2 strip with an edge notch, pulled apart by its top layer (u_y = lambda).
 fn strip(linear_prediction: bool) -> Model {
     let (w, h) = (4.0, 2.0);
     let layer = 0.3;
-    let sp = ProblemSpec {
-        body: BodySpec {
-            shape: Shape::Rectangle { min: [0.0, 0.0], max: [w, h] },
-            spacing: 0.125,
-            neighbours: 20,
-            slits: vec![pericem_core::geometry::Slit { a: [0.0, 1.0], b: [1.0, 1.0], width: 0.0125 }],
-            anchor: None,
-        },
-        material: Material::nominal(),
-        coefficients: Coefficients::continuum(),
-        constraints: vec![
-            ConstraintSpec { name: "bottom".into(), region: Shape::Rectangle { min: [-1.0, -1.0], max: [w + 1.0, layer] }, kind: ConstraintKind::Fixed { value: [0.0, 0.0] } },
-            ConstraintSpec { name: "top".into(), region: Shape::Rectangle { min: [-1.0, h - layer], max: [w + 1.0, h + 1.0] }, kind: ConstraintKind::Fixed { value: [0.0, 1.0] } },
+    let mut sp = spec(
+        rect(w, h),
+        0.125,
+        vec![
+            cs("bottom", Shape::Rectangle { min: [-1.0, -1.0], max: [w + 1.0, layer] }, ConstraintKind::Fixed { value: [0.0, 0.0] }),
+            cs("top", Shape::Rectangle { min: [-1.0, h - layer], max: [w + 1.0, h + 1.0] }, ConstraintKind::Fixed { value: [0.0, 1.0] }),
         ],
-        state: vec![],
-        non_mechanical: vec![],
-        no_fail: vec![],
-        tension_limit: true,
-        compression_limit: true,
-        solver: Default::default(),
-        breakage: BreakageSchedule { linear_prediction, ..Default::default() },
-    };
+    );
+    sp.body.slits = vec![pericem_core::geometry::Slit { a: [0.0, 1.0], b: [1.0, 1.0], width: 0.0125 }];
+    sp.tension_limit = true;
+    sp.compression_limit = true;
+    sp.breakage = BreakageSchedule { linear_prediction, ..Default::default() };
     Model::build(&sp).unwrap()
 }
 

@@ -1,37 +1,14 @@
 //! Mechanics checks against independent references: finite-difference tangent, rigid
 //! motions, the lattice's exact homogeneous response, and penalty insensitivity.
 
-use pericem_core::body::BodySpec;
-use pericem_core::constraints::{ConstraintKind, ConstraintSpec};
+use pericem_core::constraints::ConstraintKind;
 use pericem_core::geometry::Shape;
 use pericem_core::measures::{deformation_gradient, lattice_stiffness};
-use pericem_core::model::{Model, ProblemSpec, StateRegion};
-use pericem_core::properties::{Coefficients, Material};
+use pericem_core::model::{Model, StateRegion};
 use pericem_core::static_driver::run_static;
 
-fn rect(w: f64, h: f64) -> Shape {
-    Shape::Rectangle { min: [0.0, 0.0], max: [w, h] }
-}
-
-fn spec(shape: Shape, spacing: f64, constraints: Vec<ConstraintSpec>) -> ProblemSpec {
-    ProblemSpec {
-        body: BodySpec { shape, spacing, neighbours: 20, slits: vec![], anchor: None },
-        material: Material::nominal(),
-        coefficients: Coefficients::continuum(),
-        constraints,
-        state: vec![],
-        non_mechanical: vec![],
-        no_fail: vec![],
-        tension_limit: false,
-        compression_limit: false,
-        solver: Default::default(),
-        breakage: Default::default(),
-    }
-}
-
-fn cs(name: &str, region: Shape, kind: ConstraintKind) -> ConstraintSpec {
-    ConstraintSpec { name: name.into(), region, kind }
-}
+mod common;
+use common::{cs, rect, spec};
 
 #[test]
 fn tangent_matches_finite_difference_of_residual() {

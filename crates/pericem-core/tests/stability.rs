@@ -1,41 +1,30 @@
 //! The lowest-mode analysis (stability.rs) against Euler's buckling load of a slender
 //! pinned-pinned column, and the classification of a structural loss of stability.
 
-use pericem_core::body::BodySpec;
-use pericem_core::constraints::{ConstraintKind, ConstraintSpec};
+use pericem_core::constraints::ConstraintKind;
 use pericem_core::geometry::Shape;
 use pericem_core::mechanics::SolveFailure;
-use pericem_core::model::{Model, ProblemSpec};
-use pericem_core::properties::{Coefficients, Material};
+use pericem_core::model::Model;
 use pericem_core::stability::{equilibrium, lowest_mode};
+
+mod common;
+use common::{cs, rect, spec};
 
 const W: f64 = 1.0;
 const S: f64 = 0.125;
 
 /// A W x L column, pinned at the bottom, pinned on a vertical slider at the top under a
-/// compressive force `p` (times the load factor).
+/// compressive force `p` (a dead load, not scaled by the load factor).
 fn column(p: f64, l: f64) -> Model {
     let pin = |y: f64| Shape::Disk { centre: [W / 2.0, y], radius: 0.3 };
-    let sp = ProblemSpec {
-        body: BodySpec { shape: Shape::Rectangle { min: [0.0, 0.0], max: [W, l] }, spacing: S, neighbours: 20, slits: vec![], anchor: None },
-        material: Material::nominal(),
-        coefficients: Coefficients::continuum(),
-        constraints: vec![
-            ConstraintSpec { name: "bottom".into(), region: pin(0.0), kind: ConstraintKind::Pin { centre: [W / 2.0, 0.0], displacement: [0.0, 0.0] } },
-            ConstraintSpec {
-                name: "top".into(),
-                region: pin(l),
-                kind: ConstraintKind::SliderPin { centre: [W / 2.0, l], direction: [0.0, -1.0], force: p },
-            },
+    let sp = spec(
+        rect(W, l),
+        S,
+        vec![
+            cs("bottom", pin(0.0), ConstraintKind::Pin { centre: [W / 2.0, 0.0], displacement: [0.0, 0.0] }),
+            cs("top", pin(l), ConstraintKind::SliderPin { centre: [W / 2.0, l], direction: [0.0, -1.0], force: p }),
         ],
-        state: vec![],
-        non_mechanical: vec![],
-        no_fail: vec![],
-        tension_limit: false,
-        compression_limit: false,
-        solver: Default::default(),
-        breakage: Default::default(),
-    };
+    );
     Model::build(&sp).unwrap()
 }
 

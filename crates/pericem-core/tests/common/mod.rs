@@ -1,0 +1,33 @@
+//! Problem builders shared by the integration tests.
+#![allow(dead_code)]
+
+use pericem_core::body::BodySpec;
+use pericem_core::constraints::{ConstraintKind, ConstraintSpec};
+use pericem_core::geometry::Shape;
+use pericem_core::model::ProblemSpec;
+use pericem_core::properties::{Coefficients, Material};
+
+/// Nominal material, continuum coefficients, 20 neighbours, no limits, no slits.
+pub fn spec(shape: Shape, spacing: f64, constraints: Vec<ConstraintSpec>) -> ProblemSpec {
+    ProblemSpec {
+        body: BodySpec { shape, spacing, neighbours: 20, slits: vec![], anchor: None },
+        material: Material::nominal(),
+        coefficients: Coefficients::continuum(),
+        constraints,
+        state: vec![],
+        non_mechanical: vec![],
+        no_fail: vec![],
+        tension_limit: false,
+        compression_limit: false,
+        solver: Default::default(),
+        breakage: Default::default(),
+    }
+}
+
+pub fn cs(name: &str, region: Shape, kind: ConstraintKind) -> ConstraintSpec {
+    ConstraintSpec { name: name.into(), region, kind }
+}
+
+pub fn rect(w: f64, h: f64) -> Shape {
+    Shape::Rectangle { min: [0.0, 0.0], max: [w, h] }
+}
