@@ -77,6 +77,26 @@ def test_factorization_reuse_does_not_change_the_qois(nominal):
     assert direct.stats["factorizations"] > nominal.stats["factorizations"]
 
 
+def test_newton_stagnation_test_does_not_change_the_qois(nominal):
+    # the stagnation test (no convergence once the residual has fallen by less than 2
+    # over 8 iterations) only cuts Newton solves that max_iterations would also fail:
+    # without it the run spends more iterations and reaches the same QoIs and mode
+    sp = column.spec()
+    sp["problem"]["solver"] = {"stagnation_window": 0}
+    full = run_coupled(sp)
+    assert (full.t_f, full.t_F, full.criterion) == (nominal.t_f, nominal.t_F, nominal.criterion)
+    assert full.stats["bonds_broken"] == nominal.stats["bonds_broken"]
+    assert full.failure_mode["participation"] > 5 * 21
+    assert full.stats["newton_iterations"] > nominal.stats["newton_iterations"] + 30
+
+
+def test_a_bad_solver_option_names_the_field_and_its_range():
+    sp = column.spec()
+    sp["problem"]["solver"] = {"stagnation_window": 40}
+    with pytest.raises(ValueError, match=r"solver\.stagnation_window: must be in \[0, 32\]"):
+        run_coupled(sp)
+
+
 def test_skipped_solves_are_exact():
     # with no reaction before wetting, skipping cannot change the state: a run that is
     # forced to solve each cycle (a tiny load ramp) gives the same first breakage time

@@ -78,6 +78,16 @@ pub struct SolverOptions {
     /// displacement change exceeds this fraction of the horizon is rejected and a full
     /// Newton solve is made instead.
     pub prediction_step_cap: f64,
+    /// Stagnation test: Newton stops (no convergence) when the residual norm has not
+    /// fallen below `stagnation_ratio` times its value `stagnation_window` iterations
+    /// earlier. Near a limit point of the force-controlled path (and at a lattice
+    /// mechanism on an almost singular tangent) Newton's residual creeps down by a
+    /// fraction of a per cent per iteration and `max_iterations` would be spent for
+    /// nothing; a converging solve (quadratic, or a damped start followed by it) falls
+    /// by far more than 2 over any 8 iterations. 0 disables (only `max_iterations`).
+    /// At most 32.
+    pub stagnation_window: usize,
+    pub stagnation_ratio: f64,
 }
 
 impl Default for SolverOptions {
@@ -99,6 +109,8 @@ impl Default for SolverOptions {
             max_local_modes: 50,
             low_rank_max: 96,
             prediction_step_cap: 0.05,
+            stagnation_window: 8,
+            stagnation_ratio: 0.5,
         }
     }
 }
@@ -122,6 +134,8 @@ pub struct NewtonReport {
     pub residual: f64,
     pub force_scale: f64,
     pub failure: Option<SolveFailure>,
+    /// The failure came from the stagnation test (`SolverOptions::stagnation_window`).
+    pub stagnated: bool,
 }
 
 /// The mechanical system of one body: fixed pattern, state, and work arrays.
@@ -580,6 +594,9 @@ impl<L: BondLaw> Mechanics<L> {
         let h = body.horizon;
         let opts = self.options.clone();
         let floor = 1e-13 * self.point_scale * h;
+        // residual norms of the last `stagnation_window` iterations (ring buffer)
+        let window = opts.stagnation_window.min(32);
+        let mut history = [0.0f64; 32];
         for it in 0..=opts.max_iterations {
             let (_, scale) = self.evaluate(body, false, lambda, true);
             let rn = norm(&self.grad);
@@ -597,6 +614,14 @@ impl<L: BondLaw> Mechanics<L> {
             }
             if it == opts.max_iterations {
                 break;
+            }
+            if window > 0 {
+                if it >= window && rn > opts.stagnation_ratio * history[it % window] {
+                    rep.failure = Some(SolveFailure::NoConvergence);
+                    rep.stagnated = true;
+                    return rep;
+                }
+                history[it % window] = rn;
             }
             let reused = opts.reuse_factorization
                 && self.solver.is_factorized()
