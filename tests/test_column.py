@@ -77,12 +77,14 @@ def test_factorization_reuse_does_not_change_the_qois(nominal):
     assert direct.stats["factorizations"] > nominal.stats["factorizations"]
 
 
-def test_newton_stagnation_test_does_not_change_the_qois(nominal):
+def test_newton_shortcuts_do_not_change_the_qois(nominal):
     # the stagnation test (no convergence once the residual has fallen by less than 2
-    # over 8 iterations) only cuts Newton solves that max_iterations would also fail:
-    # without it the run spends more iterations and reaches the same QoIs and mode
+    # over 8 iterations) only cuts Newton solves that max_iterations would also fail;
+    # the PCG pace test only gives up early on a step that is refactorized anyway, and
+    # the PCG tolerance is loosened only to 1e-3 of the convergence target: without
+    # them the run spends more iterations and reaches the same QoIs and mode
     sp = column.spec()
-    sp["problem"]["solver"] = {"stagnation_window": 0}
+    sp["problem"]["solver"] = {"stagnation_window": 0, "pcg_pace_slack": 0.0, "pcg_target_fraction": 0.0}
     full = run_coupled(sp)
     assert (full.t_f, full.t_F, full.criterion) == (nominal.t_f, nominal.t_F, nominal.criterion)
     assert full.stats["bonds_broken"] == nominal.stats["bonds_broken"]

@@ -88,6 +88,18 @@ pub struct SolverOptions {
     /// At most 32.
     pub stagnation_window: usize,
     pub stagnation_ratio: f64,
+    /// PCG gives up (and the step comes from a fresh factorization) as soon as its
+    /// residual falls behind `pcg_pace_slack` times the geometric pace that would reach
+    /// its tolerance within `pcg_max_iterations` (after i of m iterations: above
+    /// slack * tol^(i/m) of the start). A stale preconditioner shows in the first
+    /// iterations; without the test the budget is spent before the refactorization
+    /// anyway. 0 disables.
+    pub pcg_pace_slack: f64,
+    /// The PCG tolerance may be loosened to this fraction of the Newton convergence
+    /// target relative to the current residual (never tighter than `pcg_rtol`): the
+    /// linear error then stays below a thousandth of what the convergence test accepts,
+    /// so the step is the exact one for the test's purposes. 0 keeps `pcg_rtol`.
+    pub pcg_target_fraction: f64,
 }
 
 impl Default for SolverOptions {
@@ -111,6 +123,8 @@ impl Default for SolverOptions {
             prediction_step_cap: 0.05,
             stagnation_window: 8,
             stagnation_ratio: 0.5,
+            pcg_pace_slack: 1.0,
+            pcg_target_fraction: 1e-3,
         }
     }
 }
@@ -617,6 +631,11 @@ impl<L: BondLaw> Mechanics<L> {
             }
             if window > 0 {
                 if it >= window && rn > opts.stagnation_ratio * history[it % window] {
+                    // stalled within a thousand tolerances: the residual's round-off
+                    // floor (as for a line search that finds no descent, below)
+                    if rn <= (1e3 * opts.rtol * scale).max(floor) {
+                        return rep;
+                    }
                     rep.failure = Some(SolveFailure::NoConvergence);
                     rep.stagnated = true;
                     return rep;
@@ -626,7 +645,7 @@ impl<L: BondLaw> Mechanics<L> {
             let reused = opts.reuse_factorization
                 && self.solver.is_factorized()
                 && self.flush_pending(body)
-                && self.pcg_step(opts.pcg_max_iterations, opts.pcg_rtol);
+                && self.pcg_step(opts.pcg_max_iterations, opts.pcg_rtol.max(opts.pcg_target_fraction * (opts.rtol * scale).max(floor) / rn));
             if !reused {
                 self.low_rank.clear();
                 self.pending_bonds.clear();
@@ -732,6 +751,11 @@ impl<L: BondLaw> Mechanics<L> {
             if rn <= rtol * bnorm {
                 self.n_pcg_iterations += it + 1;
                 return true;
+            }
+            let slack = self.options.pcg_pace_slack;
+            if slack > 0.0 && it + 1 < max_it && rn > slack * bnorm * rtol.powf((it + 1) as f64 / max_it as f64) {
+                self.n_pcg_iterations += it + 1;
+                return false;
             }
             z.copy_from_slice(r);
             if !self.low_rank.apply(&mut self.solver, z) {

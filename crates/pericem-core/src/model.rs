@@ -156,6 +156,12 @@ fn validate(spec: &ProblemSpec) -> Result<()> {
     if o.stagnation_window > 32 {
         return input_err("solver.stagnation_window", format!("must be in [0, 32] (0 disables), got {}", o.stagnation_window));
     }
+    if !(o.pcg_pace_slack >= 0.0 && o.pcg_pace_slack.is_finite()) {
+        return input_err("solver.pcg_pace_slack", format!("must be >= 0 (0 disables), got {}", o.pcg_pace_slack));
+    }
+    if !(0.0..=0.1).contains(&o.pcg_target_fraction) {
+        return input_err("solver.pcg_target_fraction", format!("must be in [0, 0.1] (0 disables), got {}", o.pcg_target_fraction));
+    }
     if !(o.stagnation_ratio > 0.0 && o.stagnation_ratio < 1.0) {
         return input_err("solver.stagnation_ratio", format!("must be in (0, 1), got {}", o.stagnation_ratio));
     }

@@ -36,7 +36,7 @@ fn euler_load(l: f64) -> f64 {
     let p0 = 1e-6;
     let mut m = column(p0, l);
     let r = m.mechanics.solve(&m.body, 1.0);
-    assert!(r.failure.is_none());
+    assert!(r.failure.is_none(), "{r:?}");
     let delta = m.mechanics.sliders[0];
     assert!(delta > 0.0, "the top moves down: {delta}");
     let e = p0 * l / (W * delta);
