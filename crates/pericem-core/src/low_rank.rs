@@ -49,7 +49,8 @@ impl LowRankUpdate {
             cols: Vec::with_capacity(max_rank),
             col_len: Vec::with_capacity(max_rank),
             sigma: Vec::with_capacity(max_rank),
-            z: vec![0.0; n * max_rank],
+            // one spare column: a right-hand side solved in the same pass (`push_many`)
+            z: vec![0.0; n * (max_rank + 1)],
             s: vec![0.0; max_rank * max_rank],
             lu: vec![0.0; max_rank * max_rank],
             piv: vec![0; max_rank],
@@ -89,13 +90,23 @@ impl LowRankUpdate {
     /// Z = K^-1 U columns come from one multi-column solve. Columns with sigma = 0 are
     /// skipped. Returns false (and adds nothing) when they exceed the budget.
     pub fn push_many(&mut self, solver: &mut SparseCholesky, new: &[([(usize, f64); 4], usize, f64)]) -> bool {
+        self.push_many_solving(solver, new, None)
+    }
+
+    /// As `push_many`; with `rhs`, also b <- K^-1 b (the uncorrected solve: `correct`
+    /// finishes it) in the same pass over the factor, which the triangular solves of
+    /// this size are bound by. On false, `rhs` is untouched.
+    pub fn push_many_solving(&mut self, solver: &mut SparseCholesky, new: &[([(usize, f64); 4], usize, f64)], rhs: Option<&mut [f64]>) -> bool {
         let m = new.iter().filter(|c| c.2 != 0.0 && c.1 > 0).count();
-        if m == 0 {
-            return true;
-        }
         if self.rank + m > self.max_rank {
             self.exhausted = true;
             return false;
+        }
+        if m == 0 {
+            if let Some(b) = rhs {
+                solver.solve_in_place(b);
+            }
+            return true;
         }
         let (n, k0) = (self.n, self.rank);
         let mut k = k0;
@@ -115,7 +126,14 @@ impl LowRankUpdate {
             self.sigma.push(sigma);
             k += 1;
         }
-        solver.solve_columns_in_place(&mut self.z[k0 * n..(k0 + m) * n], m);
+        match rhs {
+            Some(b) => {
+                self.z[(k0 + m) * n..(k0 + m + 1) * n].copy_from_slice(b);
+                solver.solve_columns_in_place(&mut self.z[k0 * n..(k0 + m + 1) * n], m + 1);
+                b.copy_from_slice(&self.z[(k0 + m) * n..(k0 + m + 1) * n]);
+            }
+            None => solver.solve_columns_in_place(&mut self.z[k0 * n..(k0 + m) * n], m),
+        }
         // S rows/columns k: u_j^T z_k for j <= k (symmetric), plus 1/sigma on the diagonal
         let mr = self.max_rank;
         for k in k0..k0 + m {
@@ -139,6 +157,11 @@ impl LowRankUpdate {
     /// b <- (K + U D U^T)^-1 b. Returns false (b unusable) when S is singular.
     pub fn apply(&mut self, solver: &mut SparseCholesky, b: &mut [f64]) -> bool {
         solver.solve_in_place(b);
+        self.correct(b)
+    }
+
+    /// y <- (K + U D U^T)^-1 b from y = K^-1 b (the second half of `apply`).
+    pub fn correct(&mut self, b: &mut [f64]) -> bool {
         let r = self.rank;
         if r == 0 {
             return true;
@@ -285,6 +308,21 @@ mod tests {
         for i in 0..n {
             assert!((a[i] - b[i]).abs() < 1e-10 * scale, "{i}: {} vs {}", a[i], b[i]);
         }
+        // columns pushed together with a right-hand side in one pass, then `correct`:
+        // the same solution as the fresh factorization
+        let mut lr2 = LowRankUpdate::new(n, 8);
+        let col = |b: usize| ([(b, 1.0), (b + 1, -1.0), (0, 0.0), (0, 0.0)], 2usize, -k(b));
+        assert!(lr2.push_many(&mut base, &[col(5)]));
+        let mut c = rhs.clone();
+        assert!(lr2.push_many_solving(&mut base, &[col(6), col(30), ([(17, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, 0.5)], Some(&mut c)));
+        assert!(lr2.correct(&mut c));
+        for i in 0..n {
+            assert!((c[i] - b[i]).abs() < 1e-10 * scale, "{i}: {} vs {}", c[i], b[i]);
+        }
+        // over budget: refused, the right-hand side untouched
+        let mut d = rhs.clone();
+        assert!(!lr2.push_many_solving(&mut base, &[col(1), col(2), col(3), col(4), col(7)], Some(&mut d)));
+        assert_eq!(d, rhs);
         // the budget is enforced
         let mut small = LowRankUpdate::new(n, 1);
         assert!(small.push(&mut base, &[(1, 1.0)], 1.0));

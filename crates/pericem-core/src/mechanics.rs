@@ -644,7 +644,16 @@ impl<L: BondLaw> Mechanics<L> {
             }
             let reused = opts.reuse_factorization
                 && self.solver.is_factorized()
-                && self.flush_pending(body)
+                && {
+                    // PCG's first preconditioned residual, solved with the new columns
+                    let mut z = std::mem::take(&mut self.pcg[1]);
+                    for (zi, g) in z.iter_mut().zip(self.grad.iter()) {
+                        *zi = -g;
+                    }
+                    let ok = self.flush_pending_solving(body, Some(&mut z));
+                    self.pcg[1] = z;
+                    ok
+                }
                 && self.pcg_step(opts.pcg_max_iterations, opts.pcg_rtol.max(opts.pcg_target_fraction * (opts.rtol * scale).max(floor) / rn));
             if !reused {
                 self.low_rank.clear();
@@ -729,8 +738,8 @@ impl<L: BondLaw> Mechanics<L> {
         if bnorm == 0.0 {
             return true;
         }
-        z.copy_from_slice(r);
-        if !self.low_rank.apply(&mut self.solver, z) {
+        // z = K^-1 r already (`flush_pending_solving`); the correction completes M^-1 r
+        if !self.low_rank.correct(z) {
             return false;
         }
         p.copy_from_slice(z);
@@ -787,14 +796,17 @@ impl<L: BondLaw> Mechanics<L> {
         if !self.grad.iter().all(|g| g.is_finite()) {
             return Err(SolveFailure::NonFinite);
         }
-        let usable = self.solver.is_factorized() && self.flush_pending(body);
-        if usable {
-            for (s, g) in self.step.iter_mut().zip(self.grad.iter()) {
+        let usable = self.solver.is_factorized() && {
+            let mut st = std::mem::take(&mut self.step);
+            for (s, g) in st.iter_mut().zip(self.grad.iter()) {
                 *s = -g;
             }
-            if self.low_rank.apply(&mut self.solver, &mut self.step) {
-                return self.take_predicted_step(body);
-            }
+            let ok = self.flush_pending_solving(body, Some(&mut st));
+            self.step = st;
+            ok
+        };
+        if usable && self.low_rank.correct(&mut self.step) {
+            return self.take_predicted_step(body);
         }
         self.evaluate(body, false, lambda, true);
         self.low_rank.clear();
@@ -837,9 +849,18 @@ impl<L: BondLaw> Mechanics<L> {
     /// (material term along e, initial-stress term across it), a detached point adds its
     /// hold spring. Returns false when the correction cannot be used (disabled or over
     /// budget): the caller refactorizes.
-    fn flush_pending(&mut self, body: &Body) -> bool {
+    /// With `rhs`, also b <- K^-1 b with the current factorization, in the same pass
+    /// over the factor as the new columns (`LowRankUpdate::correct` completes it to the
+    /// corrected inverse); `rhs` is untouched when false is returned.
+    fn flush_pending_solving(&mut self, body: &Body, rhs: Option<&mut [f64]>) -> bool {
         if self.pending_bonds.is_empty() && self.pending_points.is_empty() {
-            return !self.low_rank.exhausted;
+            if self.low_rank.exhausted {
+                return false;
+            }
+            if let Some(b) = rhs {
+                self.solver.solve_in_place(b);
+            }
+            return true;
         }
         if self.options.low_rank_max == 0 {
             return false;
@@ -870,7 +891,7 @@ impl<L: BondLaw> Mechanics<L> {
             cols.push(([(d, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, det));
             cols.push(([(d + 1, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, det));
         }
-        if !self.low_rank.push_many(&mut self.solver, cols) {
+        if !self.low_rank.push_many_solving(&mut self.solver, cols, rhs) {
             return false;
         }
         self.pending_bonds.clear();
