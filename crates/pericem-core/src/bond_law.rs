@@ -34,6 +34,9 @@ pub struct LinearBrittle {
     pub compression_limit: bool,
     pub k: Vec<f64>,
     pub rest: Vec<f64>,
+    /// k / rest, formed once per property update (the same value `force` would divide
+    /// out per bond and evaluation; set only by `update`).
+    k_over_rest: Vec<f64>,
     pub lam_max: Vec<f64>,
     pub lam_min: Vec<f64>,
     scale: f64,
@@ -63,6 +66,7 @@ impl LinearBrittle {
             compression_limit,
             k: vec![0.0; n],
             rest: vec![0.0; n],
+            k_over_rest: vec![0.0; n],
             lam_max: vec![0.0; n],
             lam_min: vec![0.0; n],
             scale: coefficients.c_k * material.youngs_modulus.pristine / horizon,
@@ -82,6 +86,7 @@ impl BondLaw for LinearBrittle {
             let e = m.youngs_modulus.at(cb);
             self.k[b] = cf.c_k * e / horizon;
             self.rest[b] = (1.0 + m.alpha(cb)) * bonds.len0[b];
+            self.k_over_rest[b] = self.k[b] / self.rest[b];
             self.lam_max[b] = if self.tension_limit { cf.c_t * m.toughness.at(cb) / (e * sh) } else { f64::INFINITY };
             self.lam_min[b] = if self.compression_limit { -cf.c_c * m.compressive_strength.at(cb) / e } else { f64::NEG_INFINITY };
         }
@@ -91,7 +96,7 @@ impl BondLaw for LinearBrittle {
     fn force(&self, b: usize, r: f64) -> (f64, f64) {
         let k = self.k[b];
         let l = self.rest[b];
-        (k * (r / l - 1.0), k / l)
+        (k * (r / l - 1.0), self.k_over_rest[b])
     }
 
     #[inline]

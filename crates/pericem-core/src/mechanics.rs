@@ -182,7 +182,9 @@ pub struct Mechanics<L: BondLaw> {
     eps: f64,
     bond_weight: f64,
     point_scale: f64,
-    bond_pos: Vec<[usize; 10]>,
+    /// Positions of each bond's ten tangent entries in `values` (u32: half the memory
+    /// traffic of the assembly loop's widest stream).
+    bond_pos: Vec<[u32; 10]>,
     diag_pos: Vec<[usize; 3]>,
     slider_pos: Vec<Vec<[usize; 2]>>,
     slider_diag: Vec<usize>,
@@ -292,7 +294,8 @@ impl<L: BondLaw> Mechanics<L> {
                 }
             })
             .collect();
-        let bond_pos: Vec<[usize; 10]> = (0..nb)
+        assert!(pattern.nnz() < u32::MAX as usize, "tangent pattern too large for u32 positions");
+        let bond_pos: Vec<[u32; 10]> = (0..nb)
             .map(|b| {
                 if !mech_bond[b] {
                     return [0; 10];
@@ -308,6 +311,7 @@ impl<L: BondLaw> Mechanics<L> {
                     pattern.position(di, dj), pattern.position(di, dj + 1),
                     pattern.position(di + 1, dj), pattern.position(di + 1, dj + 1),
                 ]
+                .map(|x| x as u32)
             })
             .collect();
         let mut slider_pos = Vec::new();
@@ -462,42 +466,42 @@ impl<L: BondLaw> Mechanics<L> {
         self.uf_anchored = anchored;
     }
 
-    /// Energy, gradient into `self.grad`, and (if `hessian`) the tangent into
-    /// `self.values`, at displacement `u`, sliders `s`, load factor `lambda`.
-    /// Returns (energy, force scale).
-    fn evaluate(&mut self, body: &Body, use_trial: bool, lambda: f64, hessian: bool) -> (f64, f64) {
+    /// Gradient of the total potential into `self.grad`, and (if `hessian`) the tangent
+    /// into `self.values`, at displacement `u`, sliders `s`, load factor `lambda`.
+    /// Returns the force scale of the convergence test. (The energy itself is not
+    /// formed: no decision uses it; the line search works on the residual norm.)
+    fn evaluate(&mut self, body: &Body, use_trial: bool, lambda: f64, hessian: bool) -> f64 {
         let t0 = std::time::Instant::now();
-        let r = self.evaluate_untimed(body, use_trial, lambda, hessian);
+        let r = if hessian { self.evaluate_untimed::<true>(body, use_trial, lambda) } else { self.evaluate_untimed::<false>(body, use_trial, lambda) };
         self.assembly_s += t0.elapsed().as_secs_f64();
         self.n_evaluations += 1;
         self.n_hessian_evaluations += hessian as usize;
         r
     }
 
-    fn evaluate_untimed(&mut self, body: &Body, use_trial: bool, lambda: f64, hessian: bool) -> (f64, f64) {
+    /// The bond loop, specialised at compile time on whether the tangent is assembled.
+    fn evaluate_untimed<const HESSIAN: bool>(&mut self, body: &Body, use_trial: bool, lambda: f64) -> f64 {
         let (u, s) = if use_trial { (&self.u_trial, &self.s_trial) } else { (&self.u, &self.sliders) };
         let grad = &mut self.grad;
         let values = &mut self.values;
         grad.iter_mut().for_each(|g| *g = 0.0);
-        if hessian {
+        if HESSIAN {
             values.iter_mut().for_each(|v| *v = 0.0);
         }
-        let mut energy = 0.0;
         let mut scale2 = 0.0;
         let w = self.bond_weight;
         let drop_geo = self.options.drop_compressive_geometric_stiffness;
         let bonds = &body.bonds;
-        for b in 0..bonds.len() {
-            if !self.intact[b] {
+        let per_bond = bonds.i.iter().zip(bonds.j.iter()).zip(bonds.xi0.iter()).zip(self.intact.iter()).zip(self.bond_pos.iter());
+        for (b, ((((&i, &j), xi0), &intact), pos)) in per_bond.enumerate() {
+            if !intact {
                 continue;
             }
-            let i = bonds.i[b] as usize;
-            let j = bonds.j[b] as usize;
-            let xi = [bonds.xi0[b][0] + u[j][0] - u[i][0], bonds.xi0[b][1] + u[j][1] - u[i][1]];
+            let (i, j) = (i as usize, j as usize);
+            let xi = [xi0[0] + u[j][0] - u[i][0], xi0[1] + u[j][1] - u[i][1]];
             let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
             let e = [xi[0] / r, xi[1] / r];
             let (t, dt) = self.law.force(b, r);
-            energy += w * self.law.energy(b, r);
             let f = [w * t * e[0], w * t * e[1]];
             scale2 += f[0] * f[0] + f[1] * f[1];
             let di = self.dof[i] as usize;
@@ -506,13 +510,13 @@ impl<L: BondLaw> Mechanics<L> {
             grad[di + 1] -= f[1];
             grad[dj] += f[0];
             grad[dj + 1] += f[1];
-            if hessian {
+            if HESSIAN {
                 let a = w * dt;
                 let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
                 let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
                 let kxy = (a - c) * e[0] * e[1];
                 let kyy = a * e[1] * e[1] + c * (1.0 - e[1] * e[1]);
-                let p = &self.bond_pos[b];
+                let p = pos.map(|x| x as usize);
                 values[p[0]] += kxx;
                 values[p[1]] += kxy;
                 values[p[2]] += kyy;
@@ -537,14 +541,12 @@ impl<L: BondLaw> Mechanics<L> {
             if self.detached[p] {
                 kk += det;
                 let g = [u[p][0] - self.hold[p][0], u[p][1] - self.hold[p][1]];
-                energy += 0.5 * det * (g[0] * g[0] + g[1] * g[1]);
                 grad[d] += det * g[0];
                 grad[d + 1] += det * g[1];
             }
-            energy += 0.5 * stab * (u[p][0] * u[p][0] + u[p][1] * u[p][1]);
             grad[d] += stab * u[p][0];
             grad[d + 1] += stab * u[p][1];
-            if hessian {
+            if HESSIAN {
                 values[self.diag_pos[p][0]] += kk;
                 values[self.diag_pos[p][2]] += kk;
             }
@@ -561,24 +563,23 @@ impl<L: BondLaw> Mechanics<L> {
             for (k, &p) in c.points.iter().enumerate() {
                 let p = p as usize;
                 let t = c.point_term(k, body.points[p], u[p], lambda, sv, wp);
-                energy += t.energy;
                 let d = self.dof[p] as usize;
                 grad[d] += t.grad[0];
                 grad[d + 1] += t.grad[1];
                 fsum[0] += t.grad[0];
                 fsum[1] += t.grad[1];
-                if hessian {
+                if HESSIAN {
                     let q = self.diag_pos[p];
                     values[q[0]] += t.hess[0][0];
                     values[q[1]] += t.hess[0][1];
                     values[q[2]] += t.hess[1][1];
                 }
                 if let Some(dv) = dir {
-                    // centre = c0 + s d: d(grad_x)/ds = -H d, d(energy)/ds = -grad_x . d
+                    // centre = c0 + s d: d(grad_x)/ds = -H d, d(potential)/ds = -grad_x . d
                     gs -= t.grad[0] * dv[0] + t.grad[1] * dv[1];
                     let hd = [t.hess[0][0] * dv[0] + t.hess[0][1] * dv[1], t.hess[1][0] * dv[0] + t.hess[1][1] * dv[1]];
                     hss += dv[0] * hd[0] + dv[1] * hd[1];
-                    if hessian {
+                    if HESSIAN {
                         let sp = self.slider_pos[c.slider.unwrap()][k];
                         values[sp[0]] -= hd[0];
                         values[sp[1]] -= hd[1];
@@ -588,16 +589,15 @@ impl<L: BondLaw> Mechanics<L> {
             pen2 += fsum[0] * fsum[0] + fsum[1] * fsum[1];
             if let Some(k) = c.slider {
                 let f = c.slider_force();
-                energy -= f * sv;
                 gs -= f;
                 pen2 += f * f;
                 grad[self.n_dof + k] += gs;
-                if hessian {
+                if HESSIAN {
                     values[self.slider_diag[k]] += hss;
                 }
             }
         }
-        (energy, scale2.sqrt() + pen2.sqrt())
+        scale2.sqrt() + pen2.sqrt()
     }
 
     /// Newton-Raphson solve of the equilibrium at load factor `lambda`, from the current
@@ -612,7 +612,7 @@ impl<L: BondLaw> Mechanics<L> {
         let window = opts.stagnation_window.min(32);
         let mut history = [0.0f64; 32];
         for it in 0..=opts.max_iterations {
-            let (_, scale) = self.evaluate(body, false, lambda, true);
+            let scale = self.evaluate(body, false, lambda, true);
             let rn = norm(&self.grad);
             rep.residual = rn;
             rep.force_scale = scale;
@@ -675,7 +675,7 @@ impl<L: BondLaw> Mechanics<L> {
             let mut converged = false;
             for _ in 0..=opts.max_cutbacks {
                 self.set_trial(alpha);
-                let (_, st) = self.evaluate(body, true, lambda, false);
+                let st = self.evaluate(body, true, lambda, false);
                 let rt = norm(&self.grad);
                 if rt.is_finite() && (rt < rn || rt <= (opts.rtol * scale).max(floor)) {
                     accepted = true;
@@ -709,7 +709,7 @@ impl<L: BondLaw> Mechanics<L> {
             let u_max = self.u.iter().fold(0.0f64, |a, v| a.max(v[0].abs()).max(v[1].abs()));
             if alpha * du_max <= opts.utol * u_max.max(1e-9 * h) {
                 // increment negligible: accept if the residual is also small
-                let (_, scale) = self.evaluate(body, false, lambda, false);
+                let scale = self.evaluate(body, false, lambda, false);
                 let rn2 = norm(&self.grad);
                 if rn2 <= (1e2 * opts.rtol * scale).max(floor) {
                     rep.iterations = it + 1;
