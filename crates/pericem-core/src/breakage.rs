@@ -154,7 +154,7 @@ pub fn solve_with_breakage<L: BondLaw>(
             equilibrated = false;
             predicted = false;
             rep.broken += n;
-            mech.update_detached(body);
+            mech.update_detached_after_breaks(body);
         }
     }
     rep

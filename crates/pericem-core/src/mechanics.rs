@@ -129,6 +129,31 @@ impl Default for SolverOptions {
     }
 }
 
+/// Points searched at most when checking that a broken bond's ends stay connected.
+const CONNECTIVITY_SEARCH_POINTS: usize = 64;
+
+/// The bonds of each point, as CSR (pointers, bond ids).
+fn point_bonds(body: &Body) -> (Vec<u32>, Vec<u32>) {
+    let n = body.n_points();
+    let mut count = vec![0u32; n + 1];
+    for b in 0..body.bonds.len() {
+        count[body.bonds.i[b] as usize + 1] += 1;
+        count[body.bonds.j[b] as usize + 1] += 1;
+    }
+    for p in 0..n {
+        count[p + 1] += count[p];
+    }
+    let mut next = count.clone();
+    let mut adj = vec![0u32; count[n] as usize];
+    for b in 0..body.bonds.len() {
+        for p in [body.bonds.i[b], body.bonds.j[b]] {
+            adj[next[p as usize] as usize] = b as u32;
+            next[p as usize] += 1;
+        }
+    }
+    (count, adj)
+}
+
 /// Why an equilibrium solve failed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -215,6 +240,14 @@ pub struct Mechanics<L: BondLaw> {
     /// Scratch of `update_detached` (union-find parents, anchored roots).
     uf_parent: Vec<u32>,
     uf_anchored: Vec<bool>,
+    /// Bonds broken since the last connectivity update (`update_detached_after_breaks`).
+    broken_since_check: Vec<u32>,
+    /// Bonds of each point (CSR over bond ids) and the bounded search's scratch.
+    adj_ptr: Vec<u32>,
+    adj: Vec<u32>,
+    seen: Vec<u32>,
+    seen_stamp: u32,
+    queue: Vec<u32>,
 }
 
 impl<L: BondLaw> Mechanics<L> {
@@ -344,6 +377,7 @@ impl<L: BondLaw> Mechanics<L> {
         let solver = SparseCholesky::with_orderings(pattern.clone(), options.force_supernodal, &band_orderings(body, &dof, n_dof, n_total))?;
         let nnz = pattern.nnz();
         let options_low_rank_max = options.low_rank_max;
+        let (adj_ptr, adj) = point_bonds(body);
         let mut m = Mechanics {
             law,
             options,
@@ -387,6 +421,12 @@ impl<L: BondLaw> Mechanics<L> {
             lr_cols: Vec::new(),
             uf_parent: Vec::new(),
             uf_anchored: Vec::new(),
+            broken_since_check: Vec::new(),
+            adj_ptr,
+            adj,
+            seen: vec![0; body.n_points()],
+            seen_stamp: 0,
+            queue: Vec::with_capacity(CONNECTIVITY_SEARCH_POINTS),
         };
         m.update_detached(body);
         Ok(m)
@@ -420,6 +460,7 @@ impl<L: BondLaw> Mechanics<L> {
     /// Reclassify fragments after bonds broke: union-find over intact mechanical bonds;
     /// components with no constrained point are held (see the module docs).
     pub fn update_detached(&mut self, body: &Body) {
+        self.broken_since_check.clear();
         let n = body.n_points();
         // scratch kept between calls: no allocation per breakage round
         let mut parent = std::mem::take(&mut self.uf_parent);
@@ -841,7 +882,68 @@ impl<L: BondLaw> Mechanics<L> {
         if self.intact[b] {
             self.intact[b] = false;
             self.pending_bonds.push(b as u32);
+            self.broken_since_check.push(b as u32);
         }
+    }
+
+    /// `update_detached` after bonds broke, skipped when it provably changes nothing:
+    /// if the two ends of every bond broken since the last update are still connected
+    /// by intact bonds, every path through a broken bond can be rerouted, so the
+    /// connected components, hence the anchored and detached points, are unchanged.
+    /// Each such check is a breadth-first search from one end, bounded to
+    /// `CONNECTIVITY_SEARCH_POINTS` points (a neighbour is usually found among the
+    /// common neighbours); an unfinished search falls back to the full update.
+    pub fn update_detached_after_breaks(&mut self, body: &Body) {
+        let mut all_connected = true;
+        for k in 0..self.broken_since_check.len() {
+            let b = self.broken_since_check[k] as usize;
+            if !self.connected_nearby(body, body.bonds.i[b], body.bonds.j[b]) {
+                all_connected = false;
+                break;
+            }
+        }
+        if all_connected {
+            self.broken_since_check.clear();
+        } else {
+            self.update_detached(body);
+        }
+    }
+
+    /// Whether `a` reaches `b` through intact bonds within the bounded search.
+    fn connected_nearby(&mut self, body: &Body, a: u32, b: u32) -> bool {
+        self.seen_stamp = self.seen_stamp.wrapping_add(1);
+        if self.seen_stamp == 0 {
+            self.seen.iter_mut().for_each(|v| *v = 0);
+            self.seen_stamp = 1;
+        }
+        let stamp = self.seen_stamp;
+        self.queue.clear();
+        self.queue.push(a);
+        self.seen[a as usize] = stamp;
+        let mut head = 0;
+        while head < self.queue.len() {
+            let p = self.queue[head] as usize;
+            head += 1;
+            for &bond in &self.adj[self.adj_ptr[p] as usize..self.adj_ptr[p + 1] as usize] {
+                let bond = bond as usize;
+                if !self.intact[bond] {
+                    continue;
+                }
+                let (i, j) = (body.bonds.i[bond], body.bonds.j[bond]);
+                let q = if i as usize == p { j } else { i };
+                if q == b {
+                    return true;
+                }
+                if self.seen[q as usize] != stamp {
+                    if self.queue.len() >= CONNECTIVITY_SEARCH_POINTS {
+                        return false;
+                    }
+                    self.seen[q as usize] = stamp;
+                    self.queue.push(q);
+                }
+            }
+        }
+        false
     }
 
     /// Moves the queued bond breaks and detachments into the Woodbury correction of the

@@ -136,3 +136,49 @@ fn tension_is_insensitive_to_penalty_factor() {
     assert!((e2 - e4).abs() / e4 < 0.01, "{e2} {e4}");
     assert!((n2 - n4).abs() / n4 < 0.01, "{n2} {n4}");
 }
+
+/// The connectivity shortcut after breaks (`update_detached_after_breaks`) gives the
+/// same detached points as the full union-find, round after round, while bonds break
+/// in scattered batches and along two lines that finally cut a corner fragment off.
+#[test]
+fn connectivity_shortcut_equals_the_full_update() {
+    let pin = |x: f64| cs("pin", Shape::Disk { centre: [x, 0.0], radius: 0.3 }, ConstraintKind::Pin { centre: [x, 0.0], displacement: [0.0, 0.0] });
+    let sp = spec(rect(4.0, 3.0), 0.25, vec![pin(0.5)]);
+    let mut fast = Model::build(&sp).unwrap();
+    let mut full = Model::build(&sp).unwrap();
+    let body = &fast.body;
+    let nb = body.bonds.len();
+    // a bond crosses the cut when its ends lie on both sides of x = 3 (above y = 2) or of
+    // y = 2 (right of x = 3): the corner [3, 4] x [2, 3] comes off once all are broken
+    let side = |p: [f64; 2]| p[0] > 3.0 && p[1] > 2.0;
+    let crossing: Vec<usize> = (0..nb).filter(|&b| side(body.points[body.bonds.i[b] as usize]) != side(body.points[body.bonds.j[b] as usize])).collect();
+    let mut order: Vec<usize> = Vec::new();
+    let mut state = 12345u64;
+    let mut scattered = Vec::new();
+    for _ in 0..200 {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        scattered.push((state >> 33) as usize % nb);
+    }
+    // interleave: scattered breaks, then the cut in batches of 7
+    for (k, chunk) in crossing.chunks(7).enumerate() {
+        order.extend_from_slice(&scattered[(k * 5).min(200)..((k + 1) * 5).min(200)]);
+        order.extend_from_slice(chunk);
+    }
+    let mut rounds_with_change = 0;
+    for batch in order.chunks(6) {
+        for &b in batch {
+            fast.mechanics.break_bond(b);
+            full.mechanics.break_bond(b);
+        }
+        let before = fast.mechanics.detached.clone();
+        fast.mechanics.update_detached_after_breaks(&fast.body);
+        full.mechanics.update_detached(&full.body);
+        assert_eq!(fast.mechanics.detached, full.mechanics.detached);
+        rounds_with_change += (fast.mechanics.detached != before) as usize;
+    }
+    // the corner did come off (and maybe single points cut by the scattered breaks)
+    let corner = (0..fast.body.n_points()).filter(|&p| side(fast.body.points[p])).count();
+    assert!(corner > 10);
+    assert!((0..fast.body.n_points()).filter(|&p| side(fast.body.points[p])).all(|p| fast.mechanics.detached[p]));
+    assert!(rounds_with_change >= 1);
+}
