@@ -34,6 +34,7 @@ _EXPORTS = MappingProxyType({
     "store": ("ResultStore", "SampleResult", "read_export", "to_xarray"),
     "study": ("Study", "StudyBusyError", "StudyDefinition", "StudyError"),
     "execution": ("RunSummary", "run_batch", "run_study"),
+    "adaptive": ("AdaptiveResult", "AdaptiveStep", "adapt_study", "widest_half_width"),
     "analysis": ("FailedSamplesError", "IncompleteStudyError", "SobolIndices",
                  "analyze_study", "censoring_effect", "local_sensitivities", "lognormal_fit",
                  "qoi_values", "sobol_convergence", "sobol_from_outputs", "sobol_indices",

@@ -27,12 +27,11 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .models import ModelUnavailableError, get_model, model_names
-from .samplers import SAMPLERS, is_power_of_two, sobol_rows
+from .samplers import MAX_SOBOL_N, SAMPLERS, is_power_of_two, sobol_rows
 from .study import Study, StudyBusyError, StudyError
 
 __all__ = ["add_study_subparsers", "add_study_command", "build_parser", "main", "UsageError"]
 
-MAX_SOBOL_N = 2**20
 MAX_LHS_N = 10**7
 MAX_SEED = 2**32 - 1
 EXPORT_FORMATS = ("parquet", "csv")
@@ -172,6 +171,40 @@ def cmd_extend(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_adapt(args: argparse.Namespace) -> int:
+    from .adaptive import TRANSFORMS, adapt_study
+    from .execution import SchedulerConnectError, run_study
+
+    if not (math.isfinite(args.target) and 0 < args.target < 1):
+        raise UsageError("--target", f"must be in (0, 1) (got {args.target})")
+    study = _open(args.dir)
+    if study.definition.sampler != "sobol":
+        raise UsageError("DIR", f"only sobol studies adapt (this one is "
+                                f"{study.definition.sampler})")
+    _check_int("--max-n", args.max_n, study.definition.n, MAX_SOBOL_N)
+    if args.workers is not None:
+        _check_int("--workers", args.workers, 1, 4096)
+    qois = study.definition.model_spec.qois
+    for q in args.qoi or []:
+        if q not in qois:
+            raise UsageError("--qoi", f"{q!r} is not an output of model "
+                                      f"{study.definition.model!r} (one of {list(qois)})")
+    transform = "log" if args.log else "none"
+    assert transform in TRANSFORMS
+    try:
+        res = adapt_study(study, args.target, qois=args.qoi, max_n=args.max_n,
+                          transform=transform, second_order=args.second_order,
+                          run=run_study, scheduler=args.scheduler, workers=args.workers,
+                          progress=not args.quiet)
+    except SchedulerConnectError as exc:
+        raise UsageError("--scheduler", str(exc)) from None
+    for s in res.steps:
+        print(f"N = {s.n:>7} ({s.runs} runs): widest half-width {s.widest_half_width:.4f} "
+              f"({s.widest})")
+    print(("reached: " if res.reached else "not reached: ") + res.reason)
+    return 0 if res.reached else 1
+
+
 def _print_analysis(res: dict[str, Any]) -> None:
     import pandas as pd
 
@@ -283,7 +316,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 # Parser
 # ---------------------------------------------------------------------------------------
 def add_study_subparsers(subparsers: Any) -> None:
-    """Add create/run/status/extend/analyze/export/plot to an argparse subparsers action."""
+    """Add create/run/status/extend/adapt/analyze/export/plot to an argparse subparsers action."""
     from .figures import FIGURE_KINDS
 
     def add(name: str, fn: Callable[[argparse.Namespace], int], help_: str) -> Any:
@@ -319,6 +352,22 @@ def add_study_subparsers(subparsers: Any) -> None:
 
     p = add("extend", cmd_extend, "double the Sobol' base size N, reusing finished runs")
     p.add_argument("dir", metavar="DIR")
+
+    p = add("adapt", cmd_adapt,
+            "run, then double N until every Sobol' index's CI half-width is <= target")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--target", type=float, required=True,
+                   help="largest allowed 95 %% CI half-width, in (0, 1)")
+    p.add_argument("--qoi", action="append", metavar="NAME",
+                   help="QoI to converge (repeatable; default: every output)")
+    p.add_argument("--max-n", type=int, default=16384,
+                   help="largest base size N to reach (default 16384)")
+    p.add_argument("--log", action="store_true", help="analyse log(QoI) (positive QoIs)")
+    p.add_argument("--second-order", action="store_true", help="include the S_ij")
+    p.add_argument("--scheduler", metavar="ADDR",
+                   help="address or scheduler-file of an existing Dask scheduler")
+    p.add_argument("--workers", type=int, help="LocalCluster worker processes (default: CPUs)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
 
     p = add("analyze", cmd_analyze, "analysis for the study's sampler (S1, S2 or S3)")
     p.add_argument("dir", metavar="DIR")

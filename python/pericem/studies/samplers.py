@@ -74,6 +74,9 @@ class Design:
         return int(self.matrix.shape[0])
 
 
+# Largest Sobol' base size N accepted (runs = N (2d + 2)).
+MAX_SOBOL_N = 2**20
+
 def oat_design(table: InputTable) -> np.ndarray:
     """All-mid-point row, then each input at its lower and its upper bound (2d + 1 rows)."""
     d = len(table)
