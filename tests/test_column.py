@@ -92,10 +92,19 @@ def test_newton_shortcuts_do_not_change_the_qois(nominal):
     assert full.stats["newton_iterations"] > nominal.stats["newton_iterations"] + 30
 
 
-def test_a_bad_solver_option_names_the_field_and_its_range():
+@pytest.mark.parametrize(
+    "option,value,message",
+    [
+        ("stagnation_window", 40, r"solver\.stagnation_window: must be in \[0, 32\]"),
+        ("stagnation_ratio", 1.0, r"solver\.stagnation_ratio: must be in \(0, 1\)"),
+        ("pcg_pace_slack", -1.0, r"solver\.pcg_pace_slack: must be >= 0"),
+        ("pcg_target_fraction", 0.5, r"solver\.pcg_target_fraction: must be in \[0, 0\.1\]"),
+    ],
+)
+def test_a_bad_solver_option_names_the_field_and_its_range(option, value, message):
     sp = column.spec()
-    sp["problem"]["solver"] = {"stagnation_window": 40}
-    with pytest.raises(ValueError, match=r"solver\.stagnation_window: must be in \[0, 32\]"):
+    sp["problem"]["solver"] = {option: value}
+    with pytest.raises(ValueError, match=message):
         run_coupled(sp)
 
 
