@@ -13,8 +13,6 @@ pub trait BondLaw: Send + Sync {
     fn update(&mut self, bonds: &Bonds, horizon: f64, c: &[f64]);
     /// Scalar force t and its derivative dt/dr at current length `r`.
     fn force(&self, b: usize, r: f64) -> (f64, f64);
-    /// Stored energy of bond `b` at length `r` (per unit bond weight dV^2/V_h).
-    fn energy(&self, b: usize, r: f64) -> f64;
     /// Stretch of bond `b` at current length `r` relative to its rest length.
     fn stretch(&self, b: usize, r: f64) -> f64;
     /// Ratio of the stretch to the limit on its side (tension or compression): a value
@@ -97,14 +95,6 @@ impl BondLaw for LinearBrittle {
         let k = self.k[b];
         let l = self.rest[b];
         (k * (r / l - 1.0), self.k_over_rest[b])
-    }
-
-    #[inline]
-    fn energy(&self, b: usize, r: f64) -> f64 {
-        // k L lambda^2 / 2
-        let l = self.rest[b];
-        let s = r / l - 1.0;
-        0.5 * self.k[b] * l * s * s
     }
 
     #[inline]

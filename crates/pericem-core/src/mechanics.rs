@@ -173,8 +173,6 @@ pub struct NewtonReport {
     pub residual: f64,
     pub force_scale: f64,
     pub failure: Option<SolveFailure>,
-    /// The failure came from the stagnation test (`SolverOptions::stagnation_window`).
-    pub stagnated: bool,
 }
 
 /// The mechanical system of one body: fixed pattern, state, and work arrays.
@@ -678,7 +676,6 @@ impl<L: BondLaw> Mechanics<L> {
                         return rep;
                     }
                     rep.failure = Some(SolveFailure::NoConvergence);
-                    rep.stagnated = true;
                     return rep;
                 }
                 history[it % window] = rn;
@@ -687,11 +684,8 @@ impl<L: BondLaw> Mechanics<L> {
                 && self.solver.is_factorized()
                 && {
                     // PCG's first preconditioned residual, solved with the new columns
-                    let mut z = std::mem::take(&mut self.pcg[1]);
-                    for (zi, g) in z.iter_mut().zip(self.grad.iter()) {
-                        *zi = -g;
-                    }
-                    let ok = self.flush_pending_solving(body, Some(&mut z));
+                    let z = std::mem::take(&mut self.pcg[1]);
+                    let (z, ok) = self.flush_pending_solving_minus_gradient(body, z);
                     self.pcg[1] = z;
                     ok
                 }
@@ -838,11 +832,8 @@ impl<L: BondLaw> Mechanics<L> {
             return Err(SolveFailure::NonFinite);
         }
         let usable = self.solver.is_factorized() && {
-            let mut st = std::mem::take(&mut self.step);
-            for (s, g) in st.iter_mut().zip(self.grad.iter()) {
-                *s = -g;
-            }
-            let ok = self.flush_pending_solving(body, Some(&mut st));
+            let st = std::mem::take(&mut self.step);
+            let (st, ok) = self.flush_pending_solving_minus_gradient(body, st);
             self.step = st;
             ok
         };
@@ -946,22 +937,29 @@ impl<L: BondLaw> Mechanics<L> {
         false
     }
 
+    /// `flush_pending_solving` with the right-hand side -grad, in the buffer `out`
+    /// (taken from and handed back to the caller's field); the flag as there.
+    fn flush_pending_solving_minus_gradient(&mut self, body: &Body, mut out: Vec<f64>) -> (Vec<f64>, bool) {
+        for (o, g) in out.iter_mut().zip(self.grad.iter()) {
+            *o = -g;
+        }
+        let ok = self.flush_pending_solving(body, &mut out);
+        (out, ok)
+    }
+
     /// Moves the queued bond breaks and detachments into the Woodbury correction of the
     /// current factorization: a broken bond removes its tangent at the current state
     /// (material term along e, initial-stress term across it), a detached point adds its
     /// hold spring. Returns false when the correction cannot be used (disabled or over
-    /// budget): the caller refactorizes.
-    /// With `rhs`, also b <- K^-1 b with the current factorization, in the same pass
-    /// over the factor as the new columns (`LowRankUpdate::correct` completes it to the
-    /// corrected inverse); `rhs` is untouched when false is returned.
-    fn flush_pending_solving(&mut self, body: &Body, rhs: Option<&mut [f64]>) -> bool {
+    /// budget): the caller refactorizes. It also sets `rhs` to K^-1 rhs with the current
+    /// factorization, in the same pass over the factor as the new columns
+    /// (`LowRankUpdate::correct` completes it to the corrected inverse).
+    fn flush_pending_solving(&mut self, body: &Body, rhs: &mut [f64]) -> bool {
         if self.pending_bonds.is_empty() && self.pending_points.is_empty() {
             if self.low_rank.exhausted {
                 return false;
             }
-            if let Some(b) = rhs {
-                self.solver.solve_in_place(b);
-            }
+            self.solver.solve_in_place(rhs);
             return true;
         }
         if self.options.low_rank_max == 0 {
@@ -993,7 +991,7 @@ impl<L: BondLaw> Mechanics<L> {
             cols.push(([(d, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, det));
             cols.push(([(d + 1, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, det));
         }
-        if !self.low_rank.push_many_solving(&mut self.solver, cols, rhs) {
+        if !self.low_rank.push_many_solving(&mut self.solver, cols, Some(rhs)) {
             return false;
         }
         self.pending_bonds.clear();
