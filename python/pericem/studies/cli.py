@@ -122,6 +122,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not 0 < args.connect_timeout <= 3600:
         raise UsageError("--connect-timeout",
                          f"must be in (0, 3600] s (got {args.connect_timeout})")
+    shard = _parse_shard(args.shard) if args.shard is not None else None
     study = _open(args.dir)
     for diff in study.check_code_version():
         print(f"warning: code changed since the study was created ({diff})", file=sys.stderr)
@@ -129,7 +130,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         summary = run_study(study, scheduler=args.scheduler, workers=args.workers,
                             batch_size=args.batch, retry_failed=args.retry_failed,
                             progress=not args.quiet,
-                            connect_timeout_s=args.connect_timeout)
+                            connect_timeout_s=args.connect_timeout, shard=shard)
     except SchedulerConnectError as exc:
         raise UsageError("--scheduler", str(exc)) from None
     print(f"{summary.done}/{summary.total} done, {summary.failed} failed, "
@@ -139,6 +140,38 @@ def cmd_run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def _parse_shard(text: str) -> tuple[int, int]:
+    try:
+        k, m = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise UsageError("--shard", f"must be K/M with integers 1 <= K <= M (got {text!r})") from None
+    if not 1 <= k <= m <= 1_000_000:
+        raise UsageError("--shard", f"must be K/M with 1 <= K <= M <= 1000000 (got {text!r})")
+    return k, m
+
+
+def cmd_merge(args: argparse.Namespace) -> int:
+    from .merge import MergeConflictError, merge_study
+
+    study = _open(args.dir)
+    sources = [_open(s) for s in args.sources]
+    code = 0
+    for src in sources:
+        try:
+            m = merge_study(study, src, dry_run=args.dry_run)
+        except MergeConflictError as exc:
+            print(f"pericem study merge: {src.path}: {exc}", file=sys.stderr)
+            code = 1
+            continue
+        verb = "would merge" if args.dry_run else "merged"
+        print(f"{src.path}: {verb} {m.merged} run(s); {m.identical} already here and "
+              f"identical; {m.source_failed} failed there (not taken); {m.beyond} beyond "
+              f"this study's rows (extend it to take them)")
+    c = study.counts()
+    print(f"{c.done}/{c.total} done, {c.failed} failed, {c.pending} pending")
+    return code
 
 
 def cmd_status(args: argparse.Namespace) -> int:
@@ -345,6 +378,14 @@ def add_study_subparsers(subparsers: Any) -> None:
                    help="seconds to wait for --scheduler (default 60)")
     p.add_argument("--retry-failed", action="store_true", help="rerun failed samples too")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--shard", metavar="K/M",
+                   help="run only the samples with index = K-1 modulo M (for copies of "
+                        "the study on other machines; `merge` joins them)")
+
+    p = add("merge", cmd_merge, "take the finished runs of copies of this study")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("sources", metavar="SOURCE", nargs="+", help="study directories")
+    p.add_argument("--dry-run", action="store_true", help="count, write nothing")
 
     p = add("status", cmd_status, "done/failed/pending counts (safe while running)")
     p.add_argument("dir", metavar="DIR")

@@ -293,14 +293,23 @@ def run_study(
     target_batch_s: float = 1.0,
     progress: bool | TextIO = True,
     connect_timeout_s: float = 60.0,
+    shard: tuple[int, int] | None = None,
 ) -> RunSummary:
     """Run every sample of ``study`` not yet done (and the failed ones if ``retry_failed``).
+
+    ``shard = (k, m)`` runs only the samples with index = k - 1 modulo m (1 <= k <= m):
+    disjoint parts of one study for copies on machines that share no scheduler, merged
+    back with ``pericem.studies.merge.merge_study``.
 
     ``client`` (an existing ``distributed.Client``) wins over ``scheduler`` and
     ``workers``.  Returns counts after the run; failures do not raise.
     """
     from .study import Study
 
+    if shard is not None:
+        k, m = shard
+        if not (isinstance(k, int) and isinstance(m, int) and 1 <= k <= m <= 1_000_000):
+            raise ValueError(f"shard: must be (k, m) with 1 <= k <= m <= 1000000, got {shard!r}")
     if not isinstance(study, Study):
         study = Study.open(Path(study))
     d = study.definition
@@ -317,6 +326,8 @@ def run_study(
     with study.coordinator_lock(), study.store() as store, ExitStack() as stack:
         statuses = ["pending", "failed"] if retry_failed else ["pending"]
         todo = store.indices(statuses, limit=d.n_rows)
+        if shard is not None:
+            todo = [i for i in todo if i % shard[1] == shard[0] - 1]
         before = store.counts(limit=d.n_rows)
         if not todo:
             return RunSummary(before.total, before.done, before.failed, before.pending, 0,
