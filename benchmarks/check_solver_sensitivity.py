@@ -19,7 +19,9 @@ Usage::
     PYTHONPATH=python python benchmarks/check_solver_sensitivity.py --n 40 \\
         --alt '{"rtol": 1e-9}' --alt '{"rtol": 1e-7}'
     PYTHONPATH=python python benchmarks/check_solver_sensitivity.py \\
-        --from-study studies/s2-column-seed1 --slowest 16 --alt '{"rtol": 1e-9}'
+        --from-study s2 --slowest 16 --alt '{"rtol": 1e-9}'
+    PYTHONPATH=python python benchmarks/check_solver_sensitivity.py \\
+        --from-study s2 --first 60 --alt '{"weak_point_bonds": 0}'
 
 Prints a table and one JSON line.
 """
@@ -50,17 +52,21 @@ def _inputs(n: int, seed: int):
     return [NOMINAL] + [NOMINAL.with_(**dict(zip(names, map(float, row)))) for row in x]
 
 
-def _study_tail(path: str, k: int):
-    """Inputs of the k slowest done runs of a column study (their wall time as stored)."""
+def _study_inputs(path: str, slowest: int | None, first: int | None):
+    """Inputs of the ``slowest`` slowest done runs of a column study (by their stored
+    wall time), or of its first ``first`` samples (done or not)."""
     study = Study.open(path)
     if study.definition.model != "column":
         raise SystemExit(f"--from-study: {path} is a {study.definition.model!r} study, not column")
+    if first is not None:
+        names = study.inputs.names
+        return [NOMINAL.with_(**dict(zip(names, map(float, x)))) for x in study.samples()[:first]]
     with study.store_readonly() as st:
         rows = [r for r in st.raw_rows() if r[1] == "done"]
     rows.sort(key=lambda r: -float(r[3]))
     if len(rows) < 2:
         raise SystemExit(f"--from-study: {path} has fewer than 2 done runs")
-    return [NOMINAL.with_(**{k: float(v) for k, v in json.loads(r[7]).items()}) for r in rows[:k]]
+    return [NOMINAL.with_(**{k: float(v) for k, v in json.loads(r[7]).items()}) for r in rows[:slowest]]
 
 
 def _run(material, solver: dict) -> dict:
@@ -78,6 +84,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=2)
     p.add_argument("--from-study", metavar="DIR", help="take inputs from a column study")
     p.add_argument("--slowest", type=int, default=16, help="with --from-study: how many")
+    p.add_argument("--first", type=int, help="with --from-study: its first FIRST samples instead")
     p.add_argument("--alt", action="append", default=[], metavar="JSON",
                    help="solver options of an alternative setting (repeatable)")
     a = p.parse_args(argv)
@@ -88,12 +95,15 @@ def main(argv=None) -> int:
     except json.JSONDecodeError as exc:
         p.error(f"--alt: not JSON ({exc})")
     settings = [{}] + alts
-    mats = _study_tail(a.from_study, a.slowest) if a.from_study else _inputs(a.n, a.seed)
+    if a.first is not None and a.first < 2:
+        p.error("--first must be >= 2")
+    mats = _study_inputs(a.from_study, a.slowest, a.first) if a.from_study else _inputs(a.n, a.seed)
     runs = [[_run(m, s) for s in settings] for m in mats]
     report = {"n_inputs": len(mats), "date": time.strftime("%Y-%m-%d"), "alternatives": []}
     base = [r[0] for r in runs]
     t_base = sum(r["wall_s"] for r in base)
-    what = (f"the {len(mats)} slowest runs of {a.from_study}" if a.from_study
+    what = (f"the first {len(mats)} samples of {a.from_study}" if a.from_study and a.first
+            else f"the {len(mats)} slowest runs of {a.from_study}" if a.from_study
             else f"{len(mats)} inputs (nominal + {a.n} LHS, seed {a.seed})")
     report["inputs"] = what
     print(f"{what}; default solver {t_base:.1f} s")
@@ -123,6 +133,7 @@ def main(argv=None) -> int:
         print(f"  {json.dumps(s)}: {entry['criterion_changed']} criteria changed; time "
               f"{entry['wall_s']:.1f} s ({entry['time_ratio']:.2f} of the default)")
         report["alternatives"].append(entry)
+    report["runs"] = [[{k: r[k] for k in ("t_f", "t_F", "criterion", "wall_s")} for r in row] for row in runs]
     print(json.dumps(report))
     return 0
 

@@ -96,6 +96,7 @@ def test_newton_shortcuts_do_not_change_the_qois(nominal):
     "option,value,message",
     [
         ("stagnation_window", 40, r"solver\.stagnation_window: must be in \[0, 32\]"),
+        ("weak_point_bonds", 9, r"solver\.weak_point_bonds: must be in \[0, 8\]"),
         ("stagnation_ratio", 1.0, r"solver\.stagnation_ratio: must be in \(0, 1\)"),
         ("pcg_pace_slack", -1.0, r"solver\.pcg_pace_slack: must be >= 0"),
         ("pcg_target_fraction", 0.5, r"solver\.pcg_target_fraction: must be in \[0, 0\.1\]"),
@@ -145,3 +146,35 @@ def test_cli_run_column_prints_json_qois_and_rejects_bad_sets(tmp_path):
         r = subprocess.run([sys.executable, "-m", "pericem.cli", "run", "column", "--set", bad],
                            capture_output=True, text=True, cwd=tmp_path)
         assert r.returncode == 2 and field in r.stderr
+
+
+# Sample 43 of the S2 design (Sobol', seed 1): a tough paste whose cracking leaves
+# linkages of points hanging by two bonds each. Without the weak-point hold, Newton
+# swings them through line-search cut-backs, and t_F depends on the tolerance
+# (0.367 yr at rtol 1e-8 against 0.337 yr at 1e-9; docs/STUDIES.md).
+SAMPLE_43 = {
+    "E": 29.809850071556866, "dE": -18.70397201180458, "K_Ic": 2.8863545921631157,
+    "dK_Ic": -0.7304270148277283, "sigma_c": 38.69779256731272, "dsigma_c": -8.154504056088626,
+    "D": 3.5163349907752126, "dD": 18.88788024727255, "K": 30.830627630464733,
+    "dK": 31.0178775601089, "d_alpha": 0.0021044024731963875,
+}
+
+
+def _run_with(material, **solver):
+    sp = column.spec(material)
+    sp["problem"]["solver"] = solver
+    return run_coupled(sp)
+
+
+def test_holding_weakly_bonded_points_makes_t_F_independent_of_the_tolerance():
+    m = NOMINAL.with_(**SAMPLE_43)
+    held = {rtol: _run_with(m, rtol=rtol) for rtol in (1e-7, 1e-8, 1e-9)}
+    assert len({r.t_F for r in held.values()}) == 1
+    assert all(r.stats["weak_holds"] > 0 for r in held.values())
+    # t_f (the first break) never depended on it
+    assert len({r.t_f for r in held.values()}) == 1
+    # the same input without the hold: the tolerance moves t_F, at twice the Newton work
+    free = {rtol: _run_with(m, rtol=rtol, weak_point_bonds=0) for rtol in (1e-8, 1e-9)}
+    assert free[1e-8].t_F != free[1e-9].t_F
+    assert free[1e-8].stats["weak_holds"] == 0
+    assert free[1e-8].stats["newton_iterations"] > 1.5 * held[1e-8].stats["newton_iterations"]

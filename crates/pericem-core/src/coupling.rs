@@ -156,6 +156,8 @@ pub struct RunStats {
     pub unknowns: usize,
     pub bonds: usize,
     pub pcg_iterations: usize,
+    /// Points held because breakage left them weakly bonded (`weak_point_bonds`).
+    pub weak_holds: usize,
     /// Local lattice mechanisms stabilized (not failures), and their points.
     pub local_modes: usize,
     pub stabilized_points: usize,
@@ -424,6 +426,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
     stats.bonds_broken = sim.model.mechanics.broken_count();
     stats.factorizations = sim.model.mechanics.n_factorizations();
     stats.pcg_iterations = sim.model.mechanics.n_pcg_iterations;
+    stats.weak_holds = sim.model.mechanics.n_weak_holds;
     {
         let m = &sim.model.mechanics;
         let (fs, ns, ss, nnz) = m.solver_profile();

@@ -19,6 +19,12 @@
 //!   bond at all) are held by a spring of `detached_spring` times the point scale
 //!   toward their position at detachment; they are flagged `detached` and carry no
 //!   structural meaning.
+//! - So are points that breakage leaves with at most `weak_point_bonds` (2) intact
+//!   bonds, from the break on, though they stay connected. Two such points in a chain
+//!   form a linkage stiff only through initial stress (the 1e-10 spring is far too weak
+//!   for it). Newton then swings the linkage by a large fraction of the horizon, in
+//!   line-search cut-backs, at residuals below 1e-8, and the state it stops at is not
+//!   fixed by the tolerance (docs/DECISIONS.md).
 
 use serde::{Deserialize, Serialize};
 
@@ -49,6 +55,14 @@ pub struct SolverOptions {
     pub force_supernodal: bool,
     pub stabilization: f64,
     pub detached_spring: f64,
+    /// A point left by breakage with at most this many intact bonds (but at least one)
+    /// is held by the detached fragments' spring (`detached_spring`) at its position
+    /// then. Two points each hanging by two bonds form a linkage whose only stiffness
+    /// is the bonds' initial stress: Newton's steps then swing it by a large fraction
+    /// of the horizon for a residual below 1e-8, and the solve stalls in line-search
+    /// cut-backs at a state that the tolerance does not determine (BENCHMARKS.md,
+    /// session 5). 0 disables.
+    pub weak_point_bonds: usize,
     /// Reuse the last factorization as a preconditioner (PCG) while it still works;
     /// refactorize when PCG needs more than `pcg_max_iterations` or meets a direction
     /// of non-positive curvature.
@@ -113,6 +127,7 @@ impl Default for SolverOptions {
             force_supernodal: true,
             stabilization: 1e-10,
             detached_spring: 1e-6,
+            weak_point_bonds: 2,
             reuse_factorization: true,
             pcg_max_iterations: 5,
             pcg_rtol: 1e-10,
@@ -199,6 +214,11 @@ pub struct Mechanics<L: BondLaw> {
     /// Points of a local mechanism that had no equilibrium: held by the detached
     /// fragments' spring (`stability::equilibrium`).
     pub held: Vec<bool>,
+    /// Intact mechanical bonds of each point.
+    intact_count: Vec<u32>,
+    bond_ends: Vec<[u32; 2]>,
+    /// Points held because breakage left them weakly bonded (`weak_point_bonds`).
+    pub n_weak_holds: usize,
     hold: Vec<P2>,
     dof: Vec<u32>,
     n_dof: usize,
@@ -289,6 +309,14 @@ impl<L: BondLaw> Mechanics<L> {
         }
         let n_total = n_dof + n_slider;
         let mech_bond: Vec<bool> = (0..nb).map(|b| mech[body.bonds.i[b] as usize] && mech[body.bonds.j[b] as usize]).collect();
+        let bond_ends: Vec<[u32; 2]> = (0..nb).map(|b| [body.bonds.i[b], body.bonds.j[b]]).collect();
+        let mut intact_count = vec![0u32; n];
+        for b in 0..nb {
+            if mech_bond[b] {
+                intact_count[body.bonds.i[b] as usize] += 1;
+                intact_count[body.bonds.j[b] as usize] += 1;
+            }
+        }
         // pattern
         let mut entries: Vec<(usize, usize)> = Vec::with_capacity(nb * 10 + n_dof * 2);
         for p in 0..n {
@@ -389,6 +417,9 @@ impl<L: BondLaw> Mechanics<L> {
             detached: vec![false; n],
             stabilized: vec![false; n],
             held: vec![false; n],
+            intact_count,
+            bond_ends,
+            n_weak_holds: 0,
             hold: vec![[0.0; 2]; n],
             dof,
             n_dof,
@@ -874,6 +905,20 @@ impl<L: BondLaw> Mechanics<L> {
             self.intact[b] = false;
             self.pending_bonds.push(b as u32);
             self.broken_since_check.push(b as u32);
+            let weak = self.options.weak_point_bonds as u32;
+            for p in [self.bond_ends[b][0] as usize, self.bond_ends[b][1] as usize] {
+                self.intact_count[p] -= 1;
+                let c = self.intact_count[p];
+                if weak > 0 && c > 0 && c <= weak && !self.held[p] && self.dof[p] != NONE {
+                    self.held[p] = true;
+                    self.n_weak_holds += 1;
+                    if !self.detached[p] {
+                        self.detached[p] = true;
+                        self.hold[p] = self.u[p];
+                        self.pending_points.push(p as u32);
+                    }
+                }
+            }
         }
     }
 

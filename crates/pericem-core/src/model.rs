@@ -153,6 +153,9 @@ fn validate(spec: &ProblemSpec) -> Result<()> {
     if !(o.prediction_step_cap > 0.0 && o.prediction_step_cap <= 1.0) {
         return input_err("solver.prediction_step_cap", format!("must be in (0, 1], got {}", o.prediction_step_cap));
     }
+    if o.weak_point_bonds > 8 {
+        return input_err("solver.weak_point_bonds", format!("must be in [0, 8] (0 disables), got {}", o.weak_point_bonds));
+    }
     if o.stagnation_window > 32 {
         return input_err("solver.stagnation_window", format!("must be in [0, 32] (0 disables), got {}", o.stagnation_window));
     }

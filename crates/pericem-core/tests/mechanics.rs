@@ -182,3 +182,71 @@ fn connectivity_shortcut_equals_the_full_update() {
     assert!((0..fast.body.n_points()).filter(|&p| side(fast.body.points[p])).all(|p| fast.mechanics.detached[p]));
     assert!(rounds_with_change >= 1);
 }
+
+/// Breaks every bond of point `p` but `keep`, in index order.
+fn strip_point(m: &mut Model, p: usize, keep: usize) -> Vec<bool> {
+    let bonds: Vec<usize> = (0..m.body.bonds.len()).filter(|&b| m.body.bonds.i[b] as usize == p || m.body.bonds.j[b] as usize == p).collect();
+    assert!(bonds.len() > keep + 2);
+    let mut held_after = Vec::new();
+    for &b in &bonds[..bonds.len() - keep] {
+        m.mechanics.break_bond(b);
+        held_after.push(m.mechanics.held[p]);
+    }
+    held_after
+}
+
+#[test]
+fn a_point_left_with_two_bonds_is_held_by_the_detached_spring() {
+    let pin = |x: f64, ux: f64| cs("pin", Shape::Disk { centre: [x, 0.0], radius: 0.3 }, ConstraintKind::Pin { centre: [x, 0.0], displacement: [ux, 0.0] });
+    // the right pin pulled by 5e-3 cm: the plate is stretched
+    let sp = spec(rect(4.0, 3.0), 0.25, vec![pin(0.5, 0.0), pin(3.5, 5e-3)]);
+    let mut m = Model::build(&sp).unwrap();
+    let p = (0..m.body.n_points()).min_by(|&a, &b| {
+        let d = |q: usize| (m.body.points[q][0] - 2.0).powi(2) + (m.body.points[q][1] - 1.5).powi(2);
+        d(a).partial_cmp(&d(b)).unwrap()
+    }).unwrap();
+    // held exactly when the third-last bond breaks (two left), not before
+    let held = strip_point(&mut m, p, 2);
+    assert!(held[..held.len() - 1].iter().all(|h| !h) && held[held.len() - 1]);
+    assert!(m.mechanics.detached[p]);
+    assert_eq!(m.mechanics.n_weak_holds, 1);
+    // its neighbours lost one bond each: not weak
+    assert_eq!((0..m.body.n_points()).filter(|&q| m.mechanics.held[q]).count(), 1);
+    // the connectivity update keeps it held (it is still bonded to the structure)
+    m.mechanics.update_detached(&m.body);
+    assert!(m.mechanics.detached[p]);
+    // the stretched equilibrium converges with the point on its spring
+    let r = m.mechanics.solve(&m.body, 1.0);
+    assert!(r.failure.is_none(), "{:?}", r.failure);
+
+    // switched off: the same breaks hold nothing
+    let mut sp0 = sp.clone();
+    sp0.solver.weak_point_bonds = 0;
+    let mut m0 = Model::build(&sp0).unwrap();
+    assert!(strip_point(&mut m0, p, 2).iter().all(|h| !h));
+    assert_eq!(m0.mechanics.n_weak_holds, 0);
+    let r0 = m0.mechanics.solve(&m0.body, 1.0);
+    assert!(r0.failure.is_none(), "{:?}", r0.failure);
+    // the spring (1e-6 of the point stiffness, anchored where the point was: here at
+    // u = 0, before the plate was stretched) is negligible. It pulls the point with
+    // 1e-6 of the point stiffness times |u_p - hold| (half the largest displacement),
+    // which its two bonds pass to the plate. A point force moves its neighbourhood by
+    // at most about the family size (20) times a uniform load would, so the rest of
+    // the plate moves by at most 20 * 1e-6 * 0.5 = 1e-5 of the largest displacement.
+    // The point itself moves by less than 1e-3 of its own: its two bonds are a tenth
+    // of a full family's stiffness.
+    let umax = m0.mechanics.u.iter().fold(0.0f64, |a, v| a.max(v[0].abs()).max(v[1].abs()));
+    assert!(umax > 1e-3);
+    let diff = |q: usize| (m.mechanics.u[q][0] - m0.mechanics.u[q][0]).hypot(m.mechanics.u[q][1] - m0.mechanics.u[q][1]);
+    let rest = (0..m.body.n_points()).filter(|&q| q != p).map(diff).fold(0.0f64, f64::max);
+    assert!(rest <= 1e-5 * umax, "the held point moves the rest of the plate by {rest} (u max {umax})");
+    let up = m0.mechanics.u[p][0].hypot(m0.mechanics.u[p][1]);
+    assert!(up > 1e-4 && diff(p) <= 1e-3 * up, "the held point moves by {} of its {up}", diff(p));
+    // a point stripped of every bond is detached by connectivity, not counted as weak
+    let mut m1 = Model::build(&sp).unwrap();
+    let held = strip_point(&mut m1, p, 0);
+    assert_eq!(m1.mechanics.n_weak_holds, 1); // held on the way, at two bonds left
+    assert!(held[held.len() - 1]);
+    m1.mechanics.update_detached(&m1.body);
+    assert!(m1.mechanics.detached[p]);
+}

@@ -201,6 +201,7 @@ fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyD
     d.set_item("bonds_broken", st.bonds_broken)?;
     d.set_item("factorizations", st.factorizations)?;
     d.set_item("pcg_iterations", st.pcg_iterations)?;
+    d.set_item("weak_holds", st.weak_holds)?;
     d.set_item("local_modes", st.local_modes)?;
     d.set_item("stabilized_points", st.stabilized_points)?;
     d.set_item("transport_s", st.transport_s)?;
