@@ -146,7 +146,7 @@ pub fn solve_with_breakage<L: BondLaw>(
             let mut n = 0;
             for &(o, b) in work.iter() {
                 if o >= cut {
-                    mech.break_bond(b as usize);
+                    mech.break_bond(body, b as usize);
                     n += 1;
                 }
             }

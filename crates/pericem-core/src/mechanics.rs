@@ -216,7 +216,6 @@ pub struct Mechanics<L: BondLaw> {
     pub held: Vec<bool>,
     /// Intact mechanical bonds of each point.
     intact_count: Vec<u32>,
-    bond_ends: Vec<[u32; 2]>,
     /// Points held because breakage left them weakly bonded (`weak_point_bonds`).
     pub n_weak_holds: usize,
     hold: Vec<P2>,
@@ -309,7 +308,6 @@ impl<L: BondLaw> Mechanics<L> {
         }
         let n_total = n_dof + n_slider;
         let mech_bond: Vec<bool> = (0..nb).map(|b| mech[body.bonds.i[b] as usize] && mech[body.bonds.j[b] as usize]).collect();
-        let bond_ends: Vec<[u32; 2]> = (0..nb).map(|b| [body.bonds.i[b], body.bonds.j[b]]).collect();
         let mut intact_count = vec![0u32; n];
         for b in 0..nb {
             if mech_bond[b] {
@@ -418,7 +416,6 @@ impl<L: BondLaw> Mechanics<L> {
             stabilized: vec![false; n],
             held: vec![false; n],
             intact_count,
-            bond_ends,
             n_weak_holds: 0,
             hold: vec![[0.0; 2]; n],
             dof,
@@ -899,14 +896,15 @@ impl<L: BondLaw> Mechanics<L> {
         Ok(())
     }
 
-    /// Breaks bond `b` (permanently) and queues it for the low-rank correction.
-    pub fn break_bond(&mut self, b: usize) {
+    /// Breaks bond `b` (permanently), queues it for the low-rank correction, and holds
+    /// an end it leaves weakly bonded (`SolverOptions::weak_point_bonds`).
+    pub fn break_bond(&mut self, body: &Body, b: usize) {
         if self.intact[b] {
             self.intact[b] = false;
             self.pending_bonds.push(b as u32);
             self.broken_since_check.push(b as u32);
             let weak = self.options.weak_point_bonds as u32;
-            for p in [self.bond_ends[b][0] as usize, self.bond_ends[b][1] as usize] {
+            for p in [body.bonds.i[b] as usize, body.bonds.j[b] as usize] {
                 self.intact_count[p] -= 1;
                 let c = self.intact_count[p];
                 if weak > 0 && c > 0 && c <= weak && !self.held[p] && self.dof[p] != NONE {

@@ -167,8 +167,8 @@ fn connectivity_shortcut_equals_the_full_update() {
     let mut rounds_with_change = 0;
     for batch in order.chunks(6) {
         for &b in batch {
-            fast.mechanics.break_bond(b);
-            full.mechanics.break_bond(b);
+            fast.mechanics.break_bond(&fast.body, b);
+            full.mechanics.break_bond(&full.body, b);
         }
         let before = fast.mechanics.detached.clone();
         fast.mechanics.update_detached_after_breaks(&fast.body);
@@ -189,7 +189,7 @@ fn strip_point(m: &mut Model, p: usize, keep: usize) -> Vec<bool> {
     assert!(bonds.len() > keep + 2);
     let mut held_after = Vec::new();
     for &b in &bonds[..bonds.len() - keep] {
-        m.mechanics.break_bond(b);
+        m.mechanics.break_bond(&m.body, b);
         held_after.push(m.mechanics.held[p]);
     }
     held_after
