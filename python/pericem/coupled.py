@@ -31,7 +31,7 @@ class CoupledResult:
 
 def run_coupled(spec: dict) -> CoupledResult:
     d = _core.run_coupled(json.dumps(spec))
-    stats = {k: d[k] for k in ("cycles", "solves", "skipped_solves", "newton_iterations", "breakage_rounds", "bonds_broken", "factorizations", "pcg_iterations", "weak_holds", "local_modes", "stabilized_points", "transport_s", "mechanics_s", "wall_s", "evaluations", "hessian_evaluations", "assembly_s", "factorization_s", "triangular_solves", "solve_s", "factor_nnz", "unknowns", "bonds")}
+    stats = {k: d[k] for k in ("cycles", "solves", "skipped_solves", "newton_iterations", "breakage_rounds", "bonds_broken", "factorizations", "pcg_iterations", "weak_holds", "local_modes", "stabilized_points", "transport_s", "mechanics_s", "wall_s", "evaluations", "hessian_evaluations", "assembly_s", "factorization_s", "triangular_solves", "solve_columns", "solve_s", "factor_nnz", "unknowns", "bonds")}
     cycles = {}
     if "cycle_time" in d:
         nt = d["cycle_time"].size

@@ -151,6 +151,8 @@ pub struct RunStats {
     pub assembly_s: f64,
     pub factorization_s: f64,
     pub triangular_solves: usize,
+    /// Columns those passes solved (a Woodbury pass solves several at once).
+    pub solve_columns: usize,
     pub solve_s: f64,
     pub factor_nnz: usize,
     pub unknowns: usize,
@@ -435,6 +437,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
         stats.assembly_s = m.assembly_s;
         stats.factorization_s = fs;
         stats.triangular_solves = ns;
+        stats.solve_columns = m.n_solve_columns();
         stats.solve_s = ss;
         stats.factor_nnz = nnz;
         stats.unknowns = m.n_unknowns();

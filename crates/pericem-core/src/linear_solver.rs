@@ -17,6 +17,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::error::{PericemError, Result};
+use crate::supernodal_solve::SupernodalSolve;
 
 /// Upper-triangular CSC pattern of a symmetric matrix.
 #[derive(Clone, Debug)]
@@ -98,12 +99,19 @@ pub struct SparseCholesky {
     factor_mem: MemBuffer,
     solve_mem: MemBuffer,
     factorized: bool,
+    /// pericem's own passes over the supernodal factor (`supernodal_solve.rs`); None
+    /// for a simplicial factor (faer's solve, and no split passes).
+    own_solve: Option<SupernodalSolve>,
+    /// Whole solves by faer's routine (the reference of the tests and benchmark).
+    faer_solves: bool,
     /// Numeric factorizations done.
     pub n_factorizations: usize,
     /// Seconds in numeric factorizations (failed ones included), triangular solve pairs
     /// and their time (the profile of `RunStats`).
     pub factor_s: f64,
     pub n_solves: usize,
+    /// Right-hand-side columns solved (a multi-column pass counts each column).
+    pub n_solve_columns: usize,
     pub solve_s: f64,
 }
 
@@ -147,7 +155,54 @@ impl SparseCholesky {
         let l_values = vec![0.0; symbolic.len_val()];
         let factor_mem = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
         let solve_mem = MemBuffer::new(StackReq::any_of(&[symbolic.solve_in_place_scratch::<f64>(MAX_RHS, Par::Seq)]));
-        Ok(SparseCholesky { pattern, symbolic, l_values, factor_mem, solve_mem, factorized: false, n_factorizations: 0, factor_s: 0.0, n_solves: 0, solve_s: 0.0 })
+        let own_solve = SupernodalSolve::from_symbolic(&symbolic, MAX_RHS);
+        Ok(SparseCholesky { pattern, symbolic, l_values, factor_mem, solve_mem, factorized: false, own_solve, faer_solves: false, n_factorizations: 0, factor_s: 0.0, n_solves: 0, n_solve_columns: 0, solve_s: 0.0 })
+    }
+
+    /// Whole solves (`solve_in_place`, `solve_columns_in_place`) by faer's routine
+    /// instead of `supernodal_solve.rs`: the reference the tests and the benchmark
+    /// compare against. The split passes stay pericem's.
+    pub fn use_faer_solves(&mut self, yes: bool) {
+        self.faer_solves = yes;
+    }
+
+    /// The supernodal structure the own solves use (None: faer's solve).
+    pub fn own_solve_structure(&self) -> Option<&SupernodalSolve> {
+        self.own_solve.as_ref()
+    }
+
+    /// Whether whole solves go through `supernodal_solve.rs`.
+    pub fn uses_own_solves(&self) -> bool {
+        self.own_solve.is_some() && !self.faer_solves
+    }
+
+    /// Whether the split passes (`forward_permuted`, `backward_permuted`) exist: a
+    /// supernodal factor.
+    pub fn has_split_passes(&self) -> bool {
+        self.own_solve.is_some()
+    }
+
+    /// The split passes' structure (permutation, supernodes). Panics without them.
+    pub fn split(&self) -> &SupernodalSolve {
+        self.own_solve.as_ref().expect("split passes need a supernodal factor")
+    }
+
+    /// X <- L^-1 X for `k` columns in the factor's order (`SupernodalSolve::forward`).
+    pub fn forward_permuted(&mut self, x: &mut [f64], k: usize, first: Option<&[usize]>) {
+        assert!(self.factorized, "solve before a successful factorization");
+        let t0 = std::time::Instant::now();
+        self.own_solve.as_mut().expect("split passes need a supernodal factor").forward(&self.l_values, x, k, first);
+        self.n_solves += 1;
+        self.n_solve_columns += k;
+        self.solve_s += t0.elapsed().as_secs_f64();
+    }
+
+    /// X <- L^-T X for `k` columns in the factor's order.
+    pub fn backward_permuted(&mut self, x: &mut [f64], k: usize) {
+        assert!(self.factorized, "solve before a successful factorization");
+        let t0 = std::time::Instant::now();
+        self.own_solve.as_mut().expect("split passes need a supernodal factor").backward(&self.l_values, x, k);
+        self.solve_s += t0.elapsed().as_secs_f64();
     }
 
     pub fn pattern(&self) -> &Pattern {
@@ -187,6 +242,9 @@ impl SparseCholesky {
                 Default::default(),
             )
             .map_err(|e| PericemError::NotPositiveDefinite(format!("{e:?}")))?;
+        if let Some(own) = self.own_solve.as_mut() {
+            own.set_factor(&self.l_values);
+        }
         self.factorized = true;
         self.n_factorizations += 1;
         Ok(())
@@ -197,10 +255,15 @@ impl SparseCholesky {
         assert!(self.factorized, "solve before a successful factorization");
         let t0 = std::time::Instant::now();
         let n = rhs.len();
-        let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
-        let stack = MemStack::new(&mut self.solve_mem);
-        llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(rhs, n, 1), Par::Seq, stack);
+        if let (Some(own), false) = (self.own_solve.as_mut(), self.faer_solves) {
+            own.solve_in_place(&self.l_values, rhs, 1);
+        } else {
+            let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
+            let stack = MemStack::new(&mut self.solve_mem);
+            llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(rhs, n, 1), Par::Seq, stack);
+        }
         self.n_solves += 1;
+        self.n_solve_columns += 1;
         self.solve_s += t0.elapsed().as_secs_f64();
     }
 
@@ -214,10 +277,15 @@ impl SparseCholesky {
         let t0 = std::time::Instant::now();
         for chunk in rhs.chunks_mut(n * MAX_RHS) {
             let k = chunk.len() / n;
-            let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
-            let stack = MemStack::new(&mut self.solve_mem);
-            llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(chunk, n, k), Par::Seq, stack);
+            if let (Some(own), false) = (self.own_solve.as_mut(), self.faer_solves) {
+                own.solve_in_place(&self.l_values, chunk, k);
+            } else {
+                let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
+                let stack = MemStack::new(&mut self.solve_mem);
+                llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(chunk, n, k), Par::Seq, stack);
+            }
             self.n_solves += 1;
+            self.n_solve_columns += k;
         }
         self.solve_s += t0.elapsed().as_secs_f64();
     }

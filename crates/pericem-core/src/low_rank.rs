@@ -1,22 +1,28 @@
 //! Low-rank corrections of a sparse Cholesky factorization (Sherman-Morrison-Woodbury).
 //!
-//! After a factorization of K, a few bonds break (and a few points detach). The new
-//! matrix is K + U D U^T with U sparse (each column has at most 4 nonzeros: a bond's
-//! direction on its two points, or one unknown) and D diagonal (signed). Its inverse is
+//! After a factorization K = L L^T (in the factor's permuted order), a few bonds break
+//! (and a few points detach). The new matrix is K + U D U^T with U sparse (each column
+//! has at most 4 nonzeros: a bond's direction on its two points, or one unknown) and D
+//! diagonal (signed). With V = L^-1 U,
 //!
 //! ```text
-//! (K + U D U^T)^-1 b = y - Z S^-1 U^T y,   y = K^-1 b,  Z = K^-1 U,  S = D^-1 + U^T Z,
+//! K + U D U^T = L (I + V D V^T) L^T,
+//! (K + U D U^T)^-1 b = L^-T (y - V S^-1 V^T y),   y = L^-1 b,   S = D^-1 + V^T V,
 //! ```
 //!
-//! so one application costs one pair of triangular solves, r sparse dots, one r x r
-//! solve and one dense n x r product. Z costs one solve per column, paid once when the
-//! column is added. Newton uses it as the PCG preconditioner between factorizations: it
-//! is exact for the bonds broken since the factorization (at their state when broken),
-//! and only the smooth drift of the other bonds' tangents is left for PCG.
+//! so one application costs the two triangular passes, with r dots and r axpys between
+//! them and one r x r solve. A column of V costs one forward pass only, and only from
+//! the supernode of its first nonzero: every row before it stays exactly zero
+//! (`SupernodalSolve::supernode_of`), so the dots and axpys start there too. (The form
+//! Z = K^-1 U used before session 6 paid a forward and a backward pass over the whole
+//! factor per column: with the column's band ordering along its length, about four
+//! times the work.) Newton uses it as the PCG preconditioner between factorizations:
+//! it is exact for the bonds broken since the factorization (at their state when
+//! broken), and only the smooth drift of the other bonds' tangents is left for PCG.
 //!
 //! S is symmetric but may be indefinite (D has both signs), so it is factorized by LU
-//! with partial pivoting. A (near-)singular S, or a full rank budget, makes `apply`
-//! refuse; the caller then refactorizes.
+//! with partial pivoting. A (near-)singular S, a full rank budget, or a factor without
+//! the split passes (simplicial) makes it refuse; the caller then refactorizes.
 
 use crate::linear_solver::SparseCholesky;
 
@@ -24,12 +30,14 @@ pub struct LowRankUpdate {
     n: usize,
     max_rank: usize,
     rank: usize,
-    /// Sparse columns of U: up to 4 (index, value) pairs each.
-    cols: Vec<[(u32, f64); 4]>,
-    col_len: Vec<u8>,
     sigma: Vec<f64>,
-    /// Z = K^-1 U, column-major n x max_rank.
-    z: Vec<f64>,
+    /// V = L^-1 P U, column-major n x (max_rank + 1) in the factor's order (the spare
+    /// column carries a right-hand side through the columns' forward pass).
+    v: Vec<f64>,
+    /// First row of column k that can be nonzero (its first supernode's start) and
+    /// that supernode.
+    start: Vec<usize>,
+    first: Vec<usize>,
     /// S (row-major max_rank x max_rank, leading r x r used) and its LU.
     s: Vec<f64>,
     lu: Vec<f64>,
@@ -38,6 +46,8 @@ pub struct LowRankUpdate {
     /// Set when a column could not be added (budget) or S is singular.
     pub exhausted: bool,
     t: Vec<f64>,
+    /// A right-hand side in the factor's order.
+    w: Vec<f64>,
 }
 
 impl LowRankUpdate {
@@ -46,17 +56,17 @@ impl LowRankUpdate {
             n,
             max_rank,
             rank: 0,
-            cols: Vec::with_capacity(max_rank),
-            col_len: Vec::with_capacity(max_rank),
             sigma: Vec::with_capacity(max_rank),
-            // one spare column: a right-hand side solved in the same pass (`push_many`)
-            z: vec![0.0; n * (max_rank + 1)],
+            v: vec![0.0; n * (max_rank + 1)],
+            start: vec![0; max_rank + 1],
+            first: vec![0; max_rank + 1],
             s: vec![0.0; max_rank * max_rank],
             lu: vec![0.0; max_rank * max_rank],
             piv: vec![0; max_rank],
             lu_valid: true,
             exhausted: false,
             t: vec![0.0; max_rank],
+            w: vec![0.0; n],
         }
     }
 
@@ -67,8 +77,6 @@ impl LowRankUpdate {
     /// Forget every correction (after a fresh factorization).
     pub fn clear(&mut self) {
         self.rank = 0;
-        self.cols.clear();
-        self.col_len.clear();
         self.sigma.clear();
         self.lu_valid = true;
         self.exhausted = false;
@@ -87,63 +95,65 @@ impl LowRankUpdate {
     }
 
     /// Adds several columns (entries, number of entries used, sigma) at once: their
-    /// Z = K^-1 U columns come from one multi-column solve. Columns with sigma = 0 are
+    /// V columns come from one multi-column forward pass. Columns with sigma = 0 are
     /// skipped. Returns false (and adds nothing) when they exceed the budget.
     pub fn push_many(&mut self, solver: &mut SparseCholesky, new: &[([(usize, f64); 4], usize, f64)]) -> bool {
         self.push_many_solving(solver, new, None)
     }
 
-    /// As `push_many`; with `rhs`, also b <- K^-1 b (the uncorrected solve: `correct`
-    /// finishes it) in the same pass over the factor, which the triangular solves of
-    /// this size are bound by. On false, `rhs` is untouched.
+    /// As `push_many`; with `rhs`, also b <- (K + U D U^T)^-1 b with every column,
+    /// the new ones included, its forward pass shared with theirs. On false, `rhs` is
+    /// untouched.
     pub fn push_many_solving(&mut self, solver: &mut SparseCholesky, new: &[([(usize, f64); 4], usize, f64)], rhs: Option<&mut [f64]>) -> bool {
         let m = new.iter().filter(|c| c.2 != 0.0 && c.1 > 0).count();
-        if self.rank + m > self.max_rank {
+        if self.rank + m > self.max_rank || (m > 0 && !solver.has_split_passes()) {
             self.exhausted = true;
             return false;
         }
         if m == 0 {
-            if let Some(b) = rhs {
-                solver.solve_in_place(b);
-            }
-            return true;
+            return match rhs {
+                Some(b) => self.apply(solver, b),
+                None => true,
+            };
         }
         let (n, k0) = (self.n, self.rank);
         let mut k = k0;
-        for &(entries, len, sigma) in new {
-            if sigma == 0.0 || len == 0 {
-                continue;
+        {
+            let split = solver.split();
+            for &(entries, len, sigma) in new {
+                if sigma == 0.0 || len == 0 {
+                    continue;
+                }
+                let vk = &mut self.v[k * n..(k + 1) * n];
+                vk.iter_mut().for_each(|v| *v = 0.0);
+                let mut lo = n;
+                for &(i, val) in &entries[..len] {
+                    let p = split.permuted(i);
+                    vk[p] += val;
+                    lo = lo.min(p);
+                }
+                let (sn, row) = split.supernode_of(lo);
+                self.first[k] = sn;
+                self.start[k] = row;
+                self.sigma.push(sigma);
+                k += 1;
             }
-            let mut col = [(0u32, 0.0); 4];
-            let zk = &mut self.z[k * n..(k + 1) * n];
-            zk.iter_mut().for_each(|v| *v = 0.0);
-            for (c, &(i, v)) in col.iter_mut().zip(entries[..len].iter()) {
-                *c = (i as u32, v);
-                zk[i] += v;
-            }
-            self.cols.push(col);
-            self.col_len.push(len as u8);
-            self.sigma.push(sigma);
-            k += 1;
         }
-        match rhs {
-            Some(b) => {
-                self.z[(k0 + m) * n..(k0 + m + 1) * n].copy_from_slice(b);
-                solver.solve_columns_in_place(&mut self.z[k0 * n..(k0 + m + 1) * n], m + 1);
-                b.copy_from_slice(&self.z[(k0 + m) * n..(k0 + m + 1) * n]);
-            }
-            None => solver.solve_columns_in_place(&mut self.z[k0 * n..(k0 + m) * n], m),
+        let with_rhs = rhs.is_some();
+        if let Some(b) = rhs.as_deref() {
+            let (split, col) = (solver.split(), &mut self.v[(k0 + m) * n..(k0 + m + 1) * n]);
+            split.to_permuted(b, col);
+            self.first[k0 + m] = 0;
+            self.start[k0 + m] = 0;
         }
-        // S rows/columns k: u_j^T z_k for j <= k (symmetric), plus 1/sigma on the diagonal
+        let cols = m + with_rhs as usize;
+        solver.forward_permuted(&mut self.v[k0 * n..(k0 + cols) * n], cols, Some(&self.first[k0..k0 + cols]));
+        // S rows/columns k: v_j . v_k for j <= k (symmetric), plus 1/sigma on the diagonal
         let mr = self.max_rank;
         for k in k0..k0 + m {
-            let zk = &self.z[k * n..(k + 1) * n];
             for j in 0..=k {
-                let mut d = 0.0;
-                for q in 0..self.col_len[j] as usize {
-                    let (i, v) = self.cols[j][q];
-                    d += v * zk[i as usize];
-                }
+                let lo = self.start[j].max(self.start[k]);
+                let d = dot(&self.v[j * n + lo..(j + 1) * n], &self.v[k * n + lo..(k + 1) * n]);
                 self.s[j * mr + k] = d;
                 self.s[k * mr + j] = d;
             }
@@ -151,18 +161,43 @@ impl LowRankUpdate {
         }
         self.rank += m;
         self.lu_valid = false;
+        if let Some(b) = rhs {
+            let mut w = std::mem::take(&mut self.w);
+            w.copy_from_slice(&self.v[(k0 + m) * n..(k0 + m + 1) * n]);
+            let ok = self.finish(solver, &mut w, b);
+            self.w = w;
+            return ok;
+        }
         true
     }
 
     /// b <- (K + U D U^T)^-1 b. Returns false (b unusable) when S is singular.
     pub fn apply(&mut self, solver: &mut SparseCholesky, b: &mut [f64]) -> bool {
-        solver.solve_in_place(b);
-        self.correct(b)
+        if self.rank == 0 {
+            solver.solve_in_place(b);
+            return true;
+        }
+        let mut w = std::mem::take(&mut self.w);
+        solver.split().to_permuted(b, &mut w);
+        solver.forward_permuted(&mut w, 1, None);
+        let ok = self.finish(solver, &mut w, b);
+        self.w = w;
+        ok
     }
 
-    /// y <- (K + U D U^T)^-1 b from y = K^-1 b (the second half of `apply`).
-    pub fn correct(&mut self, b: &mut [f64]) -> bool {
-        let r = self.rank;
+    /// From y = L^-1 P b in `w`: the correction, the backward pass, b = P^T (...).
+    fn finish(&mut self, solver: &mut SparseCholesky, w: &mut [f64], b: &mut [f64]) -> bool {
+        if !self.correct_forward(w) {
+            return false;
+        }
+        solver.backward_permuted(w, 1);
+        solver.split().from_permuted(w, b);
+        true
+    }
+
+    /// y <- y - V S^-1 V^T y, between the forward and the backward pass.
+    fn correct_forward(&mut self, y: &mut [f64]) -> bool {
+        let (r, n) = (self.rank, self.n);
         if r == 0 {
             return true;
         }
@@ -170,29 +205,21 @@ impl LowRankUpdate {
             self.exhausted = true;
             return false;
         }
-        // t = U^T y
         for j in 0..r {
-            let mut d = 0.0;
-            for q in 0..self.col_len[j] as usize {
-                let (i, v) = self.cols[j][q];
-                d += v * b[i as usize];
-            }
-            self.t[j] = d;
+            let lo = self.start[j];
+            self.t[j] = dot(&self.v[j * n + lo..(j + 1) * n], &y[lo..]);
         }
         self.solve_s();
-        // b -= Z t
         for j in 0..r {
-            let tj = self.t[j];
+            let (tj, lo) = (self.t[j], self.start[j]);
             if tj != 0.0 {
-                let zj = &self.z[j * self.n..(j + 1) * self.n];
-                for (bi, zi) in b.iter_mut().zip(zj.iter()) {
-                    *bi -= tj * zi;
+                for (yi, vi) in y[lo..].iter_mut().zip(self.v[j * n + lo..(j + 1) * n].iter()) {
+                    *yi -= tj * vi;
                 }
             }
         }
         true
     }
-
     fn factor_s(&mut self) -> bool {
         let r = self.rank;
         let m = self.max_rank;
@@ -260,6 +287,25 @@ impl LowRankUpdate {
     }
 }
 
+
+/// Dot product with four independent partial sums (vectorizable).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for t in 0..4 {
+            acc[t] += x[t] * y[t];
+        }
+    }
+    let mut s = (acc[0] + acc[2]) + (acc[1] + acc[3]);
+    for (x, y) in ra.iter().zip(rb.iter()) {
+        s += x * y;
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -308,14 +354,13 @@ mod tests {
         for i in 0..n {
             assert!((a[i] - b[i]).abs() < 1e-10 * scale, "{i}: {} vs {}", a[i], b[i]);
         }
-        // columns pushed together with a right-hand side in one pass, then `correct`:
-        // the same solution as the fresh factorization
+        // columns pushed together with a right-hand side in one pass: the same solution
+        // as the fresh factorization
         let mut lr2 = LowRankUpdate::new(n, 8);
         let col = |b: usize| ([(b, 1.0), (b + 1, -1.0), (0, 0.0), (0, 0.0)], 2usize, -k(b));
         assert!(lr2.push_many(&mut base, &[col(5)]));
         let mut c = rhs.clone();
         assert!(lr2.push_many_solving(&mut base, &[col(6), col(30), ([(17, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, 0.5)], Some(&mut c)));
-        assert!(lr2.correct(&mut c));
         for i in 0..n {
             assert!((c[i] - b[i]).abs() < 1e-10 * scale, "{i}: {} vs {}", c[i], b[i]);
         }

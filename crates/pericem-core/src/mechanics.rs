@@ -479,6 +479,11 @@ impl<L: BondLaw> Mechanics<L> {
         (self.solver.factor_s, self.solver.n_solves, self.solver.solve_s, self.solver.factor_nnz())
     }
 
+    /// Right-hand-side columns solved so far (every column of a multi-column pass).
+    pub fn n_solve_columns(&self) -> usize {
+        self.solver.n_solve_columns
+    }
+
     pub fn n_factorizations(&self) -> usize {
         self.solver.n_factorizations
     }
@@ -801,10 +806,7 @@ impl<L: BondLaw> Mechanics<L> {
         if bnorm == 0.0 {
             return true;
         }
-        // z = K^-1 r already (`flush_pending_solving`); the correction completes M^-1 r
-        if !self.low_rank.correct(z) {
-            return false;
-        }
+        // z = M^-1 r already (`flush_pending_solving`)
         p.copy_from_slice(z);
         let mut rz: f64 = r.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
         for it in 0..max_it {
@@ -865,7 +867,7 @@ impl<L: BondLaw> Mechanics<L> {
             self.step = st;
             ok
         };
-        if usable && self.low_rank.correct(&mut self.step) {
+        if usable {
             return self.take_predicted_step(body);
         }
         self.evaluate(body, false, lambda, true);
@@ -994,16 +996,15 @@ impl<L: BondLaw> Mechanics<L> {
     /// current factorization: a broken bond removes its tangent at the current state
     /// (material term along e, initial-stress term across it), a detached point adds its
     /// hold spring. Returns false when the correction cannot be used (disabled or over
-    /// budget): the caller refactorizes. It also sets `rhs` to K^-1 rhs with the current
-    /// factorization, in the same pass over the factor as the new columns
-    /// (`LowRankUpdate::correct` completes it to the corrected inverse).
+    /// budget, or a singular correction): the caller refactorizes. It also sets `rhs`
+    /// to M^-1 rhs, M the corrected factorization, with its forward pass shared with
+    /// the new columns'.
     fn flush_pending_solving(&mut self, body: &Body, rhs: &mut [f64]) -> bool {
         if self.pending_bonds.is_empty() && self.pending_points.is_empty() {
             if self.low_rank.exhausted {
                 return false;
             }
-            self.solver.solve_in_place(rhs);
-            return true;
+            return self.low_rank.apply(&mut self.solver, rhs);
         }
         if self.options.low_rank_max == 0 {
             return false;

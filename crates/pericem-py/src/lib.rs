@@ -211,6 +211,7 @@ fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyD
     d.set_item("assembly_s", st.assembly_s)?;
     d.set_item("factorization_s", st.factorization_s)?;
     d.set_item("triangular_solves", st.triangular_solves)?;
+    d.set_item("solve_columns", st.solve_columns)?;
     d.set_item("solve_s", st.solve_s)?;
     d.set_item("factor_nnz", st.factor_nnz)?;
     d.set_item("unknowns", st.unknowns)?;
