@@ -18,6 +18,7 @@ pub mod measures;
 pub mod mechanics;
 pub mod model;
 pub mod stability;
+pub mod supernodal_factor;
 pub mod supernodal_solve;
 pub mod static_driver;
 pub mod reaction;

@@ -17,6 +17,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::error::{PericemError, Result};
+use crate::supernodal_factor::SupernodalFactor;
 use crate::supernodal_solve::SupernodalSolve;
 
 /// Upper-triangular CSC pattern of a symmetric matrix.
@@ -104,6 +105,10 @@ pub struct SparseCholesky {
     own_solve: Option<SupernodalSolve>,
     /// Whole solves by faer's routine (the reference of the tests and benchmark).
     faer_solves: bool,
+    /// pericem's numeric factorization into the same layout (`supernodal_factor.rs`),
+    /// with a supernodal structure; and the switch to faer's (the reference).
+    own_factor: Option<SupernodalFactor>,
+    faer_factorization: bool,
     /// Numeric factorizations done.
     pub n_factorizations: usize,
     /// Seconds in numeric factorizations (failed ones included), triangular solve pairs
@@ -156,7 +161,8 @@ impl SparseCholesky {
         let factor_mem = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
         let solve_mem = MemBuffer::new(StackReq::any_of(&[symbolic.solve_in_place_scratch::<f64>(MAX_RHS, Par::Seq)]));
         let own_solve = SupernodalSolve::from_symbolic(&symbolic, MAX_RHS);
-        Ok(SparseCholesky { pattern, symbolic, l_values, factor_mem, solve_mem, factorized: false, own_solve, faer_solves: false, n_factorizations: 0, factor_s: 0.0, n_solves: 0, n_solve_columns: 0, solve_s: 0.0 })
+        let own_factor = own_solve.as_ref().map(|st| SupernodalFactor::new(&pattern, st));
+        Ok(SparseCholesky { pattern, symbolic, l_values, factor_mem, solve_mem, factorized: false, own_solve, faer_solves: false, own_factor, faer_factorization: false, n_factorizations: 0, factor_s: 0.0, n_solves: 0, n_solve_columns: 0, solve_s: 0.0 })
     }
 
     /// Whole solves (`solve_in_place`, `solve_columns_in_place`) by faer's routine
@@ -164,6 +170,22 @@ impl SparseCholesky {
     /// compare against. The split passes stay pericem's.
     pub fn use_faer_solves(&mut self, yes: bool) {
         self.faer_solves = yes;
+    }
+
+    /// Numeric factorizations by faer's routine instead of `supernodal_factor.rs` (the
+    /// reference of the tests and the benchmark).
+    pub fn use_faer_factorization(&mut self, yes: bool) {
+        self.faer_factorization = yes;
+    }
+
+    /// Whether numeric factorizations go through `supernodal_factor.rs`.
+    pub fn uses_own_factorization(&self) -> bool {
+        self.own_factor.is_some() && !self.faer_factorization
+    }
+
+    /// The factor's values in faer's layout (tests).
+    pub fn factor_values(&self) -> &[f64] {
+        &self.l_values
     }
 
     /// The supernodal structure the own solves use (None: faer's solve).
@@ -227,9 +249,24 @@ impl SparseCholesky {
     }
 
     fn factorize_untimed(&mut self, values: &[f64]) -> Result<()> {
+        self.factorized = false;
+        if let (Some(f), Some(st), false) = (self.own_factor.as_mut(), self.own_solve.as_ref(), self.faer_factorization) {
+            f.factorize(st, values, &mut self.l_values)
+                .map_err(|c| PericemError::NotPositiveDefinite(format!("pivot {c} of {} is not positive", self.pattern.n)))?;
+        } else {
+            self.factorize_faer(values)?;
+        }
+        if let Some(own) = self.own_solve.as_mut() {
+            own.set_factor(&self.l_values);
+        }
+        self.factorized = true;
+        self.n_factorizations += 1;
+        Ok(())
+    }
+
+    fn factorize_faer(&mut self, values: &[f64]) -> Result<()> {
         let p = &self.pattern;
         let a = SparseColMatRef::new(p.symbolic(), values);
-        self.factorized = false;
         let stack = MemStack::new(&mut self.factor_mem);
         self.symbolic
             .factorize_numeric_llt::<f64>(
@@ -242,11 +279,6 @@ impl SparseCholesky {
                 Default::default(),
             )
             .map_err(|e| PericemError::NotPositiveDefinite(format!("{e:?}")))?;
-        if let Some(own) = self.own_solve.as_mut() {
-            own.set_factor(&self.l_values);
-        }
-        self.factorized = true;
-        self.n_factorizations += 1;
         Ok(())
     }
 

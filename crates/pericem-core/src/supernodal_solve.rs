@@ -26,19 +26,19 @@ use faer::sparse::linalg::cholesky::{SymbolicCholesky, SymbolicCholeskyRaw};
 pub struct SupernodalSolve {
     pub n: usize,
     /// x_perm[i] = b[fwd[i]]; b[i] = x_perm[inv[i]].
-    fwd: Vec<u32>,
-    inv: Vec<u32>,
+    pub(crate) fwd: Vec<u32>,
+    pub(crate) inv: Vec<u32>,
     /// Supernode s: columns begin[s]..begin[s + 1], pattern rows
     /// row_idx[pat_ptr[s]..pat_ptr[s + 1]], values from val_ptr[s].
-    begin: Vec<u32>,
-    pat_ptr: Vec<u32>,
-    row_idx: Vec<u32>,
-    val_ptr: Vec<usize>,
+    pub(crate) begin: Vec<u32>,
+    pub(crate) pat_ptr: Vec<u32>,
+    pub(crate) row_idx: Vec<u32>,
+    pub(crate) val_ptr: Vec<usize>,
     /// Permuted right-hand sides (n x MAX_RHS, column-major) and one gathered block.
     x: Vec<f64>,
     y: Vec<f64>,
     /// The supernode of each permuted row.
-    sn_of: Vec<u32>,
+    pub(crate) sn_of: Vec<u32>,
     /// 1 / L_jj of the current factor (`set_factor`).
     inv_diag: Vec<f64>,
     /// The CPU has AVX2 and FMA: the passes are compiled for them too.
@@ -345,7 +345,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use crate::linear_solver::{Pattern, SparseCholesky};
 
     /// A 2-unknown-per-node grid with couplings to every node within `reach` cells, and
@@ -400,7 +400,7 @@ mod tests {
         (p, v)
     }
 
-    pub(super) fn grid_system_pub(nx: usize, ny: usize, reach: i64, seed: u64) -> (Pattern, Vec<f64>) {
+    pub(crate) fn grid_system_pub(nx: usize, ny: usize, reach: i64, seed: u64) -> (Pattern, Vec<f64>) {
         grid_system(nx, ny, reach, seed)
     }
 
