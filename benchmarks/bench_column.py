@@ -8,9 +8,11 @@ lower bound from the same run's work counts:
 
 - factorization: flops >= nnz(L)^2 / n per factorization (Cauchy-Schwarz on the column
   counts: sum c_j^2 >= (sum c_j)^2 / n), at the single-core dgemm rate measured here;
-- triangular solves: each pass reads the factor twice (forward and backward), 8 bytes
-  per entry, at the cache-resident copy bandwidth measured here (the factor, 0.9 MB,
-  stays in cache);
+- triangular solves: each counted pass reads the factor twice (forward and backward),
+  8 bytes per entry, at the cache-resident copy bandwidth measured here (the factor,
+  0.9 MB, stays in cache). A Woodbury push is one forward pass shared by its new
+  columns and a right-hand side (which reads the whole factor) plus one backward pass:
+  counted once, it reads the factor exactly twice; its extra columns are not charged;
 - bond loop: 40 bytes read per bond and evaluation (ends, reference vector, limits),
   plus 128 bytes of tangent blocks written per bond and tangent evaluation.
 

@@ -139,3 +139,16 @@ def test_verify_json_lists_records(tmp_path):
     assert r.returncode == 0
     recs = json.loads(r.stdout)
     assert {"case", "quantity", "value", "reference", "tolerance", "passed"} <= set(recs[0])
+
+
+def test_own_factorization_and_solves_agree_with_faers_on_the_column_tangent():
+    """pericem's supernodal factorization and triangular passes (supernodal_factor.rs,
+    supernodal_solve.rs) against faer's on the same assembled column tangent, ordering
+    and layout: the solutions differ by rounding only. The tangent carries stiff
+    penalties (condition number ~1e8), hence the 1e-9 bound."""
+    from pericem.scenarios import column
+
+    d = _core.linear_kernel_timings(json.dumps(column.spec()["problem"]), 1.0, 2)
+    assert d["unknowns"] == 1639 and d["supernodes"] > 0
+    assert 0.0 < d["solution_difference"] < 1e-9
+    assert all(len(d[k]) == 2 for k in ("factorization_own_s", "factorization_faer_s", "solve_own_s", "solve_faer_s"))

@@ -1,10 +1,15 @@
-//! Sparse symmetric positive-definite solver on faer's Cholesky (LL^T).
+//! Sparse symmetric positive-definite solver (LL^T) on faer's symbolic analysis.
 //!
 //! The symbolic analysis (fill-reducing ordering, elimination tree, supernodes) is
-//! computed once per sparsity pattern in `new`; every `factorize` reuses it and only recomputes the
-//! numeric factor, in preallocated storage. Decision: the supernodal path is forced
-//! (faer would pick the simplicial one for these small, very sparse systems; the
-//! benchmark measures both). A non-positive pivot is reported as
+//! faer's, computed once per sparsity pattern in `new`; every `factorize` reuses it and
+//! only recomputes the numeric factor, in preallocated storage. Decision: the
+//! supernodal structure is forced (faer would pick the simplicial one for these small,
+//! very sparse systems; the benchmark measures both). The numeric factorization and
+//! the triangular passes on that structure are pericem's own since session 6
+//! (`supernodal_factor.rs`, `supernodal_solve.rs`; faer's fixed cost per call
+//! dominated at the column's size, `benchmarks/bench_linear_kernels.py`); faer's
+//! routines stay as the reference (`use_faer_factorization`, `use_faer_solves`) and
+//! for a simplicial structure. A non-positive pivot is reported as
 //! `NotPositiveDefinite`, which the mechanics classifies as a loss of stability.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};

@@ -374,4 +374,56 @@ mod tests {
         assert!(!small.push(&mut base, &[(2, 1.0)], 1.0));
         assert!(small.exhausted);
     }
+
+    /// On a lattice-like system (multi-column supernodes, a fill-reducing ordering):
+    /// bond-like columns anywhere in the matrix, added over several pushes (each V
+    /// column starting at its own supernode), equal a fresh factorization of the
+    /// changed matrix.
+    #[test]
+    fn v_columns_started_at_their_first_supernode_equal_a_fresh_factorization() {
+        let (p, mut v) = crate::supernodal_solve::tests::grid_system_pub(9, 40, 2, 5);
+        let n = p.n;
+        let mut base = SparseCholesky::new(p.clone(), true).unwrap();
+        base.factorize(&v).unwrap();
+        assert!(base.has_split_passes());
+        // "bonds" between unknown a and the same component of the node above (a + 2 nx),
+        // stiffness -0.3 (removed) or +0.2 (added), spread over the whole matrix
+        let pairs: Vec<(usize, usize, f64)> = (0..12).map(|q| {
+            let a = (q * 997) % (n - 18);
+            (a, a + 18, if q % 3 == 0 { 0.2 } else { -0.3 })
+        }).collect();
+        let mut lr = LowRankUpdate::new(n, 32);
+        let cols: Vec<([(usize, f64); 4], usize, f64)> = pairs.iter().map(|&(a, b, sg)| ([(a, 1.0), (b, -1.0), (0, 0.0), (0, 0.0)], 2, sg)).collect();
+        let rhs: Vec<f64> = (0..n).map(|i| (0.37 * i as f64).sin()).collect();
+        assert!(lr.push_many(&mut base, &cols[..5]));
+        let mut x_mid = rhs.clone();
+        assert!(lr.push_many_solving(&mut base, &cols[5..9], Some(&mut x_mid)));
+        assert!(lr.push_many(&mut base, &cols[9..]));
+        let mut x = rhs.clone();
+        assert!(lr.apply(&mut base, &mut x));
+        // the changed matrix, factorized afresh
+        let add = |v: &mut Vec<f64>, upto: usize| {
+            for &(a, b, sg) in &pairs[..upto] {
+                v[p.position(a, a)] += sg;
+                v[p.position(b, b)] += sg;
+                v[p.position(a, b)] -= sg;
+            }
+        };
+        let check = |v: &Vec<f64>, x: &[f64]| {
+            let mut fresh = SparseCholesky::new(p.clone(), true).unwrap();
+            fresh.factorize(v).unwrap();
+            let mut y = rhs.clone();
+            fresh.solve_in_place(&mut y);
+            let scale = y.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+            let d = x.iter().zip(y.iter()).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(d < 1e-10 * scale, "difference {d} (scale {scale})");
+        };
+        let mut v9 = v.clone();
+        add(&mut v9, 9);
+        check(&v9, &x_mid);
+        add(&mut v, 12);
+        check(&v, &x);
+        // the columns did start late: most V columns skip leading supernodes
+        assert!(lr.start[..lr.rank()].iter().filter(|&&s| s > 0).count() >= lr.rank() / 2);
+    }
 }

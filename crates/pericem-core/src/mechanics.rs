@@ -1167,6 +1167,11 @@ impl<L: BondLaw> Mechanics<L> {
         self.solver.solve_in_place(&mut self.step);
         &self.step
     }
+    /// The linear solver (ordering, factor, kernels), for benchmarks that time its
+    /// kernels on this system.
+    pub fn linear_solver_mut(&mut self) -> &mut crate::linear_solver::SparseCholesky {
+        &mut self.solver
+    }
     /// The assembled tangent (upper CSC) and residual.
     pub fn tangent_csc(&self) -> (&[usize], &[usize], &[f64], &[f64]) {
         let p = self.solver.pattern();

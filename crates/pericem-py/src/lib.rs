@@ -174,6 +174,54 @@ fn newton_iteration_timings<'py>(py: Python<'py>, problem_json: &str, load_facto
     Ok(d)
 }
 
+/// Times pericem's numeric factorization and triangular solves against faer's on the
+/// same assembled tangent, the same ordering and the same factor layout, alternating
+/// kernel by kernel (`repeats` each): seconds per call, and the largest difference of
+/// the two solutions relative to the largest entry (rounding only).
+#[pyfunction]
+fn linear_kernel_timings<'py>(py: Python<'py>, problem_json: &str, load_factor: f64, repeats: usize) -> PyResult<Bound<'py, PyDict>> {
+    let spec: String = problem_json.to_string();
+    let (times, diff, nnz, n, ns) = guarded(py, move || {
+        let s: model::ProblemSpec = parse(&spec)?;
+        let mut m = model::Model::build(&s)?;
+        m.mechanics.assemble(&m.body, load_factor);
+        let values = m.mechanics.tangent_values().to_vec();
+        let (_, _, _, g) = m.mechanics.tangent_csc();
+        let rhs: Vec<f64> = g.iter().map(|v| -v).collect();
+        let solver = m.mechanics.linear_solver_mut();
+        let mut times: [Vec<f64>; 4] = Default::default();
+        let mut x = [rhs.clone(), rhs.clone()];
+        for _ in 0..repeats {
+            for (k, faer) in [false, true].into_iter().enumerate() {
+                solver.use_faer_factorization(faer);
+                solver.use_faer_solves(faer);
+                let t = std::time::Instant::now();
+                solver.factorize(&values)?;
+                times[k].push(t.elapsed().as_secs_f64());
+                x[k].copy_from_slice(&rhs);
+                let t = std::time::Instant::now();
+                solver.solve_in_place(&mut x[k]);
+                times[2 + k].push(t.elapsed().as_secs_f64());
+            }
+        }
+        let scale = x[1].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let diff = x[0].iter().zip(x[1].iter()).fold(0.0f64, |a, (p, q)| a.max((p - q).abs())) / scale;
+        let ns = solver.own_solve_structure().map(|st| st.n_supernodes()).unwrap_or(0);
+        Ok((times, diff, solver.factor_nnz(), solver.pattern().n, ns))
+    })?;
+    let d = PyDict::new(py);
+    let [fo, ff, so, sf] = times;
+    d.set_item("factorization_own_s", fo)?;
+    d.set_item("factorization_faer_s", ff)?;
+    d.set_item("solve_own_s", so)?;
+    d.set_item("solve_faer_s", sf)?;
+    d.set_item("solution_difference", diff)?;
+    d.set_item("factor_nnz", nnz)?;
+    d.set_item("unknowns", n)?;
+    d.set_item("supernodes", ns)?;
+    Ok(d)
+}
+
 /// Runs a coupled chemo-mechanical simulation (CoupledSpec JSON): QoIs, solver
 /// statistics, optional per-cycle records and field snapshots.
 #[pyfunction]
@@ -272,6 +320,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_static, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add_function(wrap_pyfunction!(newton_iteration_timings, m)?)?;
+    m.add_function(wrap_pyfunction!(linear_kernel_timings, m)?)?;
     m.add_function(wrap_pyfunction!(run_coupled, m)?)?;
     transport_api::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
