@@ -25,6 +25,7 @@
 //! the split passes (simplicial) makes it refuse; the caller then refactorizes.
 
 use crate::linear_solver::SparseCholesky;
+use crate::supernodal_solve::dot;
 
 pub struct LowRankUpdate {
     n: usize,
@@ -288,23 +289,6 @@ impl LowRankUpdate {
 }
 
 
-/// Dot product with four independent partial sums (vectorizable).
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for t in 0..4 {
-            acc[t] += x[t] * y[t];
-        }
-    }
-    let mut s = (acc[0] + acc[2]) + (acc[1] + acc[3]);
-    for (x, y) in ra.iter().zip(rb.iter()) {
-        s += x * y;
-    }
-    s
-}
 
 #[cfg(test)]
 mod tests {

@@ -194,11 +194,8 @@ impl SupernodalSolve {
         let n = self.n;
         let s0 = first.map(|f| f.iter().copied().min().unwrap_or(0)).unwrap_or(0);
         for s in s0..self.n_supernodes() {
-            let (b0, b1) = (self.begin[s] as usize, self.begin[s + 1] as usize);
-            let pat = &self.row_idx[self.pat_ptr[s] as usize..self.pat_ptr[s + 1] as usize];
-            let nc = b1 - b0;
-            let m = nc + pat.len();
-            let block = &l[self.val_ptr[s]..self.val_ptr[s] + m * nc];
+            let (b0, b1, pat, block) = supernode(&self.begin, &self.pat_ptr, &self.row_idx, &self.val_ptr, l, s);
+            let (nc, m) = (b1 - b0, b1 - b0 + pat.len());
             let inv_d = &self.inv_diag[b0..b1];
             for c in 0..k {
                 if let Some(f) = first {
@@ -253,11 +250,8 @@ impl SupernodalSolve {
     fn backward_pass(&mut self, l: &[f64], xs: &mut [f64], k: usize) {
         let n = self.n;
         for s in (0..self.n_supernodes()).rev() {
-            let (b0, b1) = (self.begin[s] as usize, self.begin[s + 1] as usize);
-            let pat = &self.row_idx[self.pat_ptr[s] as usize..self.pat_ptr[s + 1] as usize];
-            let nc = b1 - b0;
-            let m = nc + pat.len();
-            let block = &l[self.val_ptr[s]..self.val_ptr[s] + m * nc];
+            let (b0, b1, pat, block) = supernode(&self.begin, &self.pat_ptr, &self.row_idx, &self.val_ptr, l, s);
+            let (nc, m) = (b1 - b0, b1 - b0 + pat.len());
             let inv_d = &self.inv_diag[b0..b1];
             for c in 0..k {
                 let x = &mut xs[c * n..(c + 1) * n];
@@ -298,6 +292,16 @@ impl SupernodalSolve {
     }
 }
 
+/// Supernode s: its columns [b0, b1), its pattern rows, and its block of factor values
+/// (column-major, (b1 - b0) + |pattern| rows).
+#[inline(always)]
+fn supernode<'a>(begin: &[u32], pat_ptr: &[u32], row_idx: &'a [u32], val_ptr: &[usize], l: &'a [f64], s: usize) -> (usize, usize, &'a [u32], &'a [f64]) {
+    let (b0, b1) = (begin[s] as usize, begin[s + 1] as usize);
+    let pat = &row_idx[pat_ptr[s] as usize..pat_ptr[s + 1] as usize];
+    let m = (b1 - b0) + pat.len();
+    (b0, b1, pat, &l[val_ptr[s]..val_ptr[s] + m * (b1 - b0)])
+}
+
 fn cpu_has_avx2_fma() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
@@ -328,7 +332,7 @@ fn dot4(c: [&[f64]; 4], y: &[f64]) -> [f64; 4] {
 
 /// Dot product with four independent partial sums (vectorizable).
 #[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
     let (ra, rb) = (ca.remainder(), cb.remainder());
