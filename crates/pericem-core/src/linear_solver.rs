@@ -215,10 +215,10 @@ impl SparseCholesky {
     }
 
     /// X <- L^-1 X for `k` columns in the factor's order (`SupernodalSolve::forward`).
-    pub fn forward_permuted(&mut self, x: &mut [f64], k: usize, first: Option<&[usize]>) {
+    pub fn forward_permuted(&mut self, x: &mut [f64], k: usize, start: Option<&[usize]>) {
         assert!(self.factorized, "solve before a successful factorization");
         let t0 = std::time::Instant::now();
-        self.own_solve.as_mut().expect("split passes need a supernodal factor").forward(&self.l_values, x, k, first);
+        self.own_solve.as_mut().expect("split passes need a supernodal factor").forward(&self.l_values, x, k, start);
         self.n_solves += 1;
         self.n_solve_columns += k;
         self.solve_s += t0.elapsed().as_secs_f64();

@@ -13,7 +13,7 @@
 //! so one application costs the two triangular passes, with r dots and r axpys between
 //! them and one r x r solve. A column of V costs one forward pass only, and only from
 //! the supernode of its first nonzero: every row before it stays exactly zero
-//! (`SupernodalSolve::supernode_of`), so the dots and axpys start there too. (The form
+//! (`SupernodalSolve::supernode_start`), so the dots and axpys start there too. (The form
 //! Z = K^-1 U used before session 6 paid a forward and a backward pass over the whole
 //! factor per column: with the column's band ordering along its length, about four
 //! times the work.) Newton uses it as the PCG preconditioner between factorizations:
@@ -35,10 +35,9 @@ pub struct LowRankUpdate {
     /// V = L^-1 P U, column-major n x (max_rank + 1) in the factor's order (the spare
     /// column carries a right-hand side through the columns' forward pass).
     v: Vec<f64>,
-    /// First row of column k that can be nonzero (its first supernode's start) and
-    /// that supernode.
+    /// First row of column k that can be nonzero: the start of the supernode of its
+    /// first nonzero.
     start: Vec<usize>,
-    first: Vec<usize>,
     /// S (row-major max_rank x max_rank, leading r x r used) and its LU.
     s: Vec<f64>,
     lu: Vec<f64>,
@@ -60,7 +59,6 @@ impl LowRankUpdate {
             sigma: Vec::with_capacity(max_rank),
             v: vec![0.0; n * (max_rank + 1)],
             start: vec![0; max_rank + 1],
-            first: vec![0; max_rank + 1],
             s: vec![0.0; max_rank * max_rank],
             lu: vec![0.0; max_rank * max_rank],
             piv: vec![0; max_rank],
@@ -133,9 +131,7 @@ impl LowRankUpdate {
                     vk[p] += val;
                     lo = lo.min(p);
                 }
-                let (sn, row) = split.supernode_of(lo);
-                self.first[k] = sn;
-                self.start[k] = row;
+                self.start[k] = split.supernode_start(lo);
                 self.sigma.push(sigma);
                 k += 1;
             }
@@ -144,11 +140,10 @@ impl LowRankUpdate {
         if let Some(b) = rhs.as_deref() {
             let (split, col) = (solver.split(), &mut self.v[(k0 + m) * n..(k0 + m + 1) * n]);
             split.to_permuted(b, col);
-            self.first[k0 + m] = 0;
             self.start[k0 + m] = 0;
         }
         let cols = m + with_rhs as usize;
-        solver.forward_permuted(&mut self.v[k0 * n..(k0 + cols) * n], cols, Some(&self.first[k0..k0 + cols]));
+        solver.forward_permuted(&mut self.v[k0 * n..(k0 + cols) * n], cols, Some(&self.start[k0..k0 + cols]));
         // S rows/columns k: v_j . v_k for j <= k (symmetric), plus 1/sigma on the diagonal
         let mr = self.max_rank;
         for k in k0..k0 + m {
@@ -221,6 +216,7 @@ impl LowRankUpdate {
         }
         true
     }
+
     fn factor_s(&mut self) -> bool {
         let r = self.rank;
         let m = self.max_rank;
@@ -287,8 +283,6 @@ impl LowRankUpdate {
         }
     }
 }
-
-
 
 #[cfg(test)]
 mod tests {
@@ -365,7 +359,7 @@ mod tests {
     /// changed matrix.
     #[test]
     fn v_columns_started_at_their_first_supernode_equal_a_fresh_factorization() {
-        let (p, mut v) = crate::supernodal_solve::tests::grid_system_pub(9, 40, 2, 5);
+        let (p, mut v) = crate::supernodal_solve::tests::grid_system(9, 40, 2, 5);
         let n = p.n;
         let mut base = SparseCholesky::new(p.clone(), true).unwrap();
         base.factorize(&v).unwrap();

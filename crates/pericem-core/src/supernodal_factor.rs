@@ -112,8 +112,8 @@ impl SupernodalFactor {
     /// positive.
     pub fn factorize(&mut self, st: &SupernodalSolve, values: &[f64], l: &mut [f64]) -> std::result::Result<(), usize> {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-            // SAFETY: the CPU has AVX2 and FMA (checked just above)
+        if st.avx2_fma {
+            // SAFETY: the CPU was checked for AVX2 and FMA when `st` was built
             return unsafe { self.factorize_avx2_fma(st, values, l) };
         }
         self.factorize_generic(st, values, l)
@@ -223,7 +223,7 @@ mod tests {
     #[test]
     fn own_factor_equals_faers_to_round_off_and_reports_a_non_positive_pivot() {
         for (nx, ny, reach) in [(9, 40, 2), (5, 7, 1), (1, 30, 3), (17, 30, 2)] {
-            let (p, v) = crate::supernodal_solve::tests::grid_system_pub(nx, ny, reach, 11 + ny as u64);
+            let (p, v) = crate::supernodal_solve::tests::grid_system(nx, ny, reach, 11 + ny as u64);
             let mut own = SparseCholesky::new(p.clone(), true).unwrap();
             let mut reference = SparseCholesky::new(p.clone(), true).unwrap();
             reference.use_faer_factorization(true);
@@ -258,22 +258,3 @@ mod tests {
     }
 }
 
-#[cfg(test)]
-mod timing {
-    use crate::linear_solver::SparseCholesky;
-
-    #[test]
-    #[ignore]
-    fn time_own_factorization_against_faer() {
-        let (p, v) = crate::supernodal_solve::tests::grid_system_pub(9, 91, 2, 3);
-        for faer in [true, false, true, false] {
-            let mut s = SparseCholesky::new(p.clone(), true).unwrap();
-            s.use_faer_factorization(faer);
-            let t = std::time::Instant::now();
-            for _ in 0..100 {
-                s.factorize(&v).unwrap();
-            }
-            eprintln!("faer={faer} n={} nnz(L)={} per factorization {:.1} us", p.n, s.factor_nnz(), t.elapsed().as_secs_f64() / 100.0 * 1e6);
-        }
-    }
-}

@@ -41,8 +41,9 @@ pub struct SupernodalSolve {
     pub(crate) sn_of: Vec<u32>,
     /// 1 / L_jj of the current factor (`set_factor`).
     inv_diag: Vec<f64>,
-    /// The CPU has AVX2 and FMA: the passes are compiled for them too.
-    avx2_fma: bool,
+    /// The CPU has AVX2 and FMA: the passes (and `supernodal_factor.rs`) are compiled
+    /// for them too.
+    pub(crate) avx2_fma: bool,
 }
 
 impl SupernodalSolve {
@@ -109,11 +110,10 @@ impl SupernodalSolve {
         self.inv[i] as usize
     }
 
-    /// The supernode holding permuted row `p`, and that supernode's first row: every
-    /// row of a forward solve before it stays zero for a right-hand side zero there.
-    pub fn supernode_of(&self, p: usize) -> (usize, usize) {
-        let s = self.sn_of[p] as usize;
-        (s, self.begin[s] as usize)
+    /// The first row of the supernode holding permuted row `p`: every row of a forward
+    /// solve before it stays zero for a right-hand side zero there.
+    pub fn supernode_start(&self, p: usize) -> usize {
+        self.begin[self.sn_of[p] as usize] as usize
     }
 
     /// xp = P b (the factor's order).
@@ -149,19 +149,19 @@ impl SupernodalSolve {
         self.x = x;
     }
 
-    /// X <- L^-1 X for `k` permuted columns (n x k, column-major). With `first`,
-    /// column c is zero in every supernode before first[c] (see `supernode_of`), and
-    /// the pass starts there for it.
-    pub fn forward(&mut self, l: &[f64], x: &mut [f64], k: usize, first: Option<&[usize]>) {
+    /// X <- L^-1 X for `k` permuted columns (n x k, column-major). With `start`,
+    /// column c is zero above row start[c], a supernode's first row
+    /// (`supernode_start`), and the pass skips the supernodes before it for that column.
+    pub fn forward(&mut self, l: &[f64], x: &mut [f64], k: usize, start: Option<&[usize]>) {
         assert_eq!(l.len(), *self.val_ptr.last().unwrap());
         assert_eq!(x.len(), self.n * k);
         #[cfg(target_arch = "x86_64")]
         if self.avx2_fma {
             // SAFETY: the CPU was checked for AVX2 and FMA at construction
-            unsafe { self.forward_avx2_fma(l, x, k, first) };
+            unsafe { self.forward_avx2_fma(l, x, k, start) };
             return;
         }
-        self.forward_pass(l, x, k, first);
+        self.forward_pass(l, x, k, start);
     }
 
     /// X <- L^-T X for `k` permuted columns.
@@ -179,8 +179,8 @@ impl SupernodalSolve {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn forward_avx2_fma(&mut self, l: &[f64], x: &mut [f64], k: usize, first: Option<&[usize]>) {
-        self.forward_pass(l, x, k, first)
+    unsafe fn forward_avx2_fma(&mut self, l: &[f64], x: &mut [f64], k: usize, start: Option<&[usize]>) {
+        self.forward_pass(l, x, k, start)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -190,16 +190,17 @@ impl SupernodalSolve {
     }
 
     #[inline(always)]
-    fn forward_pass(&mut self, l: &[f64], xs: &mut [f64], k: usize, first: Option<&[usize]>) {
+    fn forward_pass(&mut self, l: &[f64], xs: &mut [f64], k: usize, start: Option<&[usize]>) {
         let n = self.n;
-        let s0 = first.map(|f| f.iter().copied().min().unwrap_or(0)).unwrap_or(0);
+        let s0 = start.and_then(|f| f.iter().copied().min()).map_or(0, |r| self.sn_of[r] as usize);
         for s in s0..self.n_supernodes() {
             let (b0, b1, pat, block) = supernode(&self.begin, &self.pat_ptr, &self.row_idx, &self.val_ptr, l, s);
             let (nc, m) = (b1 - b0, b1 - b0 + pat.len());
             let inv_d = &self.inv_diag[b0..b1];
             for c in 0..k {
-                if let Some(f) = first {
-                    if s < f[c] {
+                if let Some(f) = start {
+                    // the whole supernode lies above the column's first nonzero row
+                    if b1 <= f[c] {
                         continue;
                     }
                 }
@@ -355,7 +356,7 @@ pub(crate) mod tests {
     /// A 2-unknown-per-node grid with couplings to every node within `reach` cells, and
     /// random SPD values (diagonally dominant): supernodes of several columns with
     /// patterns below them, as in a peridynamic tangent.
-    fn grid_system(nx: usize, ny: usize, reach: i64, seed: u64) -> (Pattern, Vec<f64>) {
+    pub(crate) fn grid_system(nx: usize, ny: usize, reach: i64, seed: u64) -> (Pattern, Vec<f64>) {
         let node = |x: usize, y: usize| y * nx + x;
         let n = 2 * nx * ny;
         let mut e = Vec::new();
@@ -404,10 +405,6 @@ pub(crate) mod tests {
         (p, v)
     }
 
-    pub(crate) fn grid_system_pub(nx: usize, ny: usize, reach: i64, seed: u64) -> (Pattern, Vec<f64>) {
-        grid_system(nx, ny, reach, seed)
-    }
-
     fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         a.iter().zip(b.iter()).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
     }
@@ -452,31 +449,3 @@ pub(crate) mod tests {
     }
 }
 
-#[cfg(test)]
-mod timing {
-    use crate::linear_solver::SparseCholesky;
-
-    #[test]
-    #[ignore]
-    fn time_own_against_faer() {
-        let (p, v) = super::tests::grid_system_pub(9, 91, 2, 3);
-        let n = p.n;
-        for faer in [true, false, true, false] {
-            let mut s = SparseCholesky::new(p.clone(), true).unwrap();
-            s.use_faer_solves(faer);
-            s.factorize(&v).unwrap();
-            let b0: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
-            let mut b = b0.clone();
-            let t = std::time::Instant::now();
-            for _ in 0..200 {
-                // a fresh right-hand side each time (repeated solves would underflow)
-                b.copy_from_slice(&b0);
-                s.solve_in_place(&mut b);
-            }
-            let per = t.elapsed().as_secs_f64() / 200.0;
-            let st = SparseCholesky::new(p.clone(), true).unwrap();
-            let ns = st.own_solve_structure().unwrap().n_supernodes();
-            eprintln!("faer={faer} n={n} nnz(L)={} supernodes={ns} per solve {:.1} us", s.factor_nnz(), per * 1e6);
-        }
-    }
-}
