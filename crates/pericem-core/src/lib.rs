@@ -13,6 +13,7 @@ pub mod horizon;
 pub mod lattice;
 pub mod linear_solver;
 pub mod low_rank;
+pub mod profile_cholesky;
 pub mod properties;
 pub mod measures;
 pub mod mechanics;

@@ -9,7 +9,11 @@
 //! (`supernodal_factor.rs`, `supernodal_solve.rs`; faer's fixed cost per call
 //! dominated at the column's size, `benchmarks/bench_linear_kernels.py`); faer's
 //! routines stay as the reference (`use_faer_factorization`, `use_faer_solves`) and
-//! for a simplicial structure. A non-positive pivot is reported as
+//! for a simplicial structure. When a custom ordering (the band orderings of a
+//! slender body) has an envelope smaller than the supernodal factor, the envelope
+//! factorization of `profile_cholesky.rs` is used instead (session 7: the column's
+//! factorizations 2.1x and its solves 1.7x faster than the supernodal kernels, run
+//! for run); `use_profile(false)` returns to the supernodal path. A non-positive pivot is reported as
 //! `NotPositiveDefinite`, which the mechanics classifies as a loss of stability.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -22,6 +26,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::error::{PericemError, Result};
+use crate::profile_cholesky::{envelope_size, ProfileCholesky};
 use crate::supernodal_factor::SupernodalFactor;
 use crate::supernodal_solve::SupernodalSolve;
 
@@ -114,6 +119,10 @@ pub struct SparseCholesky {
     /// with a supernodal structure; and the switch to faer's (the reference).
     own_factor: Option<SupernodalFactor>,
     faer_factorization: bool,
+    /// The envelope factorization (`profile_cholesky.rs`) on the best custom ordering,
+    /// when its envelope is smaller than the supernodal factor; and its switch.
+    profile: Option<ProfileCholesky>,
+    profile_on: bool,
     /// Numeric factorizations done.
     pub n_factorizations: usize,
     /// Seconds in numeric factorizations (failed ones included), triangular solve pairs
@@ -162,12 +171,25 @@ impl SparseCholesky {
                 symbolic = s;
             }
         }
+        // the envelope of the best custom (band) ordering, kept if it stores fewer
+        // entries than the supernodal factor
+        let mut best: Option<(usize, &Vec<usize>)> = None;
+        for fwd in &candidates.custom {
+            let e = envelope_size(&pattern, fwd);
+            if best.is_none_or(|(b, _)| e < b) {
+                best = Some((e, fwd));
+            }
+        }
+        let profile = match best {
+            Some((e, fwd)) if force_supernodal && e <= symbolic.len_val() => Some(ProfileCholesky::new(&pattern, fwd, MAX_RHS)),
+            _ => None,
+        };
         let l_values = vec![0.0; symbolic.len_val()];
         let factor_mem = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
         let solve_mem = MemBuffer::new(StackReq::any_of(&[symbolic.solve_in_place_scratch::<f64>(MAX_RHS, Par::Seq)]));
         let own_solve = SupernodalSolve::from_symbolic(&symbolic, MAX_RHS);
         let own_factor = own_solve.as_ref().map(|st| SupernodalFactor::new(&pattern, st));
-        Ok(SparseCholesky { pattern, symbolic, l_values, factor_mem, solve_mem, factorized: false, own_solve, faer_solves: false, own_factor, faer_factorization: false, n_factorizations: 0, factor_s: 0.0, n_solves: 0, n_solve_columns: 0, solve_s: 0.0 })
+        Ok(SparseCholesky { pattern, symbolic, l_values, factor_mem, solve_mem, factorized: false, own_solve, faer_solves: false, own_factor, faer_factorization: false, profile, profile_on: true, n_factorizations: 0, factor_s: 0.0, n_solves: 0, n_solve_columns: 0, solve_s: 0.0 })
     }
 
     /// Whole solves (`solve_in_place`, `solve_columns_in_place`) by faer's routine
@@ -175,12 +197,29 @@ impl SparseCholesky {
     /// compare against. The split passes stay pericem's.
     pub fn use_faer_solves(&mut self, yes: bool) {
         self.faer_solves = yes;
+        self.factorized &= !self.profile_active();
+    }
+
+    /// The envelope factorization (`profile_cholesky.rs`) when one was built (default
+    /// on), or the supernodal one. Switching needs a new factorization.
+    pub fn use_profile(&mut self, yes: bool) {
+        if yes != self.profile_on {
+            self.factorized = false;
+        }
+        self.profile_on = yes;
+    }
+
+    /// Whether the envelope factorization is in use: built, switched on, and neither
+    /// faer reference path selected.
+    pub fn profile_active(&self) -> bool {
+        self.profile.is_some() && self.profile_on && !self.faer_solves && !self.faer_factorization
     }
 
     /// Numeric factorizations by faer's routine instead of `supernodal_factor.rs` (the
     /// reference of the tests and the benchmark).
     pub fn use_faer_factorization(&mut self, yes: bool) {
         self.faer_factorization = yes;
+        self.factorized &= !self.profile_active();
     }
 
     /// Whether numeric factorizations go through `supernodal_factor.rs`.
@@ -206,19 +245,56 @@ impl SparseCholesky {
     /// Whether the split passes (`forward_permuted`, `backward_permuted`) exist: a
     /// supernodal factor.
     pub fn has_split_passes(&self) -> bool {
-        self.own_solve.is_some()
+        self.profile_active() || self.own_solve.is_some()
     }
 
-    /// The split passes' structure (permutation, supernodes). Panics without them.
-    pub fn split(&self) -> &SupernodalSolve {
-        self.own_solve.as_ref().expect("split passes need a supernodal factor")
+    fn split(&self) -> &SupernodalSolve {
+        self.own_solve.as_ref().expect("split passes need a supernodal or an envelope factor")
     }
 
-    /// X <- L^-1 X for `k` columns in the factor's order (`SupernodalSolve::forward`).
+    /// Position of original unknown `i` in the factor's order.
+    pub fn permuted(&self, i: usize) -> usize {
+        match &self.profile {
+            Some(p) if self.profile_active() => p.permuted(i),
+            _ => self.split().permuted(i),
+        }
+    }
+
+    /// Where a forward pass of a column zero before permuted row `p` may start
+    /// (a supernode's or a row block's first row).
+    pub fn pass_start(&self, p: usize) -> usize {
+        match &self.profile {
+            Some(pc) if self.profile_active() => pc.pass_start(p),
+            _ => self.split().supernode_start(p),
+        }
+    }
+
+    /// xp = P b (the factor's order).
+    pub fn to_permuted(&self, b: &[f64], xp: &mut [f64]) {
+        match &self.profile {
+            Some(p) if self.profile_active() => p.to_permuted(b, xp),
+            _ => self.split().to_permuted(b, xp),
+        }
+    }
+
+    /// b = P^T xp.
+    pub fn from_permuted(&self, xp: &[f64], b: &mut [f64]) {
+        match &self.profile {
+            Some(p) if self.profile_active() => p.from_permuted(xp, b),
+            _ => self.split().from_permuted(xp, b),
+        }
+    }
+
+    /// X <- L^-1 X for `k` columns in the factor's order; with `start`, column c is
+    /// zero before row start[c] (a `pass_start`).
     pub fn forward_permuted(&mut self, x: &mut [f64], k: usize, start: Option<&[usize]>) {
         assert!(self.factorized, "solve before a successful factorization");
         let t0 = std::time::Instant::now();
-        self.own_solve.as_mut().expect("split passes need a supernodal factor").forward(&self.l_values, x, k, start);
+        if self.profile_active() {
+            self.profile.as_ref().unwrap().forward(x, k, start);
+        } else {
+            self.own_solve.as_mut().expect("split passes need a supernodal factor").forward(&self.l_values, x, k, start);
+        }
         self.n_solves += 1;
         self.n_solve_columns += k;
         self.solve_s += t0.elapsed().as_secs_f64();
@@ -228,7 +304,11 @@ impl SparseCholesky {
     pub fn backward_permuted(&mut self, x: &mut [f64], k: usize) {
         assert!(self.factorized, "solve before a successful factorization");
         let t0 = std::time::Instant::now();
-        self.own_solve.as_mut().expect("split passes need a supernodal factor").backward(&self.l_values, x, k);
+        if self.profile_active() {
+            self.profile.as_ref().unwrap().backward(x, k);
+        } else {
+            self.own_solve.as_mut().expect("split passes need a supernodal factor").backward(&self.l_values, x, k);
+        }
         self.solve_s += t0.elapsed().as_secs_f64();
     }
 
@@ -242,7 +322,10 @@ impl SparseCholesky {
 
     /// Number of stored entries of the factor L.
     pub fn factor_nnz(&self) -> usize {
-        self.l_values.len()
+        match &self.profile {
+            Some(p) if self.profile_active() => p.nnz(),
+            _ => self.l_values.len(),
+        }
     }
 
     /// Numeric factorization of the matrix with the given upper-triangle values.
@@ -255,6 +338,13 @@ impl SparseCholesky {
 
     fn factorize_untimed(&mut self, values: &[f64]) -> Result<()> {
         self.factorized = false;
+        if self.profile_active() {
+            let n = self.pattern.n;
+            self.profile.as_mut().unwrap().factorize(values).map_err(|c| PericemError::NotPositiveDefinite(format!("pivot {c} of {n} is not positive")))?;
+            self.factorized = true;
+            self.n_factorizations += 1;
+            return Ok(());
+        }
         if let (Some(f), Some(st), false) = (self.own_factor.as_mut(), self.own_solve.as_ref(), self.faer_factorization) {
             f.factorize(st, values, &mut self.l_values)
                 .map_err(|c| PericemError::NotPositiveDefinite(format!("pivot {c} of {} is not positive", self.pattern.n)))?;
@@ -292,7 +382,9 @@ impl SparseCholesky {
         assert!(self.factorized, "solve before a successful factorization");
         let t0 = std::time::Instant::now();
         let n = rhs.len();
-        if let (Some(own), false) = (self.own_solve.as_mut(), self.faer_solves) {
+        if self.profile_active() {
+            self.profile.as_mut().unwrap().solve_in_place(rhs, 1);
+        } else if let (Some(own), false) = (self.own_solve.as_mut(), self.faer_solves) {
             own.solve_in_place(&self.l_values, rhs, 1);
         } else {
             let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
@@ -314,7 +406,9 @@ impl SparseCholesky {
         let t0 = std::time::Instant::now();
         for chunk in rhs.chunks_mut(n * MAX_RHS) {
             let k = chunk.len() / n;
-            if let (Some(own), false) = (self.own_solve.as_mut(), self.faer_solves) {
+            if self.profile_active() {
+                self.profile.as_mut().unwrap().solve_in_place(chunk, k);
+            } else if let (Some(own), false) = (self.own_solve.as_mut(), self.faer_solves) {
                 own.solve_in_place(&self.l_values, chunk, k);
             } else {
                 let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);

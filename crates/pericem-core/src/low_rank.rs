@@ -118,7 +118,7 @@ impl LowRankUpdate {
         let (n, k0) = (self.n, self.rank);
         let mut k = k0;
         {
-            let split = solver.split();
+            let split = &*solver;
             for &(entries, len, sigma) in new {
                 if sigma == 0.0 || len == 0 {
                     continue;
@@ -131,15 +131,14 @@ impl LowRankUpdate {
                     vk[p] += val;
                     lo = lo.min(p);
                 }
-                self.start[k] = split.supernode_start(lo);
+                self.start[k] = split.pass_start(lo);
                 self.sigma.push(sigma);
                 k += 1;
             }
         }
         let with_rhs = rhs.is_some();
         if let Some(b) = rhs.as_deref() {
-            let (split, col) = (solver.split(), &mut self.v[(k0 + m) * n..(k0 + m + 1) * n]);
-            split.to_permuted(b, col);
+            solver.to_permuted(b, &mut self.v[(k0 + m) * n..(k0 + m + 1) * n]);
             self.start[k0 + m] = 0;
         }
         let cols = m + with_rhs as usize;
@@ -174,7 +173,7 @@ impl LowRankUpdate {
             return true;
         }
         let mut w = std::mem::take(&mut self.w);
-        solver.split().to_permuted(b, &mut w);
+        solver.to_permuted(b, &mut w);
         solver.forward_permuted(&mut w, 1, None);
         let ok = self.finish(solver, &mut w, b);
         self.w = w;
@@ -187,7 +186,7 @@ impl LowRankUpdate {
             return false;
         }
         solver.backward_permuted(w, 1);
-        solver.split().from_permuted(w, b);
+        solver.from_permuted(w, b);
         true
     }
 
@@ -359,11 +358,28 @@ mod tests {
     /// changed matrix.
     #[test]
     fn v_columns_started_at_their_first_supernode_equal_a_fresh_factorization() {
+        v_columns_started_late_equal_a_fresh_factorization(&|p: &Pattern| SparseCholesky::new(p.clone(), true).unwrap(), false);
+    }
+
+    /// The same with the envelope factorization (`profile_cholesky.rs`), each V column
+    /// starting at its own row block. The grid's natural order (row by row) is its band
+    /// ordering.
+    #[test]
+    fn v_columns_started_at_their_first_row_block_equal_a_fresh_factorization() {
+        let band = |p: &Pattern| {
+            let c = crate::linear_solver::OrderingCandidates { custom: vec![(0..p.n).collect()] };
+            SparseCholesky::with_orderings(p.clone(), true, &c).unwrap()
+        };
+        v_columns_started_late_equal_a_fresh_factorization(&band, true);
+    }
+
+    fn v_columns_started_late_equal_a_fresh_factorization(make: &dyn Fn(&Pattern) -> SparseCholesky, profile: bool) {
         let (p, mut v) = crate::supernodal_solve::tests::grid_system(9, 40, 2, 5);
         let n = p.n;
-        let mut base = SparseCholesky::new(p.clone(), true).unwrap();
+        let mut base = make(&p);
         base.factorize(&v).unwrap();
         assert!(base.has_split_passes());
+        assert_eq!(base.profile_active(), profile);
         // "bonds" between unknown a and the same component of the node above (a + 2 nx),
         // stiffness -0.3 (removed) or +0.2 (added), spread over the whole matrix
         let pairs: Vec<(usize, usize, f64)> = (0..12).map(|q| {
@@ -388,7 +404,7 @@ mod tests {
             }
         };
         let check = |v: &Vec<f64>, x: &[f64]| {
-            let mut fresh = SparseCholesky::new(p.clone(), true).unwrap();
+            let mut fresh = make(&p);
             fresh.factorize(v).unwrap();
             let mut y = rhs.clone();
             fresh.solve_in_place(&mut y);
@@ -401,7 +417,7 @@ mod tests {
         check(&v9, &x_mid);
         add(&mut v, 12);
         check(&v, &x);
-        // the columns did start late: most V columns skip leading supernodes
+        // the columns did start late: most V columns skip leading supernodes (row blocks)
         assert!(lr.start[..lr.rank()].iter().filter(|&&s| s > 0).count() >= lr.rank() / 2);
     }
 }

@@ -303,7 +303,7 @@ fn supernode<'a>(begin: &[u32], pat_ptr: &[u32], row_idx: &'a [u32], val_ptr: &[
     (b0, b1, pat, &l[val_ptr[s]..val_ptr[s] + m * (b1 - b0)])
 }
 
-fn cpu_has_avx2_fma() -> bool {
+pub(crate) fn cpu_has_avx2_fma() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")

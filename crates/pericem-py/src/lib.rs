@@ -181,7 +181,9 @@ fn newton_iteration_timings<'py>(py: Python<'py>, problem_json: &str, load_facto
 #[pyfunction]
 fn linear_kernel_timings<'py>(py: Python<'py>, problem_json: &str, load_factor: f64, repeats: usize) -> PyResult<Bound<'py, PyDict>> {
     let spec: String = problem_json.to_string();
-    let (times, diff, nnz, n, ns) = guarded(py, move || {
+    // kernels: 0 the envelope factorization (profile_cholesky.rs), 1 the own
+    // supernodal one (supernodal_factor.rs, supernodal_solve.rs), 2 faer's (reference)
+    let (times, diffs, nnz, n, ns) = guarded(py, move || {
         let s: model::ProblemSpec = parse(&spec)?;
         let mut m = model::Model::build(&s)?;
         m.mechanics.assemble(&m.body, load_factor);
@@ -189,34 +191,48 @@ fn linear_kernel_timings<'py>(py: Python<'py>, problem_json: &str, load_factor: 
         let (_, _, _, g) = m.mechanics.tangent_csc();
         let rhs: Vec<f64> = g.iter().map(|v| -v).collect();
         let solver = m.mechanics.linear_solver_mut();
-        let mut times: [Vec<f64>; 4] = Default::default();
-        let mut x = [rhs.clone(), rhs.clone()];
+        let mut times: [Vec<f64>; 6] = Default::default();
+        let mut x = [rhs.clone(), rhs.clone(), rhs.clone()];
+        let mut nnz = [0usize; 3];
         for _ in 0..repeats {
-            for (k, faer) in [false, true].into_iter().enumerate() {
-                solver.use_faer_factorization(faer);
-                solver.use_faer_solves(faer);
+            for k in 0..3 {
+                solver.use_profile(k == 0);
+                solver.use_faer_factorization(k == 2);
+                solver.use_faer_solves(k == 2);
+                if k == 0 && !solver.profile_active() {
+                    continue;
+                }
                 let t = std::time::Instant::now();
                 solver.factorize(&values)?;
                 times[k].push(t.elapsed().as_secs_f64());
                 x[k].copy_from_slice(&rhs);
                 let t = std::time::Instant::now();
                 solver.solve_in_place(&mut x[k]);
-                times[2 + k].push(t.elapsed().as_secs_f64());
+                times[3 + k].push(t.elapsed().as_secs_f64());
+                nnz[k] = solver.factor_nnz();
             }
         }
-        let scale = x[1].iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let diff = x[0].iter().zip(x[1].iter()).fold(0.0f64, |a, (p, q)| a.max((p - q).abs())) / scale;
+        solver.use_profile(true);
+        solver.use_faer_factorization(false);
+        solver.use_faer_solves(false);
+        let scale = x[2].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let diff = |k: usize| x[k].iter().zip(x[2].iter()).fold(0.0f64, |a, (p, q)| a.max((p - q).abs())) / scale;
+        let diffs = [diff(0), diff(1)];
         let ns = solver.own_solve_structure().map(|st| st.n_supernodes()).unwrap_or(0);
-        Ok((times, diff, solver.factor_nnz(), solver.pattern().n, ns))
+        Ok((times, diffs, nnz, solver.pattern().n, ns))
     })?;
     let d = PyDict::new(py);
-    let [fo, ff, so, sf] = times;
+    let [fp, fo, ff, sp, so, sf] = times;
+    d.set_item("factorization_profile_s", fp)?;
     d.set_item("factorization_own_s", fo)?;
     d.set_item("factorization_faer_s", ff)?;
+    d.set_item("solve_profile_s", sp)?;
     d.set_item("solve_own_s", so)?;
     d.set_item("solve_faer_s", sf)?;
-    d.set_item("solution_difference", diff)?;
-    d.set_item("factor_nnz", nnz)?;
+    d.set_item("solution_difference_profile", diffs[0])?;
+    d.set_item("solution_difference", diffs[1])?;
+    d.set_item("profile_nnz", nnz[0])?;
+    d.set_item("factor_nnz", nnz[2])?;
     d.set_item("unknowns", n)?;
     d.set_item("supernodes", ns)?;
     Ok(d)
