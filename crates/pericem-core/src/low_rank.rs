@@ -118,7 +118,6 @@ impl LowRankUpdate {
         let (n, k0) = (self.n, self.rank);
         let mut k = k0;
         {
-            let split = &*solver;
             for &(entries, len, sigma) in new {
                 if sigma == 0.0 || len == 0 {
                     continue;
@@ -127,11 +126,11 @@ impl LowRankUpdate {
                 vk.iter_mut().for_each(|v| *v = 0.0);
                 let mut lo = n;
                 for &(i, val) in &entries[..len] {
-                    let p = split.permuted(i);
+                    let p = solver.permuted(i);
                     vk[p] += val;
                     lo = lo.min(p);
                 }
-                self.start[k] = split.pass_start(lo);
+                self.start[k] = solver.pass_start(lo);
                 self.sigma.push(sigma);
                 k += 1;
             }

@@ -220,32 +220,6 @@ impl ProfileCholesky {
                 let s = block_dots::<SIMD>(l, rows, cols, j0 - k0, nr == ROWS && nc == ROWS);
                 // then the small triangle of the dependencies inside the column block
                 let mut out = [[0.0f64; ROWS]; ROWS];
-                if !diagonal && nr == ROWS {
-                    // the common case, with fixed bounds (unrolled, in registers)
-                    let t: [[f64; ROWS]; ROWS] = std::array::from_fn(|c| {
-                        let rj = ptr[j0 + c] + j0 - fj;
-                        std::array::from_fn(|c2| if c2 < c { l[rj + c2] } else { 0.0 })
-                    });
-                    let a: [[f64; ROWS]; ROWS] = std::array::from_fn(|r| {
-                        let pi = ptr[i0 + r] + j0 - fb;
-                        std::array::from_fn(|c| l[pi + c])
-                    });
-                    let d: [f64; ROWS] = std::array::from_fn(|c| inv_diag[j0 + c]);
-                    for c in 0..ROWS {
-                        for r in 0..ROWS {
-                            let mut v = a[r][c] - s[r][c];
-                            for c2 in 0..c {
-                                v -= out[r][c2] * t[c][c2];
-                            }
-                            out[r][c] = v * d[c];
-                        }
-                    }
-                    for (r, o) in out.iter().enumerate() {
-                        let pi = ptr[i0 + r] + j0 - fb;
-                        l[pi..pi + ROWS].copy_from_slice(o);
-                    }
-                    continue;
-                }
                 for c in 0..nc {
                     let j = j0 + c;
                     let rj = ptr[j] + j0 - fj;
@@ -441,6 +415,9 @@ impl ProfileCholesky {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
+// The dot kernel is written out here and in `block_dots_avx2_fma` on purpose: shared
+// through a helper returning the sums (session 7 review), the factorization was 13 %
+// slower (the sums went through memory).
 unsafe fn offdiagonal_block_avx2_fma(l: &mut [f64], rows: [usize; 4], cols: [usize; 4], m: usize, inv_d: &[f64]) {
     use std::arch::x86_64::*;
     let base = l.as_mut_ptr();
