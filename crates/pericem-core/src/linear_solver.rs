@@ -32,10 +32,14 @@ use crate::supernodal_solve::SupernodalSolve;
 
 /// Upper-triangular CSC pattern of a symmetric matrix.
 #[derive(Clone, Debug)]
+///
+/// Built only by `from_entries`, which guarantees the invariant that `sym_matvec`'s
+/// unchecked indexing relies on (every row index r <= c < n, rows sorted within a
+/// column); the fields are therefore not writable outside the crate.
 pub struct Pattern {
-    pub n: usize,
-    pub col_ptr: Vec<usize>,
-    pub row_idx: Vec<usize>,
+    pub(crate) n: usize,
+    pub(crate) col_ptr: Vec<usize>,
+    pub(crate) row_idx: Vec<usize>,
 }
 
 impl Pattern {
@@ -67,24 +71,44 @@ impl Pattern {
         self.row_idx.len()
     }
 
+    /// Number of unknowns.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
     fn symbolic(&self) -> SymbolicSparseColMatRef<'_, usize> {
         SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx)
     }
 
     /// y = A x for the symmetric matrix stored as its upper triangle.
+    ///
+    /// Each column's entries scatter into y and gather its transpose part into one
+    /// accumulator. The diagonal, when stored, is a column's last entry (rows sorted,
+    /// r <= c): the loop over the off-diagonal entries needs no test per entry.
     pub fn sym_matvec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        let n = self.n;
+        assert!(x.len() == n && y.len() == n && values.len() >= self.row_idx.len(), "sym_matvec: sizes");
         y.iter_mut().for_each(|v| *v = 0.0);
-        for c in 0..self.n {
-            let (lo, hi) = (self.col_ptr[c], self.col_ptr[c + 1]);
+        for c in 0..n {
+            let (lo, mut hi) = (self.col_ptr[c], self.col_ptr[c + 1]);
             let xc = x[c];
-            // the column's transpose part accumulates in a register: one scatter per
-            // entry instead of two
+            let diag = hi > lo && self.row_idx[hi - 1] == c;
+            if diag {
+                hi -= 1;
+            }
             let mut acc = 0.0;
-            for (&r, &a) in self.row_idx[lo..hi].iter().zip(&values[lo..hi]) {
-                y[r] += a * xc;
-                if r != c {
-                    acc += a * x[r];
+            for k in lo..hi {
+                // SAFETY: `from_entries` builds row indices r <= c < n, and k < nnz <=
+                // values.len() (asserted above)
+                unsafe {
+                    let r = *self.row_idx.get_unchecked(k);
+                    let a = *values.get_unchecked(k);
+                    *y.get_unchecked_mut(r) += a * xc;
+                    acc += a * *x.get_unchecked(r);
                 }
+            }
+            if diag {
+                y[c] += values[hi] * xc;
             }
             y[c] += acc;
         }
@@ -470,5 +494,41 @@ mod tests {
             v[p.position(i, i)] = if i == 7 { -1.0 } else { 2.0 };
         }
         assert!(solver.factorize(&v).is_err());
+    }
+
+    /// The symmetric product against the dense matrix it stores, on a pattern where
+    /// some columns lack their diagonal (the loop treats a stored diagonal apart) and
+    /// one column is empty.
+    #[test]
+    fn symmetric_product_equals_the_dense_product_with_and_without_stored_diagonals() {
+        let n = 9;
+        let mut e = Vec::new();
+        for c in 0..n {
+            if c % 3 != 1 && c != 5 {
+                e.push((c, c));
+            }
+            for r in 0..c {
+                if (r * 7 + c * 3) % 4 == 0 && c != 5 {
+                    e.push((r, c));
+                }
+            }
+        }
+        let p = Pattern::from_entries(n, &mut e);
+        let v: Vec<f64> = (0..p.nnz()).map(|k| 1.0 + 0.37 * (k as f64).cos()).collect();
+        let mut dense = vec![vec![0.0; n]; n];
+        for c in 0..n {
+            for k in p.col_ptr[c]..p.col_ptr[c + 1] {
+                let r = p.row_idx[k];
+                dense[r][c] = v[k];
+                dense[c][r] = v[k];
+            }
+        }
+        let x: Vec<f64> = (0..n).map(|i| (1.3 * i as f64).sin()).collect();
+        let mut y = vec![f64::NAN; n];
+        p.sym_matvec(&v, &x, &mut y);
+        for i in 0..n {
+            let want: f64 = (0..n).map(|j| dense[i][j] * x[j]).sum();
+            assert!((y[i] - want).abs() <= 1e-14 * (1.0 + want.abs()), "row {i}: {} against {want}", y[i]);
+        }
     }
 }

@@ -219,7 +219,7 @@ fn linear_kernel_timings<'py>(py: Python<'py>, problem_json: &str, load_factor: 
         let diff = |k: usize| x[k].iter().zip(x[2].iter()).fold(0.0f64, |a, (p, q)| a.max((p - q).abs())) / scale;
         let diffs = [diff(0), diff(1)];
         let ns = solver.own_solve_structure().map(|st| st.n_supernodes()).unwrap_or(0);
-        Ok((times, diffs, nnz, solver.pattern().n, ns))
+        Ok((times, diffs, nnz, solver.pattern().n(), ns))
     })?;
     let d = PyDict::new(py);
     let [fp, fo, ff, sp, so, sf] = times;
