@@ -107,10 +107,14 @@ pub fn solve_with_breakage<L: BondLaw>(
     // the state is a linear prediction (not yet an equilibrium)
     let mut predicted = false;
     let mut confirm = false;
+    // `work` holds the scan of the current state (cleared by any change of it)
+    let mut scanned = false;
+    let g_min = schedule.inflation(0).min(schedule.inflation(stages - 1));
     for k in 0..stages {
         let g = schedule.inflation(k);
         loop {
             if !equilibrated && !predicted {
+                scanned = false;
                 if schedule.linear_prediction && rep.rounds > 0 && !confirm && mech.predict(body, lambda).is_ok() {
                     predicted = true;
                     rep.predictions += 1;
@@ -126,8 +130,20 @@ pub fn solve_with_breakage<L: BondLaw>(
                     confirm = false;
                 }
             }
-            mech.overstrained(body, g, work);
-            if work.is_empty() {
+            // one scan per state: it lists every bond beyond the final stage's (smallest)
+            // limit, so a later stage on the same, unchanged state reads its bonds
+            // (those beyond its own limit) from the same list instead of a new scan
+            if !scanned {
+                if predicted {
+                    // in a cascade a predicted state usually breaks bonds, and the next
+                    // prediction needs the residual of the same state
+                    mech.overstrained_keeping_forces(body, g_min, work);
+                } else {
+                    mech.overstrained(body, g_min, work);
+                }
+                scanned = true;
+            }
+            if !work.iter().any(|w| w.0 > g) {
                 if predicted {
                     // confirm on the converged state before leaving the stage
                     predicted = false;
@@ -145,12 +161,13 @@ pub fn solve_with_breakage<L: BondLaw>(
             let cut = (schedule.batch_ratio.min(1.0 - schedule.tie_tolerance) * top).max(g);
             let mut n = 0;
             for &(o, b) in work.iter() {
-                if o >= cut {
+                if o >= cut && o > g {
                     mech.break_bond(body, b as usize);
                     n += 1;
                 }
             }
             rep.broken_per_stage[k] += n;
+            scanned = false;
             equilibrated = false;
             predicted = false;
             rep.broken += n;

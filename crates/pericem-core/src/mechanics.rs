@@ -265,6 +265,12 @@ pub struct Mechanics<L: BondLaw> {
     seen: Vec<u32>,
     seen_stamp: u32,
     queue: Vec<u32>,
+    /// Forces w t e of the intact bonds at the current state, from the last
+    /// `overstrained_keeping_forces` scan, while `scan_forces_valid`: the next
+    /// gradient-only evaluation reads them instead of recomputing them (the same
+    /// expressions, so the same bits). Every evaluation clears the flag.
+    scan_forces: Vec<[f64; 2]>,
+    scan_forces_valid: bool,
 }
 
 impl<L: BondLaw> Mechanics<L> {
@@ -453,6 +459,8 @@ impl<L: BondLaw> Mechanics<L> {
             seen: vec![0; body.n_points()],
             seen_stamp: 0,
             queue: Vec::with_capacity(CONNECTIVITY_SEARCH_POINTS),
+            scan_forces: vec![[0.0; 2]; nb],
+            scan_forces_valid: false,
         };
         m.update_detached(body);
         Ok(m)
@@ -544,15 +552,22 @@ impl<L: BondLaw> Mechanics<L> {
     /// formed: no decision uses it; the line search works on the residual norm.)
     fn evaluate(&mut self, body: &Body, use_trial: bool, lambda: f64, hessian: bool) -> f64 {
         let t0 = std::time::Instant::now();
-        let r = if hessian { self.evaluate_untimed::<true>(body, use_trial, lambda) } else { self.evaluate_untimed::<false>(body, use_trial, lambda) };
+        let cached = self.scan_forces_valid && !use_trial && !hessian;
+        self.scan_forces_valid = false;
+        let r = match (hessian, cached) {
+            (true, _) => self.evaluate_untimed::<true, false>(body, use_trial, lambda),
+            (false, false) => self.evaluate_untimed::<false, false>(body, use_trial, lambda),
+            (false, true) => self.evaluate_untimed::<false, true>(body, use_trial, lambda),
+        };
         self.assembly_s += t0.elapsed().as_secs_f64();
         self.n_evaluations += 1;
         self.n_hessian_evaluations += hessian as usize;
         r
     }
 
-    /// The bond loop, specialised at compile time on whether the tangent is assembled.
-    fn evaluate_untimed<const HESSIAN: bool>(&mut self, body: &Body, use_trial: bool, lambda: f64) -> f64 {
+    /// The bond loop, specialised at compile time on whether the tangent is assembled
+    /// and whether the bond forces come from the last scan (`scan_forces`).
+    fn evaluate_untimed<const HESSIAN: bool, const CACHED: bool>(&mut self, body: &Body, use_trial: bool, lambda: f64) -> f64 {
         let (u, s) = if use_trial { (&self.u_trial, &self.s_trial) } else { (&self.u, &self.sliders) };
         let grad = &mut self.grad;
         let values = &mut self.values;
@@ -570,6 +585,17 @@ impl<L: BondLaw> Mechanics<L> {
                 continue;
             }
             let (i, j) = (i as usize, j as usize);
+            if CACHED {
+                let f = self.scan_forces[b];
+                scale2 += f[0] * f[0] + f[1] * f[1];
+                let di = self.dof[i] as usize;
+                let dj = self.dof[j] as usize;
+                grad[di] -= f[0];
+                grad[di + 1] -= f[1];
+                grad[dj] += f[0];
+                grad[dj + 1] += f[1];
+                continue;
+            }
             let xi = [xi0[0] + u[j][0] - u[i][0], xi0[1] + u[j][1] - u[i][1]];
             let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
             let e = [xi[0] / r, xi[1] / r];
@@ -1107,6 +1133,7 @@ impl<L: BondLaw> Mechanics<L> {
         }
         let p = self.dof.iter().position(|&d| d as usize == k - k % 2).unwrap();
         self.u[p][k % 2] = v;
+        self.scan_forces_valid = false;
     }
 
     pub fn get_unknown(&self, k: usize) -> f64 {
@@ -1242,6 +1269,35 @@ impl<L: BondLaw> Mechanics<L> {
                 out.push((o, b as u32));
             }
         }
+    }
+
+    /// `overstrained`, keeping the forces of all intact bonds at this state for the next
+    /// gradient evaluation (`scan_forces`): a linear prediction after breaks evaluates
+    /// the residual of the same state, less the broken bonds. Each force is computed by
+    /// the evaluation's own expressions, so the evaluation's sums are the same bits.
+    pub(crate) fn overstrained_keeping_forces(&mut self, body: &Body, inflation: f64, out: &mut Vec<(f64, u32)>) {
+        out.clear();
+        let bonds = &body.bonds;
+        let w = self.bond_weight;
+        for b in 0..bonds.len() {
+            if !self.intact[b] {
+                continue;
+            }
+            let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
+            let xi = [bonds.xi0[b][0] + self.u[j][0] - self.u[i][0], bonds.xi0[b][1] + self.u[j][1] - self.u[i][1]];
+            let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
+            let e = [xi[0] / r, xi[1] / r];
+            let (t, _) = self.law.force(b, r);
+            self.scan_forces[b] = [w * t * e[0], w * t * e[1]];
+            if self.unbreakable[b] {
+                continue;
+            }
+            let o = self.law.overstrain(b, r);
+            if o > inflation {
+                out.push((o, b as u32));
+            }
+        }
+        self.scan_forces_valid = true;
     }
 
     pub fn broken_count(&self) -> usize {

@@ -67,3 +67,78 @@ fn every_solve_ends_in_equilibrium_with_no_overstrained_bond() {
         }
     }
 }
+
+/// The schedule as it was written before its two shortcuts (session 8): a new overstrain
+/// scan for every stage, and every evaluation computing its bond forces afresh. The
+/// shortcuts (one scan per unchanged state; a prediction reading the forces its scan
+/// computed) must give the same bits.
+fn reference_solve(m: &mut Model, lambda: f64, schedule: &BreakageSchedule, work: &mut Vec<(f64, u32)>) -> (usize, usize, usize, usize, bool) {
+    let (mech, body) = (&mut m.mechanics, &m.body);
+    let (mut rounds, mut predictions, mut newton, mut broken) = (0, 0, 0, 0);
+    let (mut equilibrated, mut predicted, mut confirm) = (false, false, false);
+    for k in 0..schedule.stages.max(1) {
+        let g = schedule.inflation(k);
+        loop {
+            if !equilibrated && !predicted {
+                if schedule.linear_prediction && rounds > 0 && !confirm && mech.predict(body, lambda).is_ok() {
+                    predicted = true;
+                    predictions += 1;
+                } else {
+                    let nr = mech.solve(body, lambda);
+                    newton += nr.iterations;
+                    if nr.failure.is_some() {
+                        return (rounds, predictions, newton, broken, true);
+                    }
+                    equilibrated = true;
+                    confirm = false;
+                }
+            }
+            mech.overstrained(body, g, work);
+            if work.is_empty() {
+                if predicted {
+                    predicted = false;
+                    confirm = true;
+                    continue;
+                }
+                break;
+            }
+            rounds += 1;
+            let top = work.iter().fold(0.0f64, |a, w| a.max(w.0));
+            let cut = (schedule.batch_ratio.min(1.0 - schedule.tie_tolerance) * top).max(g);
+            for &(o, b) in work.iter() {
+                if o >= cut {
+                    mech.break_bond(body, b as usize);
+                    broken += 1;
+                }
+            }
+            equilibrated = false;
+            predicted = false;
+            mech.update_detached_after_breaks(body);
+        }
+    }
+    (rounds, predictions, newton, broken, false)
+}
+
+#[test]
+fn shared_scans_and_kept_forces_give_the_same_bits_as_the_plain_schedule() {
+    let mut fast = strip(true);
+    let mut plain = strip(true);
+    let sched = fast.spec_breakage.clone();
+    let (mut w1, mut w2) = (Vec::new(), Vec::new());
+    let mut cascades = 0;
+    for step in 1..=12 {
+        let lambda = 2.5e-4 * step as f64;
+        let rep = pericem_core::breakage::solve_with_breakage(&mut fast.mechanics, &fast.body, lambda, &sched, &mut w1);
+        let (rounds, predictions, newton, broken, failed) = reference_solve(&mut plain, lambda, &sched, &mut w2);
+        assert_eq!((rep.rounds, rep.predictions, rep.newton_iterations, rep.broken, rep.failure.is_some()), (rounds, predictions, newton, broken, failed), "step {step}");
+        assert!(fast.mechanics.intact == plain.mechanics.intact, "step {step}: broken bonds differ");
+        assert!(fast.mechanics.u == plain.mechanics.u, "step {step}: displacements differ (bitwise)");
+        // a second prediction in one solve follows a scan of a predicted state: the
+        // path that reads the scan's forces
+        cascades += (rep.predictions >= 2) as usize;
+        if failed {
+            break;
+        }
+    }
+    assert!(cascades > 0, "no cascade exercised the kept forces");
+}
