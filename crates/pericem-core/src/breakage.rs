@@ -154,6 +154,9 @@ pub fn solve_with_breakage<L: BondLaw>(
             }
             rep.rounds += 1;
             if rep.rounds > schedule.max_rounds {
+                // the kept forces must not outlive this solve (the caller may change the
+                // state before its next evaluation)
+                mech.drop_scan_forces();
                 rep.failure = Some(SolveFailure::NoConvergence);
                 return rep;
             }

@@ -2,6 +2,7 @@
 //! predicted path, the solve ends in a converged equilibrium with no bond beyond its
 //! limit, and broken bonds stay broken and carry no force.
 
+use pericem_core::bond_law::BondLaw;
 use pericem_core::breakage::BreakageSchedule;
 use pericem_core::constraints::ConstraintKind;
 use pericem_core::geometry::Shape;
@@ -68,9 +69,10 @@ fn every_solve_ends_in_equilibrium_with_no_overstrained_bond() {
     }
 }
 
-/// The schedule as it was written before its two shortcuts (session 8): a new overstrain
-/// scan for every stage, and every evaluation computing its bond forces afresh. The
-/// shortcuts (one scan per unchanged state; a prediction reading the forces its scan
+/// The schedule as it was written before its shortcuts (session 8): a new overstrain
+/// scan for every stage, every ratio formed, and every evaluation computing its bond
+/// forces afresh. The shortcuts (one scan per unchanged state; the law's test that
+/// skips the ratio far below the limit; a prediction reading the forces its scan
 /// computed) must give the same bits.
 fn reference_solve(m: &mut Model, lambda: f64, schedule: &BreakageSchedule, work: &mut Vec<(f64, u32)>) -> (usize, usize, usize, usize, bool) {
     let (mech, body) = (&mut m.mechanics, &m.body);
@@ -93,7 +95,20 @@ fn reference_solve(m: &mut Model, lambda: f64, schedule: &BreakageSchedule, work
                     confirm = false;
                 }
             }
-            mech.overstrained(body, g, work);
+            // the plain scan: every ratio formed (no shortcut of the law's)
+            work.clear();
+            for b in 0..body.bonds.len() {
+                if !mech.intact[b] || mech.unbreakable[b] {
+                    continue;
+                }
+                let (i, j) = (body.bonds.i[b] as usize, body.bonds.j[b] as usize);
+                let xi0 = body.bonds.xi0[b];
+                let xi = [xi0[0] + mech.u[j][0] - mech.u[i][0], xi0[1] + mech.u[j][1] - mech.u[i][1]];
+                let o = mech.law.overstrain(b, (xi[0] * xi[0] + xi[1] * xi[1]).sqrt());
+                if o > g {
+                    work.push((o, b as u32));
+                }
+            }
             if work.is_empty() {
                 if predicted {
                     predicted = false;
