@@ -18,13 +18,6 @@ pub trait BondLaw: Send + Sync {
     /// Ratio of the stretch to the limit on its side (tension or compression): a value
     /// above 1 means the bond is beyond its true limit.
     fn overstrain(&self, b: usize, r: f64) -> f64;
-    /// `overstrain(b, r)` when it exceeds `threshold`, else None: the breakage scans'
-    /// question. A law may answer "no" without forming the ratio, but its answer must be
-    /// exactly that of `overstrain(b, r) > threshold`.
-    fn overstrain_above(&self, b: usize, r: f64, threshold: f64) -> Option<f64> {
-        let o = self.overstrain(b, r);
-        (o > threshold).then_some(o)
-    }
     /// Typical bond stiffness k [GPa/cm], used to scale penalties and tolerances.
     fn stiffness_scale(&self) -> f64;
 }
@@ -119,83 +112,7 @@ impl BondLaw for LinearBrittle {
         }
     }
 
-    /// Most bonds are far below their limit: `|s| <= (1 - 1e-9) threshold |limit|`,
-    /// two products, proves `s / limit <= threshold` after rounding (the margin, 1e-9,
-    /// is ~1e7 times the products' and the ratio's rounding, 4 ulps), so the division is
-    /// made only for bonds near or beyond the limit. Also exact for an infinite (inactive)
-    /// limit: the test passes and the ratio would be 0.
-    #[inline]
-    fn overstrain_above(&self, b: usize, r: f64, threshold: f64) -> Option<f64> {
-        let s = self.stretch(b, r);
-        let limit = if s >= 0.0 { self.lam_max[b] } else { self.lam_min[b] };
-        if s.abs() <= (1.0 - 1e-9) * threshold * limit.abs() {
-            return None;
-        }
-        let o = s / limit;
-        (o > threshold).then_some(o)
-    }
-
     fn stiffness_scale(&self) -> f64 {
         self.scale
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The law's shortcut against the plain comparison, on lengths placed within a few
-    /// ulps of the threshold on both sides, in tension and compression, with active and
-    /// inactive limits.
-    #[test]
-    fn the_overstrain_shortcut_answers_exactly_as_the_ratio_does() {
-        let n = 4;
-        let mut law = LinearBrittle {
-            material: Material::nominal(),
-            coefficients: Coefficients::continuum(),
-            tension_limit: true,
-            compression_limit: true,
-            k: vec![1.0; n],
-            rest: vec![1.0, 0.7, 1.3, 0.9],
-            k_over_rest: vec![1.0; n],
-            lam_max: vec![1.1e-4, 3.7e-4, f64::INFINITY, 2.0e-4],
-            lam_min: vec![-2.3e-3, f64::NEG_INFINITY, -1.9e-3, -7.7e-4],
-            scale: 1.0,
-        };
-        law.k_over_rest = law.k.iter().zip(law.rest.iter()).map(|(k, l)| k / l).collect();
-        let mut checked = 0;
-        let mut above = 0;
-        for b in 0..n {
-            for threshold in [1.0, 1.145, 1.31, 1.5] {
-                for lim in [law.lam_max[b], law.lam_min[b]] {
-                    if !lim.is_finite() {
-                        continue;
-                    }
-                    // the length whose stretch is threshold * limit, then steps of ulps
-                    let r0 = law.rest[b] * (1.0 + threshold * lim);
-                    let mut r = r0;
-                    for _ in 0..40 {
-                        r = f64::from_bits(r.to_bits() - 1);
-                    }
-                    for _ in 0..80 {
-                        let want = {
-                            let o = law.overstrain(b, r);
-                            (o > threshold).then_some(o)
-                        };
-                        assert_eq!(law.overstrain_above(b, r, threshold), want, "bond {b}, r {r:e}, threshold {threshold}");
-                        checked += 1;
-                        above += want.is_some() as usize;
-                        r = f64::from_bits(r.to_bits() + 1);
-                    }
-                }
-                // far below, far beyond, and the inactive limits
-                for r in [law.rest[b], law.rest[b] * 1.01, law.rest[b] * 0.99, law.rest[b] * 1.0000001] {
-                    let o = law.overstrain(b, r);
-                    assert_eq!(law.overstrain_above(b, r, threshold), (o > threshold).then_some(o));
-                    checked += 1;
-                }
-            }
-        }
-        assert!(above > 100 && checked - above > 100, "both answers exercised: {above} of {checked}");
     }
 }

@@ -1264,7 +1264,8 @@ impl<L: BondLaw> Mechanics<L> {
             let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
             let xi = [bonds.xi0[b][0] + self.u[j][0] - self.u[i][0], bonds.xi0[b][1] + self.u[j][1] - self.u[i][1]];
             let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
-            if let Some(o) = self.law.overstrain_above(b, r, inflation) {
+            let o = self.law.overstrain(b, r);
+            if o > inflation {
                 out.push((o, b as u32));
             }
         }
@@ -1285,13 +1286,14 @@ impl<L: BondLaw> Mechanics<L> {
             let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
             let xi = [bonds.xi0[b][0] + self.u[j][0] - self.u[i][0], bonds.xi0[b][1] + self.u[j][1] - self.u[i][1]];
             let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
-            // the overstrain first: its r / L is the force's, shared once nothing is
-            // stored in between
-            let over = if self.unbreakable[b] { None } else { self.law.overstrain_above(b, r, inflation) };
             let e = [xi[0] / r, xi[1] / r];
             let (t, _) = self.law.force(b, r);
             self.scan_forces[b] = [w * t * e[0], w * t * e[1]];
-            if let Some(o) = over {
+            if self.unbreakable[b] {
+                continue;
+            }
+            let o = self.law.overstrain(b, r);
+            if o > inflation {
                 out.push((o, b as u32));
             }
         }

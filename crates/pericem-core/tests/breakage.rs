@@ -69,11 +69,10 @@ fn every_solve_ends_in_equilibrium_with_no_overstrained_bond() {
     }
 }
 
-/// The schedule as it was written before its shortcuts (session 8): a new overstrain
-/// scan for every stage, every ratio formed, and every evaluation computing its bond
-/// forces afresh. The shortcuts (one scan per unchanged state; the law's test that
-/// skips the ratio far below the limit; a prediction reading the forces its scan
-/// computed) must give the same bits.
+/// The schedule as it was written before its two shortcuts (session 8): a new overstrain
+/// scan for every stage (written out here), and every evaluation computing its bond
+/// forces afresh. The shortcuts (one scan per unchanged state; a prediction reading
+/// the forces its scan computed) must give the same bits.
 fn reference_solve(m: &mut Model, lambda: f64, schedule: &BreakageSchedule, work: &mut Vec<(f64, u32)>) -> (usize, usize, usize, usize, bool) {
     let (mech, body) = (&mut m.mechanics, &m.body);
     let (mut rounds, mut predictions, mut newton, mut broken) = (0, 0, 0, 0);
@@ -95,7 +94,7 @@ fn reference_solve(m: &mut Model, lambda: f64, schedule: &BreakageSchedule, work
                     confirm = false;
                 }
             }
-            // the plain scan: every ratio formed (no shortcut of the law's)
+            // the plain scan, independent of `Mechanics::overstrained`
             work.clear();
             for b in 0..body.bonds.len() {
                 if !mech.intact[b] || mech.unbreakable[b] {
