@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -120,3 +121,35 @@ def test_sobol_analysis_needs_a_complete_design(tmp_path):
                         [SampleResult(31, "failed", None, "boom", 0.0, "w")])
     with pytest.raises(FailedSamplesError, match="retry-failed"):
         sobol_indices(study, "y")
+
+
+def test_a_finished_prefix_of_an_unfinished_design_is_analysed_alone(tmp_path, capsys):
+    """`analyze --n`: while an extended design runs, its finished first N base points
+    give the indices of N (the design is prefix-extensible), the same as the direct
+    analysis of those outputs; the whole study still refuses."""
+    from pericem.studies import cli
+    from pericem.studies.analysis import IncompleteStudyError, _default_bootstrap_seed, analyze_study
+    from pericem.studies.store import SampleResult
+
+    d = len(ISHIGAMI_INPUTS)
+    study = Study.create(tmp_path / "s", model="ishigami", sampler="sobol", n=16, seed=1)
+    x = np.load(study.path / "samples.npy")
+    done = sobol_rows(8, d)
+    y = np.array([ishigami(dict(zip(ISHIGAMI_INPUTS.names, row)), {})["y"] for row in x[:done]])
+    with study.store() as st:
+        st.record_batch([SampleResult(i, "done", {"y": float(y[i])}, None, 0.0, "w") for i in range(done)])
+    with pytest.raises(IncompleteStudyError):
+        analyze_study(study)
+    res = analyze_study(study, n=8)
+    direct = sobol_from_outputs(ISHIGAMI_INPUTS, y, qoi="y", bootstrap_seed=_default_bootstrap_seed(study))
+    assert res["n"] == 8 and res["sobol"]["y"]["N"] == 8
+    # first order and total (with their intervals) and second order, exactly
+    assert res["sobol"]["y"]["first_order"] == direct.to_json()["first_order"]
+    assert res["sobol"]["y"]["second_order"] == direct.to_json()["second_order"]
+    assert res["sobol"]["y"]["convergence"][-1]["N"] == 8
+    # the command line: the prefix works, a prefix beyond the design is a usage error
+    assert cli.main(["analyze", str(study.path), "--json", "--n", "8"]) == 0
+    assert json.loads(capsys.readouterr().out)["n"] == 8
+    assert cli.main(["analyze", str(study.path), "--n", "32"]) == 2
+    assert "--n" in capsys.readouterr().err
+    assert cli.main(["analyze", str(study.path)]) == 1

@@ -267,27 +267,28 @@ def convergence_sizes(n_total: int, n_min: int = 512) -> list[int]:
 
 
 def sobol_convergence(study: Study, qoi: str, *, n_min: int = 512, factor: float = 1.0,
-                      num_resamples: int = 100) -> pd.DataFrame:
-    """S_i and S_Ti (with CIs) on prefixes N = n_min, 2 n_min, ..., N_total (long table)."""
+                      num_resamples: int = 100, n: int | None = None) -> pd.DataFrame:
+    """S_i and S_Ti (with CIs) on prefixes N = n_min, 2 n_min, ..., N_total (long table);
+    N_total is the study's N, or ``n`` (a prefix of it)."""
     _require_sobol(study)
     d = len(study.inputs)
-    n_total = study.definition.n
+    n_total = study.definition.n if n is None else n
     df = _complete_frame(study, sobol_rows(n_total, d))
     y, _ = qoi_values(df, qoi, _t_max(study), factor)
     rows = []
-    for n in convergence_sizes(n_total, n_min):
-        si = sobol_from_outputs(study.inputs, y[: sobol_rows(n, d)], qoi=qoi,
+    for m in convergence_sizes(n_total, n_min):
+        si = sobol_from_outputs(study.inputs, y[: sobol_rows(m, d)], qoi=qoi,
                                 num_resamples=num_resamples,
                                 bootstrap_seed=_default_bootstrap_seed(study))
         f = si.frame()
-        f.insert(0, "N", n)
+        f.insert(0, "N", m)
         f.insert(1, "qoi", qoi)
         rows.append(f)
     return pd.concat(rows, ignore_index=True)
 
 
 def censoring_effect(study: Study, qoi: str, factors: Sequence[float] = (1.0, 2.0),
-                     num_resamples: int = 100) -> pd.DataFrame:
+                     num_resamples: int = 100, n: int | None = None) -> pd.DataFrame:
     """How much the censoring rule moves the indices of ``qoi``.
 
     One row per input with S1/ST under each substitution ``factor * t_max`` and the
@@ -295,7 +296,7 @@ def censoring_effect(study: Study, qoi: str, factors: Sequence[float] = (1.0, 2.
     """
     if len(factors) < 2:
         raise ValueError("need at least two substitution factors to compare")
-    results = [sobol_indices(study, qoi, factor=f, num_resamples=num_resamples)
+    results = [sobol_indices(study, qoi, n=n, factor=f, num_resamples=num_resamples)
                for f in factors]
     out = pd.DataFrame({"input": list(study.inputs.names)})
     for f, r in zip(factors, results):
@@ -421,22 +422,28 @@ def uncertainty_summary(study: Study, quantiles: Sequence[float] = DEFAULT_QUANT
 # One call per study kind (what `pericem study analyze` prints)
 # ---------------------------------------------------------------------------------------
 def analyze_study(study: Study, *, num_resamples: int = 200,
-                  convergence_n_min: int = 512) -> dict[str, Any]:
-    """The analysis that fits the study's sampler, as a JSON-able dict."""
+                  convergence_n_min: int = 512, n: int | None = None) -> dict[str, Any]:
+    """The analysis that fits the study's sampler, as a JSON-able dict. For a Sobol'
+    study, ``n`` restricts it to the first ``n`` base points (a finished prefix of a
+    study still running or being extended: the design is prefix-extensible)."""
     d = study.definition
+    if n is not None and d.sampler != "sobol":
+        raise ValueError(f"n: only a Sobol' study has base-point prefixes (this one is {d.sampler})")
     result: dict[str, Any] = {"study": str(study.path), "model": d.model, "sampler": d.sampler}
+    if n is not None:
+        result["n"] = n
     if d.sampler == "oat":
         result["local_sensitivities"] = local_sensitivities(study).to_dict(orient="records")
     elif d.sampler == "sobol":
         result["sobol"] = {}
         for q in _float_qois(study):
-            si = sobol_indices(study, q, num_resamples=num_resamples)
+            si = sobol_indices(study, q, n=n, num_resamples=num_resamples)
             entry = si.to_json()
             conv = sobol_convergence(study, q, n_min=convergence_n_min,
-                                     num_resamples=min(num_resamples, 100))
+                                     num_resamples=min(num_resamples, 100), n=n)
             entry["convergence"] = conv.to_dict(orient="records")
             if si.censored_fraction > 0:
-                ce = censoring_effect(study, q, num_resamples=min(num_resamples, 100))
+                ce = censoring_effect(study, q, num_resamples=min(num_resamples, 100), n=n)
                 entry["censoring_effect"] = {
                     "max_abs_dS1": float(ce["max_abs_dS1"].max()),
                     "max_abs_dST": float(ce["max_abs_dST"].max()),

@@ -288,8 +288,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from .analysis import FailedSamplesError, IncompleteStudyError, analyze_study
 
     study = _open(args.dir)
+    if args.n is not None:
+        n_max = study.definition.n
+        if study.definition.sampler != "sobol":
+            raise UsageError("--n", f"only for a Sobol' study (this one is {study.definition.sampler})")
+        if not 2 <= args.n <= n_max:
+            raise UsageError("--n", f"must be in [2, {n_max}] (got {args.n})")
     try:
-        res = analyze_study(study)
+        res = analyze_study(study, n=args.n)
     except (FailedSamplesError, IncompleteStudyError) as exc:
         print(f"pericem study analyze: {exc}", file=sys.stderr)
         return 1
@@ -413,6 +419,9 @@ def add_study_subparsers(subparsers: Any) -> None:
     p = add("analyze", cmd_analyze, "analysis for the study's sampler (S1, S2 or S3)")
     p.add_argument("dir", metavar="DIR")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--n", type=int, default=None, metavar="N",
+                   help="Sobol' study: analyse the first N base points only (a finished "
+                        "prefix while the rest runs)")
 
     p = add("export", cmd_export, "export all samples and results")
     p.add_argument("dir", metavar="DIR")
