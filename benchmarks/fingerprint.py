@@ -62,7 +62,8 @@ def main() -> int:
         # JSON round trip of both, so floats compare by their shortest repr (exact)
         new = json.loads(json.dumps(fp))
         same_nominal = old["nominal"] == new["nominal"]
-        same_samples = old.get("samples") == new.get("samples")
+        # the rows only: the study directory's name is provenance, not a result
+        same_samples = (old.get("samples") or {}).get("rows") == (new.get("samples") or {}).get("rows")
         print(f"nominal column identical: {same_nominal}; {a.samples} S2 samples identical: {same_samples}")
         if not same_nominal:
             print(" before:", old["nominal"], "\n after: ", new["nominal"])

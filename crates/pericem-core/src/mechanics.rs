@@ -585,22 +585,14 @@ impl<L: BondLaw> Mechanics<L> {
                 continue;
             }
             let (i, j) = (i as usize, j as usize);
-            if CACHED {
-                let f = self.scan_forces[b];
-                scale2 += f[0] * f[0] + f[1] * f[1];
-                let di = self.dof[i] as usize;
-                let dj = self.dof[j] as usize;
-                grad[di] -= f[0];
-                grad[di + 1] -= f[1];
-                grad[dj] += f[0];
-                grad[dj + 1] += f[1];
-                continue;
-            }
-            let xi = [xi0[0] + u[j][0] - u[i][0], xi0[1] + u[j][1] - u[i][1]];
-            let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
-            let e = [xi[0] / r, xi[1] / r];
-            let (t, dt) = self.law.force(b, r);
-            let f = [w * t * e[0], w * t * e[1]];
+            let (r, e, t, dt) = if CACHED {
+                (0.0, [0.0; 2], 0.0, 0.0)
+            } else {
+                let (r, e) = bond_length_direction(xi0, &u[i], &u[j]);
+                let (t, dt) = self.law.force(b, r);
+                (r, e, t, dt)
+            };
+            let f = if CACHED { self.scan_forces[b] } else { [w * t * e[0], w * t * e[1]] };
             scale2 += f[0] * f[0] + f[1] * f[1];
             let di = self.dof[i] as usize;
             let dj = self.dof[j] as usize;
@@ -608,7 +600,8 @@ impl<L: BondLaw> Mechanics<L> {
             grad[di + 1] -= f[1];
             grad[dj] += f[0];
             grad[dj + 1] += f[1];
-            if HESSIAN {
+            // (CACHED is gradient-only: `evaluate` never combines it with HESSIAN)
+            if HESSIAN && !CACHED {
                 let a = w * dt;
                 let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
                 let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
@@ -1043,10 +1036,7 @@ impl<L: BondLaw> Mechanics<L> {
         for k in 0..self.pending_bonds.len() {
             let b = self.pending_bonds[k] as usize;
             let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
-            let u = &self.u;
-            let xi = [bonds.xi0[b][0] + u[j][0] - u[i][0], bonds.xi0[b][1] + u[j][1] - u[i][1]];
-            let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
-            let e = [xi[0] / r, xi[1] / r];
+            let (r, e) = bond_length_direction(&bonds.xi0[b], &self.u[i], &self.u[j]);
             let (t, dt) = self.law.force(b, r);
             let a = w * dt;
             let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
@@ -1169,6 +1159,16 @@ fn band_orderings(body: &Body, dof: &[u32], n_dof: usize, n_total: usize) -> Ord
     OrderingCandidates { custom }
 }
 
+/// A bond's current length r and direction e = xi / r, xi = Xi0 + u_j - u_i: the one
+/// expression of every bond loop, so that forces kept by a scan and recomputed by an
+/// evaluation are the same bits by construction.
+#[inline(always)]
+fn bond_length_direction(xi0: &P2, ui: &P2, uj: &P2) -> (f64, P2) {
+    let xi = [xi0[0] + uj[0] - ui[0], xi0[1] + uj[1] - ui[1]];
+    let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
+    (r, [xi[0] / r, xi[1] / r])
+}
+
 fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
@@ -1262,8 +1262,7 @@ impl<L: BondLaw> Mechanics<L> {
                 continue;
             }
             let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
-            let xi = [bonds.xi0[b][0] + self.u[j][0] - self.u[i][0], bonds.xi0[b][1] + self.u[j][1] - self.u[i][1]];
-            let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
+            let (r, _) = bond_length_direction(&bonds.xi0[b], &self.u[i], &self.u[j]);
             let o = self.law.overstrain(b, r);
             if o > inflation {
                 out.push((o, b as u32));
@@ -1284,9 +1283,7 @@ impl<L: BondLaw> Mechanics<L> {
                 continue;
             }
             let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
-            let xi = [bonds.xi0[b][0] + self.u[j][0] - self.u[i][0], bonds.xi0[b][1] + self.u[j][1] - self.u[i][1]];
-            let r = (xi[0] * xi[0] + xi[1] * xi[1]).sqrt();
-            let e = [xi[0] / r, xi[1] / r];
+            let (r, e) = bond_length_direction(&bonds.xi0[b], &self.u[i], &self.u[j]);
             let (t, _) = self.law.force(b, r);
             self.scan_forces[b] = [w * t * e[0], w * t * e[1]];
             if self.unbreakable[b] {
