@@ -276,19 +276,33 @@ impl ProfileCholesky {
 
     /// X <- L^-1 X for `k` permuted columns (n x k, column-major). With `start`,
     /// column c is zero before row start[c] (a `pass_start`), and its pass begins there.
+    /// The AVX2/FMA build takes the columns two at a time, reading the factor once for
+    /// both (`forward_pair_avx2_fma`); every column gets the same bits as its own pass.
     pub fn forward(&self, x: &mut [f64], k: usize, start: Option<&[usize]>) {
         assert_eq!(x.len(), self.n * k);
-        for c in 0..k {
-            let s0 = start.map_or(0, |s| s[c]);
-            debug_assert_eq!(s0 % ROWS, 0);
-            let col = &mut x[c * self.n..(c + 1) * self.n];
+        let n = self.n;
+        let s0 = |c: usize| start.map_or(0, |s| s[c]);
+        let mut c = 0;
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2_fma {
+            while c + 2 <= k {
+                let (a, b) = x[c * n..(c + 2) * n].split_at_mut(n);
+                debug_assert!(s0(c) % ROWS == 0 && s0(c + 1) % ROWS == 0);
+                // SAFETY: as in `factorize`
+                unsafe { self.forward_pair_avx2_fma(a, b, s0(c), s0(c + 1)) };
+                c += 2;
+            }
+        }
+        for c in c..k {
+            debug_assert_eq!(s0(c) % ROWS, 0);
+            let col = &mut x[c * n..(c + 1) * n];
             #[cfg(target_arch = "x86_64")]
             if self.avx2_fma {
                 // SAFETY: as in `factorize`
-                unsafe { self.forward_avx2_fma(col, s0) };
+                unsafe { self.forward_avx2_fma(col, s0(c)) };
                 continue;
             }
-            self.forward_column::<false>(col, s0);
+            self.forward_column::<false>(col, s0(c));
         }
     }
 
@@ -321,41 +335,92 @@ impl ProfileCholesky {
 
     #[inline(always)]
     fn forward_column<const SIMD: bool>(&self, x: &mut [f64], s0: usize) {
+        for i0 in (s0..self.n).step_by(ROWS) {
+            self.forward_block::<SIMD>(x, i0, s0);
+        }
+    }
+
+    /// Rows i0..i0 + ROWS of the forward pass of one column that is zero before s0.
+    #[inline(always)]
+    fn forward_block<const SIMD: bool>(&self, x: &mut [f64], i0: usize, s0: usize) {
         let n = self.n;
         let (first, ptr, l) = (&self.first, &self.ptr, &self.l);
-        for i0 in (s0..n).step_by(ROWS) {
-            let i1 = (i0 + ROWS).min(n);
-            let fb = first[i0] as usize;
-            // rows before s0 are zero: the dots start at s0, rounded down to keep their
-            // four-element grouping (the skipped terms add exact zeros to the partial
-            // sums, so the result is bit-identical to the full pass)
-            let lo = fb + (fb.max(s0) - fb) / 4 * 4;
-            let mut s = [0.0; ROWS];
-            if i1 - i0 == ROWS {
-                let w = ptr[i0 + 1] - ptr[i0];
-                let (a, b) = (lo - fb, i0 - fb);
-                let base = ptr[i0];
-                s = dot4::<SIMD>(
-                    [&l[base + a..base + b], &l[base + w + a..base + w + b], &l[base + 2 * w + 1 + a..base + 2 * w + 1 + b], &l[base + 3 * w + 3 + a..base + 3 * w + 3 + b]],
-                    &x[lo..i0],
-                );
-            } else {
-                for i in i0..i1 {
-                    s[i - i0] = crate::supernodal_solve::dot(&l[ptr[i] + lo - fb..ptr[i] + i0 - fb], &x[lo..i0]);
-                }
+        let i1 = (i0 + ROWS).min(n);
+        let fb = first[i0] as usize;
+        // rows before s0 are zero: the dots start at s0, rounded down to keep their
+        // four-element grouping (the skipped terms add exact zeros to the partial
+        // sums, so the result is bit-identical to the full pass)
+        let lo = fb + (fb.max(s0) - fb) / 4 * 4;
+        let mut s = [0.0; ROWS];
+        if i1 - i0 == ROWS {
+            s = dot4::<SIMD>(self.block_rows(i0, lo - fb, i0 - fb), &x[lo..i0]);
+        } else {
+            for i in i0..i1 {
+                s[i - i0] = crate::supernodal_solve::dot(&l[ptr[i] + lo - fb..ptr[i] + i0 - fb], &x[lo..i0]);
             }
-            // the block's triangle, written back as one block (the next block's
-            // vector loads then read a whole earlier store)
-            let mut xs = [0.0f64; ROWS];
+        }
+        // the block's triangle, written back as one block (the next block's
+        // vector loads then read a whole earlier store)
+        let mut xs = [0.0f64; ROWS];
+        for i in i0..i1 {
+            let row = &l[ptr[i] + i0 - fb..ptr[i + 1]];
+            let mut v = x[i] - s[i - i0];
+            for (q, &lv) in row[..i - i0].iter().enumerate() {
+                v -= lv * xs[q];
+            }
+            xs[i - i0] = v * self.inv_diag[i];
+        }
+        x[i0..i1].copy_from_slice(&xs[..i1 - i0]);
+    }
+
+    /// Entries a..b (counted from the block's first column) of the four rows of the
+    /// full block starting at row i0.
+    #[inline(always)]
+    fn block_rows(&self, i0: usize, a: usize, b: usize) -> [&[f64]; 4] {
+        let (ptr, l) = (&self.ptr, &self.l);
+        let w = ptr[i0 + 1] - ptr[i0];
+        let base = ptr[i0];
+        [&l[base + a..base + b], &l[base + w + a..base + w + b], &l[base + 2 * w + 1 + a..base + 2 * w + 1 + b], &l[base + 3 * w + 3 + a..base + 3 * w + 3 + b]]
+    }
+
+    /// The forward passes of two columns, zero before s0 and s1, in one sweep. Until
+    /// the later start only the earlier column runs (`forward_block`). From there a
+    /// full block's dots run over both columns at once from the earlier column's first
+    /// entry: for the later column the extra terms multiply its zeros, exact zeros
+    /// added to partial sums that start at +0, so each column gets the bits of its own
+    /// pass. The two triangles are interleaved (two independent dependency chains).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn forward_pair_avx2_fma(&self, x0: &mut [f64], x1: &mut [f64], s0: usize, s1: usize) {
+        let n = self.n;
+        let (xa, xb, sa, sb) = if s0 <= s1 { (x0, x1, s0, s1) } else { (x1, x0, s1, s0) };
+        for i0 in (sa..sb.min(n)).step_by(ROWS) {
+            self.forward_block::<true>(xa, i0, sa);
+        }
+        let (first, ptr, l) = (&self.first, &self.ptr, &self.l);
+        for i0 in (sb..n).step_by(ROWS) {
+            let i1 = (i0 + ROWS).min(n);
+            if i1 - i0 < ROWS {
+                self.forward_block::<true>(xa, i0, sa);
+                self.forward_block::<true>(xb, i0, sb);
+                continue;
+            }
+            let fb = first[i0] as usize;
+            let lo = fb + (fb.max(sa) - fb) / 4 * 4;
+            let (da, db) = dot4x2_avx2_fma(self.block_rows(i0, lo - fb, i0 - fb), &xa[lo..i0], &xb[lo..i0]);
+            let (mut ya, mut yb) = ([0.0f64; ROWS], [0.0f64; ROWS]);
             for i in i0..i1 {
                 let row = &l[ptr[i] + i0 - fb..ptr[i + 1]];
-                let mut v = x[i] - s[i - i0];
+                let (mut va, mut vb) = (xa[i] - da[i - i0], xb[i] - db[i - i0]);
                 for (q, &lv) in row[..i - i0].iter().enumerate() {
-                    v -= lv * xs[q];
+                    va -= lv * ya[q];
+                    vb -= lv * yb[q];
                 }
-                xs[i - i0] = v * self.inv_diag[i];
+                ya[i - i0] = va * self.inv_diag[i];
+                yb[i - i0] = vb * self.inv_diag[i];
             }
-            x[i0..i1].copy_from_slice(&xs[..i1 - i0]);
+            xa[i0..i1].copy_from_slice(&ya);
+            xb[i0..i1].copy_from_slice(&yb);
         }
     }
 
@@ -368,15 +433,19 @@ impl ProfileCholesky {
             let i0 = blk * ROWS;
             let i1 = (i0 + ROWS).min(n);
             let fb = first[i0] as usize;
-            // the block's triangle, last row first
+            // the block's triangle, last row first, on registers (no store-to-load
+            // chain through x; the same operations in the same order)
+            let mut xs = [0.0f64; ROWS];
+            xs[..i1 - i0].copy_from_slice(&x[i0..i1]);
             for i in (i0..i1).rev() {
-                let xi = x[i] * self.inv_diag[i];
-                x[i] = xi;
+                let xi = xs[i - i0] * self.inv_diag[i];
+                xs[i - i0] = xi;
                 let row = &l[ptr[i] + i0 - fb..ptr[i + 1] - 1];
                 for (q, &lv) in row.iter().enumerate() {
-                    x[i0 + q] -= lv * xi;
+                    xs[q] -= lv * xi;
                 }
             }
+            x[i0..i1].copy_from_slice(&xs[..i1 - i0]);
             // then its rows' entries left of it, as one four-column axpy
             let (a, b) = (fb, i0);
             if b == a {
@@ -596,12 +665,7 @@ unsafe fn dot4_avx2_fma(a0: &[f64], a1: &[f64], a2: &[f64], a3: &[f64], b: &[f64
         s3 = _mm256_fmadd_pd(_mm256_loadu_pd(p3.add(t)), y, s3);
         t += 4;
     }
-    // lanes (0 + 2) + (1 + 3), as in the portable version
-    let h = |v: __m256d| {
-        let p = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd(v, 1));
-        _mm_cvtsd_f64(_mm_add_sd(p, _mm_unpackhi_pd(p, p)))
-    };
-    let mut s = [h(s0), h(s1), h(s2), h(s3)];
+    let mut s = [hsum(s0), hsum(s1), hsum(s2), hsum(s3)];
     for q in full..m {
         let y = *pb.add(q);
         s[0] += *p0.add(q) * y;
@@ -610,6 +674,52 @@ unsafe fn dot4_avx2_fma(a0: &[f64], a1: &[f64], a2: &[f64], a3: &[f64], b: &[f64
         s[3] += *p3.add(q) * y;
     }
     s
+}
+
+/// A vector's lanes summed as (0 + 2) + (1 + 3), the portable `dot4`'s order.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn hsum(v: std::arch::x86_64::__m256d) -> f64 {
+    use std::arch::x86_64::*;
+    let p = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd(v, 1));
+    _mm_cvtsd_f64(_mm_add_sd(p, _mm_unpackhi_pd(p, p)))
+}
+
+/// `dot4_avx2_fma` of the same four rows with two vectors at once: each row is loaded
+/// once for both, and each result has the bits `dot4_avx2_fma` gives it alone.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn dot4x2_avx2_fma(a: [&[f64]; 4], b0: &[f64], b1: &[f64]) -> ([f64; 4], [f64; 4]) {
+    use std::arch::x86_64::*;
+    let m = b0.len();
+    assert!(b1.len() == m && a.iter().all(|r| r.len() >= m));
+    let full = m - m % 4;
+    let p = [a[0].as_ptr(), a[1].as_ptr(), a[2].as_ptr(), a[3].as_ptr()];
+    let (q0, q1) = (b0.as_ptr(), b1.as_ptr());
+    let mut s = [_mm256_setzero_pd(); 4];
+    let mut u = [_mm256_setzero_pd(); 4];
+    let mut t = 0;
+    while t < full {
+        let (y0, y1) = (_mm256_loadu_pd(q0.add(t)), _mm256_loadu_pd(q1.add(t)));
+        for r in 0..4 {
+            let lr = _mm256_loadu_pd(p[r].add(t));
+            s[r] = _mm256_fmadd_pd(lr, y0, s[r]);
+            u[r] = _mm256_fmadd_pd(lr, y1, u[r]);
+        }
+        t += 4;
+    }
+    let mut d0 = [hsum(s[0]), hsum(s[1]), hsum(s[2]), hsum(s[3])];
+    let mut d1 = [hsum(u[0]), hsum(u[1]), hsum(u[2]), hsum(u[3])];
+    for q in full..m {
+        let (y0, y1) = (*q0.add(q), *q1.add(q));
+        for r in 0..4 {
+            d0[r] += *p[r].add(q) * y0;
+            d1[r] += *p[r].add(q) * y1;
+        }
+    }
+    (d0, d1)
 }
 
 #[cfg(test)]
@@ -695,6 +805,40 @@ mod tests {
                 pc.forward(&mut full, 1, None);
                 pc.forward(&mut col, 1, Some(&[pc.pass_start(p0)]));
                 assert_eq!(full, col);
+            }
+        }
+    }
+
+    #[test]
+    fn columns_passed_together_get_the_bits_of_their_own_passes() {
+        // the AVX2 build pairs columns (one read of the factor for two); each must be
+        // bit-identical to the column's pass alone, whichever of the two starts first
+        for (nx, ny, reach, seed) in [(6, 20, 2, 1), (7, 13, 3, 2), (5, 9, 2, 3)] {
+            let (p, v) = grid_system(nx, ny, reach, seed);
+            let n = p.n;
+            let fwd = band_order(nx, ny);
+            let mut pc = ProfileCholesky::new(&p, &fwd, 1);
+            pc.factorize(&v).unwrap();
+            let rows = [n / 3, 0, n - 1, 7, n / 2];
+            let starts: Vec<usize> = rows.iter().map(|&r| pc.pass_start(r)).collect();
+            let mut x = vec![0.0; n * rows.len()];
+            for (c, &r) in rows.iter().enumerate() {
+                for i in r..n {
+                    x[c * n + i] = ((i * (c + 2) + 1) as f64).sin() * if i % 5 == c { -3.0 } else { 1.0 };
+                }
+            }
+            for k in 1..=rows.len() {
+                let mut together = x[..k * n].to_vec();
+                pc.forward(&mut together, k, Some(&starts[..k]));
+                for c in 0..k {
+                    let mut alone = x[c * n..(c + 1) * n].to_vec();
+                    pc.forward(&mut alone, 1, Some(&starts[c..c + 1]));
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&together[c * n..(c + 1) * n]), bits(&alone), "k = {k}, column {c}");
+                    let mut full = x[c * n..(c + 1) * n].to_vec();
+                    pc.forward(&mut full, 1, None);
+                    assert_eq!(bits(&full), bits(&alone), "column {c}: started pass against the full one");
+                }
             }
         }
     }
