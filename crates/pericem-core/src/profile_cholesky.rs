@@ -21,6 +21,15 @@
 //! AVX2/FMA build is picked at run time; a portable build does the same arithmetic in
 //! another rounding order.
 //!
+//! The passes are latency-bound, not bandwidth-bound: a block's dots cannot finish
+//! before the previous block's triangle, and its triangle is a chain of dependent
+//! multiply-subtracts. The AVX2 passes are therefore software-pipelined (the next
+//! block's dots over the columns already final run beside the current triangle; the
+//! backward pass updates the four rows the next triangle needs first), and the forward
+//! pass takes two columns per sweep. Each keeps every entry's operations and their
+//! order, so the bits are those of the plain passes (tested). On a system of the
+//! column's size this took a pass from ~32 to ~19-21 us (BENCHMARKS.md, session 9).
+//!
 //! Factorization (row-oriented, left-looking): for row i and j < i,
 //!     L_ij = (A_ij - sum_{k < j} L_ik L_jk) / L_jj,   L_ii = sqrt(A_ii - sum_{k < i} L_ik^2),
 //! the sums over the rows' common envelope. The passes: forward L y = P b by rows (a dot
@@ -324,13 +333,179 @@ impl ProfileCholesky {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn forward_avx2_fma(&self, x: &mut [f64], s0: usize) {
+        self.forward_pipelined_avx2_fma(x, s0)
+    }
+
+    /// The plain (not pipelined) AVX2 pass, the pipelined one's reference in the tests.
+    #[cfg(all(test, target_arch = "x86_64"))]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn forward_plain_avx2_fma(&self, x: &mut [f64], s0: usize) {
         self.forward_column::<true>(x, s0)
+    }
+
+    /// `forward_column::<true>`, software-pipelined. A full block's dots run over the
+    /// block's columns lo..i0; all but their last group of four (the previous block's
+    /// values) are final one block earlier. So each step finishes the current block's
+    /// dots with that last group, starts the next block's over the rest, and only then
+    /// solves the current block's triangle: the next block's accumulator chain runs
+    /// beside this triangle instead of after it. Every partial sum takes the same
+    /// fused multiply-adds in the same order as `dot4_avx2_fma` (a carried register
+    /// instead of a fresh loop), so the bits are those of the plain pass.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn forward_pipelined_avx2_fma(&self, x: &mut [f64], s0: usize) {
+        let n = self.n;
+        let full_end = n - n % ROWS;
+        self.forward_pipelined_blocks(x, s0, full_end);
+        if full_end < n && s0 <= full_end {
+            self.forward_block::<true>(x, full_end, s0);
+        }
+    }
+
+    /// The full blocks s0..end (end a multiple of 4, at most the last full block's
+    /// end) of `forward_pipelined_avx2_fma`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn forward_pipelined_blocks(&self, x: &mut [f64], s0: usize, end: usize) {
+        use std::arch::x86_64::*;
+        let n = self.n;
+        assert!(x.len() == n && end <= n - n % ROWS && end % ROWS == 0);
+        let full_end = end;
+        let (first, ptr, l) = (&self.first, &self.ptr, &self.l);
+        // the dots' range of block i0, and where its last group starts (= i0 when the
+        // range is empty)
+        let range = |i0: usize| {
+            let fb = first[i0] as usize;
+            let lo = fb + (fb.max(s0) - fb) / 4 * 4;
+            debug_assert!((i0 - lo) % 4 == 0);
+            (fb, lo, if lo < i0 { i0 - 4 } else { i0 })
+        };
+        // partial sums of block i0 over lo..last, the same loop as `dot4_avx2_fma`'s
+        let partial = |i0: usize, x: &[f64]| {
+            let (fb, lo, last) = range(i0);
+            let mut acc = [_mm256_setzero_pd(); 4];
+            let rows = [ptr[i0] - fb, ptr[i0 + 1] - fb, ptr[i0 + 2] - fb, ptr[i0 + 3] - fb];
+            let mut t = lo;
+            while t < last {
+                let y = _mm256_loadu_pd(x.as_ptr().add(t));
+                for r in 0..4 {
+                    acc[r] = _mm256_fmadd_pd(_mm256_loadu_pd(l.as_ptr().add(rows[r] + t)), y, acc[r]);
+                }
+                t += 4;
+            }
+            acc
+        };
+        let mut i0 = s0;
+        let mut acc = if i0 < full_end { partial(i0, x) } else { [_mm256_setzero_pd(); 4] };
+        // the previous block's four results, kept in a register for the next block's
+        // last group (the same values as the ones stored to x)
+        let mut prev = _mm256_setzero_pd();
+        while i0 < full_end {
+            let (fb, _, last) = range(i0);
+            assert!(i0 + ROWS <= n && ptr[i0 + ROWS] <= l.len());
+            if last < i0 {
+                let y = if i0 > s0 { prev } else { _mm256_loadu_pd(x.as_ptr().add(last)) };
+                for r in 0..4 {
+                    acc[r] = _mm256_fmadd_pd(_mm256_loadu_pd(l.as_ptr().add(ptr[i0 + r] - fb + last)), y, acc[r]);
+                }
+            }
+            let s = [hsum(acc[0]), hsum(acc[1]), hsum(acc[2]), hsum(acc[3])];
+            if i0 + ROWS < full_end {
+                acc = partial(i0 + ROWS, x);
+            }
+            // the block's triangle written out (the loop of `forward_block`, same order):
+            // row r's entries in the block's columns start at ptr[i0 + r] + i0 - fb
+            let e = |r: usize, q: usize| *l.get_unchecked(ptr[i0 + r] + i0 - fb + q);
+            let d = |r: usize| *self.inv_diag.get_unchecked(i0 + r);
+            let x0 = (x[i0] - s[0]) * d(0);
+            let x1 = ((x[i0 + 1] - s[1]) - e(1, 0) * x0) * d(1);
+            let x2 = (((x[i0 + 2] - s[2]) - e(2, 0) * x0) - e(2, 1) * x1) * d(2);
+            let x3 = ((((x[i0 + 3] - s[3]) - e(3, 0) * x0) - e(3, 1) * x1) - e(3, 2) * x2) * d(3);
+            prev = _mm256_set_pd(x3, x2, x1, x0);
+            _mm256_storeu_pd(x.as_mut_ptr().add(i0), prev);
+            i0 += ROWS;
+        }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn backward_avx2_fma(&self, x: &mut [f64]) {
+        self.backward_pipelined_avx2_fma(x)
+    }
+
+    /// The plain (not pipelined) AVX2 backward pass, the pipelined one's reference in
+    /// the tests.
+    #[cfg(all(test, target_arch = "x86_64"))]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn backward_plain_avx2_fma(&self, x: &mut [f64]) {
         self.backward_column(x)
+    }
+
+    /// `backward_column`, reordered for latency. A full block's update of the rows
+    /// left of it touches the previous block's four rows last in program order, yet
+    /// the previous block's triangle waits for exactly those four values. So each step
+    /// updates that last group first and hands it to the next triangle in a register,
+    /// then updates the rest, which runs beside the next triangle. Every entry gets the
+    /// same operations in the same order as in `backward_column` (each y[t] is updated
+    /// once per block, blocks in the same order), so the bits are the same.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn backward_pipelined_avx2_fma(&self, x: &mut [f64]) {
+        use std::arch::x86_64::*;
+        let n = self.n;
+        assert_eq!(x.len(), n);
+        let (first, ptr, l) = (&self.first, &self.ptr, &self.l);
+        let full_nb = n / ROWS;
+        if full_nb * ROWS < n {
+            self.backward_block(x, full_nb);
+        }
+        let lane = |v: __m256d, k: usize| {
+            let h = if k < 2 { _mm256_castpd256_pd128(v) } else { _mm256_extractf128_pd(v, 1) };
+            _mm_cvtsd_f64(if k % 2 == 0 { h } else { _mm_unpackhi_pd(h, h) })
+        };
+        // the four values of the next block's rows after their last update, when this
+        // pass made it (else they are read from x)
+        let mut prev: Option<__m256d> = None;
+        for blk in (0..full_nb).rev() {
+            let i0 = blk * ROWS;
+            let fb = first[i0] as usize;
+            assert!(ptr[i0 + ROWS] <= l.len());
+            let v = prev.unwrap_or_else(|| _mm256_loadu_pd(x.as_ptr().add(i0)));
+            let e = |r: usize, q: usize| *l.get_unchecked(ptr[i0 + r] + i0 - fb + q);
+            let d = |r: usize| *self.inv_diag.get_unchecked(i0 + r);
+            // the triangle, last row first (the loop of `backward_block`, written out)
+            let (mut y0, mut y1, mut y2) = (lane(v, 0), lane(v, 1), lane(v, 2));
+            let x3 = lane(v, 3) * d(3);
+            y0 -= e(3, 0) * x3;
+            y1 -= e(3, 1) * x3;
+            y2 -= e(3, 2) * x3;
+            let x2 = y2 * d(2);
+            y0 -= e(2, 0) * x2;
+            y1 -= e(2, 1) * x2;
+            let x1 = y1 * d(1);
+            y0 -= e(1, 0) * x1;
+            let x0 = y0 * d(0);
+            _mm256_storeu_pd(x.as_mut_ptr().add(i0), _mm256_set_pd(x3, x2, x1, x0));
+            if fb == i0 {
+                prev = None;
+                continue;
+            }
+            let c = [_mm256_set1_pd(x0), _mm256_set1_pd(x1), _mm256_set1_pd(x2), _mm256_set1_pd(x3)];
+            let rows = [ptr[i0] - fb, ptr[i0 + 1] - fb, ptr[i0 + 2] - fb, ptr[i0 + 3] - fb];
+            // y[t..t + 4] -= (r0 c0 + r1 c1) + (r2 c2 + r3 c3), as in `backward_block`
+            let update = |x: &mut [f64], t: usize| {
+                let r = |k: usize| _mm256_mul_pd(_mm256_loadu_pd(l.as_ptr().add(rows[k] + t)), c[k]);
+                let y = _mm256_sub_pd(_mm256_loadu_pd(x.as_ptr().add(t)), _mm256_add_pd(_mm256_add_pd(r(0), r(1)), _mm256_add_pd(r(2), r(3))));
+                _mm256_storeu_pd(x.as_mut_ptr().add(t), y);
+                y
+            };
+            prev = Some(update(x, i0 - ROWS));
+            let mut t = fb;
+            while t < i0 - ROWS {
+                update(x, t);
+                t += ROWS;
+            }
+        }
     }
 
     #[inline(always)]
@@ -384,52 +559,100 @@ impl ProfileCholesky {
     }
 
     /// The forward passes of two columns, zero before s0 and s1, in one sweep. Until
-    /// the later start only the earlier column runs (`forward_block`). From there a
-    /// full block's dots run over both columns at once from the earlier column's first
-    /// entry: for the later column the extra terms multiply its zeros, exact zeros
-    /// added to partial sums that start at +0, so each column gets the bits of its own
-    /// pass. The two triangles are interleaved (two independent dependency chains).
+    /// the later start only the earlier column runs (`forward_pipelined_blocks`). From
+    /// there a full block's dots run over both columns at once from the earlier
+    /// column's first entry: for the later column the extra terms multiply its zeros,
+    /// exact zeros added to partial sums that start at +0, so each column gets the bits
+    /// of its own pass. Pipelined as `forward_pipelined_avx2_fma`, with the two
+    /// triangles interleaved (two independent dependency chains).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn forward_pair_avx2_fma(&self, x0: &mut [f64], x1: &mut [f64], s0: usize, s1: usize) {
+        use std::arch::x86_64::*;
         let n = self.n;
+        assert!(x0.len() == n && x1.len() == n);
+        let full_end = n - n % ROWS;
         let (xa, xb, sa, sb) = if s0 <= s1 { (x0, x1, s0, s1) } else { (x1, x0, s1, s0) };
-        for i0 in (sa..sb.min(n)).step_by(ROWS) {
-            self.forward_block::<true>(xa, i0, sa);
-        }
+        self.forward_pipelined_blocks(xa, sa, sb.min(full_end));
         let (first, ptr, l) = (&self.first, &self.ptr, &self.l);
-        for i0 in (sb..n).step_by(ROWS) {
-            let i1 = (i0 + ROWS).min(n);
-            if i1 - i0 < ROWS {
-                self.forward_block::<true>(xa, i0, sa);
-                self.forward_block::<true>(xb, i0, sb);
-                continue;
-            }
+        let range = |i0: usize| {
             let fb = first[i0] as usize;
             let lo = fb + (fb.max(sa) - fb) / 4 * 4;
-            let (da, db) = dot4x2_avx2_fma(self.block_rows(i0, lo - fb, i0 - fb), &xa[lo..i0], &xb[lo..i0]);
-            let (mut ya, mut yb) = ([0.0f64; ROWS], [0.0f64; ROWS]);
-            for i in i0..i1 {
-                let row = &l[ptr[i] + i0 - fb..ptr[i + 1]];
-                let (mut va, mut vb) = (xa[i] - da[i - i0], xb[i] - db[i - i0]);
-                for (q, &lv) in row[..i - i0].iter().enumerate() {
-                    va -= lv * ya[q];
-                    vb -= lv * yb[q];
+            (fb, lo, if lo < i0 { i0 - 4 } else { i0 })
+        };
+        let partial = |i0: usize, xa: &[f64], xb: &[f64]| {
+            let (fb, lo, last) = range(i0);
+            let (mut aa, mut ab) = ([_mm256_setzero_pd(); 4], [_mm256_setzero_pd(); 4]);
+            let rows = [ptr[i0] - fb, ptr[i0 + 1] - fb, ptr[i0 + 2] - fb, ptr[i0 + 3] - fb];
+            let mut t = lo;
+            while t < last {
+                let (ya, yb) = (_mm256_loadu_pd(xa.as_ptr().add(t)), _mm256_loadu_pd(xb.as_ptr().add(t)));
+                for r in 0..4 {
+                    let lr = _mm256_loadu_pd(l.as_ptr().add(rows[r] + t));
+                    aa[r] = _mm256_fmadd_pd(lr, ya, aa[r]);
+                    ab[r] = _mm256_fmadd_pd(lr, yb, ab[r]);
                 }
-                ya[i - i0] = va * self.inv_diag[i];
-                yb[i - i0] = vb * self.inv_diag[i];
+                t += 4;
             }
-            xa[i0..i1].copy_from_slice(&ya);
-            xb[i0..i1].copy_from_slice(&yb);
+            (aa, ab)
+        };
+        let mut i0 = sb;
+        let (mut aa, mut ab) = if i0 < full_end { partial(i0, xa, xb) } else { ([_mm256_setzero_pd(); 4], [_mm256_setzero_pd(); 4]) };
+        let (mut pa, mut pb) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        while i0 < full_end {
+            let (fb, _, last) = range(i0);
+            assert!(ptr[i0 + ROWS] <= l.len());
+            if last < i0 {
+                let (ya, yb) = if i0 > sb { (pa, pb) } else { (_mm256_loadu_pd(xa.as_ptr().add(last)), _mm256_loadu_pd(xb.as_ptr().add(last))) };
+                for r in 0..4 {
+                    let lr = _mm256_loadu_pd(l.as_ptr().add(ptr[i0 + r] - fb + last));
+                    aa[r] = _mm256_fmadd_pd(lr, ya, aa[r]);
+                    ab[r] = _mm256_fmadd_pd(lr, yb, ab[r]);
+                }
+            }
+            let da = [hsum(aa[0]), hsum(aa[1]), hsum(aa[2]), hsum(aa[3])];
+            let db = [hsum(ab[0]), hsum(ab[1]), hsum(ab[2]), hsum(ab[3])];
+            if i0 + ROWS < full_end {
+                (aa, ab) = partial(i0 + ROWS, xa, xb);
+            }
+            let e = |r: usize, q: usize| *l.get_unchecked(ptr[i0 + r] + i0 - fb + q);
+            let d = |r: usize| *self.inv_diag.get_unchecked(i0 + r);
+            let a0 = (xa[i0] - da[0]) * d(0);
+            let b0 = (xb[i0] - db[0]) * d(0);
+            let a1 = ((xa[i0 + 1] - da[1]) - e(1, 0) * a0) * d(1);
+            let b1 = ((xb[i0 + 1] - db[1]) - e(1, 0) * b0) * d(1);
+            let a2 = (((xa[i0 + 2] - da[2]) - e(2, 0) * a0) - e(2, 1) * a1) * d(2);
+            let b2 = (((xb[i0 + 2] - db[2]) - e(2, 0) * b0) - e(2, 1) * b1) * d(2);
+            let a3 = ((((xa[i0 + 3] - da[3]) - e(3, 0) * a0) - e(3, 1) * a1) - e(3, 2) * a2) * d(3);
+            let b3 = ((((xb[i0 + 3] - db[3]) - e(3, 0) * b0) - e(3, 1) * b1) - e(3, 2) * b2) * d(3);
+            pa = _mm256_set_pd(a3, a2, a1, a0);
+            pb = _mm256_set_pd(b3, b2, b1, b0);
+            _mm256_storeu_pd(xa.as_mut_ptr().add(i0), pa);
+            _mm256_storeu_pd(xb.as_mut_ptr().add(i0), pb);
+            i0 += ROWS;
+        }
+        if full_end < n {
+            self.forward_block::<true>(xa, full_end, sa);
+            if sb <= full_end {
+                self.forward_block::<true>(xb, full_end, sb);
+            }
         }
     }
 
     #[inline(always)]
     fn backward_column(&self, x: &mut [f64]) {
+        for blk in (0..self.n.div_ceil(ROWS)).rev() {
+            self.backward_block(x, blk);
+        }
+    }
+
+    /// Block `blk` (rows 4 blk..) of the backward pass: its triangle, then its rows'
+    /// entries left of it applied to the earlier rows.
+    #[inline(always)]
+    fn backward_block(&self, x: &mut [f64], blk: usize) {
         let n = self.n;
         let (first, ptr, l) = (&self.first, &self.ptr, &self.l);
-        let nb = n.div_ceil(ROWS);
-        for blk in (0..nb).rev() {
+        {
             let i0 = blk * ROWS;
             let i1 = (i0 + ROWS).min(n);
             let fb = first[i0] as usize;
@@ -449,7 +672,7 @@ impl ProfileCholesky {
             // then its rows' entries left of it, as one four-column axpy
             let (a, b) = (fb, i0);
             if b == a {
-                continue;
+                return;
             }
             if i1 - i0 == ROWS {
                 let w = ptr[i0 + 1] - ptr[i0];
@@ -686,42 +909,6 @@ unsafe fn hsum(v: std::arch::x86_64::__m256d) -> f64 {
     _mm_cvtsd_f64(_mm_add_sd(p, _mm_unpackhi_pd(p, p)))
 }
 
-/// `dot4_avx2_fma` of the same four rows with two vectors at once: each row is loaded
-/// once for both, and each result has the bits `dot4_avx2_fma` gives it alone.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[inline]
-unsafe fn dot4x2_avx2_fma(a: [&[f64]; 4], b0: &[f64], b1: &[f64]) -> ([f64; 4], [f64; 4]) {
-    use std::arch::x86_64::*;
-    let m = b0.len();
-    assert!(b1.len() == m && a.iter().all(|r| r.len() >= m));
-    let full = m - m % 4;
-    let p = [a[0].as_ptr(), a[1].as_ptr(), a[2].as_ptr(), a[3].as_ptr()];
-    let (q0, q1) = (b0.as_ptr(), b1.as_ptr());
-    let mut s = [_mm256_setzero_pd(); 4];
-    let mut u = [_mm256_setzero_pd(); 4];
-    let mut t = 0;
-    while t < full {
-        let (y0, y1) = (_mm256_loadu_pd(q0.add(t)), _mm256_loadu_pd(q1.add(t)));
-        for r in 0..4 {
-            let lr = _mm256_loadu_pd(p[r].add(t));
-            s[r] = _mm256_fmadd_pd(lr, y0, s[r]);
-            u[r] = _mm256_fmadd_pd(lr, y1, u[r]);
-        }
-        t += 4;
-    }
-    let mut d0 = [hsum(s[0]), hsum(s[1]), hsum(s[2]), hsum(s[3])];
-    let mut d1 = [hsum(u[0]), hsum(u[1]), hsum(u[2]), hsum(u[3])];
-    for q in full..m {
-        let (y0, y1) = (*q0.add(q), *q1.add(q));
-        for r in 0..4 {
-            d0[r] += *p[r].add(q) * y0;
-            d1[r] += *p[r].add(q) * y1;
-        }
-    }
-    (d0, d1)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -840,6 +1027,55 @@ mod tests {
                     assert_eq!(bits(&full), bits(&alone), "column {c}: started pass against the full one");
                 }
             }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_pipelined_forward_pass_has_the_bits_of_the_plain_one() {
+        for (nx, ny, reach, seed) in [(6, 20, 2, 1), (7, 13, 3, 2), (5, 9, 2, 3), (1, 7, 1, 5)] {
+            let (p, v) = grid_system(nx, ny, reach, seed);
+            let n = p.n;
+            let mut pc = ProfileCholesky::new(&p, &band_order(nx, ny), 1);
+            if !pc.avx2_fma {
+                return; // nothing to compare: both are the portable pass
+            }
+            pc.factorize(&v).unwrap();
+            for r in [0, 3, n / 2, n - 1] {
+                let s0 = pc.pass_start(r);
+                let x: Vec<f64> = (0..n).map(|i| if i < r { 0.0 } else { ((3 * i + 1) as f64).cos() }).collect();
+                let (mut a, mut b) = (x.clone(), x.clone());
+                // SAFETY: the CPU has AVX2 and FMA (checked above)
+                unsafe {
+                    pc.forward_plain_avx2_fma(&mut a, s0);
+                    pc.forward_pipelined_avx2_fma(&mut b, s0);
+                }
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&a), bits(&b), "grid {nx} x {ny}, pass from row {r}");
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_pipelined_backward_pass_has_the_bits_of_the_plain_one() {
+        for (nx, ny, reach, seed) in [(6, 20, 2, 1), (7, 13, 3, 2), (5, 9, 2, 3), (1, 7, 1, 5), (1, 2, 1, 6)] {
+            let (p, v) = grid_system(nx, ny, reach, seed);
+            let n = p.n;
+            let mut pc = ProfileCholesky::new(&p, &band_order(nx, ny), 1);
+            if !pc.avx2_fma {
+                return; // nothing to compare: both are the portable pass
+            }
+            pc.factorize(&v).unwrap();
+            let x: Vec<f64> = (0..n).map(|i| ((5 * i + 2) as f64).sin()).collect();
+            let (mut a, mut b) = (x.clone(), x);
+            // SAFETY: the CPU has AVX2 and FMA (checked above)
+            unsafe {
+                pc.backward_plain_avx2_fma(&mut a);
+                pc.backward_pipelined_avx2_fma(&mut b);
+            }
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "grid {nx} x {ny}");
         }
     }
 
