@@ -632,7 +632,9 @@ impl ProfileCholesky {
             i0 += ROWS;
         }
         if full_end < n {
-            self.forward_block::<true>(xa, full_end, sa);
+            if sa <= full_end {
+                self.forward_block::<true>(xa, full_end, sa);
+            }
             if sb <= full_end {
                 self.forward_block::<true>(xb, full_end, sb);
             }
