@@ -337,10 +337,37 @@ impl ProfileCholesky {
     }
 
     /// The plain (not pipelined) AVX2 pass, the pipelined one's reference in the tests.
-    #[cfg(all(test, target_arch = "x86_64"))]
+    #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn forward_plain_avx2_fma(&self, x: &mut [f64], s0: usize) {
         self.forward_column::<true>(x, s0)
+    }
+
+    /// One column's forward pass (zero before `s0`) without the software pipelining:
+    /// the reference of the tests and of `examples/envelope_passes.rs`. Same bits as
+    /// `forward`.
+    #[doc(hidden)]
+    pub fn forward_plain(&self, x: &mut [f64], s0: usize) {
+        assert_eq!(x.len(), self.n);
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2_fma {
+            // SAFETY: as in `factorize`
+            return unsafe { self.forward_plain_avx2_fma(x, s0) };
+        }
+        self.forward_column::<false>(x, s0)
+    }
+
+    /// One column's backward pass without the reordering for latency (the reference,
+    /// as `forward_plain`). Same bits as `backward`.
+    #[doc(hidden)]
+    pub fn backward_plain(&self, x: &mut [f64]) {
+        assert_eq!(x.len(), self.n);
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2_fma {
+            // SAFETY: as in `factorize`
+            return unsafe { self.backward_plain_avx2_fma(x) };
+        }
+        self.backward_column(x)
     }
 
     /// `forward_column::<true>`, software-pipelined. A full block's dots run over the
@@ -435,7 +462,7 @@ impl ProfileCholesky {
 
     /// The plain (not pipelined) AVX2 backward pass, the pipelined one's reference in
     /// the tests.
-    #[cfg(all(test, target_arch = "x86_64"))]
+    #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn backward_plain_avx2_fma(&self, x: &mut [f64]) {
         self.backward_column(x)
