@@ -4,66 +4,16 @@
 //!
 //! A band system of the column's size: a 9 x 91 node grid, 2 unknowns per node,
 //! couplings to every node within 2 cells (1,638 unknowns; the column has 1,639),
-//! random diagonally dominant SPD values, ordered row by row. Each timed call runs
+//! random diagonally dominant SPD values (`test_systems::grid_system`), ordered row
+//! by row. Each timed call runs
 //! one pass on a fresh copy of the same right-hand side; the variants alternate call
 //! by call so that the machine's drift hits them alike. Prints medians and the ratios
 //! plain / pipelined, measured in this run, and checks that the variants give the
 //! same bits.
 
-use pericem_core::linear_solver::Pattern;
 use pericem_core::profile_cholesky::ProfileCholesky;
+use pericem_core::test_systems::grid_system;
 use std::time::Instant;
-
-fn band_system(nx: usize, ny: usize, reach: i64) -> (Pattern, Vec<f64>) {
-    let node = |x: usize, y: usize| y * nx + x;
-    let n = 2 * nx * ny;
-    let mut e = Vec::new();
-    let mut pairs = Vec::new();
-    for y in 0..ny {
-        for x in 0..nx {
-            for dy in -reach..=reach {
-                for dx in -reach..=reach {
-                    let (xx, yy) = (x as i64 + dx, y as i64 + dy);
-                    if xx < 0 || yy < 0 || xx >= nx as i64 || yy >= ny as i64 {
-                        continue;
-                    }
-                    let (a, b) = (node(x, y), node(xx as usize, yy as usize));
-                    for ca in 0..2 {
-                        for cb in 0..2 {
-                            let (r, c) = (2 * a + ca, 2 * b + cb);
-                            if r <= c {
-                                e.push((r, c));
-                                pairs.push((r, c));
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
-    let p = Pattern::from_entries(n, &mut e);
-    pairs.sort_unstable();
-    pairs.dedup();
-    let mut state = 7u64;
-    let mut rnd = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((state >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
-    };
-    let mut v = vec![0.0; p.nnz()];
-    let mut rowsum = vec![0.0f64; n];
-    for &(r, c) in &pairs {
-        if r != c {
-            let a = rnd();
-            v[p.position(r, c)] = a;
-            rowsum[r] += a.abs();
-            rowsum[c] += a.abs();
-        }
-    }
-    for i in 0..n {
-        v[p.position(i, i)] = rowsum[i] + 1.0;
-    }
-    (p, v)
-}
 
 fn median(mut t: Vec<f64>) -> f64 {
     t.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -73,7 +23,7 @@ fn median(mut t: Vec<f64>) -> f64 {
 fn main() {
     let calls: usize = std::env::args().nth(1).map(|s| s.parse().expect("CALLS: a positive integer")).unwrap_or(2000);
     let (nx, ny) = (9, 91);
-    let (p, v) = band_system(nx, ny, 2);
+    let (p, v) = grid_system(nx, ny, 2, 7);
     let n = p.n();
     let fwd: Vec<usize> = (0..n).collect(); // nodes are numbered row by row: a band order
     let mut pc = ProfileCholesky::new(&p, &fwd, 2);

@@ -21,6 +21,8 @@ pub mod model;
 pub mod stability;
 pub mod supernodal_factor;
 pub mod supernodal_solve;
+#[doc(hidden)]
+pub mod test_systems;
 pub mod static_driver;
 pub mod reaction;
 pub mod transport;

@@ -373,7 +373,7 @@ mod tests {
     }
 
     fn v_columns_started_late_equal_a_fresh_factorization(make: &dyn Fn(&Pattern) -> SparseCholesky, profile: bool) {
-        let (p, mut v) = crate::supernodal_solve::tests::grid_system(9, 40, 2, 5);
+        let (p, mut v) = crate::test_systems::grid_system(9, 40, 2, 5);
         let n = p.n;
         let mut base = make(&p);
         base.factorize(&v).unwrap();

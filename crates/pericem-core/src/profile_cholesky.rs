@@ -398,12 +398,11 @@ impl ProfileCholesky {
         let n = self.n;
         assert!(x.len() == n && end <= n - n % ROWS && end % ROWS == 0);
         let full_end = end;
-        let (first, ptr, l) = (&self.first, &self.ptr, &self.l);
+        let (ptr, l) = (&self.ptr, &self.l);
         // the dots' range of block i0, and where its last group starts (= i0 when the
         // range is empty)
         let range = |i0: usize| {
-            let fb = first[i0] as usize;
-            let lo = fb + (fb.max(s0) - fb) / 4 * 4;
+            let (fb, lo) = self.dot_range(i0, s0);
             debug_assert!((i0 - lo) % 4 == 0);
             (fb, lo, if lo < i0 { i0 - 4 } else { i0 })
         };
@@ -542,17 +541,23 @@ impl ProfileCholesky {
         }
     }
 
+    /// The first stored column fb of block i0 and where its forward dots start, lo,
+    /// for a column that is zero before s0: rows before s0 are skipped, rounded down
+    /// to keep the four-element grouping (the skipped terms would add exact zeros to
+    /// the partial sums, so the result is bit-identical to the full pass).
+    #[inline(always)]
+    fn dot_range(&self, i0: usize, s0: usize) -> (usize, usize) {
+        let fb = self.first[i0] as usize;
+        (fb, fb + (fb.max(s0) - fb) / 4 * 4)
+    }
+
     /// Rows i0..i0 + ROWS of the forward pass of one column that is zero before s0.
     #[inline(always)]
     fn forward_block<const SIMD: bool>(&self, x: &mut [f64], i0: usize, s0: usize) {
         let n = self.n;
-        let (first, ptr, l) = (&self.first, &self.ptr, &self.l);
+        let (ptr, l) = (&self.ptr, &self.l);
         let i1 = (i0 + ROWS).min(n);
-        let fb = first[i0] as usize;
-        // rows before s0 are zero: the dots start at s0, rounded down to keep their
-        // four-element grouping (the skipped terms add exact zeros to the partial
-        // sums, so the result is bit-identical to the full pass)
-        let lo = fb + (fb.max(s0) - fb) / 4 * 4;
+        let (fb, lo) = self.dot_range(i0, s0);
         let mut s = [0.0; ROWS];
         if i1 - i0 == ROWS {
             s = dot4::<SIMD>(self.block_rows(i0, lo - fb, i0 - fb), &x[lo..i0]);
@@ -601,10 +606,10 @@ impl ProfileCholesky {
         let full_end = n - n % ROWS;
         let (xa, xb, sa, sb) = if s0 <= s1 { (x0, x1, s0, s1) } else { (x1, x0, s1, s0) };
         self.forward_pipelined_blocks(xa, sa, sb.min(full_end));
-        let (first, ptr, l) = (&self.first, &self.ptr, &self.l);
+        let (ptr, l) = (&self.ptr, &self.l);
+        // the earlier column's range: the later one reads its zeros there
         let range = |i0: usize| {
-            let fb = first[i0] as usize;
-            let lo = fb + (fb.max(sa) - fb) / 4 * 4;
+            let (fb, lo) = self.dot_range(i0, sa);
             (fb, lo, if lo < i0 { i0 - 4 } else { i0 })
         };
         let partial = |i0: usize, xa: &[f64], xb: &[f64]| {
@@ -942,7 +947,11 @@ unsafe fn hsum(v: std::arch::x86_64::__m256d) -> f64 {
 mod tests {
     use super::*;
     use crate::linear_solver::SparseCholesky;
-    use crate::supernodal_solve::tests::grid_system;
+    use crate::test_systems::grid_system;
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
 
     /// A band ordering of the grid: nodes row by row (y, then x), 2 unknowns each.
     fn band_order(nx: usize, ny: usize) -> Vec<usize> {
@@ -1049,7 +1058,6 @@ mod tests {
                 for c in 0..k {
                     let mut alone = x[c * n..(c + 1) * n].to_vec();
                     pc.forward(&mut alone, 1, Some(&starts[c..c + 1]));
-                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                     assert_eq!(bits(&together[c * n..(c + 1) * n]), bits(&alone), "k = {k}, column {c}");
                     let mut full = x[c * n..(c + 1) * n].to_vec();
                     pc.forward(&mut full, 1, None);
@@ -1079,7 +1087,6 @@ mod tests {
                     pc.forward_plain_avx2_fma(&mut a, s0);
                     pc.forward_pipelined_avx2_fma(&mut b, s0);
                 }
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&a), bits(&b), "grid {nx} x {ny}, pass from row {r}");
             }
         }
@@ -1103,7 +1110,6 @@ mod tests {
                 pc.backward_plain_avx2_fma(&mut a);
                 pc.backward_pipelined_avx2_fma(&mut b);
             }
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&a), bits(&b), "grid {nx} x {ny}");
         }
     }

@@ -223,7 +223,7 @@ mod tests {
     #[test]
     fn own_factor_equals_faers_to_round_off_and_reports_a_non_positive_pivot() {
         for (nx, ny, reach) in [(9, 40, 2), (5, 7, 1), (1, 30, 3), (17, 30, 2)] {
-            let (p, v) = crate::supernodal_solve::tests::grid_system(nx, ny, reach, 11 + ny as u64);
+            let (p, v) = crate::test_systems::grid_system(nx, ny, reach, 11 + ny as u64);
             let mut own = SparseCholesky::new(p.clone(), true).unwrap();
             let mut reference = SparseCholesky::new(p.clone(), true).unwrap();
             reference.use_faer_factorization(true);
