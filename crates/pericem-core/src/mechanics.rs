@@ -224,9 +224,13 @@ pub struct Mechanics<L: BondLaw> {
     eps: f64,
     bond_weight: f64,
     point_scale: f64,
-    /// Positions of each bond's ten tangent entries in `values` (u32: half the memory
-    /// traffic of the assembly loop's widest stream).
-    bond_pos: Vec<[u32; 10]>,
+    /// Positions in `values` of each bond's tangent entries other than its first end's
+    /// diagonal block (that one is `diag_pos[i]`): the second end's diagonal block,
+    /// then the off-diagonal block (u32: half the memory traffic of usize).
+    bond_pos: Vec<[u32; 7]>,
+    /// The bonds of point p are `first_bond[p]..first_bond[p + 1]` (bonds are sorted by
+    /// their first end).
+    first_bond: Vec<u32>,
     diag_pos: Vec<[usize; 3]>,
     slider_pos: Vec<Vec<[usize; 2]>>,
     slider_diag: Vec<usize>,
@@ -358,19 +362,18 @@ impl<L: BondLaw> Mechanics<L> {
             })
             .collect();
         assert!(pattern.nnz() < u32::MAX as usize, "tangent pattern too large for u32 positions");
-        let bond_pos: Vec<[u32; 10]> = (0..nb)
+        let bond_pos: Vec<[u32; 7]> = (0..nb)
             .map(|b| {
                 if !mech_bond[b] {
-                    return [0; 10];
+                    return [0; 7];
                 }
                 let i = body.bonds.i[b] as usize;
                 let j = body.bonds.j[b] as usize;
                 let di = dof[i] as usize;
                 let dj = dof[j] as usize;
-                let a = diag_pos[i];
                 let c = diag_pos[j];
                 [
-                    a[0], a[1], a[2], c[0], c[1], c[2],
+                    c[0], c[1], c[2],
                     pattern.position(di, dj), pattern.position(di, dj + 1),
                     pattern.position(di + 1, dj), pattern.position(di + 1, dj + 1),
                 ]
@@ -408,6 +411,15 @@ impl<L: BondLaw> Mechanics<L> {
         let nnz = pattern.nnz();
         let options_low_rank_max = options.low_rank_max;
         let (adj_ptr, adj) = point_bonds(body);
+        let mut first_bond = vec![0u32; n + 1];
+        for b in 0..nb {
+            let i = body.bonds.i[b] as usize;
+            assert!(b == 0 || body.bonds.i[b - 1] as usize <= i, "bonds must be sorted by their first end");
+            first_bond[i + 1] += 1;
+        }
+        for p in 0..n {
+            first_bond[p + 1] += first_bond[p];
+        }
         let mut m = Mechanics {
             law,
             options,
@@ -430,6 +442,7 @@ impl<L: BondLaw> Mechanics<L> {
             bond_weight: body.dv * body.dv / body.vh,
             point_scale: body.dv * k / h,
             bond_pos,
+            first_bond,
             diag_pos,
             slider_pos,
             slider_diag,
@@ -579,45 +592,67 @@ impl<L: BondLaw> Mechanics<L> {
         let w = self.bond_weight;
         let drop_geo = self.options.drop_compressive_geometric_stiffness;
         let bonds = &body.bonds;
-        let per_bond = bonds.i.iter().zip(bonds.j.iter()).zip(bonds.xi0.iter()).zip(self.intact.iter()).zip(self.bond_pos.iter());
-        for (b, ((((&i, &j), xi0), &intact), pos)) in per_bond.enumerate() {
-            if !intact {
+        // Bonds come sorted by their first end i (`i < j`), so the bonds of point i form
+        // one run. Over its run, i's two gradient entries and its diagonal tangent block
+        // stay in registers: no other bond touches them in between (a bond (j', i) with
+        // j' < i sits in j''s earlier run), so every entry receives the same additions
+        // in the same order as with a read-modify-write per bond: the same bits.
+        for i in 0..u.len() {
+            let (b0, b1) = (self.first_bond[i] as usize, self.first_bond[i + 1] as usize);
+            // a non-mechanical point has no intact bond
+            if b0 == b1 || self.dof[i] == NONE {
                 continue;
             }
-            let (i, j) = (i as usize, j as usize);
-            let (r, e, t, dt) = if CACHED {
-                (0.0, [0.0; 2], 0.0, 0.0)
-            } else {
-                let (r, e) = bond_length_direction(xi0, &u[i], &u[j]);
-                let (t, dt) = self.law.force(b, r);
-                (r, e, t, dt)
-            };
-            let f = if CACHED { self.scan_forces[b] } else { [w * t * e[0], w * t * e[1]] };
-            scale2 += f[0] * f[0] + f[1] * f[1];
             let di = self.dof[i] as usize;
-            let dj = self.dof[j] as usize;
-            grad[di] -= f[0];
-            grad[di + 1] -= f[1];
-            grad[dj] += f[0];
-            grad[dj + 1] += f[1];
-            // (CACHED is gradient-only: `evaluate` never combines it with HESSIAN)
-            if HESSIAN && !CACHED {
-                let a = w * dt;
-                let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
-                let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
-                let kxy = (a - c) * e[0] * e[1];
-                let kyy = a * e[1] * e[1] + c * (1.0 - e[1] * e[1]);
-                let p = pos.map(|x| x as usize);
-                values[p[0]] += kxx;
-                values[p[1]] += kxy;
-                values[p[2]] += kyy;
-                values[p[3]] += kxx;
-                values[p[4]] += kxy;
-                values[p[5]] += kyy;
-                values[p[6]] -= kxx;
-                values[p[7]] -= kxy;
-                values[p[8]] -= kxy;
-                values[p[9]] -= kyy;
+            let ui = u[i];
+            let mut gi = [grad[di], grad[di + 1]];
+            let dpi = self.diag_pos[i];
+            let mut kii = if HESSIAN { [values[dpi[0]], values[dpi[1]], values[dpi[2]]] } else { [0.0; 3] };
+            for b in b0..b1 {
+                if !self.intact[b] {
+                    continue;
+                }
+                let j = bonds.j[b] as usize;
+                let (r, e, t, dt) = if CACHED {
+                    (0.0, [0.0; 2], 0.0, 0.0)
+                } else {
+                    let (r, e) = bond_length_direction(&bonds.xi0[b], &ui, &u[j]);
+                    let (t, dt) = self.law.force(b, r);
+                    (r, e, t, dt)
+                };
+                let f = if CACHED { self.scan_forces[b] } else { [w * t * e[0], w * t * e[1]] };
+                scale2 += f[0] * f[0] + f[1] * f[1];
+                let dj = self.dof[j] as usize;
+                gi[0] -= f[0];
+                gi[1] -= f[1];
+                grad[dj] += f[0];
+                grad[dj + 1] += f[1];
+                // (CACHED is gradient-only: `evaluate` never combines it with HESSIAN)
+                if HESSIAN && !CACHED {
+                    let a = w * dt;
+                    let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
+                    let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
+                    let kxy = (a - c) * e[0] * e[1];
+                    let kyy = a * e[1] * e[1] + c * (1.0 - e[1] * e[1]);
+                    let p = self.bond_pos[b].map(|x| x as usize);
+                    kii[0] += kxx;
+                    kii[1] += kxy;
+                    kii[2] += kyy;
+                    values[p[0]] += kxx;
+                    values[p[1]] += kxy;
+                    values[p[2]] += kyy;
+                    values[p[3]] -= kxx;
+                    values[p[4]] -= kxy;
+                    values[p[5]] -= kxy;
+                    values[p[6]] -= kyy;
+                }
+            }
+            grad[di] = gi[0];
+            grad[di + 1] = gi[1];
+            if HESSIAN {
+                values[dpi[0]] = kii[0];
+                values[dpi[1]] = kii[1];
+                values[dpi[2]] = kii[2];
             }
         }
         // stabilization and detached-fragment springs
@@ -1304,5 +1339,88 @@ impl<L: BondLaw> Mechanics<L> {
 
     pub fn broken_count(&self) -> usize {
         self.mech_bond.iter().zip(self.intact.iter()).filter(|(m, i)| **m && !**i).count()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::body::BodySpec;
+    use crate::bond_law::BondLaw;
+    use crate::geometry::Shape;
+    use crate::model::{Model, ProblemSpec};
+    use crate::properties::{Coefficients, Material};
+
+    /// The bond loop keeps a point's gradient entries and diagonal block in registers
+    /// over its run of bonds. It must give the bits of the plain loop, which adds every
+    /// bond's terms into memory one bond at a time (written out here as the reference),
+    /// with broken bonds, non-mechanical points and stabilized points present.
+    #[test]
+    fn run_accumulation_gives_the_bits_of_per_bond_accumulation() {
+        let mut sp = ProblemSpec {
+            body: BodySpec { shape: Shape::Rectangle { min: [0.0, 0.0], max: [2.0, 3.0] }, spacing: 0.5, neighbours: 20, slits: vec![], anchor: None },
+            material: Material::nominal(),
+            coefficients: Coefficients::continuum(),
+            constraints: vec![],
+            state: vec![],
+            non_mechanical: vec![Shape::Disk { centre: [2.0, 1.5], radius: 0.3 }],
+            no_fail: vec![],
+            tension_limit: false,
+            compression_limit: false,
+            solver: Default::default(),
+            breakage: Default::default(),
+        };
+        // only the bond terms: no stabilization or detached-fragment springs
+        sp.solver.stabilization = 0.0;
+        sp.solver.detached_spring = 0.0;
+        let mut m = Model::build(&sp).unwrap();
+        let mech = &mut m.mechanics;
+        assert!(mech.dof.iter().any(|&d| d == super::NONE), "the test needs a non-mechanical point");
+        for k in 0..mech.n_unknowns() {
+            mech.set_unknown(k, 2e-2 * ((k as f64) * 1.3).sin());
+        }
+        for b in (3..mech.intact.len()).step_by(11) {
+            mech.intact[b] = false;
+        }
+        for p in (0..mech.stabilized.len()).step_by(5) {
+            mech.stabilized[p] = true;
+        }
+        mech.evaluate(&m.body, false, 1.0, true);
+        let (grad, values) = (mech.grad.clone(), mech.values.clone());
+
+        let mut g = vec![0.0; grad.len()];
+        let mut v = vec![0.0; values.len()];
+        let w = mech.bond_weight;
+        let bonds = &m.body.bonds;
+        for b in 0..bonds.len() {
+            if !mech.intact[b] {
+                continue;
+            }
+            let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
+            let (r, e) = super::bond_length_direction(&bonds.xi0[b], &mech.u[i], &mech.u[j]);
+            let (t, dt) = mech.law.force(b, r);
+            let f = [w * t * e[0], w * t * e[1]];
+            let (di, dj) = (mech.dof[i] as usize, mech.dof[j] as usize);
+            g[di] -= f[0];
+            g[di + 1] -= f[1];
+            g[dj] += f[0];
+            g[dj + 1] += f[1];
+            let a = w * dt;
+            let c = if t < 0.0 && (mech.options.drop_compressive_geometric_stiffness || mech.stabilized[i] || mech.stabilized[j]) { 0.0 } else { w * t / r };
+            let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
+            let kxy = (a - c) * e[0] * e[1];
+            let kyy = a * e[1] * e[1] + c * (1.0 - e[1] * e[1]);
+            let (pi, pj) = (mech.diag_pos[i], mech.diag_pos[j]);
+            let pat = mech.solver.pattern();
+            for (pos, val) in [(pi[0], kxx), (pi[1], kxy), (pi[2], kyy), (pj[0], kxx), (pj[1], kxy), (pj[2], kyy)] {
+                v[pos] += val;
+            }
+            for (pos, val) in [(pat.position(di, dj), kxx), (pat.position(di, dj + 1), kxy), (pat.position(di + 1, dj), kxy), (pat.position(di + 1, dj + 1), kyy)] {
+                v[pos] -= val;
+            }
+        }
+        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert!(g.iter().any(|&x| x != 0.0) && v.iter().any(|&x| x != 0.0));
+        assert_eq!(bits(&grad), bits(&g));
+        assert_eq!(bits(&values), bits(&v));
     }
 }
