@@ -247,6 +247,84 @@ unsafe fn register_chunk4(d: &Data, grad: &mut [f64], w: f64) -> f64 {
     scale2
 }
 
+/// `register_i` over slices of the run (the per-bond arrays without bounds checks) and
+/// unchecked gathers and scatters (indices valid by construction).
+fn register_unchecked(d: &Data, grad: &mut [f64], w: f64) -> f64 {
+    grad.iter_mut().for_each(|g| *g = 0.0);
+    let mut scale2 = 0.0;
+    for p in 0..d.run.len() - 1 {
+        let (b0, b1) = (d.run[p] as usize, d.run[p + 1] as usize);
+        if b0 == b1 {
+            continue;
+        }
+        let i = p;
+        let di = d.dof[i] as usize;
+        let ui = d.u[i];
+        let mut g0 = grad[di];
+        let mut g1 = grad[di + 1];
+        let per = d.j[b0..b1].iter().zip(&d.xi0[b0..b1]).zip(&d.intact[b0..b1]).zip(&d.k[b0..b1]).zip(&d.rest[b0..b1]);
+        for ((((&j, xi0), &intact), &k), &l) in per {
+            if !intact {
+                continue;
+            }
+            let j = j as usize;
+            let uj = unsafe { d.u.get_unchecked(j) };
+            let (r, e) = bld(xi0, &ui, uj);
+            let t = k * (r / l - 1.0);
+            let f = [w * t * e[0], w * t * e[1]];
+            scale2 += f[0] * f[0] + f[1] * f[1];
+            let dj = unsafe { *d.dof.get_unchecked(j) } as usize;
+            g0 -= f[0];
+            g1 -= f[1];
+            unsafe {
+                *grad.get_unchecked_mut(dj) += f[0];
+                *grad.get_unchecked_mut(dj + 1) += f[1];
+            }
+        }
+        grad[di] = g0;
+        grad[di + 1] = g1;
+    }
+    scale2
+}
+
+/// `register_i` over slices of the run (the per-bond arrays without bounds checks), the
+/// gathers and scatters checked.
+fn register_slices(d: &Data, grad: &mut [f64], w: f64) -> f64 {
+    grad.iter_mut().for_each(|g| *g = 0.0);
+    let mut scale2 = 0.0;
+    for p in 0..d.run.len() - 1 {
+        let (b0, b1) = (d.run[p] as usize, d.run[p + 1] as usize);
+        if b0 == b1 {
+            continue;
+        }
+        let i = p;
+        let di = d.dof[i] as usize;
+        let ui = d.u[i];
+        let mut g0 = grad[di];
+        let mut g1 = grad[di + 1];
+        let per = d.j[b0..b1].iter().zip(&d.xi0[b0..b1]).zip(&d.intact[b0..b1]).zip(&d.k[b0..b1]).zip(&d.rest[b0..b1]);
+        for ((((&j, xi0), &intact), &k), &l) in per {
+            if !intact {
+                continue;
+            }
+            let j = j as usize;
+            let uj = &d.u[j];
+            let (r, e) = bld(xi0, &ui, uj);
+            let t = k * (r / l - 1.0);
+            let f = [w * t * e[0], w * t * e[1]];
+            scale2 += f[0] * f[0] + f[1] * f[1];
+            let dj = d.dof[j] as usize;
+            g0 -= f[0];
+            g1 -= f[1];
+            grad[dj] += f[0];
+            grad[dj + 1] += f[1];
+        }
+        grad[di] = g0;
+        grad[di + 1] = g1;
+    }
+    scale2
+}
+
 /// Diagnostic: forces only, no scatter.
 fn no_scatter(d: &Data, grad: &mut [f64], w: f64) -> f64 {
     grad.iter_mut().for_each(|g| *g = 0.0);
@@ -313,7 +391,7 @@ fn main() {
         run,
     };
     println!("{n} points, {nb} bonds");
-    let names = ["plain", "no sqrt/div (diagnostic)", "i in registers", "4 lengths per vector", "no scatter", "scatter only", "sum of k", "registers + 4 per vector"];
+    let names = ["plain", "no sqrt/div (diagnostic)", "i in registers", "4 lengths per vector", "no scatter", "scatter only", "sum of k", "registers + 4 per vector", "registers, unchecked", "registers, slices"];
     let mut t: Vec<Vec<f64>> = vec![Vec::with_capacity(calls); names.len()];
     let mut out: Vec<(Vec<f64>, f64)> = vec![(vec![0.0; 2 * n], 0.0); names.len()];
     for _ in 0..calls {
@@ -328,7 +406,9 @@ fn main() {
                 4 => no_scatter(&d, g, 0.7),
                 5 => scatter_only(&d, g, 0.7),
                 6 => sum_only(&d, g, 0.7),
-                _ => unsafe { register_chunk4(&d, g, 0.7) },
+                7 => unsafe { register_chunk4(&d, g, 0.7) },
+                8 => register_unchecked(&d, g, 0.7),
+                _ => register_slices(&d, g, 0.7),
             };
             t[k].push(t0.elapsed().as_secs_f64());
             out[k].1 = s;

@@ -7,19 +7,44 @@ use crate::properties::{Coefficients, Material};
 
 /// A bond's force acts along the current bond direction e: f = t(r) e. Its tangent is
 /// dt/dr e e^T + t/r (I - e e^T) (MODEL.md (P7) for the linear law).
+///
+/// A law keeps one `Bond` (its per-bond parameters) per bond, in bond order: the solver's
+/// bond loops walk that slice alongside the bond list, so a law's per-bond data is one
+/// stream with no per-bond bounds checks.
 pub trait BondLaw: Send + Sync {
+    /// The per-bond parameters the law derives from the point states.
+    type Bond: Copy + Send + Sync;
     /// Recompute the per-bond parameters from the point states `c` (bond state = mean of
     /// its end points). Never changes the bond pattern.
     fn update(&mut self, bonds: &Bonds, horizon: f64, c: &[f64]);
-    /// Scalar force t and its derivative dt/dr at current length `r`.
-    fn force(&self, b: usize, r: f64) -> (f64, f64);
-    /// Stretch of bond `b` at current length `r` relative to its rest length.
-    fn stretch(&self, b: usize, r: f64) -> f64;
+    /// The per-bond parameters, one per bond of the `Bonds` last given to `update`.
+    fn bonds(&self) -> &[Self::Bond];
+    /// Scalar force t and its derivative dt/dr of a bond with parameters `p` at current
+    /// length `r`.
+    fn force(&self, p: &Self::Bond, r: f64) -> (f64, f64);
+    /// Stretch at current length `r` relative to the rest length.
+    fn stretch(&self, p: &Self::Bond, r: f64) -> f64;
     /// Ratio of the stretch to the limit on its side (tension or compression): a value
     /// above 1 means the bond is beyond its true limit.
-    fn overstrain(&self, b: usize, r: f64) -> f64;
+    fn overstrain(&self, p: &Self::Bond, r: f64) -> f64;
     /// Typical bond stiffness k [GPa/cm], used to scale penalties and tolerances.
     fn stiffness_scale(&self) -> f64;
+}
+
+/// The per-bond parameters of `LinearBrittle`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LinearBond {
+    /// Stiffness k [GPa/cm].
+    pub k: f64,
+    /// Rest length L [cm].
+    pub rest: f64,
+    /// k / L, formed once per property update (the same value `force` would divide out
+    /// per bond and evaluation).
+    pub k_over_rest: f64,
+    /// Tension limit lambda_max (infinite when off) and compression limit lambda_min
+    /// (negative; minus infinity when off).
+    pub lam_max: f64,
+    pub lam_min: f64,
 }
 
 /// Linear elastic, brittle bond (P2)-(P6): t = k (r/L - 1), L = (1 + alpha_b)|Xi0|.
@@ -30,13 +55,8 @@ pub struct LinearBrittle {
     /// Whether tension / compression limits are active.
     pub tension_limit: bool,
     pub compression_limit: bool,
-    pub k: Vec<f64>,
-    pub rest: Vec<f64>,
-    /// k / rest, formed once per property update (the same value `force` would divide
-    /// out per bond and evaluation; set only by `update`).
-    k_over_rest: Vec<f64>,
-    pub lam_max: Vec<f64>,
-    pub lam_min: Vec<f64>,
+    /// Per-bond parameters (set only by `update`).
+    params: Vec<LinearBond>,
     scale: f64,
 }
 
@@ -62,11 +82,7 @@ impl LinearBrittle {
             coefficients,
             tension_limit,
             compression_limit,
-            k: vec![0.0; n],
-            rest: vec![0.0; n],
-            k_over_rest: vec![0.0; n],
-            lam_max: vec![0.0; n],
-            lam_min: vec![0.0; n],
+            params: vec![LinearBond::default(); n],
             scale: coefficients.c_k * material.youngs_modulus.pristine / horizon,
         };
         law.update(bonds, horizon, c);
@@ -75,40 +91,49 @@ impl LinearBrittle {
 }
 
 impl BondLaw for LinearBrittle {
+    type Bond = LinearBond;
+
     fn update(&mut self, bonds: &Bonds, horizon: f64, c: &[f64]) {
         let m = &self.material;
         let cf = &self.coefficients;
         let sh = horizon.sqrt();
+        self.params.resize(bonds.len(), LinearBond::default());
         for b in 0..bonds.len() {
             let cb = 0.5 * (c[bonds.i[b] as usize] + c[bonds.j[b] as usize]);
             let e = m.youngs_modulus.at(cb);
-            self.k[b] = cf.c_k * e / horizon;
-            self.rest[b] = (1.0 + m.alpha(cb)) * bonds.len0[b];
-            self.k_over_rest[b] = self.k[b] / self.rest[b];
-            self.lam_max[b] = if self.tension_limit { cf.c_t * m.toughness.at(cb) / (e * sh) } else { f64::INFINITY };
-            self.lam_min[b] = if self.compression_limit { -cf.c_c * m.compressive_strength.at(cb) / e } else { f64::NEG_INFINITY };
+            let k = cf.c_k * e / horizon;
+            let rest = (1.0 + m.alpha(cb)) * bonds.len0[b];
+            self.params[b] = LinearBond {
+                k,
+                rest,
+                k_over_rest: k / rest,
+                lam_max: if self.tension_limit { cf.c_t * m.toughness.at(cb) / (e * sh) } else { f64::INFINITY },
+                lam_min: if self.compression_limit { -cf.c_c * m.compressive_strength.at(cb) / e } else { f64::NEG_INFINITY },
+            };
         }
     }
 
-    #[inline]
-    fn force(&self, b: usize, r: f64) -> (f64, f64) {
-        let k = self.k[b];
-        let l = self.rest[b];
-        (k * (r / l - 1.0), self.k_over_rest[b])
+    fn bonds(&self) -> &[LinearBond] {
+        &self.params
     }
 
     #[inline]
-    fn stretch(&self, b: usize, r: f64) -> f64 {
-        r / self.rest[b] - 1.0
+    fn force(&self, p: &LinearBond, r: f64) -> (f64, f64) {
+        (p.k * (r / p.rest - 1.0), p.k_over_rest)
     }
 
     #[inline]
-    fn overstrain(&self, b: usize, r: f64) -> f64 {
-        let s = self.stretch(b, r);
+    fn stretch(&self, p: &LinearBond, r: f64) -> f64 {
+        r / p.rest - 1.0
+    }
+
+    #[inline]
+    fn overstrain(&self, p: &LinearBond, r: f64) -> f64 {
+        let s = self.stretch(p, r);
         if s >= 0.0 {
-            s / self.lam_max[b]
+            s / p.lam_max
         } else {
-            s / self.lam_min[b]
+            s / p.lam_min
         }
     }
 

@@ -231,6 +231,10 @@ pub struct Mechanics<L: BondLaw> {
     /// The bonds of point p are `first_bond[p]..first_bond[p + 1]` (bonds are sorted by
     /// their first end).
     first_bond: Vec<u32>,
+    /// Each bond's second end j and its first unknown (0 for a non-mechanical bond),
+    /// checked in `new` (j < n points, unknown + 1 < n_dof): the bond loops index the
+    /// points and the gradient with them unchecked.
+    bond_end: Vec<[u32; 2]>,
     diag_pos: Vec<[usize; 3]>,
     slider_pos: Vec<Vec<[usize; 2]>>,
     slider_diag: Vec<usize>,
@@ -420,6 +424,15 @@ impl<L: BondLaw> Mechanics<L> {
         for p in 0..n {
             first_bond[p + 1] += first_bond[p];
         }
+        let bond_end: Vec<[u32; 2]> = (0..nb)
+            .map(|b| {
+                let j = body.bonds.j[b];
+                [j, if mech_bond[b] { dof[j as usize] } else { 0 }]
+            })
+            .collect();
+        // the bond loops' unchecked indices (with n_dof = 0 they skip every bond)
+        assert!(bond_end.iter().all(|e| (e[0] as usize) < n && (n_dof == 0 || e[1] as usize + 1 < n_dof)), "bond ends out of range");
+        assert!(nnz == 0 || bond_pos.iter().all(|p| p.iter().all(|&x| (x as usize) < nnz)), "tangent positions out of range");
         let mut m = Mechanics {
             law,
             options,
@@ -443,6 +456,7 @@ impl<L: BondLaw> Mechanics<L> {
             point_scale: body.dv * k / h,
             bond_pos,
             first_bond,
+            bond_end,
             diag_pos,
             slider_pos,
             slider_diag,
@@ -581,6 +595,7 @@ impl<L: BondLaw> Mechanics<L> {
     /// The bond loop, specialised at compile time on whether the tangent is assembled
     /// and whether the bond forces come from the last scan (`scan_forces`).
     fn evaluate_untimed<const HESSIAN: bool, const CACHED: bool>(&mut self, body: &Body, use_trial: bool, lambda: f64) -> f64 {
+        self.check_loop_lengths(body, if use_trial { self.u_trial.len() } else { self.u.len() });
         let (u, s) = if use_trial { (&self.u_trial, &self.s_trial) } else { (&self.u, &self.sliders) };
         let grad = &mut self.grad;
         let values = &mut self.values;
@@ -592,6 +607,7 @@ impl<L: BondLaw> Mechanics<L> {
         let w = self.bond_weight;
         let drop_geo = self.options.drop_compressive_geometric_stiffness;
         let bonds = &body.bonds;
+        let params = self.law.bonds();
         // Bonds come sorted by their first end i (`i < j`), so the bonds of point i form
         // one run. Over its run, i's two gradient entries and its diagonal tangent block
         // stay in registers: no other bond touches them in between (a bond (j', i) with
@@ -600,51 +616,65 @@ impl<L: BondLaw> Mechanics<L> {
         for i in 0..u.len() {
             let (b0, b1) = (self.first_bond[i] as usize, self.first_bond[i + 1] as usize);
             // a non-mechanical point has no intact bond
-            if b0 == b1 || self.dof[i] == NONE {
+            if b0 == b1 || self.dof[i] == NONE || self.n_dof == 0 {
                 continue;
             }
             let di = self.dof[i] as usize;
             let ui = u[i];
+            let stab_i = self.stabilized[i];
             let mut gi = [grad[di], grad[di + 1]];
             let dpi = self.diag_pos[i];
             let mut kii = if HESSIAN { [values[dpi[0]], values[dpi[1]], values[dpi[2]]] } else { [0.0; 3] };
-            for b in b0..b1 {
-                if !self.intact[b] {
+            let run = bonds.xi0[b0..b1]
+                .iter()
+                .zip(&self.bond_end[b0..b1])
+                .zip(&self.intact[b0..b1])
+                .zip(&params[b0..b1])
+                .zip(&self.bond_pos[b0..b1])
+                .zip(&self.scan_forces[b0..b1]);
+            for (((((xi0, end), &intact), prm), pos), kept) in run {
+                if !intact {
                     continue;
                 }
-                let j = bonds.j[b] as usize;
+                let (j, dj) = (end[0] as usize, end[1] as usize);
+                // SAFETY (here and below): `new` checked j < n points and dj + 1 < n_dof
+                // for every bond, and the positions in `bond_pos` against `values`;
+                // `check_loop_lengths` checked u, `stabilized` and the bond arrays.
                 let (r, e, t, dt) = if CACHED {
                     (0.0, [0.0; 2], 0.0, 0.0)
                 } else {
-                    let (r, e) = bond_length_direction(&bonds.xi0[b], &ui, &u[j]);
-                    let (t, dt) = self.law.force(b, r);
+                    let (r, e) = bond_length_direction(xi0, &ui, unsafe { u.get_unchecked(j) });
+                    let (t, dt) = self.law.force(prm, r);
                     (r, e, t, dt)
                 };
-                let f = if CACHED { self.scan_forces[b] } else { [w * t * e[0], w * t * e[1]] };
+                let f = if CACHED { *kept } else { [w * t * e[0], w * t * e[1]] };
                 scale2 += f[0] * f[0] + f[1] * f[1];
-                let dj = self.dof[j] as usize;
                 gi[0] -= f[0];
                 gi[1] -= f[1];
-                grad[dj] += f[0];
-                grad[dj + 1] += f[1];
+                unsafe {
+                    *grad.get_unchecked_mut(dj) += f[0];
+                    *grad.get_unchecked_mut(dj + 1) += f[1];
+                }
                 // (CACHED is gradient-only: `evaluate` never combines it with HESSIAN)
                 if HESSIAN && !CACHED {
                     let a = w * dt;
-                    let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
+                    let c = if t < 0.0 && (drop_geo || stab_i || unsafe { *self.stabilized.get_unchecked(j) }) { 0.0 } else { w * t / r };
                     let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
                     let kxy = (a - c) * e[0] * e[1];
                     let kyy = a * e[1] * e[1] + c * (1.0 - e[1] * e[1]);
-                    let p = self.bond_pos[b].map(|x| x as usize);
                     kii[0] += kxx;
                     kii[1] += kxy;
                     kii[2] += kyy;
-                    values[p[0]] += kxx;
-                    values[p[1]] += kxy;
-                    values[p[2]] += kyy;
-                    values[p[3]] -= kxx;
-                    values[p[4]] -= kxy;
-                    values[p[5]] -= kxy;
-                    values[p[6]] -= kyy;
+                    let p = pos.map(|x| x as usize);
+                    unsafe {
+                        *values.get_unchecked_mut(p[0]) += kxx;
+                        *values.get_unchecked_mut(p[1]) += kxy;
+                        *values.get_unchecked_mut(p[2]) += kyy;
+                        *values.get_unchecked_mut(p[3]) -= kxx;
+                        *values.get_unchecked_mut(p[4]) -= kxy;
+                        *values.get_unchecked_mut(p[5]) -= kxy;
+                        *values.get_unchecked_mut(p[6]) -= kyy;
+                    }
                 }
             }
             grad[di] = gi[0];
@@ -724,6 +754,17 @@ impl<L: BondLaw> Mechanics<L> {
             }
         }
         scale2.sqrt() + pen2.sqrt()
+    }
+
+    /// The lengths the bond loops' unchecked indexing relies on beyond what `new` checked
+    /// (public fields a caller could have resized, and the body passed in).
+    fn check_loop_lengths(&self, body: &Body, n_u: usize) {
+        let n = self.first_bond.len() - 1;
+        let nb = self.bond_end.len();
+        assert!(
+            n_u == n && self.stabilized.len() == n && body.bonds.len() == nb && self.intact.len() == nb && self.law.bonds().len() == nb,
+            "mechanics state does not match its body"
+        );
     }
 
     /// Newton-Raphson solve of the equilibrium at load factor `lambda`, from the current
@@ -1072,7 +1113,7 @@ impl<L: BondLaw> Mechanics<L> {
             let b = self.pending_bonds[k] as usize;
             let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
             let (r, e) = bond_length_direction(&bonds.xi0[b], &self.u[i], &self.u[j]);
-            let (t, dt) = self.law.force(b, r);
+            let (t, dt) = self.law.force(&self.law.bonds()[b], r);
             let a = w * dt;
             let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
             let (di, dj) = (self.dof[i] as usize, self.dof[j] as usize);
@@ -1290,19 +1331,7 @@ impl<L: BondLaw> Mechanics<L> {
 impl<L: BondLaw> Mechanics<L> {
     /// Intact, breakable bonds whose overstrain exceeds `inflation`, as (overstrain, bond).
     pub fn overstrained(&self, body: &Body, inflation: f64, out: &mut Vec<(f64, u32)>) {
-        out.clear();
-        let bonds = &body.bonds;
-        for b in 0..bonds.len() {
-            if !self.intact[b] || self.unbreakable[b] {
-                continue;
-            }
-            let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
-            let (r, _) = bond_length_direction(&bonds.xi0[b], &self.u[i], &self.u[j]);
-            let o = self.law.overstrain(b, r);
-            if o > inflation {
-                out.push((o, b as u32));
-            }
-        }
+        self.scan::<false>(body, inflation, out, &mut []);
     }
 
     /// `overstrained`, keeping the forces of all intact bonds at this state for the next
@@ -1310,26 +1339,51 @@ impl<L: BondLaw> Mechanics<L> {
     /// the residual of the same state, less the broken bonds. Each force is computed by
     /// the evaluation's own expressions, so the evaluation's sums are the same bits.
     pub(crate) fn overstrained_keeping_forces(&mut self, body: &Body, inflation: f64, out: &mut Vec<(f64, u32)>) {
+        let mut kept = std::mem::take(&mut self.scan_forces);
+        self.scan::<true>(body, inflation, out, &mut kept);
+        self.scan_forces = kept;
+        self.scan_forces_valid = true;
+    }
+
+    /// The overstrain scan, by runs of bonds with the same first end (as the bond loop of
+    /// `evaluate_untimed`), keeping the bond forces in `kept` if `KEEP`.
+    fn scan<const KEEP: bool>(&self, body: &Body, inflation: f64, out: &mut Vec<(f64, u32)>, kept: &mut [[f64; 2]]) {
         out.clear();
+        self.check_loop_lengths(body, self.u.len());
         let bonds = &body.bonds;
+        let params = self.law.bonds();
         let w = self.bond_weight;
-        for b in 0..bonds.len() {
-            if !self.intact[b] {
+        let u = &self.u;
+        let nb = bonds.len();
+        let mut none: [[f64; 2]; 0] = [];
+        let kept: &mut [[f64; 2]] = if KEEP { &mut kept[..nb] } else { &mut none };
+        for i in 0..u.len() {
+            let (b0, b1) = (self.first_bond[i] as usize, self.first_bond[i + 1] as usize);
+            if b0 == b1 {
                 continue;
             }
-            let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
-            let (r, e) = bond_length_direction(&bonds.xi0[b], &self.u[i], &self.u[j]);
-            let (t, _) = self.law.force(b, r);
-            self.scan_forces[b] = [w * t * e[0], w * t * e[1]];
-            if self.unbreakable[b] {
-                continue;
-            }
-            let o = self.law.overstrain(b, r);
-            if o > inflation {
-                out.push((o, b as u32));
+            let ui = u[i];
+            let run = bonds.xi0[b0..b1].iter().zip(&self.bond_end[b0..b1]).zip(&self.intact[b0..b1]).zip(&self.unbreakable[b0..b1]).zip(&params[b0..b1]);
+            for (k, ((((xi0, end), &intact), &unbreakable), prm)) in run.enumerate() {
+                if !intact || (!KEEP && unbreakable) {
+                    continue;
+                }
+                let b = b0 + k;
+                // SAFETY: j < n points, checked in `new`; u's length by `check_loop_lengths`
+                let (r, e) = bond_length_direction(xi0, &ui, unsafe { u.get_unchecked(end[0] as usize) });
+                if KEEP {
+                    let (t, _) = self.law.force(prm, r);
+                    kept[b] = [w * t * e[0], w * t * e[1]];
+                    if unbreakable {
+                        continue;
+                    }
+                }
+                let o = self.law.overstrain(prm, r);
+                if o > inflation {
+                    out.push((o, b as u32));
+                }
             }
         }
-        self.scan_forces_valid = true;
     }
 
     /// Forgets the forces kept by `overstrained_keeping_forces`.
@@ -1397,7 +1451,7 @@ mod tests {
             }
             let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
             let (r, e) = super::bond_length_direction(&bonds.xi0[b], &mech.u[i], &mech.u[j]);
-            let (t, dt) = mech.law.force(b, r);
+            let (t, dt) = mech.law.force(&mech.law.bonds()[b], r);
             let f = [w * t * e[0], w * t * e[1]];
             let (di, dj) = (mech.dof[i] as usize, mech.dof[j] as usize);
             g[di] -= f[0];

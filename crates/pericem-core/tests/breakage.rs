@@ -103,7 +103,7 @@ fn reference_solve(m: &mut Model, lambda: f64, schedule: &BreakageSchedule, work
                 let (i, j) = (body.bonds.i[b] as usize, body.bonds.j[b] as usize);
                 let xi0 = body.bonds.xi0[b];
                 let xi = [xi0[0] + mech.u[j][0] - mech.u[i][0], xi0[1] + mech.u[j][1] - mech.u[i][1]];
-                let o = mech.law.overstrain(b, (xi[0] * xi[0] + xi[1] * xi[1]).sqrt());
+                let o = mech.law.overstrain(&mech.law.bonds()[b], (xi[0] * xi[0] + xi[1] * xi[1]).sqrt());
                 if o > g {
                     work.push((o, b as u32));
                 }
