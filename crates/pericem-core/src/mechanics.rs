@@ -890,12 +890,11 @@ impl<L: BondLaw> Mechanics<L> {
     /// when it does not reach `rtol` within `max_it` or meets p^T K p <= 0. The step
     /// then comes from a fresh factorization, which also decides positive definiteness.
     fn pcg_step(&mut self, max_it: usize, rtol: f64) -> bool {
-        let n = self.grad.len();
         let [r, z, p, q] = &mut self.pcg;
         let x = &mut self.step;
         x.iter_mut().for_each(|v| *v = 0.0);
-        for i in 0..n {
-            r[i] = -self.grad[i];
+        for (ri, g) in r.iter_mut().zip(self.grad.iter()) {
+            *ri = -g;
         }
         let bnorm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
         if bnorm == 0.0 {
@@ -912,9 +911,9 @@ impl<L: BondLaw> Mechanics<L> {
                 return false;
             }
             let alpha = rz / pq;
-            for i in 0..n {
-                x[i] += alpha * p[i];
-                r[i] -= alpha * q[i];
+            for ((xi, ri), (pi, qi)) in x.iter_mut().zip(r.iter_mut()).zip(p.iter().zip(q.iter())) {
+                *xi += alpha * pi;
+                *ri -= alpha * qi;
             }
             let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
             if rn <= rtol * bnorm {
@@ -934,8 +933,8 @@ impl<L: BondLaw> Mechanics<L> {
             let rz_new: f64 = r.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
             let beta = rz_new / rz;
             rz = rz_new;
-            for i in 0..n {
-                p[i] = z[i] + beta * p[i];
+            for (pi, zi) in p.iter_mut().zip(z.iter()) {
+                *pi = zi + beta * *pi;
             }
         }
         self.n_pcg_iterations += max_it;
