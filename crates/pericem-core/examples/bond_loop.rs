@@ -325,6 +325,136 @@ fn register_slices(d: &Data, grad: &mut [f64], w: f64) -> f64 {
     scale2
 }
 
+/// `register_unchecked` with the lengths, directions and r / L of four bonds per AVX2
+/// instruction (the same correctly rounded operations).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn unchecked_chunk4(d: &Data, grad: &mut [f64], w: f64) -> f64 {
+    use std::arch::x86_64::*;
+    grad.iter_mut().for_each(|g| *g = 0.0);
+    let mut scale2 = 0.0;
+    for p in 0..d.run.len() - 1 {
+        let (b0, b1) = (d.run[p] as usize, d.run[p + 1] as usize);
+        if b0 == b1 {
+            continue;
+        }
+        let di = d.dof[p] as usize;
+        let ui = d.u[p];
+        let mut g0 = grad[di];
+        let mut g1 = grad[di + 1];
+        let (js, xs0, ins, ks, ls) = (&d.j[b0..b1], &d.xi0[b0..b1], &d.intact[b0..b1], &d.k[b0..b1], &d.rest[b0..b1]);
+        let m = b1 - b0;
+        let mut q0 = 0;
+        while q0 < m {
+            let c = (m - q0).min(4);
+            let mut xs = [0.0f64; 4];
+            let mut ys = [0.0f64; 4];
+            let mut rs = [1.0f64; 4];
+            for q in 0..c {
+                let j = *js.get_unchecked(q0 + q) as usize;
+                let uj = d.u.get_unchecked(j);
+                let xi0 = xs0.get_unchecked(q0 + q);
+                xs[q] = xi0[0] + uj[0] - ui[0];
+                ys[q] = xi0[1] + uj[1] - ui[1];
+                rs[q] = *ls.get_unchecked(q0 + q);
+            }
+            let x = _mm256_loadu_pd(xs.as_ptr());
+            let y = _mm256_loadu_pd(ys.as_ptr());
+            let r = _mm256_sqrt_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)));
+            let mut ex = [0.0f64; 4];
+            let mut ey = [0.0f64; 4];
+            let mut rl = [0.0f64; 4];
+            _mm256_storeu_pd(ex.as_mut_ptr(), _mm256_div_pd(x, r));
+            _mm256_storeu_pd(ey.as_mut_ptr(), _mm256_div_pd(y, r));
+            _mm256_storeu_pd(rl.as_mut_ptr(), _mm256_div_pd(r, _mm256_loadu_pd(rs.as_ptr())));
+            for q in 0..c {
+                if !*ins.get_unchecked(q0 + q) {
+                    continue;
+                }
+                let t = *ks.get_unchecked(q0 + q) * (rl[q] - 1.0);
+                let f = [w * t * ex[q], w * t * ey[q]];
+                scale2 += f[0] * f[0] + f[1] * f[1];
+                let dj = *d.dof.get_unchecked(*js.get_unchecked(q0 + q) as usize) as usize;
+                g0 -= f[0];
+                g1 -= f[1];
+                *grad.get_unchecked_mut(dj) += f[0];
+                *grad.get_unchecked_mut(dj + 1) += f[1];
+            }
+            q0 += c;
+        }
+        grad[di] = g0;
+        grad[di + 1] = g1;
+    }
+    scale2
+}
+
+/// `unchecked_chunk4` with the vectors built in registers (no narrow stores followed
+/// by a wide load, which cannot be store-forwarded).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn unchecked_chunk4_set(d: &Data, grad: &mut [f64], w: f64) -> f64 {
+    use std::arch::x86_64::*;
+    grad.iter_mut().for_each(|g| *g = 0.0);
+    let mut scale2 = 0.0;
+    for p in 0..d.run.len() - 1 {
+        let (b0, b1) = (d.run[p] as usize, d.run[p + 1] as usize);
+        if b0 == b1 {
+            continue;
+        }
+        let di = d.dof[p] as usize;
+        let ui = d.u[p];
+        let mut g0 = grad[di];
+        let mut g1 = grad[di + 1];
+        let (js, xs0, ins, ks, ls) = (&d.j[b0..b1], &d.xi0[b0..b1], &d.intact[b0..b1], &d.k[b0..b1], &d.rest[b0..b1]);
+        let m = b1 - b0;
+        let mut q0 = 0;
+        while q0 < m {
+            let c = (m - q0).min(4);
+            let comp = |q: usize| -> (f64, f64, f64) {
+                if q < c {
+                    let j = *js.get_unchecked(q0 + q) as usize;
+                    let uj = d.u.get_unchecked(j);
+                    let xi0 = xs0.get_unchecked(q0 + q);
+                    (xi0[0] + uj[0] - ui[0], xi0[1] + uj[1] - ui[1], *ls.get_unchecked(q0 + q))
+                } else {
+                    (1.0, 0.0, 1.0)
+                }
+            };
+            let (x0, y0, l0) = comp(0);
+            let (x1, y1, l1) = comp(1);
+            let (x2, y2, l2) = comp(2);
+            let (x3, y3, l3) = comp(3);
+            let x = _mm256_set_pd(x3, x2, x1, x0);
+            let y = _mm256_set_pd(y3, y2, y1, y0);
+            let rsv = _mm256_set_pd(l3, l2, l1, l0);
+            let r = _mm256_sqrt_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)));
+            let mut ex = [0.0f64; 4];
+            let mut ey = [0.0f64; 4];
+            let mut rl = [0.0f64; 4];
+            _mm256_storeu_pd(ex.as_mut_ptr(), _mm256_div_pd(x, r));
+            _mm256_storeu_pd(ey.as_mut_ptr(), _mm256_div_pd(y, r));
+            _mm256_storeu_pd(rl.as_mut_ptr(), _mm256_div_pd(r, rsv));
+            for q in 0..c {
+                if !*ins.get_unchecked(q0 + q) {
+                    continue;
+                }
+                let t = *ks.get_unchecked(q0 + q) * (rl[q] - 1.0);
+                let f = [w * t * ex[q], w * t * ey[q]];
+                scale2 += f[0] * f[0] + f[1] * f[1];
+                let dj = *d.dof.get_unchecked(*js.get_unchecked(q0 + q) as usize) as usize;
+                g0 -= f[0];
+                g1 -= f[1];
+                *grad.get_unchecked_mut(dj) += f[0];
+                *grad.get_unchecked_mut(dj + 1) += f[1];
+            }
+            q0 += c;
+        }
+        grad[di] = g0;
+        grad[di + 1] = g1;
+    }
+    scale2
+}
+
 /// Diagnostic: forces only, no scatter.
 fn no_scatter(d: &Data, grad: &mut [f64], w: f64) -> f64 {
     grad.iter_mut().for_each(|g| *g = 0.0);
@@ -391,7 +521,7 @@ fn main() {
         run,
     };
     println!("{n} points, {nb} bonds");
-    let names = ["plain", "no sqrt/div (diagnostic)", "i in registers", "4 lengths per vector", "no scatter", "scatter only", "sum of k", "registers + 4 per vector", "registers, unchecked", "registers, slices"];
+    let names = ["plain", "no sqrt/div (diagnostic)", "i in registers", "4 lengths per vector", "no scatter", "scatter only", "sum of k", "registers + 4 per vector", "registers, unchecked", "registers, slices", "unchecked + 4 per vector", "unchecked + 4 per vector, set"];
     let mut t: Vec<Vec<f64>> = vec![Vec::with_capacity(calls); names.len()];
     let mut out: Vec<(Vec<f64>, f64)> = vec![(vec![0.0; 2 * n], 0.0); names.len()];
     for _ in 0..calls {
@@ -408,7 +538,9 @@ fn main() {
                 6 => sum_only(&d, g, 0.7),
                 7 => unsafe { register_chunk4(&d, g, 0.7) },
                 8 => register_unchecked(&d, g, 0.7),
-                _ => register_slices(&d, g, 0.7),
+                9 => register_slices(&d, g, 0.7),
+                10 => unsafe { unchecked_chunk4(&d, g, 0.7) },
+                _ => unsafe { unchecked_chunk4_set(&d, g, 0.7) },
             };
             t[k].push(t0.elapsed().as_secs_f64());
             out[k].1 = s;
