@@ -40,6 +40,9 @@ pub struct Pattern {
     pub(crate) n: usize,
     pub(crate) col_ptr: Vec<usize>,
     pub(crate) row_idx: Vec<usize>,
+    /// `paired[c]`: columns c and c + 1 are the two unknowns of one point (`twin_columns`),
+    /// and `sym_matvec` walks them together.
+    paired: Vec<bool>,
 }
 
 impl Pattern {
@@ -57,7 +60,25 @@ impl Pattern {
         for c in 0..n {
             col_ptr[c + 1] += col_ptr[c];
         }
-        Pattern { n, col_ptr, row_idx }
+        let mut p = Pattern { n, col_ptr, row_idx, paired: vec![false; n] };
+        let mut c = 0;
+        while c + 1 < n {
+            if p.twin_columns(c) {
+                p.paired[c] = true;
+                c += 2;
+            } else {
+                c += 1;
+            }
+        }
+        p
+    }
+
+    /// Whether column c + 1 has the rows of column c (whose last row is its diagonal c)
+    /// and then c + 1: S + {c} and S + {c, c + 1}, as the two unknowns of a point.
+    fn twin_columns(&self, c: usize) -> bool {
+        let a = &self.row_idx[self.col_ptr[c]..self.col_ptr[c + 1]];
+        let b = &self.row_idx[self.col_ptr[c + 1]..self.col_ptr[c + 2]];
+        a.last() == Some(&c) && b.len() == a.len() + 1 && b[b.len() - 2] == c && b[b.len() - 1] == c + 1 && a[..a.len() - 1] == b[..b.len() - 2]
     }
 
     /// Position of (r, c), r <= c, in the value array.
@@ -84,12 +105,50 @@ impl Pattern {
     ///
     /// Each column's entries scatter into y and gather its transpose part into one
     /// accumulator. The diagonal, when stored, is a column's last entry (rows sorted,
-    /// r <= c): the loop over the off-diagonal entries needs no test per entry.
+    /// r <= c): the loop over the off-diagonal entries needs no test per entry. Twin
+    /// columns (a point's two unknowns, `paired`) share their rows S and are walked
+    /// together: one row index for both, and two independent accumulator chains. Every
+    /// y entry still gets the same additions in the same order (for r in S, column c's
+    /// then column c + 1's, with nothing else touching y[r] in between; then column c's
+    /// tail, then column c + 1's), so the bits are those of one column at a time.
     pub fn sym_matvec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
         let n = self.n;
         assert!(x.len() == n && y.len() == n && values.len() >= self.row_idx.len(), "sym_matvec: sizes");
         y.iter_mut().for_each(|v| *v = 0.0);
-        for c in 0..n {
+        let mut c = 0;
+        while c < n {
+            if self.paired[c] {
+                let (lo0, lo1) = (self.col_ptr[c], self.col_ptr[c + 1]);
+                let m = lo1 - lo0 - 1; // |S|
+                let (x0, x1) = (x[c], x[c + 1]);
+                let (mut acc0, mut acc1) = (0.0, 0.0);
+                for k in 0..m {
+                    // SAFETY: `twin_columns` checked the two columns' layouts (S then c,
+                    // and S then c, c + 1), `from_entries` that r <= c < n, and k < nnz
+                    // <= values.len() (asserted above)
+                    unsafe {
+                        let r = *self.row_idx.get_unchecked(lo0 + k);
+                        let (a0, a1) = (*values.get_unchecked(lo0 + k), *values.get_unchecked(lo1 + k));
+                        let xr = *x.get_unchecked(r);
+                        let yr = y.get_unchecked_mut(r);
+                        *yr += a0 * x0;
+                        *yr += a1 * x1;
+                        acc0 += a0 * xr;
+                        acc1 += a1 * xr;
+                    }
+                }
+                // column c: its diagonal, then its accumulator
+                y[c] += values[lo0 + m] * x0;
+                y[c] += acc0;
+                // column c + 1: the entry (c, c + 1), its diagonal, its accumulator
+                let a = values[lo1 + m];
+                y[c] += a * x1;
+                acc1 += a * x0;
+                y[c + 1] += values[lo1 + m + 1] * x1;
+                y[c + 1] += acc1;
+                c += 2;
+                continue;
+            }
             let (lo, mut hi) = (self.col_ptr[c], self.col_ptr[c + 1]);
             let xc = x[c];
             let diag = hi > lo && self.row_idx[hi - 1] == c;
@@ -106,6 +165,33 @@ impl Pattern {
                     *y.get_unchecked_mut(r) += a * xc;
                     acc += a * *x.get_unchecked(r);
                 }
+            }
+            if diag {
+                y[c] += values[hi] * xc;
+            }
+            y[c] += acc;
+            c += 1;
+        }
+    }
+
+    /// `sym_matvec` one column at a time (the reference of the paired walk's tests).
+    #[doc(hidden)]
+    pub fn sym_matvec_by_columns(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        let n = self.n;
+        assert!(x.len() == n && y.len() == n && values.len() >= self.row_idx.len(), "sym_matvec: sizes");
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for c in 0..n {
+            let (lo, mut hi) = (self.col_ptr[c], self.col_ptr[c + 1]);
+            let xc = x[c];
+            let diag = hi > lo && self.row_idx[hi - 1] == c;
+            if diag {
+                hi -= 1;
+            }
+            let mut acc = 0.0;
+            for k in lo..hi {
+                let r = self.row_idx[k];
+                y[r] += values[k] * xc;
+                acc += values[k] * x[r];
             }
             if diag {
                 y[c] += values[hi] * xc;
@@ -494,6 +580,39 @@ mod tests {
             v[p.position(i, i)] = if i == 7 { -1.0 } else { 2.0 };
         }
         assert!(solver.factorize(&v).is_err());
+    }
+
+    /// Walking twin columns together gives the bits of one column at a time, on grid
+    /// systems (every node's two columns are twins) with an extra unknown coupled to a
+    /// few nodes, like a slider (its column is no twin, and the rows it adds break the
+    /// twin layout of no other column).
+    #[test]
+    fn paired_symmetric_product_gives_the_bits_of_the_column_by_column_product() {
+        for (nx, ny, reach) in [(9, 12, 2), (3, 5, 1)] {
+            let (p0, _) = crate::test_systems::grid_system(nx, ny, reach, 3);
+            let n = p0.n + 1;
+            let mut e: Vec<(usize, usize)> = Vec::new();
+            for c in 0..p0.n {
+                for k in p0.col_ptr[c]..p0.col_ptr[c + 1] {
+                    e.push((p0.row_idx[k], c));
+                }
+            }
+            for d in [0, 1, 6, 7, 2 * nx] {
+                e.push((d, n - 1));
+            }
+            e.push((n - 1, n - 1));
+            let p = Pattern::from_entries(n, &mut e);
+            let twins = p.paired.iter().filter(|&&t| t).count();
+            assert_eq!(twins, nx * ny, "every node's two columns are twins");
+            assert!(!p.paired[n - 2] && !p.paired[n - 1]);
+            let v: Vec<f64> = (0..p.nnz()).map(|k| 0.3 + (0.71 * k as f64).sin()).collect();
+            let x: Vec<f64> = (0..n).map(|i| (1.7 * i as f64).cos()).collect();
+            let (mut y, mut y_ref) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+            p.sym_matvec(&v, &x, &mut y);
+            p.sym_matvec_by_columns(&v, &x, &mut y_ref);
+            let bits = |a: &[f64]| a.iter().map(|t| t.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&y), bits(&y_ref));
+        }
     }
 
     /// The symmetric product against the dense matrix it stores, on a pattern where
