@@ -174,9 +174,10 @@ impl Pattern {
         }
     }
 
-    /// `sym_matvec` one column at a time (the reference of the paired walk's tests).
-    #[doc(hidden)]
-    pub fn sym_matvec_by_columns(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+    /// `sym_matvec` one column at a time, checked (the reference of the paired walk's
+    /// test).
+    #[cfg(test)]
+    pub(crate) fn sym_matvec_by_columns(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
         let n = self.n;
         assert!(x.len() == n && y.len() == n && values.len() >= self.row_idx.len(), "sym_matvec: sizes");
         y.iter_mut().for_each(|v| *v = 0.0);
