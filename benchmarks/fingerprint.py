@@ -51,6 +51,8 @@ def main() -> int:
     ap.add_argument("--samples", type=int, default=32)
     ap.add_argument("--out", help="write the fingerprint here")
     ap.add_argument("--compare", help="earlier fingerprint to compare with (==)")
+    ap.add_argument("--work-counts", default="", help="comma-separated solver counts that the change under test is meant to alter "
+                    "(for example evaluations,hessian_evaluations); they are printed, not compared")
     a = ap.parse_args()
     fp = fingerprint(a.study, a.samples)
     if a.out:
@@ -61,6 +63,10 @@ def main() -> int:
             old = json.load(f)
         # JSON round trip of both, so floats compare by their shortest repr (exact)
         new = json.loads(json.dumps(fp))
+        for k in filter(None, a.work_counts.split(",")):
+            if k not in new["nominal"]["stats"]:
+                ap.error(f"--work-counts: {k!r} is not a solver count; counts: {sorted(new['nominal']['stats'])}")
+            print(f"{k}: {old['nominal']['stats'].pop(k, None)} -> {new['nominal']['stats'].pop(k)}")
         same_nominal = old["nominal"] == new["nominal"]
         # the rows only: the study directory's name is provenance, not a result
         same_samples = (old.get("samples") or {}).get("rows") == (new.get("samples") or {}).get("rows")

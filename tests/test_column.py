@@ -3,8 +3,10 @@ load, diffusivity and water, determinism, and the factorization-reuse shortcut."
 
 from __future__ import annotations
 
+import json
 import math
 
+import numpy as np
 import pytest
 
 from pericem.coupled import run_coupled
@@ -92,6 +94,33 @@ def test_newton_shortcuts_do_not_change_the_qois(nominal):
     assert full.stats["newton_iterations"] > nominal.stats["newton_iterations"] + 30
 
 
+def test_the_speculative_trial_tangent_gives_the_same_bits():
+    # assembling the tangent at the line search's trial state (when it is unlikely to
+    # converge) only saves evaluating that state again: every field, count and the
+    # failure mode are the same bits as with it off; only the evaluation counts move
+    runs = []
+    for ratio in (0.0, 1e5, 1.0):
+        sp = column.spec(snapshot_times=(0.45, 0.5), record_cycles=True)
+        sp["problem"]["solver"] = {"speculative_tangent_ratio": ratio}
+        runs.append(run_coupled(sp))
+    off = runs[0]
+    for on in runs[1:]:
+        assert (on.t_f, on.t_F, on.criterion) == (off.t_f, off.t_F, off.criterion)
+        assert on.failure_mode.keys() == off.failure_mode.keys()
+        for k, v in off.failure_mode.items():
+            assert np.array_equal(np.asarray(on.failure_mode[k]), np.asarray(v)), k
+        assert json.dumps(on.cycles, default=str) == json.dumps(off.cycles, default=str)
+        assert len(on.snapshots) == len(off.snapshots) > 2
+        for a, b in zip(on.snapshots, off.snapshots):
+            for k in ("u", "w", "c", "intact"):
+                assert np.array_equal(np.asarray(a[k]), np.asarray(b[k]))
+        work = {"evaluations", "hessian_evaluations"}
+        assert {k: v for k, v in on.stats.items() if k not in work and not k.endswith("_s")} == {
+            k: v for k, v in off.stats.items() if k not in work and not k.endswith("_s")}
+        assert on.stats["evaluations"] < off.stats["evaluations"]
+        assert on.stats["hessian_evaluations"] > off.stats["hessian_evaluations"]
+
+
 @pytest.mark.parametrize(
     "option,value,message",
     [
@@ -100,6 +129,7 @@ def test_newton_shortcuts_do_not_change_the_qois(nominal):
         ("stagnation_ratio", 1.0, r"solver\.stagnation_ratio: must be in \(0, 1\)"),
         ("pcg_pace_slack", -1.0, r"solver\.pcg_pace_slack: must be >= 0"),
         ("pcg_target_fraction", 0.5, r"solver\.pcg_target_fraction: must be in \[0, 0\.1\]"),
+        ("speculative_tangent_ratio", -1.0, r"solver\.speculative_tangent_ratio: must be >= 0 and finite"),
     ],
 )
 def test_a_bad_solver_option_names_the_field_and_its_range(option, value, message):

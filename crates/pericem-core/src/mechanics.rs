@@ -114,6 +114,16 @@ pub struct SolverOptions {
     /// linear error then stays below a thousandth of what the convergence test accepts,
     /// so the step is the exact one for the test's purposes. 0 keeps `pcg_rtol`.
     pub pcg_target_fraction: f64,
+    /// The line search's first trial state also assembles the tangent when the
+    /// residual is above this multiple of the convergence target: a trial accepted
+    /// without converging is then the next iteration's state, and its gradient and
+    /// tangent are not evaluated a second time. The results are the same bits for any
+    /// value (the same evaluation of the same state, made once instead of twice); only
+    /// the work changes. A tangent costs about two gradients (the scatter into the
+    /// matrix), so this pays only where the trial is unlikely to converge: 1e5 (the
+    /// residual above 1e-3 of the force scale) measured best on the nominal column
+    /// (BENCHMARKS.md, session 11). 0 never assembles at the trial.
+    pub speculative_tangent_ratio: f64,
 }
 
 impl Default for SolverOptions {
@@ -140,6 +150,7 @@ impl Default for SolverOptions {
             stagnation_ratio: 0.5,
             pcg_pace_slack: 1.0,
             pcg_target_fraction: 1e-3,
+            speculative_tangent_ratio: 1e5,
         }
     }
 }
@@ -243,6 +254,9 @@ pub struct Mechanics<L: BondLaw> {
     constrained: Vec<bool>,
     solver: SparseCholesky,
     values: Vec<f64>,
+    /// The tangent of a speculative trial state (`SolverOptions::speculative_tangent_ratio`),
+    /// moved into `values` only when that state becomes the next iteration's.
+    values_trial: Vec<f64>,
     grad: Vec<f64>,
     step: Vec<f64>,
     u_trial: Vec<P2>,
@@ -464,6 +478,7 @@ impl<L: BondLaw> Mechanics<L> {
             constrained,
             solver,
             values: vec![0.0; nnz],
+            values_trial: vec![0.0; nnz],
             grad: vec![0.0; n_total],
             step: vec![0.0; n_total],
             u_trial: vec![[0.0; 2]; n],
@@ -778,8 +793,17 @@ impl<L: BondLaw> Mechanics<L> {
         // residual norms of the last `stagnation_window` iterations (ring buffer)
         let window = opts.stagnation_window.min(32);
         let mut history = [0.0f64; 32];
+        // Some(scale): `grad` and `values` already hold the gradient and the tangent of
+        // the current state (its accepted trial assembled them)
+        let mut evaluated: Option<f64> = None;
         for it in 0..=opts.max_iterations {
-            let scale = self.evaluate(body, false, lambda, true);
+            let scale = match evaluated.take() {
+                Some(sc) => {
+                    std::mem::swap(&mut self.values, &mut self.values_trial);
+                    sc
+                }
+                None => self.evaluate(body, false, lambda, true),
+            };
             let rn = norm(&self.grad);
             rep.residual = rn;
             rep.force_scale = scale;
@@ -836,9 +860,23 @@ impl<L: BondLaw> Mechanics<L> {
             let mut alpha = 1.0;
             let mut accepted = false;
             let mut converged = false;
-            for _ in 0..=opts.max_cutbacks {
+            // the tangent at the first trial when the step is unlikely to converge
+            let spec = opts.speculative_tangent_ratio > 0.0 && rn > opts.speculative_tangent_ratio * (opts.rtol * scale).max(floor);
+            let mut trial_tangent = false;
+            let mut trial_scale = 0.0;
+            for c in 0..=opts.max_cutbacks {
                 self.set_trial(alpha);
-                let st = self.evaluate(body, true, lambda, false);
+                trial_tangent = spec && c == 0;
+                // a speculative tangent goes to `values_trial`: `values` keeps the
+                // current state's until that trial becomes the current state
+                if trial_tangent {
+                    std::mem::swap(&mut self.values, &mut self.values_trial);
+                }
+                let st = self.evaluate(body, true, lambda, trial_tangent);
+                if trial_tangent {
+                    std::mem::swap(&mut self.values, &mut self.values_trial);
+                }
+                trial_scale = st;
                 let rt = norm(&self.grad);
                 if rt.is_finite() && (rt < rn || rt <= (opts.rtol * scale).max(floor)) {
                     accepted = true;
@@ -871,14 +909,17 @@ impl<L: BondLaw> Mechanics<L> {
             }
             let u_max = self.u.iter().fold(0.0f64, |a, v| a.max(v[0].abs()).max(v[1].abs()));
             if alpha * du_max <= opts.utol * u_max.max(1e-9 * h) {
-                // increment negligible: accept if the residual is also small
-                let scale = self.evaluate(body, false, lambda, false);
+                // increment negligible: accept if the residual is also small (the
+                // accepted trial's gradient and scale are those of the current state)
                 let rn2 = norm(&self.grad);
-                if rn2 <= (1e2 * opts.rtol * scale).max(floor) {
+                if rn2 <= (1e2 * opts.rtol * trial_scale).max(floor) {
                     rep.iterations = it + 1;
                     rep.residual = rn2;
                     return rep;
                 }
+            }
+            if trial_tangent {
+                evaluated = Some(trial_scale);
             }
         }
         rep.failure = Some(SolveFailure::NoConvergence);

@@ -165,6 +165,9 @@ fn validate(spec: &ProblemSpec) -> Result<()> {
     if !(0.0..=0.1).contains(&o.pcg_target_fraction) {
         return input_err("solver.pcg_target_fraction", format!("must be in [0, 0.1] (0 disables), got {}", o.pcg_target_fraction));
     }
+    if !(o.speculative_tangent_ratio >= 0.0 && o.speculative_tangent_ratio.is_finite()) {
+        return input_err("solver.speculative_tangent_ratio", format!("must be >= 0 and finite (0 disables), got {}", o.speculative_tangent_ratio));
+    }
     if !(o.stagnation_ratio > 0.0 && o.stagnation_ratio < 1.0) {
         return input_err("solver.stagnation_ratio", format!("must be in (0, 1), got {}", o.stagnation_ratio));
     }
