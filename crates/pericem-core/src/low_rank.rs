@@ -142,17 +142,7 @@ impl LowRankUpdate {
         }
         let cols = m + with_rhs as usize;
         solver.forward_permuted(&mut self.v[k0 * n..(k0 + cols) * n], cols, Some(&self.start[k0..k0 + cols]));
-        // S rows/columns k: v_j . v_k for j <= k (symmetric), plus 1/sigma on the diagonal
-        let mr = self.max_rank;
-        for k in k0..k0 + m {
-            for j in 0..=k {
-                let lo = self.start[j].max(self.start[k]);
-                let d = dot(&self.v[j * n + lo..(j + 1) * n], &self.v[k * n + lo..(k + 1) * n]);
-                self.s[j * mr + k] = d;
-                self.s[k * mr + j] = d;
-            }
-            self.s[k * mr + k] += 1.0 / self.sigma[k];
-        }
+        self.fill_s(k0, m);
         self.rank += m;
         self.lu_valid = false;
         if let Some(b) = rhs {
@@ -163,6 +153,63 @@ impl LowRankUpdate {
             return ok;
         }
         true
+    }
+
+    /// S rows/columns k0..k0 + m: v_j . v_k for j <= k (symmetric), from the later start
+    /// of the two, plus 1/sigma on the diagonal. A bond's two columns share their
+    /// entries' rows, hence their start: such twins are taken together (`dots`), each
+    /// product with the arithmetic of `dot`, so S has the bits of the one-by-one loop
+    /// (the reference of `twin_columns_give_the_bits_of_one_column_at_a_time`).
+    fn fill_s(&mut self, k0: usize, m: usize) {
+        let (n, mr) = (self.n, self.max_rank);
+        let (v, st, s) = (&self.v, &self.start, &mut self.s);
+        let col = |j: usize, lo: usize| &v[j * n + lo..(j + 1) * n];
+        fn put(s: &mut [f64], mr: usize, j: usize, k: usize, d: f64) {
+            s[j * mr + k] = d;
+            s[k * mr + j] = d;
+        }
+        macro_rules! set {
+            ($j:expr, $k:expr, $d:expr) => {
+                put(s, mr, $j, $k, $d)
+            };
+        }
+        let mut k = k0;
+        while k < k0 + m {
+            if k + 1 < k0 + m && st[k + 1] == st[k] {
+                let mut j = 0;
+                while j < k {
+                    let lo = st[j].max(st[k]);
+                    if j + 1 < k && st[j + 1] == st[j] {
+                        let d = dots::<2, 2>([col(j, lo), col(j + 1, lo)], [col(k, lo), col(k + 1, lo)]);
+                        set!(j, k, d[0][0]);
+                        set!(j, k + 1, d[0][1]);
+                        set!(j + 1, k, d[1][0]);
+                        set!(j + 1, k + 1, d[1][1]);
+                        j += 2;
+                    } else {
+                        let d = dots::<1, 2>([col(j, lo)], [col(k, lo), col(k + 1, lo)]);
+                        set!(j, k, d[0][0]);
+                        set!(j, k + 1, d[0][1]);
+                        j += 1;
+                    }
+                }
+                let lo = st[k];
+                let d = dots::<2, 2>([col(k, lo), col(k + 1, lo)], [col(k, lo), col(k + 1, lo)]);
+                set!(k, k, d[0][0]);
+                set!(k, k + 1, d[0][1]);
+                set!(k + 1, k + 1, d[1][1]);
+                s[k * mr + k] += 1.0 / self.sigma[k];
+                s[(k + 1) * mr + k + 1] += 1.0 / self.sigma[k + 1];
+                k += 2;
+            } else {
+                for j in 0..=k {
+                    let lo = st[j].max(st[k]);
+                    set!(j, k, dot(col(j, lo), col(k, lo)));
+                }
+                s[k * mr + k] += 1.0 / self.sigma[k];
+                k += 1;
+            }
+        }
     }
 
     /// b <- (K + U D U^T)^-1 b. Returns false (b unusable) when S is singular.
@@ -199,17 +246,44 @@ impl LowRankUpdate {
             self.exhausted = true;
             return false;
         }
-        for j in 0..r {
-            let lo = self.start[j];
-            self.t[j] = dot(&self.v[j * n + lo..(j + 1) * n], &y[lo..]);
+        // twin columns (one start) together, with the bits of one at a time
+        {
+            let (v, st, t) = (&self.v, &self.start, &mut self.t);
+            let col = |j: usize, lo: usize| &v[j * n + lo..(j + 1) * n];
+            let mut j = 0;
+            while j < r {
+                let lo = st[j];
+                if j + 1 < r && st[j + 1] == lo {
+                    let d = dots::<2, 1>([col(j, lo), col(j + 1, lo)], [&y[lo..]]);
+                    t[j] = d[0][0];
+                    t[j + 1] = d[1][0];
+                    j += 2;
+                } else {
+                    t[j] = dot(col(j, lo), &y[lo..]);
+                    j += 1;
+                }
+            }
         }
         self.solve_s();
-        for j in 0..r {
-            let (tj, lo) = (self.t[j], self.start[j]);
-            if tj != 0.0 {
-                for (yi, vi) in y[lo..].iter_mut().zip(self.v[j * n + lo..(j + 1) * n].iter()) {
-                    *yi -= tj * vi;
+        let (v, st, t) = (&self.v, &self.start, &self.t);
+        let col = |j: usize, lo: usize| &v[j * n + lo..(j + 1) * n];
+        let mut j = 0;
+        while j < r {
+            let (tj, lo) = (t[j], st[j]);
+            if j + 1 < r && st[j + 1] == lo && tj != 0.0 && t[j + 1] != 0.0 {
+                // y_i - t_j v_ji - t_j+1 v_j+1,i: the order of two single passes
+                let tk = t[j + 1];
+                for ((yi, a), b) in y[lo..].iter_mut().zip(col(j, lo)).zip(col(j + 1, lo)) {
+                    *yi = (*yi - tj * a) - tk * b;
                 }
+                j += 2;
+            } else {
+                if tj != 0.0 {
+                    for (yi, vi) in y[lo..].iter_mut().zip(col(j, lo)) {
+                        *yi -= tj * vi;
+                    }
+                }
+                j += 1;
             }
         }
         true
@@ -280,6 +354,44 @@ impl LowRankUpdate {
             t[i] = v / self.lu[i * m + i];
         }
     }
+}
+
+/// The P x Q products a_p . b_q of slices of one length, each with exactly the
+/// arithmetic of `dot` (four lanes over chunks of four, the lanes summed as
+/// (0 + 2) + (1 + 3), the remainder added in order): the same bits as P Q calls, with
+/// P Q independent chains of additions instead of one, and each slice read once.
+#[inline(always)]
+fn dots<const P: usize, const Q: usize>(a: [&[f64]; P], b: [&[f64]; Q]) -> [[f64; Q]; P] {
+    let n = b[0].len();
+    assert!(a.iter().all(|x| x.len() == n) && b.iter().all(|x| x.len() == n), "dots: slices of unequal length");
+    let full = n - n % 4;
+    let mut acc = [[[0.0f64; 4]; Q]; P];
+    let mut c = 0;
+    while c < full {
+        for p in 0..P {
+            for q in 0..Q {
+                for l in 0..4 {
+                    // SAFETY: c + l < full <= n, the length of every slice (checked above)
+                    unsafe {
+                        acc[p][q][l] += a[p].get_unchecked(c + l) * b[q].get_unchecked(c + l);
+                    }
+                }
+            }
+        }
+        c += 4;
+    }
+    let mut out = [[0.0f64; Q]; P];
+    for p in 0..P {
+        for q in 0..Q {
+            let x = &acc[p][q];
+            let mut s = (x[0] + x[2]) + (x[1] + x[3]);
+            for i in full..n {
+                s += a[p][i] * b[q][i];
+            }
+            out[p][q] = s;
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -370,6 +482,81 @@ mod tests {
             SparseCholesky::with_orderings(p.clone(), true, &c).unwrap()
         };
         v_columns_started_late_equal_a_fresh_factorization(&band, true);
+    }
+
+    /// S and the correction of a right-hand side, with twin columns (a bond's two, one
+    /// start) taken together, against the one-product-at-a-time loops: the same bits.
+    /// Bonds and single unknowns (a detached point's two columns, which may start
+    /// apart) are mixed over several pushes, so that twins meet singles at odd offsets.
+    #[test]
+    fn twin_columns_give_the_bits_of_one_column_at_a_time() {
+        let (p, v) = crate::test_systems::grid_system(9, 40, 2, 5);
+        let n = p.n;
+        let band = crate::linear_solver::OrderingCandidates { custom: vec![(0..n).collect()] };
+        let mut base = SparseCholesky::with_orderings(p.clone(), true, &band).unwrap();
+        base.factorize(&v).unwrap();
+        let mut lr = LowRankUpdate::new(n, 40);
+        let bond = |q: usize| {
+            let a = 2 * ((q * 389) % (n / 2 - 20));
+            let (c, s) = ((0.7 * q as f64).cos(), (0.7 * q as f64).sin());
+            [
+                ([(a, -c), (a + 1, -s), (a + 18, c), (a + 19, s)], 4usize, -0.3 - 0.01 * q as f64),
+                ([(a, s), (a + 1, -c), (a + 18, -s), (a + 19, c)], 4usize, 0.05 + 0.001 * q as f64),
+            ]
+        };
+        let point = |d: usize| [([(d, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1usize, 1e-3), ([(d + 1, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1usize, 1e-3)];
+        let mut pushes: Vec<Vec<([(usize, f64); 4], usize, f64)>> = Vec::new();
+        pushes.push(bond(1).to_vec());
+        pushes.push([point(7 * 18 + 5).to_vec(), bond(2).to_vec()].concat());
+        pushes.push([bond(3).to_vec(), bond(4).to_vec(), vec![point(301)[0]]].concat());
+        pushes.push([vec![point(301)[1]], bond(5).to_vec(), bond(6).to_vec(), point(17).to_vec()].concat());
+        for cols in &pushes {
+            assert!(lr.push_many(&mut base, cols));
+        }
+        let r = lr.rank();
+        assert_eq!(r, 2 + 4 + 5 + 7);
+        // twins did occur, and singles among them
+        let twins = (0..r - 1).filter(|&j| lr.start[j] == lr.start[j + 1]).count();
+        assert!(twins >= 6 && twins < r - 1, "{twins} of {r}");
+        let mr = lr.max_rank;
+        for k in 0..r {
+            for j in 0..=k {
+                let lo = lr.start[j].max(lr.start[k]);
+                let mut d = dot(&lr.v[j * n + lo..(j + 1) * n], &lr.v[k * n + lo..(k + 1) * n]);
+                if j == k {
+                    d += 1.0 / lr.sigma[k];
+                }
+                assert_eq!(lr.s[j * mr + k].to_bits(), d.to_bits(), "S[{j}][{k}]");
+                assert_eq!(lr.s[k * mr + j].to_bits(), d.to_bits(), "S[{k}][{j}]");
+            }
+        }
+        // the correction y - V S^-1 V^T y, one column at a time
+        let y0: Vec<f64> = (0..n).map(|i| (0.13 * i as f64).sin() + 0.01).collect();
+        let mut reference = y0.clone();
+        {
+            let mut one = LowRankUpdate::new(n, 40);
+            for cols in &pushes {
+                assert!(one.push_many(&mut base, cols));
+            }
+            assert!(one.factor_s());
+            for j in 0..r {
+                let lo = one.start[j];
+                one.t[j] = dot(&one.v[j * n + lo..(j + 1) * n], &reference[lo..]);
+            }
+            one.solve_s();
+            for j in 0..r {
+                let (tj, lo) = (one.t[j], one.start[j]);
+                if tj != 0.0 {
+                    for (yi, vi) in reference[lo..].iter_mut().zip(one.v[j * n + lo..(j + 1) * n].iter()) {
+                        *yi -= tj * vi;
+                    }
+                }
+            }
+        }
+        let mut y = y0.clone();
+        assert!(lr.correct_forward(&mut y));
+        assert!(y.iter().zip(&reference).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(y.iter().zip(&y0).any(|(a, b)| a != b));
     }
 
     fn v_columns_started_late_equal_a_fresh_factorization(make: &dyn Fn(&Pattern) -> SparseCholesky, profile: bool) {
