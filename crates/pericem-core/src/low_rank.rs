@@ -27,6 +27,7 @@
 use crate::linear_solver::SparseCholesky;
 use crate::supernodal_solve::dot;
 
+#[derive(Clone)]
 pub struct LowRankUpdate {
     n: usize,
     max_rank: usize,
@@ -42,7 +43,10 @@ pub struct LowRankUpdate {
     s: Vec<f64>,
     lu: Vec<f64>,
     piv: Vec<usize>,
-    lu_valid: bool,
+    /// The rank whose LU `lu` holds (valid when it equals `rank`; 0: none).
+    lu_rank: usize,
+    /// Row permutation scratch of `extend_lu`.
+    perm: Vec<usize>,
     /// Set when a column could not be added (budget) or S is singular.
     pub exhausted: bool,
     t: Vec<f64>,
@@ -62,7 +66,8 @@ impl LowRankUpdate {
             s: vec![0.0; max_rank * max_rank],
             lu: vec![0.0; max_rank * max_rank],
             piv: vec![0; max_rank],
-            lu_valid: true,
+            lu_rank: 0,
+            perm: Vec::with_capacity(max_rank),
             exhausted: false,
             t: vec![0.0; max_rank],
             w: vec![0.0; n],
@@ -77,7 +82,7 @@ impl LowRankUpdate {
     pub fn clear(&mut self) {
         self.rank = 0;
         self.sigma.clear();
-        self.lu_valid = true;
+        self.lu_rank = 0;
         self.exhausted = false;
     }
 
@@ -144,7 +149,6 @@ impl LowRankUpdate {
         solver.forward_permuted(&mut self.v[k0 * n..(k0 + cols) * n], cols, Some(&self.start[k0..k0 + cols]));
         self.fill_s(k0, m);
         self.rank += m;
-        self.lu_valid = false;
         if let Some(b) = rhs {
             let mut w = std::mem::take(&mut self.w);
             w.copy_from_slice(&self.v[(k0 + m) * n..(k0 + m + 1) * n]);
@@ -242,7 +246,7 @@ impl LowRankUpdate {
         if r == 0 {
             return true;
         }
-        if !self.lu_valid && !self.factor_s() {
+        if self.lu_rank != r && !self.factor_s() {
             self.exhausted = true;
             return false;
         }
@@ -289,7 +293,23 @@ impl LowRankUpdate {
         true
     }
 
+    /// LU with partial pivoting of S (leading r x r). When the LU of the leading r0 x r0
+    /// block is at hand (the columns pushed before) and no new row would have won an
+    /// old step's pivot search, the old steps are only extended to the new rows and
+    /// columns (`extend_lu`, O(r^2 m) for m new columns instead of O(r^3)); every entry
+    /// then receives the same operations in the same order as here, so the factors have
+    /// the same bits. Otherwise, and for r0 = 0, from scratch.
     fn factor_s(&mut self) -> bool {
+        let r0 = self.lu_rank;
+        self.lu_rank = 0;
+        let ok = (r0 > 0 && r0 < self.rank && self.extend_lu(r0)) || self.factor_s_from_scratch();
+        if ok {
+            self.lu_rank = self.rank;
+        }
+        ok
+    }
+
+    fn factor_s_from_scratch(&mut self) -> bool {
         let r = self.rank;
         let m = self.max_rank;
         for i in 0..r {
@@ -297,39 +317,108 @@ impl LowRankUpdate {
                 self.lu[i * m + j] = self.s[i * m + j];
             }
         }
-        let scale = (0..r).map(|i| self.lu[i * m + i].abs()).fold(0.0f64, f64::max).max(1e-300);
-        for k in 0..r {
-            let mut p = k;
-            let mut best = self.lu[k * m + k].abs();
-            for i in k + 1..r {
-                let a = self.lu[i * m + k].abs();
-                if a > best {
-                    best = a;
-                    p = i;
+        let scale = self.s_scale();
+        (0..r).all(|k| self.lu_step(k, scale))
+    }
+
+    /// The pivots' reference scale: the largest |S_ii|.
+    fn s_scale(&self) -> f64 {
+        let m = self.max_rank;
+        (0..self.rank).map(|i| self.s[i * m + i].abs()).fold(0.0f64, f64::max).max(1e-300)
+    }
+
+    /// Elimination step k of the leading r x r block (pivot search over rows k..r, the
+    /// whole rows swapped, multipliers stored below the diagonal). False on a pivot
+    /// below 1e-13 of `scale`.
+    fn lu_step(&mut self, k: usize, scale: f64) -> bool {
+        let (r, m) = (self.rank, self.max_rank);
+        let lu = &mut self.lu;
+        let mut p = k;
+        let mut best = lu[k * m + k].abs();
+        for i in k + 1..r {
+            let a = lu[i * m + k].abs();
+            if a > best {
+                best = a;
+                p = i;
+            }
+        }
+        if !(best > 1e-13 * scale) {
+            return false;
+        }
+        self.piv[k] = p;
+        if p != k {
+            for j in 0..r {
+                lu.swap(k * m + j, p * m + j);
+            }
+        }
+        let d = lu[k * m + k];
+        for i in k + 1..r {
+            let f = lu[i * m + k] / d;
+            lu[i * m + k] = f;
+            if f != 0.0 {
+                for j in k + 1..r {
+                    lu[i * m + j] -= f * lu[k * m + j];
                 }
             }
-            if !(best > 1e-13 * scale) {
-                return false;
+        }
+        true
+    }
+
+    /// Extends the LU of the leading r0 x r0 block to r x r (see `factor_s`); false (LU
+    /// unusable, to be redone from scratch) when a new row would have been an old
+    /// step's pivot or an old pivot falls below the new scale's threshold.
+    ///
+    /// From scratch, a row carries its values through every swap, and the row that
+    /// ends at position i receives -L_ik U_kj for k = 0, 1, ..., i - 1 in turn (a zero
+    /// multiplier skipped): so the old rows' new columns are S's entries of the row
+    /// that ends there (the old swaps composed), reduced by the final multipliers in
+    /// step order. The new rows stay in place through the old steps (their pivots are
+    /// old rows) and are eliminated as from scratch.
+    fn extend_lu(&mut self, r0: usize) -> bool {
+        let (r, m) = (self.rank, self.max_rank);
+        let scale = self.s_scale();
+        {
+            let (lu, s, piv, perm) = (&mut self.lu, &self.s, &self.piv, &mut self.perm);
+            perm.clear();
+            perm.extend(0..r0);
+            for k in 0..r0 {
+                perm.swap(k, piv[k]);
             }
-            self.piv[k] = p;
-            if p != k {
-                for j in 0..r {
-                    self.lu.swap(k * m + j, p * m + j);
+            for i in 0..r0 {
+                let src = perm[i];
+                lu[i * m + r0..i * m + r].copy_from_slice(&s[src * m + r0..src * m + r]);
+            }
+            for i in r0..r {
+                lu[i * m..i * m + r].copy_from_slice(&s[i * m..i * m + r]);
+            }
+            for k in 0..r0 {
+                // the old pivot, and the new rows' candidates in column k (first maximum
+                // wins, and the new rows come last: they win only when strictly larger)
+                let best = lu[k * m + k].abs();
+                if !(best > 1e-13 * scale) || (r0..r).any(|i| lu[i * m + k].abs() > best) {
+                    return false;
                 }
-            }
-            let d = self.lu[k * m + k];
-            for i in k + 1..r {
-                let f = self.lu[i * m + k] / d;
-                self.lu[i * m + k] = f;
-                if f != 0.0 {
-                    for j in k + 1..r {
-                        self.lu[i * m + j] -= f * self.lu[k * m + j];
+                let d = lu[k * m + k];
+                for i in k + 1..r0 {
+                    let f = lu[i * m + k];
+                    if f != 0.0 {
+                        for j in r0..r {
+                            lu[i * m + j] -= f * lu[k * m + j];
+                        }
+                    }
+                }
+                for i in r0..r {
+                    let f = lu[i * m + k] / d;
+                    lu[i * m + k] = f;
+                    if f != 0.0 {
+                        for j in k + 1..r {
+                            lu[i * m + j] -= f * lu[k * m + j];
+                        }
                     }
                 }
             }
         }
-        self.lu_valid = true;
-        true
+        (r0..r).all(|k| self.lu_step(k, scale))
     }
 
     fn solve_s(&mut self) {
@@ -557,6 +646,127 @@ mod tests {
         assert!(lr.correct_forward(&mut y));
         assert!(y.iter().zip(&reference).all(|(a, b)| a.to_bits() == b.to_bits()));
         assert!(y.iter().zip(&y0).any(|(a, b)| a != b));
+    }
+
+    /// S's LU extended push by push has the bits (and pivots) of the LU from scratch,
+    /// on the S of bonds and points pushed into a lattice-like system.
+    #[test]
+    fn extended_lu_of_s_gives_the_bits_of_the_lu_from_scratch() {
+        let (p, v) = crate::test_systems::grid_system(9, 40, 2, 5);
+        let n = p.n;
+        let band = crate::linear_solver::OrderingCandidates { custom: vec![(0..n).collect()] };
+        let mut base = SparseCholesky::with_orderings(p.clone(), true, &band).unwrap();
+        base.factorize(&v).unwrap();
+        let mut lr = LowRankUpdate::new(n, 48);
+        let mut y: Vec<f64> = (0..n).map(|i| (0.29 * i as f64).cos()).collect();
+        let mut extended = 0;
+        for q in 0..12 {
+            let a = 2 * ((q * 211 + 7) % (n / 2 - 20));
+            let (c, sn) = ((1.3 * q as f64).cos(), (1.3 * q as f64).sin());
+            let mut cols = vec![
+                ([(a, -c), (a + 1, -sn), (a + 18, c), (a + 19, sn)], 4usize, -0.4 + 0.02 * q as f64),
+                ([(a, sn), (a + 1, -c), (a + 18, -sn), (a + 19, c)], 4usize, 0.03 * (q as f64 - 5.5)),
+            ];
+            if q % 4 == 3 {
+                cols.push(([(a + 40, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, 1e-3));
+            }
+            let r0 = lr.rank();
+            assert!(lr.push_many(&mut base, &cols));
+            if r0 > 0 {
+                assert_eq!(lr.lu_rank, r0);
+                let mut ext = lr.clone();
+                let mut full = lr.clone();
+                let full_ok = full.factor_s_from_scratch();
+                if ext.extend_lu(r0) {
+                    extended += 1;
+                    assert!(full_ok);
+                    let (r, m) = (lr.rank(), lr.max_rank);
+                    assert_eq!(ext.piv[..r], full.piv[..r]);
+                    for i in 0..r {
+                        for j in 0..r {
+                            assert_eq!(ext.lu[i * m + j].to_bits(), full.lu[i * m + j].to_bits(), "LU[{i}][{j}] at rank {r}");
+                        }
+                    }
+                }
+            }
+            // the correction factorizes S (extending the LU when it can)
+            assert!(lr.correct_forward(&mut y));
+            assert_eq!(lr.lu_rank, lr.rank());
+        }
+        assert!(extended >= 8, "extended {extended} of 11");
+    }
+
+    /// A new row that would win an old step's pivot search stops the extension; the LU
+    /// from scratch then pivots on it.
+    #[test]
+    fn a_new_row_winning_an_old_pivot_makes_the_lu_start_afresh() {
+        let mut lr = LowRankUpdate::new(1, 4);
+        let m = lr.max_rank;
+        // S = [[1, 0, 5], [0, 2, 0], [5, 0, 1]]: after the leading 2 x 2 block, row 2's
+        // entry 5 in column 0 beats the old pivot 1
+        let full = [[1.0, 0.0, 5.0], [0.0, 2.0, 0.0], [5.0, 0.0, 1.0]];
+        for i in 0..3 {
+            for j in 0..3 {
+                lr.s[i * m + j] = full[i][j];
+            }
+        }
+        lr.rank = 2;
+        assert!(lr.factor_s());
+        assert_eq!(lr.lu_rank, 2);
+        lr.rank = 3;
+        let mut ext = lr.clone();
+        assert!(!ext.extend_lu(2));
+        assert!(lr.factor_s());
+        assert_eq!(lr.lu_rank, 3);
+        assert_eq!(lr.piv[0], 2);
+        // and with the new row below the pivots, the extension is taken and is exact
+        lr.s[2 * m] = 0.5;
+        lr.s[2] = 0.5;
+        lr.rank = 2;
+        lr.lu_rank = 0;
+        assert!(lr.factor_s());
+        lr.rank = 3;
+        let mut ext = lr.clone();
+        assert!(ext.extend_lu(2));
+        let mut fresh = lr.clone();
+        assert!(fresh.factor_s_from_scratch());
+        assert!((0..3).all(|i| (0..3).all(|j| ext.lu[i * m + j].to_bits() == fresh.lu[i * m + j].to_bits())));
+    }
+
+    /// The extension with row swaps among the old rows (an indefinite S with small
+    /// diagonal): the same bits as from scratch, step by step of r.
+    #[test]
+    fn extended_lu_with_old_row_swaps_gives_the_bits_of_the_lu_from_scratch() {
+        let r = 9;
+        let mut lr = LowRankUpdate::new(1, r);
+        let m = lr.max_rank;
+        let x = |i: usize, j: usize| (((i * 7 + j * 13) % 17) as f64 - 8.0) / 3.0;
+        for i in 0..r {
+            for j in 0..=i {
+                // later rows smaller, so that they do not win the old steps' pivots
+                let v = if i == j { 0.05 * x(i, i) } else { x(i, j) * 0.01f64.powi((i / 3) as i32) };
+                lr.s[i * m + j] = v;
+                lr.s[j * m + i] = v;
+            }
+        }
+        let mut swaps = 0;
+        let mut extended = 0;
+        for (r0, r1) in [(3usize, 5usize), (5, 6), (6, 9)] {
+            lr.rank = r0;
+            lr.lu_rank = 0;
+            assert!(lr.factor_s());
+            swaps += (0..r0).filter(|&k| lr.piv[k] != k).count();
+            lr.rank = r1;
+            let mut ext = lr.clone();
+            let mut fresh = lr.clone();
+            assert!(fresh.factor_s_from_scratch());
+            if ext.extend_lu(r0) {
+                extended += 1;
+                assert_eq!(ext.piv[..r1], fresh.piv[..r1]);
+                assert!((0..r1).all(|i| (0..r1).all(|j| ext.lu[i * m + j].to_bits() == fresh.lu[i * m + j].to_bits())), "{r0} -> {r1}");
+            }
+        }
+        assert!(swaps >= 2 && extended >= 2, "swaps {swaps}, extended {extended}");
     }
 
     fn v_columns_started_late_equal_a_fresh_factorization(make: &dyn Fn(&Pattern) -> SparseCholesky, profile: bool) {
