@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from pericem.studies.analysis import FailedSamplesError, uncertainty_summary
-from pericem.studies.execution import ProgressLine, run_study
+from pericem.studies.execution import QUIET_LOCAL_CLUSTER, ProgressLine, connect, run_study
 from pericem.studies.models import ishigami, linear
 from pericem.studies.store import ResultStore
 from pericem.studies.study import Study, StudyBusyError, StudyError
@@ -89,6 +89,22 @@ def test_results_bit_identical_with_one_and_two_workers(tmp_path):
     np.testing.assert_array_equal(outs[0][0], outs[1][0])
     ref = np.array([o["y"] for o in _direct(study, ishigami)])
     assert [v.hex() for v in outs[0][0]] == [v.hex() for v in ref]
+
+
+def test_the_own_local_cluster_runs_its_workers_quiet():
+    # the diagnostics that cost idle CPU are slowed or off on every worker of
+    # pericem's LocalCluster (not only in the coordinator that configured it)
+    from contextlib import ExitStack
+
+    import dask
+
+    with ExitStack() as stack:
+        client = connect(stack, None, 2)
+        seen = client.run(lambda: {k: dask.config.get(k) for k in QUIET_LOCAL_CLUSTER})
+        assert len(seen) == 2
+        for values in seen.values():
+            assert values == QUIET_LOCAL_CLUSTER
+    assert dask.config.get("distributed.worker.profile.enabled") is True
 
 
 def test_killing_a_worker_mid_study_still_completes(tmp_path):

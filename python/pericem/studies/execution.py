@@ -208,6 +208,21 @@ class ProgressLine:
             self.stream.flush()
 
 
+#: Dask settings of pericem's own LocalCluster. Idle, a default 2-worker cluster kept
+#: 8 % of a core busy in the coordinator and 10 % in the workers (event-loop health
+#: ticks every 20 ms, the system monitor every 500 ms, the memory monitor every 100 ms,
+#: the workers' statistical profiler every 10 ms, which also samples during runs);
+#: with these, 1.2 % and 0.9 % (BENCHMARKS.md, study throughput). They only feed the
+#: dashboard and diagnostics: heartbeats, hence lost-worker detection, are unchanged.
+#: A cluster given by ``--scheduler`` keeps its own configuration.
+QUIET_LOCAL_CLUSTER: dict[str, Any] = {
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "60s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.worker.profile.enabled": False,
+}
+
+
 def connect(stack: ExitStack, scheduler: str | None, workers: int | None,
             allowed_failures: int = 3, timeout_s: float = 60.0) -> Any:
     """A ``distributed.Client``: to ``scheduler`` (address or scheduler-file path), or to
@@ -229,7 +244,7 @@ def connect(stack: ExitStack, scheduler: str | None, workers: int | None,
     n = workers or default_worker_count()
     # The scheduler always serves HTTP (health, metrics; the dashboard if bokeh is
     # installed); ":0" takes a free port instead of clashing on 8787 with other studies.
-    with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures, **QUIET_LOCAL_CLUSTER}):
         cluster = stack.enter_context(LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=logging.WARNING,
