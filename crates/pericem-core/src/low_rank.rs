@@ -573,17 +573,22 @@ mod tests {
         v_columns_started_late_equal_a_fresh_factorization(&band, true);
     }
 
+    /// The 9 x 40 grid system factorized in its band (natural) order: (unknowns, factor).
+    fn band_factorized_grid() -> (usize, SparseCholesky) {
+        let (p, v) = crate::test_systems::grid_system(9, 40, 2, 5);
+        let band = crate::linear_solver::OrderingCandidates { custom: vec![(0..p.n).collect()] };
+        let mut base = SparseCholesky::with_orderings(p.clone(), true, &band).unwrap();
+        base.factorize(&v).unwrap();
+        (p.n, base)
+    }
+
     /// S and the correction of a right-hand side, with twin columns (a bond's two, one
     /// start) taken together, against the one-product-at-a-time loops: the same bits.
     /// Bonds and single unknowns (a detached point's two columns, which may start
     /// apart) are mixed over several pushes, so that twins meet singles at odd offsets.
     #[test]
     fn twin_columns_give_the_bits_of_one_column_at_a_time() {
-        let (p, v) = crate::test_systems::grid_system(9, 40, 2, 5);
-        let n = p.n;
-        let band = crate::linear_solver::OrderingCandidates { custom: vec![(0..n).collect()] };
-        let mut base = SparseCholesky::with_orderings(p.clone(), true, &band).unwrap();
-        base.factorize(&v).unwrap();
+        let (n, mut base) = band_factorized_grid();
         let mut lr = LowRankUpdate::new(n, 40);
         let bond = |q: usize| {
             let a = 2 * ((q * 389) % (n / 2 - 20));
@@ -652,11 +657,7 @@ mod tests {
     /// on the S of bonds and points pushed into a lattice-like system.
     #[test]
     fn extended_lu_of_s_gives_the_bits_of_the_lu_from_scratch() {
-        let (p, v) = crate::test_systems::grid_system(9, 40, 2, 5);
-        let n = p.n;
-        let band = crate::linear_solver::OrderingCandidates { custom: vec![(0..n).collect()] };
-        let mut base = SparseCholesky::with_orderings(p.clone(), true, &band).unwrap();
-        base.factorize(&v).unwrap();
+        let (n, mut base) = band_factorized_grid();
         let mut lr = LowRankUpdate::new(n, 48);
         let mut y: Vec<f64> = (0..n).map(|i| (0.29 * i as f64).cos()).collect();
         let mut extended = 0;
