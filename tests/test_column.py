@@ -208,3 +208,26 @@ def test_holding_weakly_bonded_points_makes_t_F_independent_of_the_tolerance():
     assert free[1e-8].t_F != free[1e-9].t_F
     assert free[1e-8].stats["weak_holds"] == 0
     assert free[1e-8].stats["newton_iterations"] > 1.5 * held[1e-8].stats["newton_iterations"]
+
+
+def test_the_per_cycle_work_adds_up_to_the_run_totals():
+    # a run stopped before failure records every cycle: its per-cycle breakage rounds,
+    # solves and Newton iterations add up to the run's totals (plus the preload solve,
+    # which is the whole of a run limited to 0 cycles), a skipped solve records no work,
+    # and a cycle whose bonds broke did at least one round
+    sp = column.spec()
+    sp["run"]["max_cycles"] = 0
+    pre = run_coupled(sp).stats
+    assert pre["cycles"] == 0 and pre["newton_iterations"] > 0
+    r = column.run(t_max=0.46, record_cycles=True)
+    assert r.censored and r.stats["bonds_broken"] > 0
+    c = {k: np.asarray(v, dtype=np.int64) for k, v in r.cycles.items() if k in ("rounds", "predictions", "solves", "newton_iterations", "broken")}
+    assert len(c["rounds"]) == r.stats["cycles"]
+    assert c["rounds"].sum() == r.stats["breakage_rounds"]
+    assert c["solves"].sum() + pre["solves"] == r.stats["solves"]
+    assert c["newton_iterations"].sum() + pre["newton_iterations"] == r.stats["newton_iterations"]
+    assert np.all(c["predictions"] <= c["rounds"])
+    idle = (c["solves"] == 0) & (c["predictions"] == 0)
+    assert idle.sum() == r.stats["skipped_solves"]
+    grew = np.diff(np.concatenate([[0], c["broken"]])) > 0
+    assert np.all(c["rounds"][grew] > 0)

@@ -41,6 +41,11 @@ def run_coupled(spec: dict) -> CoupledResult:
             "reactions": d["cycle_reactions"].reshape(nt, -1, 2),
             "sliders": d["cycle_sliders"].reshape(nt, -1) if d["cycle_sliders"].size else np.zeros((nt, 0)),
             "broken": d["cycle_broken"],
+            # the equilibrium work of each cycle (0 where the solve was skipped)
+            "rounds": d["cycle_rounds"],
+            "predictions": d["cycle_predictions"],
+            "solves": d["cycle_solves"],
+            "newton_iterations": d["cycle_newton_iterations"],
         }
     points = d["points"].reshape(-1, 2) if "points" in d else None
     snaps = []

@@ -132,6 +132,12 @@ pub struct CycleRecord {
     pub reactions: Vec<P2>,
     pub sliders: Vec<f64>,
     pub broken: usize,
+    /// This cycle's equilibrium work: breakage rounds, of them linear predictions, full
+    /// Newton solves and their iterations (all 0 for a skipped solve).
+    pub rounds: usize,
+    pub predictions: usize,
+    pub solves: usize,
+    pub newton_iterations: usize,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -361,6 +367,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
         let new_lambda = ro.load_start + cycle as f64 * ro.load_increment;
         let must_solve = reacted1 || new_lambda != lambda || sim.reaction_pending;
         lambda = new_lambda;
+        let mut work = (0usize, 0usize, 0usize, 0usize);
         if must_solve {
             let tm = std::time::Instant::now();
             let before = sim.model.mechanics.broken_count();
@@ -369,6 +376,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
             stats.solves += rep.solves;
             stats.newton_iterations += rep.newton_iterations;
             stats.breakage_rounds += rep.rounds;
+            work = (rep.rounds, rep.predictions, rep.solves, rep.newton_iterations);
             stats.local_modes += rep.local_modes;
             stats.stabilized_points += rep.stabilized_points;
             let broken = sim.model.mechanics.broken_count();
@@ -411,6 +419,10 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
                 reactions: sim.model.mechanics.constraint_forces(&sim.model.body, lambda),
                 sliders: sim.model.mechanics.sliders.clone(),
                 broken: sim.model.mechanics.broken_count(),
+                rounds: work.0,
+                predictions: work.1,
+                solves: work.2,
+                newton_iterations: work.3,
             });
         }
         if let Some(k) = ro.snapshot_every_cycles {

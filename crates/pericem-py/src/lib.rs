@@ -301,6 +301,10 @@ fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyD
         d.set_item("cycle_reactions", PyArray1::from_vec(py, out.cycles.iter().flat_map(|c| flat2(&c.reactions)).collect::<Vec<f64>>()))?;
         d.set_item("cycle_sliders", PyArray1::from_vec(py, out.cycles.iter().flat_map(|c| c.sliders.clone()).collect::<Vec<f64>>()))?;
         d.set_item("cycle_broken", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.broken as u32).collect::<Vec<u32>>()))?;
+        d.set_item("cycle_rounds", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.rounds as u32).collect::<Vec<u32>>()))?;
+        d.set_item("cycle_predictions", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.predictions as u32).collect::<Vec<u32>>()))?;
+        d.set_item("cycle_solves", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.solves as u32).collect::<Vec<u32>>()))?;
+        d.set_item("cycle_newton_iterations", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.newton_iterations as u32).collect::<Vec<u32>>()))?;
     }
     if !out.snapshots.is_empty() {
         d.set_item("points", PyArray1::from_vec(py, flat2(&points)))?;
