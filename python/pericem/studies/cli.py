@@ -71,11 +71,18 @@ def _check_int(field: str, value: int | None, lo: int, hi: int) -> None:
         raise UsageError(field, f"must be an integer in [{lo}, {hi}] (got {value})")
 
 
-def _open(path: str) -> Study:
+def _open(path: str, need_store: bool = True) -> Study:
     try:
-        return Study.open(path)
+        study = Study.open(path)
     except (StudyError, OSError, ValueError, KeyError) as exc:
         raise UsageError("DIR", f"{path}: {exc}") from None
+    if need_store and not study.results_path.exists():
+        from .archive import ARCHIVE_DIR
+
+        hint = (f"; its finished runs are in {ARCHIVE_DIR}/: run `pericem study restore "
+                f"{path}` first" if (study.path / ARCHIVE_DIR).is_dir() else "")
+        raise UsageError("DIR", f"{path}: no results store ({study.results_path.name})" + hint)
+    return study
 
 
 # ---------------------------------------------------------------------------------------
@@ -172,6 +179,40 @@ def cmd_merge(args: argparse.Namespace) -> int:
     c = study.counts()
     print(f"{c.done}/{c.total} done, {c.failed} failed, {c.pending} pending")
     return code
+
+
+def cmd_archive(args: argparse.Namespace) -> int:
+    from .archive import ArchiveError, archive_study
+
+    study = _open(args.dir)
+    try:
+        a = archive_study(study)
+    except ArchiveError as exc:
+        print(f"pericem study archive: error: {exc}", file=sys.stderr)
+        return 1
+    if a.chunk is None:
+        print(f"nothing new to archive; {a.total_rows} done run(s) archived")
+    else:
+        print(f"wrote {a.chunk}: {a.rows} run(s); {a.total_rows} done run(s) archived")
+    return 0
+
+
+def cmd_restore(args: argparse.Namespace) -> int:
+    from .archive import ArchiveError, restore_study
+
+    study = _open(args.dir, need_store=False)
+    try:
+        r = restore_study(study, dry_run=args.dry_run)
+    except ArchiveError as exc:
+        print(f"pericem study restore: error: {exc}", file=sys.stderr)
+        return 1
+    verb = "would restore" if args.dry_run else "restored"
+    made = " into a new store" if r.created else ""
+    print(f"{verb} {r.restored} run(s){made}; {r.identical} already in the store and identical")
+    if not args.dry_run:
+        c = study.counts()
+        print(f"{c.done}/{c.total} done, {c.failed} failed, {c.pending} pending")
+    return 0
 
 
 def cmd_status(args: argparse.Namespace) -> int:
@@ -355,7 +396,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 # Parser
 # ---------------------------------------------------------------------------------------
 def add_study_subparsers(subparsers: Any) -> None:
-    """Add create/run/status/extend/adapt/analyze/export/plot to an argparse subparsers action."""
+    """Add create/run/merge/archive/restore/status/extend/adapt/analyze/export/plot to an argparse subparsers action."""
     from .figures import FIGURE_KINDS
 
     def add(name: str, fn: Callable[[argparse.Namespace], int], help_: str) -> Any:
@@ -391,6 +432,15 @@ def add_study_subparsers(subparsers: Any) -> None:
     p = add("merge", cmd_merge, "take the finished runs of copies of this study")
     p.add_argument("dir", metavar="DIR")
     p.add_argument("sources", metavar="SOURCE", nargs="+", help="study directories")
+    p.add_argument("--dry-run", action="store_true", help="count, write nothing")
+
+    p = add("archive", cmd_archive,
+            "append the runs done since the last archive to DIR/archive/ (for git)")
+    p.add_argument("dir", metavar="DIR")
+
+    p = add("restore", cmd_restore,
+            "rebuild or fill DIR/results.sqlite from DIR/archive/ (first step on a clone)")
+    p.add_argument("dir", metavar="DIR")
     p.add_argument("--dry-run", action="store_true", help="count, write nothing")
 
     p = add("status", cmd_status, "done/failed/pending counts (safe while running)")
