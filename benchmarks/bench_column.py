@@ -16,6 +16,12 @@ lower bound from the same run's work counts:
 - bond loop: 40 bytes read per bond and evaluation (ends, reference vector, limits),
   plus 128 bytes of tangent blocks written per bond and tangent evaluation.
 
+It also splits the run by phase, from runs stopped early (a run is deterministic, so a
+run to t_max repeats the full run's first cycles exactly): the cycles before the one
+that breaks the first bond (t_f), those from it up to the failure cycle, and the failure
+cycle itself (its final breakage cascade and failing solves). Work counts are exact
+differences; times are differences of medians over the same repeats.
+
     python benchmarks/bench_column.py [--repeats 7]
 """
 
@@ -69,6 +75,33 @@ def lower_bound(st: dict, flops: float, bw: float) -> dict:
     return {"factorization_s": fact, "solves_s": solve, "bond_loop_s": bonds, "total_s": fact + solve + bonds}
 
 
+PHASE_KEYS = ("wall_s", "mechanics_s", "assembly_s", "factorization_s", "solve_s", "cycles",
+              "newton_iterations", "breakage_rounds", "factorizations", "triangular_solves",
+              "evaluations", "hessian_evaluations", "bonds_broken")
+
+
+def phase_split(t_f: float, t_F: float, full: list[dict], repeats: int) -> dict:
+    """Work and median time of the three phases (before t_f's cycle, up to the failure
+    cycle, the failure cycle), from runs stopped before the t_f and t_F cycles."""
+    dt = column.spec()["transport"]["dt"]
+    # a run stops before a cycle whose solve (after its first transport step) would
+    # come after t_max: t_max = t - dt ends just before the cycle that solves at t
+    before_f = [column.run(t_max=t_f - dt).stats for _ in range(repeats)]
+    before_F = [column.run(t_max=t_F - dt).stats for _ in range(repeats)]
+
+    def med(runs, k):
+        return float(np.median([r[k] for r in runs]))
+
+    out = {}
+    for name, hi, lo in (("before_t_f", before_f, None), ("t_f_to_failure_cycle", before_F, before_f),
+                         ("failure_cycle", full, before_F)):
+        out[name] = {k: med(hi, k) - (med(lo, k) if lo is not None else 0.0) for k in PHASE_KEYS}
+    total = med(full, "wall_s")
+    for v in out.values():
+        v["share_of_wall"] = v["wall_s"] / total
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=7)
@@ -98,6 +131,8 @@ def main() -> None:
         "all_wall_s": wall,
         "split_of_median_run": split,
         "stats": st,
+        "phases": (phase_split(med.t_f, med.t_F, [r.stats for r in runs], a.repeats)
+                   if med.t_f is not None and med.t_F is not None else None),
         "measured_dgemm_gflops": flops / 1e9,
         "measured_cache_copy_gbs": bw / 1e9,
         "lower_bound": lb,
@@ -113,7 +148,13 @@ def main() -> None:
           + ", ".join(f"{k[:-2]} {v:.3f} s" for k, v in split.items())
           + f"\nlower bound {lb['total_s']:.3f} s (factorization {lb['factorization_s']:.3f}, solves {lb['solves_s']:.3f}, "
           f"bond loop {lb['bond_loop_s']:.3f}) at {flops / 1e9:.1f} GFLOP/s and {bw / 1e9:.1f} GB/s: measured / bound = "
-          f"{res['ratio_to_lower_bound']:.1f}\n240k-run study ~{res['projected_240k_study_h']:.1f} h on {cores} cores")
+          f"{res['ratio_to_lower_bound']:.1f}"
+          + "".join(f"\n  {name}: {v['share_of_wall']:.0%} of the wall ({v['wall_s']:.3f} s), {v['cycles']:.0f} cycles, "
+                    f"{v['newton_iterations']:.0f} Newton iterations, {v['breakage_rounds']:.0f} breakage rounds, "
+                    f"{v['factorizations']:.0f} factorizations, {v['triangular_solves']:.0f} solve passes, "
+                    f"{v['bonds_broken']:.0f} bonds broken"
+                    for name, v in (res["phases"] or {}).items())
+          + f"\n240k-run study ~{res['projected_240k_study_h']:.1f} h on {cores} cores")
 
 
 if __name__ == "__main__":
