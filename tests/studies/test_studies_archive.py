@@ -13,20 +13,9 @@ import pytest
 
 from pericem.studies.archive import ArchiveError, archive_study, restore_study
 from pericem.studies.cli import main as study_main
-from pericem.studies.models import get_model
-from pericem.studies.store import SampleResult
 from pericem.studies.study import Study
 
-
-def _run(study, indices):
-    """Run the listed samples in-process and record them (what the coordinator does)."""
-    fn = get_model(study.definition.model).load()
-    x = study.samples()
-    names = study.inputs.names
-    res = [SampleResult(int(i), "done", fn(dict(zip(names, map(float, x[i]))), {}), None,
-                        0.001 * (i + 1), "w0") for i in indices]
-    with study.store() as st:
-        st.record_batch(res)
+from studies_inprocess import record_in_process as _run
 
 
 def _rows(study):

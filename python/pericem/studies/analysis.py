@@ -56,6 +56,7 @@ __all__ = [
     "sobol_from_outputs",
     "sobol_indices",
     "sobol_convergence",
+    "finished_prefix",
     "censoring_effect",
     "local_sensitivities",
     "lognormal_fit",
@@ -267,24 +268,51 @@ def convergence_sizes(n_total: int, n_min: int = 512) -> list[int]:
 
 
 def sobol_convergence(study: Study, qoi: str, *, n_min: int = 512, factor: float = 1.0,
-                      num_resamples: int = 100, n: int | None = None) -> pd.DataFrame:
+                      num_resamples: int = 100, n: int | None = None,
+                      transform: str = "none") -> pd.DataFrame:
     """S_i and S_Ti (with CIs) on prefixes N = n_min, 2 n_min, ..., N_total (long table);
-    N_total is the study's N, or ``n`` (a prefix of it)."""
+    N_total is the study's N, or ``n`` (a prefix of it). ``transform="log"`` analyses
+    log(QoI) (every value, censored ones substituted first, must be > 0). Each row also
+    carries the prefix's run count and censored fraction."""
     _require_sobol(study)
+    if transform not in ("none", "log"):
+        raise ValueError(f"transform: must be none or log (got {transform!r})")
     d = len(study.inputs)
     n_total = study.definition.n if n is None else n
     df = _complete_frame(study, sobol_rows(n_total, d))
-    y, _ = qoi_values(df, qoi, _t_max(study), factor)
+    y, cens = qoi_values(df, qoi, _t_max(study), factor)
+    if transform == "log":
+        if not np.all(y > 0):
+            raise ValueError(f"transform log: {qoi} has values <= 0")
+        y = np.log(y)
     rows = []
     for m in convergence_sizes(n_total, n_min):
-        si = sobol_from_outputs(study.inputs, y[: sobol_rows(m, d)], qoi=qoi,
+        k = sobol_rows(m, d)
+        si = sobol_from_outputs(study.inputs, y[:k], qoi=qoi,
                                 num_resamples=num_resamples,
                                 bootstrap_seed=_default_bootstrap_seed(study))
         f = si.frame()
         f.insert(0, "N", m)
-        f.insert(1, "qoi", qoi)
+        f.insert(1, "qoi", f"log {qoi}" if transform == "log" else qoi)
+        f.insert(2, "runs", k)
+        f.insert(3, "censored_fraction", float(cens[:k].mean()))
         rows.append(f)
     return pd.concat(rows, ignore_index=True)
+
+
+def finished_prefix(study: Study) -> int | None:
+    """The largest base size N' = N / 2^k of a Sobol' study whose rows are all done
+    (the prefix a convergence table can use while the rest runs), or None."""
+    _require_sobol(study)
+    d = len(study.inputs)
+    m = study.definition.n
+    with study.store_readonly() as st:
+        while m >= 2:
+            c = st.counts(limit=sobol_rows(m, d))
+            if c.done == sobol_rows(m, d):
+                return m
+            m //= 2
+    return None
 
 
 def censoring_effect(study: Study, qoi: str, factors: Sequence[float] = (1.0, 2.0),

@@ -347,6 +347,62 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_convergence(args: argparse.Namespace) -> int:
+    from .analysis import (FailedSamplesError, IncompleteStudyError, finished_prefix,
+                           sobol_convergence)
+
+    study = _open(args.dir)
+    d = study.definition
+    if d.sampler != "sobol":
+        raise UsageError("DIR", f"only a Sobol' study has prefixes (this one is {d.sampler})")
+    qois = d.model_spec.qois
+    for q in args.qoi or []:
+        if q not in qois:
+            raise UsageError("--qoi", f"{q!r} is not an output of model {d.model!r} "
+                                      f"(one of {list(qois)})")
+    names = list(study.inputs.names)
+    for x in args.input or []:
+        if x not in names:
+            raise UsageError("--input", f"{x!r} is not an input of the study (one of {names})")
+    _check_int("--resamples", args.resamples, 10, 100_000)
+    if args.n is not None:
+        _check_int("--n", args.n, 2, d.n)
+        n = args.n
+    else:
+        n = finished_prefix(study)
+        if n is None:
+            print(f"pericem study convergence: no finished prefix of {study.path} yet "
+                  f"(not even N = 2)", file=sys.stderr)
+            return 1
+    _check_int("--n-min", args.n_min, 2, n)
+    transform = "log" if args.log else "none"
+    try:
+        tables = [sobol_convergence(study, q, n_min=args.n_min, num_resamples=args.resamples,
+                                    n=n, transform=transform) for q in (args.qoi or qois)]
+    except (FailedSamplesError, IncompleteStudyError, ValueError) as exc:
+        print(f"pericem study convergence: {exc}", file=sys.stderr)
+        return 1
+    import pandas as pd
+
+    t = pd.concat(tables, ignore_index=True)
+    if args.input:
+        t = t[t["input"].isin(args.input)]
+    if args.json:
+        print(json.dumps({"study": str(study.path), "n": n, "resamples": args.resamples,
+                          "bootstrap_seed": int(d.seed or 0) + 1,
+                          "rows": t.to_dict(orient="records")}, indent=1, default=_json_default))
+        return 0
+    print(f"{study.path}: Sobol' indices on the prefixes N = {args.n_min} ... {n} of one "
+          f"design ({'log ' if args.log else ''}QoIs; 95 % bootstrap half-widths, "
+          f"{args.resamples} resamples)")
+    for (q, x), g in t.groupby(["qoi", "input"], sort=False):
+        print(f"\n{q}, {x}:")
+        for r in g.itertuples():
+            print(f"  N {r.N:>6} ({r.runs:>7} runs, censored {100 * r.censored_fraction:5.2f} %)"
+                  f"  S_T {r.ST:+.3f} +- {r.ST_conf:.3f}   S_1 {r.S1:+.3f} +- {r.S1_conf:.3f}")
+    return 0
+
+
 def _json_default(obj: Any) -> Any:
     import numpy as np
 
@@ -396,7 +452,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 # Parser
 # ---------------------------------------------------------------------------------------
 def add_study_subparsers(subparsers: Any) -> None:
-    """Add create/run/merge/archive/restore/status/extend/adapt/analyze/export/plot to an argparse subparsers action."""
+    """Add create/run/merge/archive/restore/status/extend/adapt/analyze/convergence/export/plot to an argparse subparsers action."""
     from .figures import FIGURE_KINDS
 
     def add(name: str, fn: Callable[[argparse.Namespace], int], help_: str) -> Any:
@@ -472,6 +528,21 @@ def add_study_subparsers(subparsers: Any) -> None:
     p.add_argument("--n", type=int, default=None, metavar="N",
                    help="Sobol' study: analyse the first N base points only (a finished "
                         "prefix while the rest runs)")
+
+    p = add("convergence", cmd_convergence,
+            "Sobol' indices on the prefixes N = n_min, 2 n_min, ... of one design (no new runs)")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--qoi", action="append", metavar="NAME",
+                   help="QoI (repeatable; default: every QoI of the model)")
+    p.add_argument("--input", action="append", metavar="NAME",
+                   help="print only these inputs' indices (repeatable; default: all)")
+    p.add_argument("--log", action="store_true", help="analyse log(QoI) (positive QoIs)")
+    p.add_argument("--n", type=int, default=None,
+                   help="largest prefix (default: the largest finished N / 2^k)")
+    p.add_argument("--n-min", type=int, default=16, help="smallest prefix (default 16)")
+    p.add_argument("--resamples", type=int, default=200,
+                   help="bootstrap resamples per index (default 200)")
+    p.add_argument("--json", action="store_true")
 
     p = add("export", cmd_export, "export all samples and results")
     p.add_argument("dir", metavar="DIR")
