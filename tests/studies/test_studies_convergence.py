@@ -90,3 +90,26 @@ def test_the_cli_prints_the_table_of_the_finished_prefix(tmp_path, capsys):
     assert "--n: must be an integer in [2, 32] (got 64)" in capsys.readouterr().err
     # the pending part of N = 32 blocks an explicit --n 32
     assert study_main(["convergence", str(st.path), "--n", "32"]) == 1
+
+
+def test_a_sobol_analysis_reports_the_outputs_distribution_and_criteria(tmp_path):
+    # the analytic toy column with a short t_max, so that some runs are censored
+    st = Study.create(tmp_path / "toy", model="toy_column", sampler="sobol", n=16, seed=3,
+                      options={"t_max": 1.0})
+    record_in_process(st, range(st.definition.n_rows))
+    from pericem.studies.analysis import analyze_study
+
+    res = analyze_study(st, num_resamples=20, n=8)
+    u = res["uncertainty"]
+    k = sobol_rows(8, len(st.inputs))
+    assert u["n"] == k  # the prefix only
+    with st.store_readonly() as s:
+        outs = [json.loads(r[8]) for r in s.raw_rows(limit=k)]
+    crit = {}
+    for o in outs:
+        crit[o["criterion"]] = crit.get(o["criterion"], 0) + 1
+    assert u["criteria"] == crit and "censored" in crit and len(crit) >= 2
+    tF = np.array([o["t_F"] for o in outs], dtype=float)
+    done = np.isfinite(tF)
+    assert u["quantities"]["t_F"]["censored_fraction"] == pytest.approx(1 - done.mean())
+    assert u["quantities"]["t_F"]["uncensored_quantiles"]["0.5"] == np.quantile(tF[done], 0.5)

@@ -403,10 +403,11 @@ def _describe(x: np.ndarray, quantiles: Sequence[float]) -> dict[str, Any]:
     }
 
 
-def uncertainty_values(study: Study, factor: float = 1.0
+def uncertainty_values(study: Study, factor: float = 1.0, n_rows: int | None = None
                        ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """``{quantity: (values, censored mask)}`` for every QoI (+ ``t_F - t_f``)."""
-    df = _complete_frame(study)
+    """``{quantity: (values, censored mask)}`` for every QoI (+ ``t_F - t_f``), over the
+    first ``n_rows`` samples (all by default)."""
+    df = _complete_frame(study, n_rows)
     vals = {q: qoi_values(df, q, _t_max(study), factor) for q in _float_qois(study)}
     if "t_f" in vals and "t_F" in vals:
         (tf, cf), (tF, cF) = vals["t_f"], vals["t_F"]
@@ -415,15 +416,24 @@ def uncertainty_values(study: Study, factor: float = 1.0
 
 
 def uncertainty_summary(study: Study, quantiles: Sequence[float] = DEFAULT_QUANTILES,
-                        factor: float = 1.0) -> dict[str, Any]:
-    """Means, quantiles, log-normal fits, correlation and minimum warning time (S3)."""
-    df = _complete_frame(study)
-    vals = uncertainty_values(study, factor)
+                        factor: float = 1.0, n_rows: int | None = None) -> dict[str, Any]:
+    """Means, quantiles, log-normal fits, correlation and minimum warning time (S3), over
+    the first ``n_rows`` samples (all by default). Each quantity also gets the quantiles
+    of its uncensored values alone, and a model with a ``criterion`` output the count of
+    each criterion (``none`` for censored runs)."""
+    df = _complete_frame(study, n_rows)
+    vals = uncertainty_values(study, factor, n_rows)
     out: dict[str, Any] = {"n": len(df), "quantities": {}}
     for name, (x, cens) in vals.items():
         desc = _describe(x, quantiles)
         desc["censored_fraction"] = float(cens.mean())
+        if cens.any() and (~cens).any():
+            unc = x[~cens]
+            desc["uncensored_quantiles"] = {f"{q:g}": float(np.quantile(unc, q)) for q in quantiles}
         out["quantities"][name] = desc
+    if "criterion" in df.columns:
+        crit = df["criterion"].astype(object).where(df["criterion"].notna(), "none")
+        out["criteria"] = {str(k): int(v) for k, v in crit.value_counts().items()}
     qs = _float_qois(study)
     if len(qs) >= 2 and len(df) > 2:
         a, b = vals[qs[0]][0], vals[qs[1]][0]
@@ -478,6 +488,10 @@ def analyze_study(study: Study, *, num_resamples: int = 200,
                     "table": ce.to_dict(orient="records"),
                 }
             result["sobol"][q] = entry
+        # every row of a Saltelli design has the inputs' distribution (each column comes
+        # from A or B), so the outputs' quantiles over the design estimate theirs
+        result["uncertainty"] = uncertainty_summary(
+            study, n_rows=sobol_rows(n or d.n, len(study.inputs)))
     elif d.sampler == "lhs":
         result["uncertainty"] = uncertainty_summary(study)
     return result

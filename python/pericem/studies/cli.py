@@ -315,14 +315,21 @@ def _print_analysis(res: dict[str, Any]) -> None:
                 qs = ", ".join(f"q{k}={v:.4g}" for k, v in q["quantiles"].items())
                 print(f"{name}: mean {q['mean']:.4g} std {q['std']:.4g}; {qs}; {fit}; "
                       f"censored {100 * q['censored_fraction']:.2f}%")
+                if "uncensored_quantiles" in q:
+                    print("  uncensored runs only: " + ", ".join(
+                        f"q{k}={v:.4g}" for k, v in q["uncensored_quantiles"].items()))
+            if "criteria" in u:
+                print("failure criteria: " + ", ".join(f"{k} {v}" for k, v in u["criteria"].items()))
             if "correlation" in u:
                 c = u["correlation"]
                 print(f"correlation {c['between'][0]}-{c['between'][1]}: pearson "
                       f"{c['pearson']:.4f}, spearman {c['spearman']:.4f}")
             if "minimum_warning_time" in u:
                 w = u["minimum_warning_time"]
+                unc = w.get("uncensored_minimum")
                 print(f"minimum warning time t_F - t_f: {w['value']:.4g} yr "
-                      f"(sample {w['sample']}; {w['note']})")
+                      f"(sample {w['sample']}; {w['note']})"
+                      + (f"; over uncensored runs {unc:.4g} yr" if unc is not None else ""))
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
