@@ -136,3 +136,20 @@ def test_the_cli_archives_restores_and_tells_a_clone_what_to_do(study, capsys):
     assert study_main(["restore", str(study.path)]) == 0
     out = capsys.readouterr().out
     assert "restored 3 run(s) into a new store" in out and f"3/{study.definition.n_rows} done" in out
+
+
+def test_a_second_archive_at_the_same_time_is_refused(study):
+    import fcntl
+
+    from pericem.studies.study import StudyBusyError
+
+    _run(study, range(3))
+    (study.path / "archive").mkdir()
+    fd = os.open(study.path / "archive" / ".lock", os.O_RDWR | os.O_CREAT)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        with pytest.raises(StudyBusyError, match="being written by another archive"):
+            archive_study(study)
+    finally:
+        os.close(fd)
+    assert archive_study(study).rows == 3  # and once the other is done, it goes ahead

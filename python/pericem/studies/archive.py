@@ -29,10 +29,13 @@ Decisions
   transaction; a row done in both with other outputs is refused with nothing written
   (the runs are deterministic, so a difference means another code or machine).
 * Reading the store for ``archive`` is a WAL reader, so a running study need not stop.
+  Two ``archive`` calls at once would both write the next chunk: the archive has its own
+  lock (``archive/.lock``, flock), and the second call is refused.
 """
 
 from __future__ import annotations
 
+import fcntl
 import gzip
 import hashlib
 import io
@@ -43,13 +46,14 @@ from pathlib import Path
 from typing import Any
 
 from .store import ResultStore
-from .study import RESULTS_FILE, Study, StudyError
+from .study import RESULTS_FILE, Study, StudyBusyError, StudyError
 
 __all__ = ["ARCHIVE_DIR", "ArchiveError", "ArchiveSummary", "RestoreSummary",
            "archive_study", "restore_study", "archived_rows"]
 
 ARCHIVE_DIR = "archive"
 MANIFEST_FILE = "manifest.json"
+LOCK_FILE = ".lock"
 FORMAT_VERSION = 1
 
 
@@ -157,7 +161,21 @@ def archived_rows(study: Study) -> dict[int, list[Any]]:
 
 
 def archive_study(study: Study) -> ArchiveSummary:
-    """Append the rows done since the last archive as one new chunk."""
+    """Append the rows done since the last archive as one new chunk (under the
+    archive's own lock, not the coordinator's, so it runs beside a running study)."""
+    _dir(study).mkdir(exist_ok=True)
+    fd = os.open(_dir(study) / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise StudyBusyError(f"{_dir(study)} is being written by another archive") from None
+        return _archive_locked(study)
+    finally:
+        os.close(fd)
+
+
+def _archive_locked(study: Study) -> ArchiveSummary:
     have = archived_rows(study)
     with study.store_readonly() as st:
         # raw row: idx, status, error, wall_s, worker, attempts, finished_at, inputs, outputs
@@ -166,7 +184,6 @@ def archive_study(study: Study) -> ArchiveSummary:
     if not new:
         return ArchiveSummary(None, 0, len(have))
     d = _dir(study)
-    d.mkdir(exist_ok=True)
     manifest = _read_manifest(study)
     name = f"chunk-{len(manifest['chunks']):05d}.jsonl.gz"
     data = _chunk_bytes(new)
