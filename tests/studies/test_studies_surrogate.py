@@ -274,3 +274,25 @@ def test_study_runs_needed_uses_the_reference_of_the_transformed_qoi():
     # the PCE is exact, so its errors are the N = 16 Monte-Carlo errors themselves
     np.testing.assert_allclose(t.loc[32, "max_err_ST"], np.abs(G_ST - ref.ST).max(),
                                atol=1e-8)
+
+
+def test_s4_on_a_prefix_of_a_larger_design_is_s4_on_the_smaller_design():
+    # a Sobol' design of base size 32 starts with the design of base size 16 (same
+    # seed), so S4 on its N = 16 prefix must give exactly what it gives on the N = 16 study
+    f = lambda x: np.exp(g_uvw(x))  # noqa: E731
+    big, _ = _stub_sobol_study(32, 2, f)
+    small, _ = _stub_sobol_study(16, 2, f)
+    for a, b in zip(pool_from_study(big, "y", pool="all", n=16), pool_from_study(small, "y", pool="all")):
+        np.testing.assert_array_equal(a, b)
+    ra = sobol_reference(big, "y", transform="log", num_resamples=20, n=16)
+    rb = sobol_reference(small, "y", transform="log", num_resamples=20)
+    np.testing.assert_array_equal(ra.ST, rb.ST)
+    np.testing.assert_array_equal(ra.S1_conf, rb.S1_conf)
+    kw = dict(transform="log", sizes=[16, 32], degrees=(2,), num_resamples=20)
+    ta = study_runs_needed(big, "y", n=16, **kw).table
+    tb = study_runs_needed(small, "y", **kw).table
+    pd.testing.assert_frame_equal(ta, tb)
+    # and the whole design is not its prefix
+    assert not np.array_equal(sobol_reference(big, "y", num_resamples=20).ST, rb.ST)
+    with pytest.raises(ValueError, match=r"n: must be in \[2, 32\]"):
+        pool_from_study(big, "y", n=64)

@@ -408,10 +408,24 @@ def _sobol_pool_rows(n_base: int, d: int, pool: str, holdout: float
     return order, rows[~train]
 
 
+def _base_size(study: Any, n: int | None) -> int:
+    """The base size S4 uses: the study's N, or a prefix ``n`` of a Sobol' study (the
+    first N' (2d + 2) rows of a Saltelli design are the design of base size N')."""
+    if n is None:
+        return int(study.definition.n)
+    if study.definition.sampler != "sobol":
+        raise ValueError(f"n: only a Sobol' study has prefixes (this one is "
+                         f"{study.definition.sampler})")
+    if not 2 <= n <= study.definition.n:
+        raise ValueError(f"n: must be in [2, {study.definition.n}] (got {n})")
+    return int(n)
+
+
 def pool_from_study(study: Any, qoi: str, factor: float = 1.0, *, pool: str = "A",
-                    holdout: float = 0.25
+                    holdout: float = 0.25, n: int | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Training pool and held-out set from a finished study: ``x, y, x_test, y_test``.
+    """Training pool and held-out set from a finished study (or, with ``n``, from the
+    finished prefix of base size ``n`` of a Sobol' study): ``x, y, x_test, y_test``.
 
     ``y`` values are in the QoI's units with the censoring rule applied (transforms
     belong to the fit: ``fit_pce(..., transform=...)``).
@@ -430,12 +444,14 @@ def pool_from_study(study: Any, qoi: str, factor: float = 1.0, *, pool: str = "A
     """
     from .analysis import _complete_frame, _t_max, qoi_values
 
-    df = _complete_frame(study)
+    nb = _base_size(study, n)
+    sobol = study.definition.sampler == "sobol"
+    df = _complete_frame(study, sobol_rows(nb, len(study.inputs)) if sobol else None)
     x = df[study.inputs.names].to_numpy(float)
     y, _ = qoi_values(df, qoi, _t_max(study), factor)
-    if study.definition.sampler == "sobol":
-        assert x.shape[0] == sobol_rows(study.definition.n, len(study.inputs))
-        tr, te = _sobol_pool_rows(study.definition.n, len(study.inputs), pool, holdout)
+    if sobol:
+        assert x.shape[0] == sobol_rows(nb, len(study.inputs))
+        tr, te = _sobol_pool_rows(nb, len(study.inputs), pool, holdout)
         return x[tr], y[tr], x[te], y[te]
     cut = int(0.8 * x.shape[0])
     return x[:cut], y[:cut], x[cut:], y[cut:]
@@ -443,9 +459,10 @@ def pool_from_study(study: Any, qoi: str, factor: float = 1.0, *, pool: str = "A
 
 def sobol_reference(study: Any, qoi: str, *, transform: str | None = None,
                     factor: float = 1.0, num_resamples: int = 200,
-                    bootstrap_seed: int | None = None) -> Any:
+                    bootstrap_seed: int | None = None, n: int | None = None) -> Any:
     """Saltelli Monte-Carlo indices (:class:`~pericem.studies.analysis.SobolIndices`) of
-    ``transform(qoi)`` on every run of a sobol study: the reference for S4.
+    ``transform(qoi)`` on every run of a sobol study (or of its prefix of base size
+    ``n``): the reference for S4.
 
     The same rows, censoring rule and bootstrap seed as
     :func:`~pericem.studies.analysis.sobol_indices` (which it equals for
@@ -455,7 +472,7 @@ def sobol_reference(study: Any, qoi: str, *, transform: str | None = None,
                            _t_max, qoi_values, sobol_from_outputs)
 
     _require_sobol(study)
-    df = _complete_frame(study, sobol_rows(study.definition.n, len(study.inputs)))
+    df = _complete_frame(study, sobol_rows(_base_size(study, n), len(study.inputs)))
     y, cens = qoi_values(df, qoi, _t_max(study), factor)
     label = qoi if transform is None else f"{transform}({qoi})"
     return sobol_from_outputs(
@@ -470,14 +487,15 @@ def study_runs_needed(study: Any, qoi: str, *, transform: str | None = None,
                       sizes: Sequence[int] | None = None, pool: str = "all",
                       holdout: float = 0.25, factor: float = 1.0,
                       degrees: Sequence[int] = range(1, 16), min_ratio: float = 1.5,
-                      num_resamples: int = 200) -> RunsNeeded:
-    """S4 on a finished sobol study: PCEs of ``transform(qoi)`` on growing prefixes of
-    :func:`pool_from_study` against :func:`sobol_reference` of the same transformed QoI,
-    validated on the held-out runs.  ``.reference`` holds the reference with its CI
-    half-widths (``S1_conf``, ``ST_conf``)."""
-    x, y, xt, yt = pool_from_study(study, qoi, factor, pool=pool, holdout=holdout)
+                      num_resamples: int = 200, n: int | None = None) -> RunsNeeded:
+    """S4 on a finished sobol study (or on its finished prefix of base size ``n``):
+    PCEs of ``transform(qoi)`` on growing prefixes of :func:`pool_from_study` against
+    :func:`sobol_reference` of the same transformed QoI, validated on the held-out runs.
+    ``.reference`` holds the reference with its CI half-widths (``S1_conf``,
+    ``ST_conf``)."""
+    x, y, xt, yt = pool_from_study(study, qoi, factor, pool=pool, holdout=holdout, n=n)
     ref = sobol_reference(study, qoi, transform=transform, factor=factor,
-                          num_resamples=num_resamples)
+                          num_resamples=num_resamples, n=n)
     r = runs_needed(x, y, study.inputs, ref.S1, ref.ST, tol=tol, x_test=xt, y_test=yt,
                     sizes=sizes, degrees=degrees, min_ratio=min_ratio, transform=transform,
                     q=q)
