@@ -113,3 +113,22 @@ def test_a_sobol_analysis_reports_the_outputs_distribution_and_criteria(tmp_path
     done = np.isfinite(tF)
     assert u["quantities"]["t_F"]["censored_fraction"] == pytest.approx(1 - done.mean())
     assert u["quantities"]["t_F"]["uncensored_quantiles"]["0.5"] == np.quantile(tF[done], 0.5)
+
+
+def test_sobol_figures_use_the_finished_prefix_and_may_show_log_qois(tmp_path, capsys):
+    from pericem.studies.figures import plot_study
+
+    st = Study.create(tmp_path / "lin", model="linear", sampler="sobol", n=32, seed=2)
+    record_in_process(st, range(sobol_rows(16, len(st.inputs))))  # N = 32 half done
+    for kind in ("convergence", "sobol-bars", "s2-heatmap"):
+        out = plot_study(st, kind, tmp_path / f"{kind}.png", transform="log")
+        assert out.stat().st_size > 1000
+    # an explicit prefix beyond what has run is refused, with no file written
+    assert study_main(["plot", str(st.path), "convergence", "--n", "32",
+                       "--out", str(tmp_path / "c32.png")]) == 1
+    assert "have not run yet" in capsys.readouterr().err
+    assert not (tmp_path / "c32.png").exists()
+    lhs = Study.create(tmp_path / "lhs", model="linear", sampler="lhs", n=8, seed=2)
+    record_in_process(lhs, range(8))
+    assert study_main(["plot", str(lhs.path), "joint", "--log", "--out", str(tmp_path / "j.png")]) == 2
+    assert "only for the Sobol' figures" in capsys.readouterr().err

@@ -239,10 +239,23 @@ def _require_sobol(study: Study) -> None:
                          f"{study.definition.sampler})")
 
 
+def _transformed(y: np.ndarray, qoi: str, transform: str) -> tuple[np.ndarray, str]:
+    """``y`` (censoring rule applied) under ``transform`` ("none" or "log"), and the
+    label of the transformed QoI."""
+    if transform == "none":
+        return y, qoi
+    if transform != "log":
+        raise ValueError(f"transform: must be none or log (got {transform!r})")
+    if not np.all(y > 0):
+        raise ValueError(f"transform log: {qoi} has values <= 0")
+    return np.log(y), f"log {qoi}"
+
+
 def sobol_indices(study: Study, qoi: str, *, n: int | None = None, factor: float = 1.0,
                   num_resamples: int = 200, conf_level: float = 0.95,
-                  bootstrap_seed: int | None = None) -> SobolIndices:
-    """S_i, S_Ti, S_ij of ``qoi`` on the first ``n`` base points (all by default)."""
+                  bootstrap_seed: int | None = None, transform: str = "none") -> SobolIndices:
+    """S_i, S_Ti, S_ij of ``qoi`` (or of log ``qoi``) on the first ``n`` base points (all
+    by default)."""
     _require_sobol(study)
     d = len(study.inputs)
     n = study.definition.n if n is None else n
@@ -250,6 +263,7 @@ def sobol_indices(study: Study, qoi: str, *, n: int | None = None, factor: float
         raise ValueError(f"n: must be in [2, {study.definition.n}] (got {n})")
     df = _complete_frame(study, sobol_rows(n, d))
     y, cens = qoi_values(df, qoi, _t_max(study), factor)
+    y, qoi = _transformed(y, qoi, transform)
     return sobol_from_outputs(
         study.inputs, y, qoi=qoi, num_resamples=num_resamples, conf_level=conf_level,
         bootstrap_seed=bootstrap_seed or _default_bootstrap_seed(study),
@@ -275,16 +289,11 @@ def sobol_convergence(study: Study, qoi: str, *, n_min: int = 512, factor: float
     log(QoI) (every value, censored ones substituted first, must be > 0). Each row also
     carries the prefix's run count and censored fraction."""
     _require_sobol(study)
-    if transform not in ("none", "log"):
-        raise ValueError(f"transform: must be none or log (got {transform!r})")
     d = len(study.inputs)
     n_total = study.definition.n if n is None else n
     df = _complete_frame(study, sobol_rows(n_total, d))
     y, cens = qoi_values(df, qoi, _t_max(study), factor)
-    if transform == "log":
-        if not np.all(y > 0):
-            raise ValueError(f"transform log: {qoi} has values <= 0")
-        y = np.log(y)
+    y, label = _transformed(y, qoi, transform)
     rows = []
     for m in convergence_sizes(n_total, n_min):
         k = sobol_rows(m, d)
@@ -293,7 +302,7 @@ def sobol_convergence(study: Study, qoi: str, *, n_min: int = 512, factor: float
                                 bootstrap_seed=_default_bootstrap_seed(study))
         f = si.frame()
         f.insert(0, "N", m)
-        f.insert(1, "qoi", f"log {qoi}" if transform == "log" else qoi)
+        f.insert(1, "qoi", label)
         f.insert(2, "runs", k)
         f.insert(3, "censored_fraction", float(cens[:k].mean()))
         rows.append(f)

@@ -446,9 +446,13 @@ def cmd_plot(args: argparse.Namespace) -> int:
     if study.definition.sampler != need:
         raise UsageError("KIND", f"{args.kind} needs a {need} study (this one is "
                                  f"{study.definition.sampler})")
+    if need != "sobol" and (args.n is not None or args.log):
+        raise UsageError("--n/--log", f"only for the Sobol' figures, not {args.kind}")
+    if args.n is not None:
+        _check_int("--n", args.n, 2, study.definition.n)
     try:
-        plot_study(study, args.kind, out)
-    except (FailedSamplesError, IncompleteStudyError) as exc:
+        plot_study(study, args.kind, out, n=args.n, transform="log" if args.log else "none")
+    except (FailedSamplesError, IncompleteStudyError, ValueError) as exc:
         print(f"pericem study plot: {exc}", file=sys.stderr)
         return 1
     print(f"wrote {out}")
@@ -561,6 +565,9 @@ def add_study_subparsers(subparsers: Any) -> None:
     p.add_argument("kind", metavar="KIND", choices=list(FIGURE_KINDS),
                    help="one of: " + ", ".join(FIGURE_KINDS))
     p.add_argument("--out", required=True, metavar="FILE")
+    p.add_argument("--n", type=int, default=None,
+                   help="Sobol' figures: base-size prefix (default: the largest finished)")
+    p.add_argument("--log", action="store_true", help="Sobol' figures: indices of log(QoI)")
 
 
 def add_study_command(top_subparsers: Any) -> argparse.ArgumentParser:

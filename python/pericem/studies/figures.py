@@ -174,15 +174,23 @@ def histograms(values: Mapping[str, np.ndarray], out: str | os.PathLike[str],
 
 
 def convergence(conv: pd.DataFrame, out: str | os.PathLike[str]) -> Path:
-    """S_i and S_Ti against N (log2 axis) for each input, from ``sobol_convergence``."""
+    """S_i and S_Ti against N (log2 axis) for each input, from ``sobol_convergence``, with
+    the S_Ti's 95 % bootstrap band."""
+    import matplotlib
+
     qois = list(dict.fromkeys(conv["qoi"]))
     fig = _figure(figsize=(6 * len(qois), 4), layout="constrained")
     for k, q in enumerate(qois):
         ax = fig.add_subplot(1, len(qois), k + 1)
         c = conv[conv["qoi"] == q]
-        for name, g in c.groupby("input", sort=False):
-            line = ax.plot(g["N"], g["S1"], "-o", ms=3, label=f"S {name}")[0]
+        for j, (name, g) in enumerate(c.groupby("input", sort=False)):
+            # tab20: distinct colours for up to 20 inputs (the default cycle repeats at 10)
+            line = ax.plot(g["N"], g["S1"], "-o", ms=3, label=f"S {name}",
+                           color=matplotlib.colormaps["tab20"](j % 20))[0]
             ax.plot(g["N"], g["ST"], "--", color=line.get_color())
+            if "ST_conf" in g:
+                ax.fill_between(g["N"], g["ST"] - g["ST_conf"], g["ST"] + g["ST_conf"],
+                                color=line.get_color(), alpha=0.12, lw=0)
         ax.set_xscale("log", base=2)
         ax.set_xlabel("Sobol' base size N")
         ax.set_ylabel("index (solid S_i, dashed S_Ti)")
@@ -198,24 +206,43 @@ def _plot_tornado(study: Any, out: Path) -> Path:
     return tornado(local_sensitivities(study), out)
 
 
-def _plot_sobol_bars(study: Any, out: Path) -> Path:
+def _sobol_prefix(study: Any, n: int | None) -> int:
+    """The base size a Sobol' figure uses: ``n``, or the largest finished prefix."""
+    from .analysis import IncompleteStudyError, finished_prefix
+
+    if n is not None:
+        return n
+    m = finished_prefix(study)
+    if m is None:
+        raise IncompleteStudyError(f"no finished prefix of {study.path} yet; run "
+                                   f"`pericem study run {study.path}` first")
+    return m
+
+
+def _plot_sobol_bars(study: Any, out: Path, n: int | None = None, transform: str = "none") -> Path:
     from .analysis import sobol_indices
 
-    return sobol_bars({q: sobol_indices(study, q) for q in study.definition.model_spec.qois}, out)
+    m = _sobol_prefix(study, n)
+    return sobol_bars({q: sobol_indices(study, q, n=m, transform=transform)
+                       for q in study.definition.model_spec.qois}, out)
 
 
-def _plot_s2(study: Any, out: Path) -> Path:
+def _plot_s2(study: Any, out: Path, n: int | None = None, transform: str = "none") -> Path:
     from .analysis import sobol_indices
 
-    return s2_heatmap({q: sobol_indices(study, q) for q in study.definition.model_spec.qois}, out)
+    m = _sobol_prefix(study, n)
+    return s2_heatmap({q: sobol_indices(study, q, n=m, transform=transform)
+                       for q in study.definition.model_spec.qois}, out)
 
 
-def _plot_convergence(study: Any, out: Path) -> Path:
+def _plot_convergence(study: Any, out: Path, n: int | None = None, transform: str = "none") -> Path:
     from .analysis import sobol_convergence
 
     import pandas as pd
 
-    conv = pd.concat([sobol_convergence(study, q) for q in study.definition.model_spec.qois])
+    m = _sobol_prefix(study, n)
+    conv = pd.concat([sobol_convergence(study, q, n_min=min(16, m), n=m, transform=transform)
+                      for q in study.definition.model_spec.qois])
     return convergence(conv, out)
 
 
@@ -247,14 +274,21 @@ FIGURE_KINDS: Mapping[str, tuple[str, Callable[[Any, Path], Path]]] = MappingPro
 })
 
 
-def plot_study(study: Any, kind: str, out: str | os.PathLike[str]) -> Path:
-    """Write figure ``kind`` of ``study`` to ``out`` (PNG)."""
+def plot_study(study: Any, kind: str, out: str | os.PathLike[str], *, n: int | None = None,
+               transform: str = "none") -> Path:
+    """Write figure ``kind`` of ``study`` to ``out`` (PNG). A Sobol' figure uses the
+    prefix of base size ``n``, by default the largest finished one (the whole design
+    once it has run), and may show the indices of log QoI (``transform="log"``)."""
     if kind not in FIGURE_KINDS:
         raise ValueError(f"kind: must be one of {', '.join(FIGURE_KINDS)} (got {kind!r})")
     sampler, fn = FIGURE_KINDS[kind]
     if study.definition.sampler != sampler:
         raise ValueError(f"kind: {kind} needs a {sampler} study (this one is "
                          f"{study.definition.sampler})")
+    if sampler == "sobol":
+        return fn(study, Path(out), n, transform)
+    if n is not None or transform != "none":
+        raise ValueError(f"n, transform: only for the Sobol' figures, not {kind}")
     return fn(study, Path(out))
 
 
