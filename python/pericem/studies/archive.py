@@ -26,7 +26,8 @@ Decisions
   replaces.
 * ``restore`` checks every listed chunk's sha256 first and refuses (naming the file) on
   a mismatch or a missing chunk. Rows go in under the coordinator lock in one
-  transaction; a row done in both with other outputs is refused with nothing written
+  transaction (``ResultStore.put_done``, as ``merge``: archived attempts are added to
+  the store's); a row done in both with other outputs is refused with nothing written
   (the runs are deterministic, so a difference means another code or machine).
 * Reading the store for ``archive`` is a WAL reader, so a running study need not stop.
   Two ``archive`` calls at once would both write the next chunk: the archive has its own
@@ -198,18 +199,20 @@ def _create_store(study: Study) -> None:
     """An all-pending store for the study's sample matrix, written under a temporary
     name and renamed, so a failed restore leaves no partial store."""
     tmp = study.path / f".{RESULTS_FILE}.restoring-{os.getpid()}"
-    for p in (tmp, Path(f"{tmp}-wal"), Path(f"{tmp}-shm")):
-        if p.exists():
-            p.unlink()
+    leftovers = (tmp, Path(f"{tmp}-wal"), Path(f"{tmp}-shm"))
+
+    def clean() -> None:
+        for p in leftovers:
+            p.unlink(missing_ok=True)
+
+    clean()
     try:
         # closing the last connection checkpoints the WAL into the file
         with ResultStore.create(tmp, study.inputs.names, study.samples()):
             pass
         os.replace(tmp, study.results_path)
     finally:
-        for p in (tmp, Path(f"{tmp}-wal"), Path(f"{tmp}-shm")):
-            if p.exists():
-                p.unlink()
+        clean()
 
 
 def restore_study(study: Study, *, dry_run: bool = False) -> RestoreSummary:
@@ -246,9 +249,6 @@ def restore_study(study: Study, *, dry_run: bool = False) -> RestoreSummary:
                                    f"runs are deterministic, so the code or the machine "
                                    f"differs; nothing was restored")
             if take and not dry_run:
-                with st.transaction() as cur:
-                    cur.executemany(
-                        "UPDATE samples SET status='done', outputs=?, error=NULL, wall_s=?, "
-                        "worker=?, attempts=?, finished_at=? WHERE idx=? AND status != 'done'",
-                        [(r[5], r[1], r[2], int(r[3]), r[4], int(r[0])) for r in take])
+                # archived line: idx, wall_s, worker, attempts, finished_at, outputs
+                st.put_done((r[0], r[5], r[1], r[2], r[3], r[4]) for r in take)
     return RestoreSummary(len(take), identical, created)

@@ -124,11 +124,5 @@ def merge_study(target: Study, source: Study, *, dry_run: bool = False) -> Merge
                            f"results (first: {conflicts[:5]}); the runs are deterministic, "
                            f"so the code or the machine differs; nothing was merged")
         if take and not dry_run:
-            with st.transaction() as cur:
-                cur.executemany(
-                    "UPDATE samples SET status='done', outputs=?, error=NULL, wall_s=?, "
-                    "worker=?, attempts=attempts+?, finished_at=? "
-                    "WHERE idx=? AND status != 'done'",
-                    [(r[8], r[3], f"merged:{r[4]}", int(r[5]), r[6], int(r[0])) for r in take],
-                )
+            st.put_done((r[0], r[8], r[3], f"merged:{r[4]}", r[5], r[6]) for r in take)
     return MergeSummary(str(source.path), len(take), identical, failed, beyond)

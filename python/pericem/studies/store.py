@@ -209,6 +209,23 @@ class ResultStore:
             )
             return self._conn.total_changes - before
 
+    def put_done(self, rows: Iterable[tuple[int, str, Any, str, int, Any]]) -> int:
+        """Mark runs done elsewhere as done here, in one transaction: rows of
+        ``(idx, outputs JSON text, wall_s, worker, attempts, finished_at)``. The outputs
+        text is stored unchanged (the same bits), the attempts are added to this store's,
+        and a row already done is left as it is. Returns the rows updated."""
+        params = [(out, wall, worker, int(att), fin, int(idx))
+                  for idx, out, wall, worker, att, fin in rows]
+        with self.transaction() as cur:
+            before = self._conn.total_changes
+            cur.executemany(
+                "UPDATE samples SET status='done', outputs=?, error=NULL, wall_s=?, "
+                "worker=?, attempts=attempts+?, finished_at=? "
+                "WHERE idx=? AND status != 'done'",
+                params,
+            )
+            return self._conn.total_changes - before
+
     # -- reading -------------------------------------------------------------------------
     def input_names(self) -> list[str]:
         row = self._conn.execute("SELECT value FROM meta WHERE key='input_names'").fetchone()
