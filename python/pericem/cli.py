@@ -49,54 +49,89 @@ def _run_deck(deck) -> dict:
 
 
 def _parse_sets(pairs: list[str]) -> tuple[dict, dict]:
-    """--set name=value for the column: material inputs (table units) or options."""
-    from .deck import MATERIAL_FIELDS, DeckError
-    from .scenarios.column import DEFAULTS
+    """--set name=value for the column: material inputs (table units) or options, each
+    checked against the deck's field (type and allowed range)."""
+    from .deck import COLUMN_FIELDS, LATTICE_FIELDS, MATERIAL_FIELDS, DeckError
 
+    option_fields = {**LATTICE_FIELDS, **COLUMN_FIELDS}
     material, options = {}, {}
     for item in pairs or []:
         if "=" not in item:
             raise DeckError(f"--set {item!r}: expected name=value")
         name, raw = item.split("=", 1)
-        if name in MATERIAL_FIELDS:
-            try:
-                material[name] = MATERIAL_FIELDS[name].check(f"--set {name}", float(raw))
-            except ValueError as e:
-                raise DeckError(str(e) if isinstance(e, DeckError) else f"--set {name}: {raw!r} is not a number") from None
-        elif name in DEFAULTS:
-            d = DEFAULTS[name]
-            if isinstance(d, bool):
-                if raw.lower() not in ("true", "false"):
-                    raise DeckError(f"--set {name}: expected true or false, got {raw!r}")
-                options[name] = raw.lower() == "true"
-            else:
-                try:
-                    options[name] = type(d)(raw)
-                except ValueError:
-                    raise DeckError(f"--set {name}: expected {type(d).__name__}, got {raw!r}") from None
+        field = MATERIAL_FIELDS.get(name) or option_fields.get(name)
+        if field is None:
+            raise DeckError(f"--set {name}: unknown; allowed: {', '.join(sorted(MATERIAL_FIELDS) + sorted(option_fields))}")
+        if field.kind is bool:
+            if raw.lower() not in ("true", "false"):
+                raise DeckError(f"--set {name}: expected true or false, got {raw!r}")
+            value = raw.lower() == "true"
         else:
-            raise DeckError(f"--set {name}: unknown; allowed: {', '.join(sorted(MATERIAL_FIELDS) + sorted(DEFAULTS))}")
+            try:
+                value = field.kind(raw)
+            except ValueError:
+                raise DeckError(f"--set {name}: expected {field.kind.__name__}, got {raw!r}") from None
+        value = field.check(f"--set {name}", value)
+        (material if name in MATERIAL_FIELDS else options)[name] = value
     return material, options
 
 
+def _write_directory(out: Path, write) -> None:
+    """Call `write(tmp)` on a temporary sibling of `out`, then move it into place: a
+    failed or interrupted run leaves no partial output (and an old `out` untouched)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=".pericem-"))
+    try:
+        write(tmp)
+        if out.exists():
+            shutil.rmtree(out)
+        tmp.rename(out)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+
+
+def _run_column_to(out: Path | None, material: dict, options: dict, snapshots=(), every=None,
+                   cycles: bool = False, fields: bool = True) -> dict:
+    """One column run; with `out`, its directory (scenarios/column_output.py)."""
+    from .materials import NOMINAL
+    from .scenarios import column, column_output
+
+    m = NOMINAL.with_(**material)
+    keep = out is not None and fields
+    extra = {"keep_fields": keep, "snapshot_every_cycles": every if keep else None}
+    sp = column.spec(m, snapshots if keep else (), cycles, **extra, **options)
+    from .coupled import run_coupled
+
+    r = run_coupled(sp)
+    if out is None:
+        return column_output.summary(m, options, r)
+    box = {}
+    _write_directory(out, lambda tmp: box.update(column_output.write_run(tmp, sp, m, options, r, cycles=cycles)))
+    return box
+
+
 def _cmd_run_column(a) -> int:
-    from .deck import DeckError
+    from .deck import COLUMN_FIELDS, DeckError, FloatList
     from .materials import NOMINAL
     from .scenarios import column
 
     try:
         material, options = _parse_sets(a.set)
-        spec_check = column.spec(NOMINAL.with_(**material), **options)  # validates options
+        column.spec(NOMINAL.with_(**material), **options)  # validates the combination
+        t_max = options.get("t_max", column.DEFAULTS["t_max"])
+        snaps = FloatList(0.0, COLUMN_FIELDS["t_max"].hi).check("--snapshot", list(a.snapshot or []))
+        for t in snaps:
+            if not 0.0 < t <= t_max:
+                raise DeckError(f"--snapshot: {t!r} out of range; allowed: (0, t_max = {t_max:g}]")
+        if (snaps or a.cycles) and not a.out:
+            raise DeckError("--snapshot and --cycles write files: give --out DIR")
     except (DeckError, ValueError) as e:
         print(f"pericem: invalid input: {e}", file=sys.stderr)
         return 2
-    del spec_check
-    r = column.run(NOMINAL.with_(**material), **options)
-    mode = None
-    if r.failure_mode is not None:  # the soft mode at failure, without its shape
-        mode = {k: (list(v) if isinstance(v, tuple) else v) for k, v in r.failure_mode.items() if k != "shape"}
-    out = {"t_f": r.t_f, "t_F": r.t_F, "criterion": r.criterion, "censored": r.censored,
-           "preload_broken": r.preload_broken, "failure_mode": mode, **r.stats}
+    s = _run_column_to(Path(a.out) if a.out else None, material, options, sorted(snaps), cycles=a.cycles)
+    out = {"t_f": s["t_f"], "t_F": s["t_F"], "criterion": s["criterion"], "censored": s["censored"],
+           "preload_broken": s["preload_broken"], "failure_mode": s["failure_mode"], **s["stats"]}
     if a.json:
         print(json.dumps(out))
     else:
@@ -111,8 +146,9 @@ def _cmd_run(a) -> int:
 
     if a.deck == "column":
         return _cmd_run_column(a)
-    if a.set:
-        print("pericem: invalid input: --set applies to `pericem run column` only", file=sys.stderr)
+    if a.set or a.snapshot or a.cycles:
+        print("pericem: invalid input: --set, --snapshot and --cycles apply to `pericem run column` only "
+              "(in a deck: [material], [column] and [output])", file=sys.stderr)
         return 2
     try:
         deck = load(a.deck)
@@ -120,22 +156,30 @@ def _cmd_run(a) -> int:
         print(f"pericem: bad deck: {e}", file=sys.stderr)
         return 2
     out = deck.output_directory or Path(a.out or "out") / deck.scenario
+    if deck.scenario == "column":
+        from dataclasses import asdict
+
+        from .scenarios import column
+
+        try:
+            column.spec(deck.material, **deck.column_options())
+        except ValueError as e:
+            print(f"pericem: bad deck: {e}", file=sys.stderr)
+            return 2
+        s = _run_column_to(out, asdict(deck.material), deck.column_options(), deck.snapshots,
+                           deck.snapshot_every_cycles, deck.cycles, fields=deck.vtu)
+        print(json.dumps({k: s[k] for k in ("t_f", "t_F", "criterion", "censored")} | {"directory": str(out)}, indent=1))
+        return 0
     res = _run_deck(deck)
     summary = json.loads(json.dumps(res["summary"], default=float))
-    # write into a temporary sibling, then move into place: no partial output
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=".pericem-"))
-    try:
+
+    def write(tmp: Path) -> None:
         (tmp / "summary.json").write_text(json.dumps(summary, indent=1))
         if deck.vtu:
             r = res["result"]
             write_vtu(tmp / "state.vtu", r.points, {"u": r.u, "F": r.F, "damage": r.damage, "c": r.c})
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
+
+    _write_directory(out, write)
     print(json.dumps(summary, indent=1))
     return 0
 
@@ -158,8 +202,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=_cmd_calibrate)
     r = sub.add_parser("run", help="run an input deck (TOML), or `run column [--set name=value ...] [--json]`")
     r.add_argument("deck", help="a deck file, or the scenario name `column`")
-    r.add_argument("--out", default=None)
+    r.add_argument("--out", default=None, help="output directory (a deck's [output] directory wins); "
+                   "`run column --out DIR` writes summary.json and the field series there")
     r.add_argument("--set", action="append", metavar="NAME=VALUE", help="column: material input (table units) or option")
+    r.add_argument("--snapshot", action="append", type=float, metavar="T", help="column with --out: also keep the fields at time T [yr]")
+    r.add_argument("--cycles", action="store_true", help="column with --out: write the per-cycle table cycles.csv")
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=_cmd_run)
     q = sub.add_parser("reproduce", help="regenerate figures and a report")

@@ -82,6 +82,10 @@ pub struct RunOptions {
     /// Keep the per-cycle records (reactions, load, broken count).
     #[serde(default)]
     pub record_cycles: bool,
+    /// Keep the event snapshots (first breakage, the last equilibrium and the failure
+    /// state, or the final state of a censored run) even without requested times.
+    #[serde(default)]
+    pub keep_fields: bool,
 }
 
 fn default_slider_bound() -> f64 {
@@ -323,7 +327,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
         failure_mode: None,
     };
     // fields are copied only when the caller asked for any: a study run allocates none
-    let keep_fields = !ro.snapshot_times.is_empty() || ro.snapshot_every_cycles.is_some();
+    let keep_fields = ro.keep_fields || !ro.snapshot_times.is_empty() || ro.snapshot_every_cycles.is_some();
     let mut snaps: Vec<f64> = ro.snapshot_times.clone();
     snaps.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let mut next_snap = 0;
@@ -436,6 +440,9 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
         }
     }
     out.censored = out.criterion.is_none();
+    if keep_fields && out.censored {
+        out.snapshots.push(sim.snapshot("final"));
+    }
     stats.cycles = cycle;
     stats.bonds_broken = sim.model.mechanics.broken_count();
     stats.factorizations = sim.model.mechanics.n_factorizations();

@@ -45,7 +45,12 @@ def nominal_force() -> float:
     return 0.1 * NOMINAL.sigma_c * 1e-3 * WIDTH
 
 
-def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: bool = False, **options) -> dict:
+def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: bool = False, *,
+         keep_fields: bool = False, snapshot_every_cycles: int | None = None, **options) -> dict:
+    """The core's run spec. Fields are kept at `snapshot_times`, every
+    `snapshot_every_cycles` cycles, and with `keep_fields` (or either of the others) at
+    the events: first breakage, the last equilibrium and the failure state, or the final
+    state of a censored run."""
     unknown = set(options) - set(DEFAULTS)
     if unknown:
         raise ValueError(f"column option(s) {sorted(unknown)} unknown; allowed: {sorted(DEFAULTS)}")
@@ -69,6 +74,16 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
         tension_limit=True,
         compression_limit=True,
     )
+    run_options = {
+        "t_max": o["t_max"],
+        "slider_bound": o["slider_bound"],
+        "snapshot_times": list(snapshot_times),
+        "record_cycles": record_cycles,
+    }
+    if keep_fields:
+        run_options["keep_fields"] = True
+    if snapshot_every_cycles is not None:
+        run_options["snapshot_every_cycles"] = int(snapshot_every_cycles)
     return {
         "problem": prob,
         "transport": {
@@ -78,16 +93,13 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
             "non_reacting": [flaw],
             "infiltration": True,
         },
-        "run": {
-            "t_max": o["t_max"],
-            "slider_bound": o["slider_bound"],
-            "snapshot_times": list(snapshot_times),
-            "record_cycles": record_cycles,
-        },
+        "run": run_options,
     }
 
 
 def run(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: bool = False, **options) -> CoupledResult:
+    """One column run (options as `spec`'s, `keep_fields` and `snapshot_every_cycles`
+    included)."""
     return run_coupled(spec(material, snapshot_times, record_cycles, **options))
 
 

@@ -5,23 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..problem import build_body
+from ..fields import damage
 from . import column
+from .column_output import mechanical_bonds
 
 
 def damage_from_intact(spec: dict, intact: np.ndarray) -> np.ndarray:
-    b = spec["problem"]["body"]
-    body = build_body(b["shape"], b["spacing"], b["neighbours"], b["slits"])
-    i, j = body["bonds"][:, 0], body["bonds"][:, 1]
-    n = len(body["points"])
-    mech = np.ones(n, bool)
-    X = body["points"]
-    for r in spec["problem"]["non_mechanical"]:
-        mech &= np.hypot(X[:, 0] - r["centre"][0], X[:, 1] - r["centre"][1]) > r["radius"] + 1e-9 * b["spacing"]
-    mb = mech[i] & mech[j]
-    init = np.bincount(i[mb], minlength=n) + np.bincount(j[mb], minlength=n)
-    now = np.bincount(i[intact], minlength=n) + np.bincount(j[intact], minlength=n)
-    return np.where(init > 0, 1.0 - now / np.maximum(init, 1), 0.0)
+    X, bonds, mech_bond = mechanical_bonds(spec)
+    return damage(len(X), bonds, mech_bond, intact)
 
 
 def run_with_snapshots(**options):
