@@ -503,4 +503,12 @@ def analyze_study(study: Study, *, num_resamples: int = 200,
             study, n_rows=sobol_rows(n or d.n, len(study.inputs)))
     elif d.sampler == "lhs":
         result["uncertainty"] = uncertainty_summary(study)
+    if d.sampler in ("sobol", "lhs"):
+        from .failure_probability import study_failure_probability
+
+        fp = study_failure_probability(study, _float_qois(study), n=n)
+        result["failure_probability"] = {
+            "interval": fp["interval"], "conf_level": fp["conf_level"],
+            "quantiles": {q: e["quantiles"] for q, e in fp["qois"].items()},
+        }
     return result

@@ -330,6 +330,14 @@ def _print_analysis(res: dict[str, Any]) -> None:
                 print(f"minimum warning time t_F - t_f: {w['value']:.4g} yr "
                       f"(sample {w['sample']}; {w['note']})"
                       + (f"; over uncensored runs {unc:.4g} yr" if unc is not None else ""))
+        if "failure_probability" in res:
+            fp = res["failure_probability"]
+            fmt = lambda v: "> data" if v is None else f"{v:.4g}"  # noqa: E731
+            print(f"time by which a fraction p of the runs has it, {100 * fp['conf_level']:g} % "
+                  f"distribution-free intervals (`pericem study failure` for the curves):")
+            for q, rows in fp["quantiles"].items():
+                print(f"  {q}: " + "; ".join(f"p={r['p']:g} {fmt(r['value'])} [{fmt(r['lo'])}, {fmt(r['hi'])}]"
+                                           for r in rows))
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
@@ -354,33 +362,96 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _prefix_arg(study: Any, n: int | None, command: str) -> int | None:
+    """A Sobol' study's base-size prefix: ``--n`` (checked) or the largest finished one;
+    None (with the reason printed) when nothing has finished yet."""
+    if n is not None:
+        _check_int("--n", n, 2, study.definition.n)
+        return n
+    from .analysis import finished_prefix
+
+    m = finished_prefix(study)
+    if m is None:
+        print(f"pericem study {command}: no finished prefix of {study.path} yet "
+              f"(not even N = 2)", file=sys.stderr)
+    return m
+
+
+def _check_qois(d: Any, qois: Sequence[str] | None) -> None:
+    for q in qois or []:
+        if q not in d.model_spec.qois:
+            raise UsageError("--qoi", f"{q!r} is not an output of model {d.model!r} "
+                                      f"(one of {list(d.model_spec.qois)})")
+
+
+def cmd_failure(args: argparse.Namespace) -> int:
+    from .analysis import FailedSamplesError, IncompleteStudyError
+    from .failure_probability import study_failure_probability, to_json
+
+    study = _open(args.dir)
+    d = study.definition
+    if d.sampler == "oat":
+        raise UsageError("DIR", "a one-at-a-time study is not a sample of the inputs' distribution")
+    qois = d.model_spec.qois
+    _check_qois(d, args.qoi)
+    probs = args.p or [0.01, 0.05, 0.1, 0.5]
+    for p_ in probs:
+        if not 0.0 < p_ < 1.0:
+            raise UsageError("--p", f"{p_!r} out of range; allowed: (0, 1)")
+    t_max = d.t_max if d.model_spec.censoring else None
+    for t in args.time or []:
+        if not (0.0 <= t and (t_max is None or t < t_max)):
+            raise UsageError("--time", f"{t!r} out of range; allowed: [0, t_max = {t_max})")
+    n = None
+    if d.sampler == "sobol":
+        n = _prefix_arg(study, args.n, "failure")
+        if n is None:
+            return 1
+    elif args.n is not None:
+        raise UsageError("--n", f"only a Sobol' study has prefixes (this one is {d.sampler})")
+    default = [q for q in ("t_f", "t_F") if q in qois] or list(qois)
+    try:
+        res = study_failure_probability(study, args.qoi or default, probabilities=probs, n=n,
+                                        times=args.time or None)
+    except (FailedSamplesError, IncompleteStudyError, ValueError) as exc:
+        print(f"pericem study failure: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(to_json(res), indent=1, default=_json_default))
+        return 0
+    print(f"{study.path}: {res['n_runs']} runs, t_max = {res['t_max']}, "
+          f"{100 * res['conf_level']:g} % intervals ({res['interval']})")
+    fmt = lambda v: "> data" if v is None else f"{v:.4g}"  # noqa: E731
+    for q, e in res["qois"].items():
+        print(f"\n{q}: censored {100 * e['censored_fraction']:.2f} %")
+        print("  time by which a fraction p has it (distribution-free interval):")
+        for r in e["quantiles"]:
+            print(f"    p = {r['p']:<5g} {fmt(r['value']):>8}  [{fmt(r['lo'])}, {fmt(r['hi'])}] yr")
+        c = e["curve"]
+        rows = c if args.time else c.iloc[sorted({round(k * (len(c) - 1) / 10) for k in range(11)})]
+        print("  P(%s <= t):" % q)
+        for _, r in rows.iterrows():
+            print(f"    t = {r['t']:<8.4g} P = {r['P']:.4f}  [{r['P_lo']:.4f}, {r['P_hi']:.4f}]")
+    return 0
+
+
 def cmd_convergence(args: argparse.Namespace) -> int:
-    from .analysis import (FailedSamplesError, IncompleteStudyError, finished_prefix,
-                           sobol_convergence)
+    from .analysis import FailedSamplesError, IncompleteStudyError, sobol_convergence
 
     study = _open(args.dir)
     d = study.definition
     if d.sampler != "sobol":
         raise UsageError("DIR", f"only a Sobol' study has prefixes (this one is {d.sampler})")
     qois = d.model_spec.qois
-    for q in args.qoi or []:
-        if q not in qois:
-            raise UsageError("--qoi", f"{q!r} is not an output of model {d.model!r} "
-                                      f"(one of {list(qois)})")
+    _check_qois(d, args.qoi)
     names = list(study.inputs.names)
     for x in args.input or []:
         if x not in names:
             raise UsageError("--input", f"{x!r} is not an input of the study (one of {names})")
     _check_int("--resamples", args.resamples, 10, 100_000)
-    if args.n is not None:
-        _check_int("--n", args.n, 2, d.n)
-        n = args.n
-    else:
-        n = finished_prefix(study)
-        if n is None:
-            print(f"pericem study convergence: no finished prefix of {study.path} yet "
-                  f"(not even N = 2)", file=sys.stderr)
-            return 1
+    n = _prefix_arg(study, args.n, "convergence")
+    if n is None:
+        return 1
     _check_int("--n-min", args.n_min, 2, n)
     transform = "log" if args.log else "none"
     try:
@@ -443,11 +514,14 @@ def cmd_plot(args: argparse.Namespace) -> int:
     study = _open(args.dir)
     out = _check_out(args.out)
     need = FIGURE_KINDS[args.kind][0]
-    if study.definition.sampler != need:
-        raise UsageError("KIND", f"{args.kind} needs a {need} study (this one is "
-                                 f"{study.definition.sampler})")
-    if need != "sobol" and (args.n is not None or args.log):
+    need = need if isinstance(need, tuple) else (need,)
+    sampler = study.definition.sampler
+    if sampler not in need:
+        raise UsageError("KIND", f"{args.kind} needs a {' or '.join(need)} study (this one is {sampler})")
+    if sampler != "sobol" and (args.n is not None or args.log):
         raise UsageError("--n/--log", f"only for the Sobol' figures, not {args.kind}")
+    if args.kind == "failure-probability" and args.log:
+        raise UsageError("--log", "not for the failure-probability figure")
     if args.n is not None:
         _check_int("--n", args.n, 2, study.definition.n)
     try:
@@ -463,7 +537,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 # Parser
 # ---------------------------------------------------------------------------------------
 def add_study_subparsers(subparsers: Any) -> None:
-    """Add create/run/merge/archive/restore/status/extend/adapt/analyze/convergence/export/plot to an argparse subparsers action."""
+    """Add create/run/merge/archive/restore/status/extend/adapt/analyze/convergence/failure/export/plot to an argparse subparsers action."""
     from .figures import FIGURE_KINDS
 
     def add(name: str, fn: Callable[[argparse.Namespace], int], help_: str) -> Any:
@@ -553,6 +627,15 @@ def add_study_subparsers(subparsers: Any) -> None:
     p.add_argument("--n-min", type=int, default=16, help="smallest prefix (default 16)")
     p.add_argument("--resamples", type=int, default=200,
                    help="bootstrap resamples per index (default 200)")
+    p.add_argument("--json", action="store_true")
+
+    p = add("failure", cmd_failure,
+            "probability of cracking / failure by time t and service-life quantiles (LHS or Sobol')")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--qoi", action="append", metavar="NAME", help="QoI (repeatable; default t_f and t_F)")
+    p.add_argument("--time", action="append", type=float, metavar="T", help="evaluate at T [yr] (repeatable)")
+    p.add_argument("--p", action="append", type=float, metavar="P", help="quantile level (repeatable; default 0.01 0.05 0.1 0.5)")
+    p.add_argument("--n", type=int, default=None, help="Sobol' study: base-size prefix (default: the largest finished)")
     p.add_argument("--json", action="store_true")
 
     p = add("export", cmd_export, "export all samples and results")

@@ -31,6 +31,7 @@ __all__ = [
     "joint",
     "histograms",
     "convergence",
+    "failure_probability",
     "plot_study",
 ]
 
@@ -264,14 +265,50 @@ def _plot_histograms(study: Any, out: Path) -> Path:
     return histograms(vals, out, {k: lognormal_fit(v) for k, v in vals.items()})
 
 
-FIGURE_KINDS: Mapping[str, tuple[str, Callable[[Any, Path], Path]]] = MappingProxyType({
+def failure_probability(result: Mapping[str, Any], out: str | os.PathLike[str]) -> Path:
+    """P(T <= t) of each QoI with its pointwise band (failure_probability.py)."""
+    fig = _figure(figsize=(6.4, 4.2), layout="constrained")
+    ax = fig.add_subplot(1, 1, 1)
+    for k, (q, entry) in enumerate(result["qois"].items()):
+        c = entry["curve"]
+        colour = f"C{k}"
+        ax.step(c["t"], c["P"], where="post", color=colour, label=f"P({q} <= t)")
+        ax.fill_between(c["t"], c["P_lo"], c["P_hi"], step="post", color=colour, alpha=0.25, lw=0)
+    if result.get("t_max") is not None:
+        ax.axvline(result["t_max"], color="0.5", lw=0.8, ls=":")
+    ax.set_xscale("log")
+    ax.set_xlabel("t [yr]")
+    ax.set_ylabel("probability")
+    ax.set_ylim(0, 1)
+    ax.set_title(f"{result['n_runs']} runs, {100 * result['conf_level']:g} % pointwise bands ({result['interval']})",
+                 fontsize=8)
+    ax.legend(fontsize=8)
+    return _save(fig, out)
+
+
+def _plot_failure_probability(study: Any, out: Path, n: int | None = None) -> Path:
+    from .failure_probability import study_failure_probability
+
+    qois = [q for q in ("t_f", "t_F") if q in study.definition.model_spec.qois] or list(study.definition.model_spec.qois)
+    if study.definition.sampler == "sobol":
+        n = _sobol_prefix(study, n)
+    return failure_probability(study_failure_probability(study, qois, n=n), out)
+
+
+FIGURE_KINDS: Mapping[str, tuple[Any, Callable[..., Path]]] = MappingProxyType({
     "tornado": ("oat", _plot_tornado),
     "sobol-bars": ("sobol", _plot_sobol_bars),
     "s2-heatmap": ("sobol", _plot_s2),
     "convergence": ("sobol", _plot_convergence),
     "joint": ("lhs", _plot_joint),
     "histograms": ("lhs", _plot_histograms),
+    "failure-probability": (("lhs", "sobol"), _plot_failure_probability),
 })
+
+
+def _samplers(kind: str) -> tuple[str, ...]:
+    need = FIGURE_KINDS[kind][0]
+    return need if isinstance(need, tuple) else (need,)
 
 
 def plot_study(study: Any, kind: str, out: str | os.PathLike[str], *, n: int | None = None,
@@ -281,10 +318,15 @@ def plot_study(study: Any, kind: str, out: str | os.PathLike[str], *, n: int | N
     once it has run), and may show the indices of log QoI (``transform="log"``)."""
     if kind not in FIGURE_KINDS:
         raise ValueError(f"kind: must be one of {', '.join(FIGURE_KINDS)} (got {kind!r})")
-    sampler, fn = FIGURE_KINDS[kind]
-    if study.definition.sampler != sampler:
-        raise ValueError(f"kind: {kind} needs a {sampler} study (this one is "
+    fn = FIGURE_KINDS[kind][1]
+    if study.definition.sampler not in _samplers(kind):
+        raise ValueError(f"kind: {kind} needs a {' or '.join(_samplers(kind))} study (this one is "
                          f"{study.definition.sampler})")
+    sampler = study.definition.sampler
+    if kind == "failure-probability":
+        if transform != "none":
+            raise ValueError("transform: not for the failure-probability figure")
+        return fn(study, Path(out), n)
     if sampler == "sobol":
         return fn(study, Path(out), n, transform)
     if n is not None or transform != "none":
