@@ -9,6 +9,7 @@ resolution.
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -74,13 +75,24 @@ def beam_demo_section(out: Path, quick: bool) -> list[str]:
 def column_section(out: Path, quick: bool) -> list[str]:
     from .scenarios import column, column_figures
 
+    from .materials import NOMINAL
+    from .scenarios import column_output
+
     spec, res = column_figures.run_with_snapshots()
     column_figures.plot(spec, res, out / "C_column_fields.png")
+    run_dir = out / "column_run"
+    if run_dir.exists():
+        shutil.rmtree(run_dir)
+    run_dir.mkdir()
+    column_output.write_run(run_dir, spec, NOMINAL, {}, res)
     lines = ["## C nominal attacked column", "",
              f"- t_f = {res.t_f} yr, t_F = {res.t_F} yr, criterion: {res.criterion}, censored: {res.censored}",
              f"- warning time t_F - t_f = {None if res.t_F is None else res.t_F - res.t_f} yr",
              f"- bonds broken by the preload alone: {res.preload_broken}",
-             f"- solver: {res.stats}", "", "![column](C_column_fields.png)", ""]
+             f"- solver: {res.stats}",
+             "- ParaView series of u, w, c and damage at these snapshots: `column_run/fields/column.pvd` "
+             "(labels and times in `column_run/snapshots.csv`, QoIs in `column_run/summary.json`)",
+             "", "![column](C_column_fields.png)", ""]
     variants = [("flaw_radius", v) for v in (0.25, 1.0)] + [("no_fail_radius", v) for v in (2.0, 4.0)]
     if not quick:
         variants += [("spacing", 0.25)]
