@@ -49,6 +49,7 @@ def test_the_deck_names_every_column_option():
     ('[column]\nt_max = 1.0\n[output]\nsnapshots = [0.5, 1.5]\n', "output.snapshots[1]"),
     ('[output]\nsnapshots = 0.5\n', "output.snapshots"),
     ('[solver]\nrtol = 1e-9\n', "solver"),
+    ('[output]\nvtu = false\nsnapshots = [0.3]\n', "output.snapshots"),
 ])
 def test_a_bad_column_deck_names_the_field_exits_2_and_writes_nothing(tmp_path, body, field):
     out = tmp_path / "out"

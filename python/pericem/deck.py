@@ -171,6 +171,10 @@ def parse(text: str, source: str = "<deck>") -> Deck:
     if d["scenario"] == "column":
         if "solver" in d:
             raise DeckError(f"solver: applies to the scenarios {', '.join(VERIFICATION_SCENARIOS)}, not to the column")
+        if out.get("vtu", True) is False:
+            for k in ("snapshots", "snapshot_every_cycles"):
+                if k in out:
+                    raise DeckError(f"output.{k}: writes fields, but output.vtu = false")
         t_max = d.get("column", {}).get("t_max", 10.0)
         for k, t in enumerate(out.get("snapshots", ())):
             if not 0.0 < t <= t_max:
