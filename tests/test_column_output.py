@@ -151,3 +151,30 @@ def test_a_censored_run_keeps_its_final_state(tmp_path):
     d = rows[0]["data"]
     assert np.all(d["w"] == 0) and np.all(d["damage"] == 0) and np.all(d["c"] == 1)
     assert np.abs(d["u"]).max() > 0  # the column carries P
+
+
+# Sample 21206 of the S2 design (Sobol', seed 1): fails early (t_F = 0.217 yr) by loss of
+# positive definiteness, so its failure state carries the soft mode
+SAMPLE_21206 = {
+    "E": 33.552363293245435, "dE": -19.42668892070651, "K_Ic": 2.6711919233202934,
+    "dK_Ic": -0.7099660103209317, "sigma_c": 40.399470754899085, "dsigma_c": -8.739744927734137,
+    "D": 3.594495432171971, "dD": 24.25707331225276, "K": 32.61184375919402,
+    "dK": 30.420947406440973, "d_alpha": 0.0021353079043328763,
+}
+
+
+def test_a_loss_of_positive_definiteness_writes_the_soft_mode_into_the_failure_state(tmp_path):
+    sets = [a for k, v in SAMPLE_21206.items() for a in ("--set", f"{k}={v!r}")]
+    r = _cli("run", "column", *sets, "--set", "t_max=1.0", "--out", str(tmp_path / "o"), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["criterion"] == "not_positive_definite" and s["material"] == SAMPLE_21206
+    rows = _read_series(tmp_path / "o")
+    with_mode = [row["label"] for row in rows if "soft_mode" in row["data"]]
+    assert with_mode == ["failure"]
+    mode = rows[-1]["data"]["soft_mode"][:, :2]
+    assert np.all(np.isfinite(mode)) and np.abs(mode).max() > 0
+    # the mode is where the summary says it is: its effective number of points
+    m2 = (mode**2).sum(axis=1)
+    participation = m2.sum() ** 2 / (m2**2).sum()
+    assert math.isclose(participation, s["failure_mode"]["participation"], rel_tol=1e-6)
