@@ -1,0 +1,267 @@
+//! Bond breaks inside the mechanics: the overstrain scan (keeping its forces for the
+//! next evaluation), breaking a bond and holding weakly bonded ends, the bounded
+//! connectivity check after breaks, the Woodbury flush of queued breaks, and the
+//! linear prediction of the state after a break.
+
+use super::*;
+
+impl<L: BondLaw> Mechanics<L> {
+    /// One linearized step from the current state, without line search or convergence
+    /// test: u <- u - M^-1 R(u), with M the last factorization corrected (Woodbury) for
+    /// the bonds broken and points detached since; when that is unusable, the tangent
+    /// at the current state is factorized first. Used by the breakage schedule to
+    /// predict the state after a break (`BreakageSchedule::linear_prediction`); the
+    /// schedule always finishes with a full `solve`. Err (state unchanged) on a
+    /// non-positive pivot, a non-finite residual, or a step larger than 5 % of the
+    /// horizon anywhere: the linearization is not to be trusted that far, and the
+    /// caller makes a full solve instead.
+    pub fn predict(&mut self, body: &Body, lambda: f64) -> std::result::Result<(), SolveFailure> {
+        self.evaluate(body, false, lambda, false);
+        if !self.grad.iter().all(|g| g.is_finite()) {
+            return Err(SolveFailure::NonFinite);
+        }
+        let usable = self.solver.is_factorized() && {
+            let st = std::mem::take(&mut self.step);
+            let (st, ok) = self.flush_pending_solving_minus_gradient(body, st);
+            self.step = st;
+            ok
+        };
+        if usable {
+            return self.take_predicted_step(body);
+        }
+        self.evaluate(body, false, lambda, true);
+        self.low_rank.clear();
+        self.pending_bonds.clear();
+        self.pending_points.clear();
+        if self.solver.factorize(&self.values).is_err() {
+            return Err(SolveFailure::NotPositiveDefinite);
+        }
+        for (s, g) in self.step.iter_mut().zip(self.grad.iter()) {
+            *s = -g;
+        }
+        self.solver.solve_in_place(&mut self.step);
+        self.take_predicted_step(body)
+    }
+
+    pub(super) fn take_predicted_step(&mut self, body: &Body) -> std::result::Result<(), SolveFailure> {
+        let big = self.step.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if !big.is_finite() {
+            return Err(SolveFailure::NonFinite);
+        }
+        if big > self.options.prediction_step_cap * body.horizon {
+            return Err(SolveFailure::NoConvergence);
+        }
+        self.set_trial(1.0);
+        std::mem::swap(&mut self.u, &mut self.u_trial);
+        std::mem::swap(&mut self.sliders, &mut self.s_trial);
+        Ok(())
+    }
+
+    /// Breaks bond `b` (permanently), queues it for the low-rank correction, and holds
+    /// an end it leaves weakly bonded (`SolverOptions::weak_point_bonds`).
+    pub fn break_bond(&mut self, body: &Body, b: usize) {
+        if self.intact[b] {
+            self.intact[b] = false;
+            self.pending_bonds.push(b as u32);
+            self.broken_since_check.push(b as u32);
+            let weak = self.options.weak_point_bonds as u32;
+            for p in [body.bonds.i[b] as usize, body.bonds.j[b] as usize] {
+                self.intact_count[p] -= 1;
+                let c = self.intact_count[p];
+                if weak > 0 && c > 0 && c <= weak && !self.held[p] && self.dof[p] != NONE {
+                    self.held[p] = true;
+                    self.n_weak_holds += 1;
+                    if !self.detached[p] {
+                        self.detached[p] = true;
+                        self.hold[p] = self.u[p];
+                        self.pending_points.push(p as u32);
+                    }
+                }
+            }
+        }
+    }
+
+    /// `update_detached` after bonds broke, skipped when it provably changes nothing:
+    /// if the two ends of every bond broken since the last update are still connected
+    /// by intact bonds, every path through a broken bond can be rerouted, so the
+    /// connected components, hence the anchored and detached points, are unchanged.
+    /// Each such check is a breadth-first search from one end, bounded to
+    /// `CONNECTIVITY_SEARCH_POINTS` points (a neighbour is usually found among the
+    /// common neighbours); an unfinished search falls back to the full update.
+    pub fn update_detached_after_breaks(&mut self, body: &Body) {
+        let mut all_connected = true;
+        for k in 0..self.broken_since_check.len() {
+            let b = self.broken_since_check[k] as usize;
+            if !self.connected_nearby(body, body.bonds.i[b], body.bonds.j[b]) {
+                all_connected = false;
+                break;
+            }
+        }
+        if all_connected {
+            self.broken_since_check.clear();
+        } else {
+            self.update_detached(body);
+        }
+    }
+
+    /// Whether `a` reaches `b` through intact bonds within the bounded search.
+    pub(super) fn connected_nearby(&mut self, body: &Body, a: u32, b: u32) -> bool {
+        self.seen_stamp = self.seen_stamp.wrapping_add(1);
+        if self.seen_stamp == 0 {
+            self.seen.iter_mut().for_each(|v| *v = 0);
+            self.seen_stamp = 1;
+        }
+        let stamp = self.seen_stamp;
+        self.queue.clear();
+        self.queue.push(a);
+        self.seen[a as usize] = stamp;
+        let mut head = 0;
+        while head < self.queue.len() {
+            let p = self.queue[head] as usize;
+            head += 1;
+            for &bond in &self.adj[self.adj_ptr[p] as usize..self.adj_ptr[p + 1] as usize] {
+                let bond = bond as usize;
+                if !self.intact[bond] {
+                    continue;
+                }
+                let (i, j) = (body.bonds.i[bond], body.bonds.j[bond]);
+                let q = if i as usize == p { j } else { i };
+                if q == b {
+                    return true;
+                }
+                if self.seen[q as usize] != stamp {
+                    if self.queue.len() >= CONNECTIVITY_SEARCH_POINTS {
+                        return false;
+                    }
+                    self.seen[q as usize] = stamp;
+                    self.queue.push(q);
+                }
+            }
+        }
+        false
+    }
+
+    /// `flush_pending_solving` with the right-hand side -grad, in the buffer `out`
+    /// (taken from and handed back to the caller's field); the flag as there.
+    pub(super) fn flush_pending_solving_minus_gradient(&mut self, body: &Body, mut out: Vec<f64>) -> (Vec<f64>, bool) {
+        for (o, g) in out.iter_mut().zip(self.grad.iter()) {
+            *o = -g;
+        }
+        let ok = self.flush_pending_solving(body, &mut out);
+        (out, ok)
+    }
+
+    /// Moves the queued bond breaks and detachments into the Woodbury correction of the
+    /// current factorization: a broken bond removes its tangent at the current state
+    /// (material term along e, initial-stress term across it), a detached point adds its
+    /// hold spring. Returns false when the correction cannot be used (disabled or over
+    /// budget, or a singular correction): the caller refactorizes. It also sets `rhs`
+    /// to M^-1 rhs, M the corrected factorization, with its forward pass shared with
+    /// the new columns'.
+    pub(super) fn flush_pending_solving(&mut self, body: &Body, rhs: &mut [f64]) -> bool {
+        if self.pending_bonds.is_empty() && self.pending_points.is_empty() {
+            if self.low_rank.exhausted {
+                return false;
+            }
+            return self.low_rank.apply(&mut self.solver, rhs);
+        }
+        if self.options.low_rank_max == 0 {
+            return false;
+        }
+        let w = self.bond_weight;
+        let drop_geo = self.options.drop_compressive_geometric_stiffness;
+        let bonds = &body.bonds;
+        let cols = &mut self.lr_cols;
+        cols.clear();
+        for k in 0..self.pending_bonds.len() {
+            let b = self.pending_bonds[k] as usize;
+            let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
+            let (r, e) = bond_length_direction(&bonds.xi0[b], &self.u[i], &self.u[j]);
+            let (t, dt) = self.law.force(&self.law.bonds()[b], r);
+            let a = w * dt;
+            let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
+            let (di, dj) = (self.dof[i] as usize, self.dof[j] as usize);
+            let n = [-e[1], e[0]];
+            cols.push(([(di, -e[0]), (di + 1, -e[1]), (dj, e[0]), (dj + 1, e[1])], 4, -a));
+            cols.push(([(di, -n[0]), (di + 1, -n[1]), (dj, n[0]), (dj + 1, n[1])], 4, -c));
+        }
+        let det = self.options.detached_spring * self.point_scale;
+        for k in 0..self.pending_points.len() {
+            let d = self.dof[self.pending_points[k] as usize] as usize;
+            cols.push(([(d, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, det));
+            cols.push(([(d + 1, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, det));
+        }
+        if !self.low_rank.push_many_solving(&mut self.solver, cols, Some(rhs)) {
+            return false;
+        }
+        self.pending_bonds.clear();
+        self.pending_points.clear();
+        true
+    }
+
+    /// Intact, breakable bonds whose overstrain exceeds `inflation`, as (overstrain, bond).
+    pub fn overstrained(&self, body: &Body, inflation: f64, out: &mut Vec<(f64, u32)>) {
+        self.scan::<false>(body, inflation, out, &mut []);
+    }
+
+    /// `overstrained`, keeping the forces of all intact bonds at this state for the next
+    /// gradient evaluation (`scan_forces`): a linear prediction after breaks evaluates
+    /// the residual of the same state, less the broken bonds. Each force is computed by
+    /// the evaluation's own expressions, so the evaluation's sums are the same bits.
+    pub(crate) fn overstrained_keeping_forces(&mut self, body: &Body, inflation: f64, out: &mut Vec<(f64, u32)>) {
+        let mut kept = std::mem::take(&mut self.scan_forces);
+        self.scan::<true>(body, inflation, out, &mut kept);
+        self.scan_forces = kept;
+        self.scan_forces_valid = true;
+    }
+
+    /// The overstrain scan, by runs of bonds with the same first end (as the bond loop of
+    /// `evaluate_untimed`), keeping the bond forces in `kept` if `KEEP`.
+    pub(super) fn scan<const KEEP: bool>(&self, body: &Body, inflation: f64, out: &mut Vec<(f64, u32)>, kept: &mut [[f64; 2]]) {
+        out.clear();
+        self.check_loop_lengths(body, self.u.len());
+        let bonds = &body.bonds;
+        let params = self.law.bonds();
+        let w = self.bond_weight;
+        let u = &self.u;
+        let nb = bonds.len();
+        let mut none: [[f64; 2]; 0] = [];
+        let kept: &mut [[f64; 2]] = if KEEP { &mut kept[..nb] } else { &mut none };
+        for i in 0..u.len() {
+            let (b0, b1) = (self.first_bond[i] as usize, self.first_bond[i + 1] as usize);
+            if b0 == b1 {
+                continue;
+            }
+            let ui = u[i];
+            let run = bonds.xi0[b0..b1].iter().zip(&self.bond_end[b0..b1]).zip(&self.intact[b0..b1]).zip(&self.unbreakable[b0..b1]).zip(&params[b0..b1]);
+            for (k, ((((xi0, end), &intact), &unbreakable), prm)) in run.enumerate() {
+                if !intact || (!KEEP && unbreakable) {
+                    continue;
+                }
+                let b = b0 + k;
+                // SAFETY: j < n points, checked in `new`; u's length by `check_loop_lengths`
+                let (r, e) = bond_length_direction(xi0, &ui, unsafe { u.get_unchecked(end[0] as usize) });
+                if KEEP {
+                    let (t, _) = self.law.force(prm, r);
+                    kept[b] = [w * t * e[0], w * t * e[1]];
+                    if unbreakable {
+                        continue;
+                    }
+                }
+                let o = self.law.overstrain(prm, r);
+                if o > inflation {
+                    out.push((o, b as u32));
+                }
+            }
+        }
+    }
+
+    /// Forgets the forces kept by `overstrained_keeping_forces`.
+    pub(crate) fn drop_scan_forces(&mut self) {
+        self.scan_forces_valid = false;
+    }
+
+    pub fn broken_count(&self) -> usize {
+        self.mech_bond.iter().zip(self.intact.iter()).filter(|(m, i)| **m && !**i).count()
+    }
+}
