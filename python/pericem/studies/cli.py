@@ -435,6 +435,42 @@ def cmd_failure(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fit(args: argparse.Namespace) -> int:
+    from .analysis import FailedSamplesError, IncompleteStudyError
+    from .power_law import study_power_law
+
+    study = _open(args.dir)
+    d = study.definition
+    if d.sampler == "oat":
+        raise UsageError("DIR", "a one-at-a-time study is not a sample of the inputs' distribution")
+    _check_qois(d, [args.qoi])
+    if args.input not in study.inputs.names:
+        raise UsageError("--input", f"{args.input!r} is not an input of the study (one of {list(study.inputs.names)})")
+    _check_int("--resamples", args.resamples, 10, 100_000)
+    n = None
+    if d.sampler == "sobol":
+        n = _prefix_arg(study, args.n, "fit")
+        if n is None:
+            return 1
+    elif args.n is not None:
+        raise UsageError("--n", f"only a Sobol' study has prefixes (this one is {d.sampler})")
+    try:
+        r = study_power_law(study, args.qoi, args.input, n=n, num_resamples=args.resamples)
+    except (FailedSamplesError, IncompleteStudyError, ValueError) as exc:
+        print(f"pericem study fit: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(r, indent=1, default=_json_default))
+        return 0
+    print(f"{study.path}: {r['qoi']} = {r['prefactor']:.4g} {r['input']}^{r['exponent']:.4f} "
+          f"(exponent {100 * r['conf_level']:g} % [{r['exponent_lo']:.4f}, {r['exponent_hi']:.4f}], "
+          f"{r['resamples']} bootstrap resamples)")
+    print(f"  R^2 (log-log) {r['r2']:.4f}, residual sd {r['log_residual_sd']:.3f} in log units; "
+          f"{r['n']} runs, {r['censored_excluded']} censored left out; {r['input']} in "
+          f"[{r['x_range'][0]:.4g}, {r['x_range'][1]:.4g}]")
+    return 0
+
+
 def cmd_convergence(args: argparse.Namespace) -> int:
     from .analysis import FailedSamplesError, IncompleteStudyError, sobol_convergence
 
@@ -537,7 +573,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 # Parser
 # ---------------------------------------------------------------------------------------
 def add_study_subparsers(subparsers: Any) -> None:
-    """Add create/run/merge/archive/restore/status/extend/adapt/analyze/convergence/failure/export/plot to an argparse subparsers action."""
+    """Add create/run/merge/archive/restore/status/extend/adapt/analyze/convergence/failure/fit/export/plot to an argparse subparsers action."""
     from .figures import FIGURE_KINDS
 
     def add(name: str, fn: Callable[[argparse.Namespace], int], help_: str) -> Any:
@@ -636,6 +672,14 @@ def add_study_subparsers(subparsers: Any) -> None:
     p.add_argument("--time", action="append", type=float, metavar="T", help="evaluate at T [yr] (repeatable)")
     p.add_argument("--p", action="append", type=float, metavar="P", help="quantile level (repeatable; default 0.01 0.05 0.1 0.5)")
     p.add_argument("--n", type=int, default=None, help="Sobol' study: base-size prefix (default: the largest finished)")
+    p.add_argument("--json", action="store_true")
+
+    p = add("fit", cmd_fit, "a QoI against one input as a power law q = a x^b (log-log least squares)")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--qoi", required=True, metavar="NAME")
+    p.add_argument("--input", required=True, metavar="NAME")
+    p.add_argument("--n", type=int, default=None, help="Sobol' study: base-size prefix (default: the largest finished)")
+    p.add_argument("--resamples", type=int, default=200, help="bootstrap resamples for the exponent (default 200)")
     p.add_argument("--json", action="store_true")
 
     p = add("export", cmd_export, "export all samples and results")
