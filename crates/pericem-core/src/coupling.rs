@@ -83,7 +83,7 @@ pub struct RunOptions {
     #[serde(default)]
     pub record_cycles: bool,
     /// Keep the event snapshots (first breakage, the last equilibrium and the failure
-    /// state, or the final state of a censored run) even without requested times.
+    /// state) even without requested times, and the final state of a censored run.
     #[serde(default)]
     pub keep_fields: bool,
 }
@@ -440,7 +440,9 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
         }
     }
     out.censored = out.criterion.is_none();
-    if keep_fields && out.censored {
+    // the final state of a censored run, only on explicit request: a run that asked for
+    // times or a cycle interval gets exactly those (and the events)
+    if ro.keep_fields && out.censored {
         out.snapshots.push(sim.snapshot("final"));
     }
     stats.cycles = cycle;

@@ -49,8 +49,8 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
          keep_fields: bool = False, snapshot_every_cycles: int | None = None, **options) -> dict:
     """The core's run spec. Fields are kept at `snapshot_times`, every
     `snapshot_every_cycles` cycles, and with `keep_fields` (or either of the others) at
-    the events: first breakage, the last equilibrium and the failure state, or the final
-    state of a censored run."""
+    the events: first breakage, the last equilibrium and the failure state; with
+    `keep_fields` also the final state of a censored run."""
     unknown = set(options) - set(DEFAULTS)
     if unknown:
         raise ValueError(f"column option(s) {sorted(unknown)} unknown; allowed: {sorted(DEFAULTS)}")
