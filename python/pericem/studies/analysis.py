@@ -133,6 +133,22 @@ def qoi_values(df: pd.DataFrame, qoi: str, t_max: float | None,
     return values, censored
 
 
+def distribution_rows(study: Study, n: int | None = None) -> pd.DataFrame:
+    """The done rows that sample the inputs' distribution: all of an LHS, the first ``n``
+    base points' rows of a Sobol' design (each row has the inputs' distribution); a
+    one-at-a-time design is refused."""
+    d = study.definition
+    if d.sampler == "oat":
+        raise ValueError("a one-at-a-time design is not a sample of the inputs' distribution")
+    if d.sampler == "sobol":
+        if n is not None and not 2 <= n <= d.n:
+            raise ValueError(f"n: must be in [2, {d.n}] (got {n})")
+        return _complete_frame(study, sobol_rows(n or d.n, len(study.inputs)))
+    if n is not None:
+        raise ValueError(f"n: only a Sobol' study has base-point prefixes (this one is {d.sampler})")
+    return _complete_frame(study)
+
+
 def _t_max(study: Study) -> float | None:
     return study.definition.t_max if study.definition.model_spec.censoring else None
 

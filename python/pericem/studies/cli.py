@@ -377,6 +377,16 @@ def _prefix_arg(study: Any, n: int | None, command: str) -> int | None:
     return m
 
 
+def _distribution_prefix_arg(study: Any, n: int | None, command: str) -> int | None:
+    """``--n`` for commands over a sample of the inputs' distribution: a Sobol' study's
+    prefix (as `_prefix_arg`; 0 when nothing has finished), None for an LHS."""
+    if study.definition.sampler == "sobol":
+        return _prefix_arg(study, n, command) or 0
+    if n is not None:
+        raise UsageError("--n", f"only a Sobol' study has prefixes (this one is {study.definition.sampler})")
+    return None
+
+
 def _check_qois(d: Any, qois: Sequence[str] | None) -> None:
     for q in qois or []:
         if q not in d.model_spec.qois:
@@ -402,13 +412,9 @@ def cmd_failure(args: argparse.Namespace) -> int:
     for t in args.time or []:
         if not (0.0 <= t and (t_max is None or t < t_max)):
             raise UsageError("--time", f"{t!r} out of range; allowed: [0, t_max = {t_max})")
-    n = None
-    if d.sampler == "sobol":
-        n = _prefix_arg(study, args.n, "failure")
-        if n is None:
-            return 1
-    elif args.n is not None:
-        raise UsageError("--n", f"only a Sobol' study has prefixes (this one is {d.sampler})")
+    n = _distribution_prefix_arg(study, args.n, "failure")
+    if n == 0:
+        return 1
     default = [q for q in ("t_f", "t_F") if q in qois] or list(qois)
     try:
         res = study_failure_probability(study, args.qoi or default, probabilities=probs, n=n,
@@ -447,13 +453,9 @@ def cmd_fit(args: argparse.Namespace) -> int:
     if args.input not in study.inputs.names:
         raise UsageError("--input", f"{args.input!r} is not an input of the study (one of {list(study.inputs.names)})")
     _check_int("--resamples", args.resamples, 10, 100_000)
-    n = None
-    if d.sampler == "sobol":
-        n = _prefix_arg(study, args.n, "fit")
-        if n is None:
-            return 1
-    elif args.n is not None:
-        raise UsageError("--n", f"only a Sobol' study has prefixes (this one is {d.sampler})")
+    n = _distribution_prefix_arg(study, args.n, "fit")
+    if n == 0:
+        return 1
     try:
         r = study_power_law(study, args.qoi, args.input, n=n, num_resamples=args.resamples)
     except (FailedSamplesError, IncompleteStudyError, ValueError) as exc:

@@ -38,8 +38,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from .analysis import _complete_frame, _t_max, qoi_values
-from .samplers import sobol_rows
+from .analysis import _t_max, distribution_rows, qoi_values
 from .study import Study
 
 __all__ = ["failure_curve", "quantile_interval", "study_failure_probability", "DEFAULT_PROBABILITIES"]
@@ -105,17 +104,9 @@ def quantile_interval(values: np.ndarray, censored: np.ndarray, p: float,
 
 
 def _rows_and_interval(study: Study, n: int | None) -> tuple[pd.DataFrame, float, str]:
-    d = study.definition
-    if d.sampler == "oat":
-        raise ValueError("failure probability: a one-at-a-time design is not a sample of the inputs' distribution")
-    if d.sampler == "sobol":
-        if n is not None and not 2 <= n <= d.n:
-            raise ValueError(f"n: must be in [2, {d.n}] (got {n})")
-        df = _complete_frame(study, sobol_rows(n or d.n, len(study.inputs)))
+    df = distribution_rows(study, n)
+    if study.definition.sampler == "sobol":
         return df, float(len(df)), "iid formula (Saltelli rows: no bound claimed)"
-    if n is not None:
-        raise ValueError(f"n: only a Sobol' study has base-point prefixes (this one is {d.sampler})")
-    df = _complete_frame(study)
     return df, float(len(df) - 1), "lhs (n - 1, Owen's bound)"
 
 

@@ -22,8 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import _complete_frame, _t_max, qoi_values
-from .samplers import sobol_rows
+from .analysis import _t_max, distribution_rows, qoi_values
 from .study import Study
 
 __all__ = ["power_law_fit", "study_power_law"]
@@ -53,20 +52,10 @@ def power_law_fit(x: np.ndarray, y: np.ndarray, *, num_resamples: int = 200, see
 
 def study_power_law(study: Study, qoi: str, input_name: str, *, n: int | None = None,
                     num_resamples: int = 200) -> dict[str, Any]:
-    d = study.definition
-    if d.sampler == "oat":
-        raise ValueError("fit: a one-at-a-time design is not a sample of the inputs' distribution")
     if input_name not in study.inputs.names:
         raise ValueError(f"input: {input_name!r} is not an input of the study (one of {list(study.inputs.names)})")
-    if d.sampler == "sobol":
-        if n is not None and not 2 <= n <= d.n:
-            raise ValueError(f"n: must be in [2, {d.n}] (got {n})")
-        df = _complete_frame(study, sobol_rows(n or d.n, len(study.inputs)))
-    elif n is not None:
-        raise ValueError(f"n: only a Sobol' study has base-point prefixes (this one is {d.sampler})")
-    else:
-        df = _complete_frame(study)
+    df = distribution_rows(study, n)
     y, cens = qoi_values(df, qoi, _t_max(study), 1.0)
     x = df[input_name].to_numpy(dtype=float)
-    fit = power_law_fit(x[~cens], y[~cens], num_resamples=num_resamples, seed=int(d.seed or 0) + 1)
+    fit = power_law_fit(x[~cens], y[~cens], num_resamples=num_resamples, seed=int(study.definition.seed or 0) + 1)
     return {"qoi": qoi, "input": input_name, "rows": len(df), "censored_excluded": int(cens.sum()), **fit}
