@@ -20,6 +20,7 @@ import sys
 import numpy as np
 
 from pericem.scenarios import column
+from pericem.studies.study import Study
 
 
 def fingerprint(study_dir: str | None, n_samples: int) -> dict:
@@ -33,9 +34,9 @@ def fingerprint(study_dir: str | None, n_samples: int) -> dict:
     out = {"nominal": {"t_f": r.t_f, "t_F": r.t_F, "criterion": r.criterion, "stats": counts,
                        "fields_sha256": h.hexdigest()}}
     if study_dir and n_samples > 0:
-        with open(f"{study_dir}/study.json") as f:
-            names = [i["name"] for i in json.load(f)["inputs"]]
-        x = np.load(f"{study_dir}/samples.npy")[:n_samples]
+        study = Study.open(study_dir)
+        names = study.inputs.names
+        x = study.samples()[:n_samples]
         rows = []
         for row in x:
             q = column.run_qois(dict(zip(names, row)))
@@ -47,7 +48,7 @@ def fingerprint(study_dir: str | None, n_samples: int) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     found = sorted(glob.glob("studies/s2_*"))
-    ap.add_argument("--study", default=found[0] if found else None, help="S2 study directory (its samples.npy)")
+    ap.add_argument("--study", default=found[0] if found else None, help="S2 study directory (its sample matrix)")
     ap.add_argument("--samples", type=int, default=32)
     ap.add_argument("--out", help="write the fingerprint here")
     ap.add_argument("--compare", help="earlier fingerprint to compare with (==)")

@@ -10,7 +10,8 @@ same results as immutable chunks::
 
 ``pericem study archive DIR`` appends one chunk with the rows done since the last one
 (nothing when there are none), so git stores each result once. ``pericem study restore
-DIR`` rebuilds ``results.sqlite`` from the definition, ``samples.npy`` and the archive
+DIR`` rebuilds ``results.sqlite`` from the definition, the sample matrix (regenerated
+from the definition's sampler and seed when ``samples.npy`` is absent) and the archive
 (or fills an existing store's missing rows), and is the first step on a fresh clone.
 
 Decisions

@@ -4,7 +4,10 @@ Layout::
 
     DIR/study.json      definition: model + options (deck), inputs, sampler, seed, n,
                         number of rows, code and library versions, creation time
-    DIR/samples.npy     the full float64 sample matrix, written before any run
+    DIR/samples.npy     the full float64 sample matrix, written before any run; it can
+                        be deleted (and is not kept in git): ``samples()`` regenerates
+                        it from sampler, n and seed and checks it against the
+                        definition's ``samples_sha256``
     DIR/results.sqlite  the results store (see store.py), WAL mode
     DIR/.lock           flock held by the coordinator while it runs the study
 
@@ -20,6 +23,13 @@ Decisions
   (whose first rows are the old ones, bit for bit), the new pending rows in the store
   (idempotent), and last the definition.  Interrupted anywhere, the study is still the old
   one and ``extend`` can be rerun.
+* The sample matrix is a pure function of (inputs, sampler, n, seed, SALib/scipy
+  version), so the definition records its SHA-256 (``samples_sha256``, of the float64
+  bytes of the first ``n_rows`` rows, C order) and the file itself is a cache. At
+  N = 8,192 the S2 matrix is 17 MB, and git would keep a new copy at each doubling.
+  A regenerated matrix that does not match the hash is refused with both library
+  versions named (the runs already done belong to the recorded design, not to a new
+  one), and a definition without a hash needs the file.
 * A study may be run by one coordinator at a time (``flock`` on ``.lock``, released by
   the kernel even on ``kill -9``).
 """
@@ -27,6 +37,7 @@ Decisions
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import importlib.metadata
 import json
 import os
@@ -138,9 +149,10 @@ class StudyDefinition:
     code: dict[str, Any] = field(default_factory=dict)
     created: float = 0.0
     history: tuple[dict[str, Any], ...] = ()
+    samples_sha256: str | None = None
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out = {
             "format_version": FORMAT_VERSION,
             "model": self.model,
             "options": self.options,
@@ -153,6 +165,9 @@ class StudyDefinition:
             "created": self.created,
             "history": list(self.history),
         }
+        if self.samples_sha256 is not None:
+            out["samples_sha256"] = self.samples_sha256
+        return out
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> "StudyDefinition":
@@ -169,6 +184,7 @@ class StudyDefinition:
             code=dict(data.get("code", {})),
             created=float(data.get("created", 0.0)),
             history=tuple(data.get("history", ())),
+            samples_sha256=data.get("samples_sha256"),
         )
 
     @property
@@ -200,6 +216,11 @@ def _write_npy_atomic(path: Path, matrix: np.ndarray) -> None:
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
+
+
+def samples_sha256(matrix: np.ndarray) -> str:
+    """SHA-256 of a sample matrix's float64 bytes in C order (the definition's pin)."""
+    return hashlib.sha256(np.ascontiguousarray(matrix, dtype=np.float64).tobytes()).hexdigest()
 
 
 @dataclass
@@ -243,6 +264,7 @@ class Study:
             n_rows=design.n_rows,
             code=code_version(),
             created=time.time(),
+            samples_sha256=samples_sha256(design.matrix),
         )
         path.parent.mkdir(parents=True, exist_ok=True)
         tmpdir = Path(tempfile.mkdtemp(prefix=f".{path.name}.creating-", dir=path.parent))
@@ -278,14 +300,44 @@ class Study:
 
     def samples(self) -> np.ndarray:
         """The study's sample matrix (``n_rows`` rows; a longer file after an interrupted
-        extend is cut to the definition)."""
-        m = np.load(self.path / SAMPLES_FILE, mmap_mode=None)
-        if m.shape[0] < self.definition.n_rows or m.shape[1] != len(self.inputs):
+        extend is cut to the definition). A missing file is regenerated from the
+        definition and checked against its ``samples_sha256`` (module doc)."""
+        d = self.definition
+        f = self.path / SAMPLES_FILE
+        if not f.is_file():
+            return self._regenerate_samples()
+        m = np.load(f, mmap_mode=None)
+        if m.shape[0] < d.n_rows or m.shape[1] != len(self.inputs):
             raise StudyError(
                 f"{SAMPLES_FILE} has shape {m.shape}, definition needs "
-                f"({self.definition.n_rows}, {len(self.inputs)})"
+                f"({d.n_rows}, {len(self.inputs)})"
             )
-        return m[: self.definition.n_rows]
+        m = m[: d.n_rows]
+        if d.samples_sha256 is not None and samples_sha256(m) != d.samples_sha256:
+            raise StudyError(f"{f}: its first {d.n_rows} rows do not match the definition's "
+                             f"samples_sha256 (damaged or from another study); delete it "
+                             f"to regenerate it from the definition")
+        return m
+
+    def _regenerate_samples(self) -> np.ndarray:
+        d = self.definition
+        f = self.path / SAMPLES_FILE
+        if d.samples_sha256 is None:
+            raise StudyError(f"{f} is missing and {DEFINITION_FILE} records no "
+                             f"samples_sha256 to check a regenerated design against; "
+                             f"restore the file")
+        design = make_design(d.sampler, self.inputs, None if d.sampler == "oat" else d.n,
+                             None if d.sampler == "oat" else d.seed)
+        m = design.matrix[: d.n_rows]
+        if m.shape[0] != d.n_rows or samples_sha256(m) != d.samples_sha256:
+            now = code_version()
+            libs = ", ".join(f"{k} {d.code.get(k)} -> {now.get(k)}" for k in ("SALib", "scipy", "numpy"))
+            raise StudyError(f"{f} is missing and the design regenerated from the definition "
+                             f"({d.sampler}, n = {d.n}, seed = {d.seed}) does not match its "
+                             f"samples_sha256 ({libs}); the finished runs belong to the "
+                             f"recorded design: restore {SAMPLES_FILE} from where it was made")
+        _write_npy_atomic(f, m)
+        return m
 
     def store(self) -> ResultStore:
         """The results store opened for writing (coordinator only)."""
@@ -377,6 +429,7 @@ class Study:
                 created=d.created,
                 history=d.history + ({"extended": time.time(), "from_n": d.n, "to_n": n_new,
                                       "code": code_version()},),
+                samples_sha256=samples_sha256(new),
             )
             _write_json_atomic(self.path / DEFINITION_FILE, new_def.to_json())
         self.definition = new_def
