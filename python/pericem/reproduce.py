@@ -72,6 +72,12 @@ def beam_demo_section(out: Path, quick: bool) -> list[str]:
     return lines
 
 
+def _yr(t: float | None) -> str:
+    """A time of the column for the report: the cycle grid is 0.001 yr, so 3 decimals;
+    no time (no breakage, or no failure, by t_max) is said in words."""
+    return "not by t_max" if t is None else f"{t:.3f} yr"
+
+
 def column_section(out: Path, quick: bool) -> list[str]:
     from .scenarios import column, column_figures
 
@@ -85,22 +91,33 @@ def column_section(out: Path, quick: bool) -> list[str]:
         shutil.rmtree(run_dir)
     run_dir.mkdir()
     column_output.write_run(run_dir, spec, NOMINAL, {}, res)
+    mode = res.failure_mode
     lines = ["## C nominal attacked column", "",
-             f"- t_f = {res.t_f} yr, t_F = {res.t_F} yr, criterion: {res.criterion}, censored: {res.censored}",
-             f"- warning time t_F - t_f = {None if res.t_F is None else res.t_F - res.t_f} yr",
+             f"- t_f = {_yr(res.t_f)}, t_F = {_yr(res.t_F)}, criterion: {res.criterion or 'none (censored)'}",
+             f"- warning time t_F - t_f = {_yr(None if res.t_F is None or res.t_f is None else res.t_F - res.t_f)}",
              f"- bonds broken by the preload alone: {res.preload_broken}",
-             f"- solver: {res.stats}",
+             ("- failure mode: lowest tangent eigenvalue "
+              f"{mode['eigenvalue']:.3g}, {mode['participation']:.0f} points take part (participation), "
+              f"centred at ({mode['centre'][0]:.2f}, {mode['centre'][1]:.2f}) cm, slider share "
+              f"{mode['slider_share']:.2g}") if mode else "- failure mode: none computed",
              "- ParaView series of u, w, c and damage at these snapshots: `column_run/fields/column.pvd` "
-             "(labels and times in `column_run/snapshots.csv`, QoIs in `column_run/summary.json`)",
-             "", "![column](C_column_fields.png)", ""]
+             "(labels and times in `column_run/snapshots.csv`, QoIs and all solver counts in "
+             "`column_run/summary.json`)", ""]
+    st = res.stats
+    lines += ["| cycles | solves (skipped) | Newton iterations | breakage rounds | bonds broken | "
+              "factorizations | wall [s] |", "|---|---|---|---|---|---|---|",
+              f"| {st['cycles']} | {st['solves']} ({st['skipped_solves']}) | {st['newton_iterations']} | "
+              f"{st['breakage_rounds']} | {st['bonds_broken']} | {st['factorizations']} | {st['wall_s']:.2f} |",
+              "", "![column](C_column_fields.png)", ""]
     variants = [("flaw_radius", v) for v in (0.25, 1.0)] + [("no_fail_radius", v) for v in (2.0, 4.0)]
     if not quick:
         variants += [("spacing", 0.25)]
-    lines += ["| option | value | t_f [yr] | t_F [yr] | criterion | wall [s] |", "|---|---|---|---|---|---|",
-              f"| nominal | | {res.t_f} | {res.t_F} | {res.criterion} | {res.stats['wall_s']:.2f} |"]
+    lines += ["| option | value | t_f | t_F | criterion | wall [s] |", "|---|---|---|---|---|---|",
+              f"| nominal | | {_yr(res.t_f)} | {_yr(res.t_F)} | {res.criterion} | {res.stats['wall_s']:.2f} |"]
     for k, v in variants:
         r = column.run(**{k: v})
-        lines.append(f"| {k} | {v} | {r.t_f} | {r.t_F} | {r.criterion} | {r.stats['wall_s']:.2f} |")
+        lines.append(f"| {k} | {v} | {_yr(r.t_f)} | {_yr(r.t_F)} | {r.criterion or 'censored'} | "
+                     f"{r.stats['wall_s']:.2f} |")
     return lines + [""]
 
 
