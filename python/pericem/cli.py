@@ -11,6 +11,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from .file_modes import as_if_created
+
 
 def _cmd_verify(a) -> int:
     from . import verify
@@ -82,6 +84,7 @@ def _write_directory(out: Path, write) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=".pericem-"))
     try:
+        as_if_created(tmp, directory=True)
         write(tmp)
         if out.exists():
             shutil.rmtree(out)

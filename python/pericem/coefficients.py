@@ -15,6 +15,7 @@ import tomllib
 from pathlib import Path
 
 from . import __version__
+from .file_modes import as_if_created
 
 DEFAULT_PATH = Path(__file__).with_name("data") / "coefficients.toml"
 CONTINUUM = {"c_k": 9.6, "c_t": 1.0, "c_c": 1.0, "c_d": 6.0}
@@ -66,6 +67,7 @@ def save(records: dict, path: Path | None = None) -> Path:
         lines.append("")
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".coeff")
+    as_if_created(tmp)
     with os.fdopen(fd, "w") as f:
         f.write("\n".join(lines))
     os.replace(tmp, path)

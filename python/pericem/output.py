@@ -35,6 +35,8 @@ from typing import Callable, Iterator, Mapping, Sequence, Tuple, Union
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .file_modes import as_if_created
+
 __all__ = [
     "write_vtu",
     "write_pvd",
@@ -64,6 +66,7 @@ def _atomic_target(path: PathLike, suffix: str) -> Iterator[str]:
     directory.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{suffix}", dir=directory)
     os.close(fd)
+    as_if_created(tmp)
     try:
         yield tmp
         os.replace(tmp, path)

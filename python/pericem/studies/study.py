@@ -53,6 +53,7 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
+from ..file_modes import as_if_created
 from .inputs import InputTable
 from .models import ModelSpec, get_model
 from .samplers import (
@@ -269,6 +270,7 @@ class Study:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmpdir = Path(tempfile.mkdtemp(prefix=f".{path.name}.creating-", dir=path.parent))
         try:
+            as_if_created(tmpdir, directory=True)
             _write_npy_atomic(tmpdir / SAMPLES_FILE, design.matrix)
             with ResultStore.create(tmpdir / RESULTS_FILE, table.names, design.matrix):
                 pass
