@@ -20,6 +20,7 @@ from pericem.studies.analysis import (
     censoring_effect,
     local_sensitivities,
     lognormal_fit,
+    minimum_warning_time,
     qoi_values,
     uncertainty_summary,
 )
@@ -105,7 +106,10 @@ def test_uncertainty_summary_with_censoring(studies):
     assert q["t_F"]["mean"] == pytest.approx(tF.mean(), rel=1e-12)
     assert q["t_F"]["quantiles"]["0.5"] == pytest.approx(np.median(tF), rel=1e-12)
     assert q["t_f"]["mean"] == pytest.approx(tf.mean(), rel=1e-12)
-    assert summary["minimum_warning_time"]["value"] == pytest.approx(np.min(tF - tf))
+    seen = ~cens & ~np.isnan(df["t_f"].to_numpy(float))
+    mw = summary["minimum_warning_time"]
+    assert mw["value"] == pytest.approx(np.min((tF - tf)[seen]))  # no substituted time in it
+    assert mw["n_observed"] == seen.sum() and mw["n_observed"] + mw["n_failure_censored"] + mw["n_not_cracked"] == 400
     from scipy import stats
 
     assert summary["correlation"]["between"] == ["t_f", "t_F"]
@@ -152,3 +156,32 @@ def test_analyze_json_for_each_sampler(studies, capsys):
     assert len(sob["t_F"]["first_order"]) == 11 and "censoring_effect" in sob["t_F"]
     assert cli.main(["analyze", str(studies["lhs"].path)]) == 0
     assert "minimum warning time" in capsys.readouterr().out
+
+
+def _masked(values, t_max):
+    v = np.array(values, dtype=float)
+    cens = np.isnan(v)
+    return np.where(cens, t_max, v), cens
+
+
+def test_minimum_warning_time_uses_no_substituted_time():
+    t_max = 10.0
+    tf = _masked([1.0, 2.0, 9.5, np.nan], t_max)   # the last run never cracks
+    tF = _masked([1.3, 2.1, np.nan, np.nan], t_max)  # the third cracks, does not fail
+    mw = minimum_warning_time(tf, tF, np.arange(4), t_max)
+    # the run that never cracked would give t_max - t_max = 0 under substitution
+    assert mw["value"] == pytest.approx(0.1) and mw["sample"] == 1
+    assert (mw["n_observed"], mw["n_failure_censored"], mw["n_not_cracked"]) == (2, 1, 1)
+    # run 2 cracked at 9.5 and had not failed at 10: its warning time is > 0.5, above 0.1
+    assert mw["exact"] and mw["lower"] == mw["value"]
+
+
+def test_minimum_warning_time_bound_when_a_censored_run_could_be_shorter():
+    t_max = 10.0
+    tf = _masked([1.0, 9.95], t_max)
+    tF = _masked([1.3, np.nan], t_max)
+    mw = minimum_warning_time(tf, tF, np.array([7, 8]), t_max)
+    assert mw["value"] == pytest.approx(0.3) and mw["sample"] == 7
+    assert not mw["exact"] and mw["lower"] == pytest.approx(0.05)
+    none = minimum_warning_time(_masked([np.nan], t_max), _masked([np.nan], t_max), np.array([0]), t_max)
+    assert none["value"] is None and none["n_not_cracked"] == 1

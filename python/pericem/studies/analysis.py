@@ -23,7 +23,7 @@ Decisions
   QoIs that is missing, non-finite or ``>= t_max`` is replaced by ``factor * t_max``
   (default ``factor = 1``: the documented t_max substitution), and the censored fraction
   is reported with every result.  The substituted value is a lower bound, so means are
-  biased low and the minimum warning time is conservative.
+  biased low. The minimum warning time uses no substitution (:func:`minimum_warning_time`).
   :func:`censoring_effect` reruns the analysis with another factor (default 2) and reports
   how far the indices move: if they move more than their CIs, the censored fraction is
   too large for the indices to be trusted as such.  A non-censored run with a
@@ -440,6 +440,41 @@ def uncertainty_values(study: Study, factor: float = 1.0, n_rows: int | None = N
     return vals
 
 
+def minimum_warning_time(t_f: tuple[np.ndarray, np.ndarray], t_F: tuple[np.ndarray, np.ndarray],
+                         samples: np.ndarray, t_max: float | None) -> dict[str, Any]:
+    """The smallest t_F - t_f, with what censoring leaves known about it.
+
+    ``t_f``, ``t_F``: (values, censored mask) from :func:`qoi_values`. Three kinds of run:
+
+    * observed: both times below t_max; their warning time is exact;
+    * failure censored: cracked (t_f observed) but not failed by t_max; the warning time
+      is more than ``t_max - t_f``, not equal to the substituted ``t_max - t_f``;
+    * not cracked by t_max: no warning time is observed at all (the t_max substitution
+      gives 0, which is not a warning time), so these runs are counted, not used.
+
+    ``value`` is the minimum over the observed runs. The minimum over every run that
+    cracked lies in ``[lower, value]`` with ``lower = min(value, min(t_max - t_f))`` over
+    the failure-censored runs; ``exact`` says whether ``lower == value``, i.e. no
+    censored run can undercut it."""
+    (tf, cf), (tF, cF) = t_f, t_F
+    seen = ~cf & ~cF
+    fail_cens = ~cf & cF
+    out: dict[str, Any] = {"n_observed": int(seen.sum()), "n_failure_censored": int(fail_cens.sum()),
+                           "n_not_cracked": int(cf.sum())}
+    if not seen.any():
+        out.update(value=None, sample=None, lower=None, exact=False)
+        return out
+    w = tF - tf
+    k = int(np.flatnonzero(seen)[np.argmin(w[seen])])
+    value = float(w[k])
+    lower = value
+    if fail_cens.any():
+        assert t_max is not None
+        lower = min(value, float(np.min(t_max - tf[fail_cens])))
+    out.update(value=value, sample=int(samples[k]), lower=lower, exact=lower == value)
+    return out
+
+
 def uncertainty_summary(study: Study, quantiles: Sequence[float] = DEFAULT_QUANTILES,
                         factor: float = 1.0, n_rows: int | None = None) -> dict[str, Any]:
     """Means, quantiles, log-normal fits, correlation and minimum warning time (S3), over
@@ -467,16 +502,9 @@ def uncertainty_summary(study: Study, quantiles: Sequence[float] = DEFAULT_QUANT
             "pearson": float(stats.pearsonr(a, b)[0]),
             "spearman": float(stats.spearmanr(a, b)[0]),
         }
-    if WARNING_TIME in vals:
-        w, cens = vals[WARNING_TIME]
-        k = int(np.argmin(w))
-        unc = w[~cens]
-        out["minimum_warning_time"] = {
-            "value": float(w[k]),
-            "sample": int(df["sample"].iloc[k]),
-            "note": "censored runs use the t_max substitution, so this is conservative",
-            "uncensored_minimum": float(unc.min()) if unc.size else None,
-        }
+    if "t_f" in vals and "t_F" in vals:
+        out["minimum_warning_time"] = minimum_warning_time(
+            vals["t_f"], vals["t_F"], df["sample"].to_numpy(), _t_max(study))
     out["censoring"] = {"t_max": _t_max(study), "substitution_factor": factor}
     return out
 

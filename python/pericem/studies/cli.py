@@ -326,10 +326,16 @@ def _print_analysis(res: dict[str, Any]) -> None:
                       f"{c['pearson']:.4f}, spearman {c['spearman']:.4f}")
             if "minimum_warning_time" in u:
                 w = u["minimum_warning_time"]
-                unc = w.get("uncensored_minimum")
-                print(f"minimum warning time t_F - t_f: {w['value']:.4g} yr "
-                      f"(sample {w['sample']}; {w['note']})"
-                      + (f"; over uncensored runs {unc:.4g} yr" if unc is not None else ""))
+                if w["value"] is None:
+                    print(f"minimum warning time t_F - t_f: no run both cracked and failed by t_max "
+                          f"({w['n_failure_censored']} cracked without failing, {w['n_not_cracked']} "
+                          f"did not crack)")
+                else:
+                    bound = ("exact: no censored run can be shorter" if w["exact"] else
+                             f"a run cracked but not failed by t_max could be as short as {w['lower']:.4g} yr")
+                    print(f"minimum warning time t_F - t_f: {w['value']:.4g} yr (sample {w['sample']}, "
+                          f"over the {w['n_observed']} runs that cracked and failed by t_max; {bound}; "
+                          f"{w['n_not_cracked']} run(s) did not crack by t_max, no warning time observed)")
         if "failure_probability" in res:
             fp = res["failure_probability"]
             fmt = lambda v: "> data" if v is None else f"{v:.4g}"  # noqa: E731
