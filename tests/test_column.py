@@ -231,3 +231,36 @@ def test_the_per_cycle_work_adds_up_to_the_run_totals():
     assert idle.sum() == r.stats["skipped_solves"]
     grew = np.diff(np.concatenate([[0], c["broken"]])) > 0
     assert np.all(c["rounds"][grew] > 0)
+
+
+def test_an_unstable_transport_step_is_refused_in_the_specs_terms():
+    """The user sets transport.dt; the refused step is its half. The message names the
+    field the user set, the bound, the time, and both ways out."""
+    with pytest.raises(ValueError, match=r"transport\.dt: 0\.05 yr gives transport half steps of "
+                                         r"0\.025 yr, above the stable explicit step .* at t = .*"
+                                         r"transport\.subcycle = true"):
+        column.run(dt=0.05, t_max=2.0)
+
+
+def test_subcycling_is_exact_below_the_bound_and_completes_above_it():
+    a, b = column.run(t_max=0.6), column.run(t_max=0.6, subcycle=True)
+    assert (a.t_f, a.t_F, a.criterion) == (b.t_f, b.t_F, b.criterion)
+    counts = lambda r: {k: v for k, v in r.stats.items() if not k.endswith("_s")}  # noqa: E731
+    assert counts(a) == counts(b)
+    c = column.run(dt=0.05, t_max=2.0, subcycle=True)
+    assert c.t_f is not None and c.t_F is not None
+
+
+def test_cli_reports_an_unstable_step_once_and_writes_nothing(tmp_path):
+    from pericem import cli
+
+    import contextlib
+    import io
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        rc = cli.main(["run", "column", "--set", "dt=0.05", "--set", "t_max=2", "--out", str(tmp_path / "out")])
+    assert rc == 2
+    line = err.getvalue().strip()
+    assert line.startswith("pericem: invalid input: transport.dt: 0.05 yr") and line.count("invalid input") == 1
+    assert not (tmp_path / "out").exists() and list(tmp_path.iterdir()) == []

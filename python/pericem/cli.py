@@ -78,6 +78,12 @@ def _parse_sets(pairs: list[str]) -> tuple[dict, dict]:
     return material, options
 
 
+def _input_error_line(e: Exception) -> str:
+    """One line for bad input; the core's own messages already begin 'invalid input'."""
+    msg = str(e)
+    return f"pericem: {msg}" if msg.startswith("invalid input") else f"pericem: invalid input: {msg}"
+
+
 def _write_directory(out: Path, write) -> None:
     """Call `write(tmp)` on a temporary sibling of `out`, then move it into place: a
     failed or interrupted run leaves no partial output (and an old `out` untouched)."""
@@ -130,7 +136,7 @@ def _cmd_run_column(a) -> int:
         if (snaps or a.cycles) and not a.out:
             raise DeckError("--snapshot and --cycles write files: give --out DIR")
     except (DeckError, ValueError) as e:
-        print(f"pericem: invalid input: {e}", file=sys.stderr)
+        print(_input_error_line(e), file=sys.stderr)
         return 2
     s = _run_column_to(Path(a.out) if a.out else None, material, options, sorted(snaps), cycles=a.cycles)
     out = {"t_f": s["t_f"], "t_F": s["t_F"], "criterion": s["criterion"], "censored": s["censored"],
@@ -229,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return a.func(a)
     except ValueError as e:
-        print(f"pericem: invalid input: {e}", file=sys.stderr)
+        print(_input_error_line(e), file=sys.stderr)
         return 2
 
 

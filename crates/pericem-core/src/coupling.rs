@@ -21,7 +21,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::breakage::EquilibriumReport;
-use crate::error::{input_err, Result};
+use crate::error::{input_err, PericemError, Result};
 use crate::geometry::{Shape, P2};
 use crate::mechanics::SolveFailure;
 use crate::model::{Model, ProblemSpec};
@@ -249,12 +249,39 @@ impl Coupled {
         Ok(Coupled { model, transport, reaction, time: 0.0, opts: t.clone(), initial_bonds, intact_buf: vec![0; n], work: Vec::new(), reaction_pending: false })
     }
 
+    /// The transport's refusal of a half step, restated in the coupled spec's own terms:
+    /// the user sets `transport.dt`, and the refused step is `dt / 2`.
+    #[cold]
+    fn unstable_step(&self, e: PericemError, h: f64) -> PericemError {
+        match e {
+            PericemError::Input { ref field, .. } if field == "dt" => {
+                let bound = self.transport.stable_dt();
+                PericemError::Input {
+                    field: "transport.dt".into(),
+                    message: format!(
+                        "{} yr gives transport half steps of {h} yr, above the stable explicit step \
+                         {bound:.4e} yr at t = {:.4} yr (the bound falls with the lattice spacing \
+                         squared, and as degraded paste raises D); use a transport.dt below {:.4e} yr (the \
+                         bound now; it can fall further), or transport.subcycle = true to split \
+                         each half step as needed",
+                        self.opts.dt,
+                        self.time,
+                        2.0 * bound
+                    ),
+                }
+            }
+            other => other,
+        }
+    }
+
     /// m half steps of transport and reaction; returns whether any point reacted.
     fn half_cycle(&mut self) -> Result<bool> {
         let h = 0.5 * self.opts.dt;
         let mut reacted = false;
         for _ in 0..self.opts.half_steps {
-            self.transport.advance(h, 1)?;
+            if let Err(e) = self.transport.advance(h, 1) {
+                return Err(self.unstable_step(e, h));
+            }
             let w = self.transport.w();
             let c = &self.model.c;
             for p in 0..c.len() {

@@ -37,6 +37,7 @@ DEFAULTS = {
     "load_scale": 1.0,
     "slider_bound": 0.1,
     "water_source": True,
+    "subcycle": False,
 }
 
 
@@ -92,6 +93,7 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
             "sources": [flaw] if o["water_source"] else [],
             "non_reacting": [flaw],
             "infiltration": True,
+            "subcycle": bool(o["subcycle"]),
         },
         "run": run_options,
     }
