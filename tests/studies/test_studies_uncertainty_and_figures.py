@@ -185,3 +185,30 @@ def test_minimum_warning_time_bound_when_a_censored_run_could_be_shorter():
     assert not mw["exact"] and mw["lower"] == pytest.approx(0.05)
     none = minimum_warning_time(_masked([np.nan], t_max), _masked([np.nan], t_max), np.array([0]), t_max)
     assert none["value"] is None and none["n_not_cracked"] == 1
+
+
+def test_lognormal_fit_reports_how_well_it_fits():
+    rng = np.random.default_rng(3)
+    good = lognormal_fit(rng.lognormal(mean=-0.6, sigma=0.8, size=20000))
+    # DKW: a correct model's empirical CDF is within 0.02 everywhere with prob. 1 - 2e-7
+    assert good["ks_distance"] < 0.02
+    # the column's t_f ~ 1/D with D uniform on the STUDIES.md range: not log-normal
+    bad = lognormal_fit(0.6 / rng.uniform(0.026, 3.7, size=20000))
+    assert bad["ks_distance"] > 0.05
+
+
+@pytest.mark.parametrize("kind", ["joint", "histograms"])
+def test_lhs_figures_on_log_axes(studies, tmp_path, kind):
+    out = tmp_path / f"{kind}-log.png"
+    assert cli.main(["plot", str(studies["lhs"].path), kind, "--log", "--out", str(out)]) == 0
+    img = imread(out)
+    assert img.shape[0] > 100 and img.std() > 0.01
+    lin = tmp_path / f"{kind}.png"
+    assert cli.main(["plot", str(studies["lhs"].path), kind, "--out", str(lin)]) == 0
+    assert lin.read_bytes() != out.read_bytes()
+
+
+def test_log_is_refused_where_it_means_nothing(studies, tmp_path):
+    assert cli.main(["plot", str(studies["oat"].path), "tornado", "--log", "--out",
+                     str(tmp_path / "t.png")]) != 0
+    assert not (tmp_path / "t.png").exists()

@@ -415,6 +415,10 @@ def lognormal_fit(x: np.ndarray) -> dict[str, Any] | None:
         "sigma": float(s), "median": float(scale),
         "mean": float(scale * math.exp(s * s / 2)),
         "n_used": int(pos.size), "n_excluded_nonpositive": int(x.size - pos.size),
+        # largest gap between the empirical and the fitted CDF: how well the fit describes
+        # the runs (a p-value would only measure n, and the fit's parameters come from
+        # the same data)
+        "ks_distance": float(stats.kstest(pos, "lognorm", args=(s, 0, scale)).statistic),
     }
 
 

@@ -310,7 +310,8 @@ def _print_analysis(res: dict[str, Any]) -> None:
             u = res["uncertainty"]
             for name, q in u["quantities"].items():
                 ln = q["lognormal"]
-                fit = (f"lognormal mu={ln['mu']:.4g} sigma={ln['sigma']:.4g}" if ln
+                fit = (f"lognormal mu={ln['mu']:.4g} sigma={ln['sigma']:.4g} "
+                       f"(KS distance {ln['ks_distance']:.3f})" if ln
                        else "no lognormal fit")
                 qs = ", ".join(f"q{k}={v:.4g}" for k, v in q["quantiles"].items())
                 print(f"{name}: mean {q['mean']:.4g} std {q['std']:.4g}; {qs}; {fit}; "
@@ -553,7 +554,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     from .analysis import FailedSamplesError, IncompleteStudyError
-    from .figures import FIGURE_KINDS, plot_study
+    from .figures import FIGURE_KINDS, LOG_AXES_KINDS, plot_study
 
     study = _open(args.dir)
     out = _check_out(args.out)
@@ -562,8 +563,10 @@ def cmd_plot(args: argparse.Namespace) -> int:
     sampler = study.definition.sampler
     if sampler not in need:
         raise UsageError("KIND", f"{args.kind} needs a {' or '.join(need)} study (this one is {sampler})")
-    if sampler != "sobol" and (args.n is not None or args.log):
-        raise UsageError("--n/--log", f"only for the Sobol' figures, not {args.kind}")
+    if sampler != "sobol" and args.n is not None:
+        raise UsageError("--n", f"only for the Sobol' figures, not {args.kind}")
+    if sampler != "sobol" and args.log and args.kind not in LOG_AXES_KINDS:
+        raise UsageError("--log", f"for the Sobol' figures and {', '.join(LOG_AXES_KINDS)} only, not {args.kind}")
     if args.kind == "failure-probability" and args.log:
         raise UsageError("--log", "not for the failure-probability figure")
     if args.n is not None:
@@ -702,7 +705,7 @@ def add_study_subparsers(subparsers: Any) -> None:
     p.add_argument("--out", required=True, metavar="FILE")
     p.add_argument("--n", type=int, default=None,
                    help="Sobol' figures: base-size prefix (default: the largest finished)")
-    p.add_argument("--log", action="store_true", help="Sobol' figures: indices of log(QoI)")
+    p.add_argument("--log", action="store_true", help="Sobol' figures: indices of log(QoI); joint, histograms: log axes")
 
 
 def add_study_command(top_subparsers: Any) -> argparse.ArgumentParser:

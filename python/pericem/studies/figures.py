@@ -127,51 +127,83 @@ def s2_heatmap(results: Mapping[str, Any], out: str | os.PathLike[str]) -> Path:
 
 def joint(x: np.ndarray, y: np.ndarray, out: str | os.PathLike[str],
           xlabel: str = "t_f [yr]", ylabel: str = "t_F [yr]",
-          censored: np.ndarray | None = None) -> Path:
-    """Joint distribution (hexbin, scatter for small n) with marginal histograms."""
+          censored: np.ndarray | None = None, log: bool = False) -> Path:
+    """Joint distribution (hexbin, scatter for small n) with marginal histograms; with
+    ``log``, on log axes with log-spaced bins (positive values only)."""
     x, y = np.asarray(x, float), np.asarray(y, float)
+    if log and (np.any(x <= 0) or np.any(y <= 0)):
+        raise ValueError("log axes need positive values")
     fig = _figure(figsize=(6, 6))
     gs = fig.add_gridspec(2, 2, width_ratios=(4, 1), height_ratios=(1, 4),
                           hspace=0.05, wspace=0.05)
     ax = fig.add_subplot(gs[1, 0])
     top = fig.add_subplot(gs[0, 0], sharex=ax)
     right = fig.add_subplot(gs[1, 1], sharey=ax)
+    scale = "log" if log else "linear"
     if x.size >= 2000:
-        ax.hexbin(x, y, gridsize=50, mincnt=1, cmap="viridis")
+        ax.hexbin(x, y, gridsize=50, mincnt=1, cmap="viridis", xscale=scale, yscale=scale,
+                  bins="log")
     else:
         ax.scatter(x, y, s=6, alpha=0.6)
     if censored is not None and np.any(censored):
         ax.scatter(x[censored], y[censored], s=8, marker="x", color="tab:red",
-                   label="censored (t_max substituted)")
+                   label=f"censored (t_max substituted): {int(np.sum(censored))}")
         ax.legend(fontsize=8)
+    ax.set_xscale(scale)
+    ax.set_yscale(scale)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    top.hist(x, bins=50, color="tab:blue")
-    right.hist(y, bins=50, orientation="horizontal", color="tab:blue")
+    bx = np.geomspace(x.min(), x.max(), 51) if log else 50
+    by = np.geomspace(y.min(), y.max(), 51) if log else 50
+    top.hist(x, bins=bx, color="tab:blue")
+    right.hist(y, bins=by, orientation="horizontal", color="tab:blue")
     top.tick_params(labelbottom=False)
     right.tick_params(labelleft=False)
     return _save(fig, out)
 
 
 def histograms(values: Mapping[str, np.ndarray], out: str | os.PathLike[str],
-               fits: Mapping[str, Mapping[str, float] | None] | None = None) -> Path:
-    """Histogram (density) of each quantity with its fitted log-normal density."""
+               fits: Mapping[str, Mapping[str, float] | None] | None = None,
+               log: bool = False, notes: Mapping[str, str] | None = None) -> Path:
+    """Histogram (density) of each quantity with its fitted log-normal density. With
+    ``log`` the x axis is logarithmic and the density is per unit of ln(value), where
+    the fitted log-normal is the normal density N(mu, sigma) of ln(value)."""
     from scipy import stats
 
     fig = _figure(figsize=(4.5 * len(values), 3.6), layout="constrained")
     for k, (name, v) in enumerate(values.items()):
         ax = fig.add_subplot(1, len(values), k + 1)
         v = np.asarray(v, float)
-        ax.hist(v, bins=60, density=True, alpha=0.6, label="runs")
         fit = (fits or {}).get(name)
-        if fit:
-            grid = np.linspace(max(v.min(), 1e-12), v.max(), 400)
-            ax.plot(grid, stats.lognorm.pdf(grid, fit["s"], scale=fit["scale"]), "k-",
-                    label=f"log-normal mu={fit['mu']:.3g} sigma={fit['sigma']:.3g}")
+        label = "runs" + (f" ({notes[name]})" if notes and name in notes else "")
+        if log:
+            v = v[v > 0]
+            edges = np.geomspace(v.min(), v.max(), 61)
+            counts, _ = np.histogram(v, bins=edges)
+            dens = counts / (v.size * np.diff(np.log(edges)))
+            ax.stairs(dens, edges, fill=True, alpha=0.6, label=label)
+            ax.set_xscale("log")
+            if fit:
+                grid = np.geomspace(v.min(), v.max(), 400)
+                ax.plot(grid, stats.norm.pdf(np.log(grid), fit["mu"], fit["sigma"]), "k-",
+                        label=_fit_label(fit))
+            ax.set_ylabel("density per unit ln")
+        else:
+            ax.hist(v, bins=60, density=True, alpha=0.6, label=label)
+            if fit:
+                grid = np.linspace(max(v.min(), 1e-12), v.max(), 400)
+                ax.plot(grid, stats.lognorm.pdf(grid, fit["s"], scale=fit["scale"]), "k-",
+                        label=_fit_label(fit))
+            ax.set_ylabel("density")
         ax.set_xlabel(f"{name} [yr]" if name.startswith("t_") else name)
-        ax.set_ylabel("density")
         ax.legend(fontsize=7)
     return _save(fig, out)
+
+
+def _fit_label(fit: Mapping[str, float]) -> str:
+    ks = fit.get("ks_distance")
+    return (f"log-normal mu={fit['mu']:.3g} sigma={fit['sigma']:.3g}"
+            + ("" if ks is None else f", KS {ks:.3f}"))
 
 
 def convergence(conv: pd.DataFrame, out: str | os.PathLike[str]) -> Path:
@@ -247,7 +279,7 @@ def _plot_convergence(study: Any, out: Path, n: int | None = None, transform: st
     return convergence(conv, out)
 
 
-def _plot_joint(study: Any, out: Path) -> Path:
+def _plot_joint(study: Any, out: Path, transform: str = "none") -> Path:
     from .analysis import uncertainty_values
 
     vals = uncertainty_values(study)
@@ -255,14 +287,24 @@ def _plot_joint(study: Any, out: Path) -> Path:
     if len(qois) < 2:
         raise ValueError(f"joint plot needs two QoIs; model {study.definition.model} has {qois}")
     (x, cx), (y, cy) = vals[qois[0]], vals[qois[1]]
-    return joint(x, y, out, xlabel=qois[0], ylabel=qois[1], censored=cx | cy)
+    return joint(x, y, out, xlabel=qois[0], ylabel=qois[1], censored=cx | cy,
+                 log=transform == "log")
 
 
-def _plot_histograms(study: Any, out: Path) -> Path:
-    from .analysis import lognormal_fit, uncertainty_values
+def _plot_histograms(study: Any, out: Path, transform: str = "none") -> Path:
+    """Each QoI with the t_max substitution (as the summary), and the warning time over
+    the runs where it was observed: a run that never cracked has none (its substituted
+    t_F - t_f is t_max - t_max = 0), and a run that did not fail has only a bound."""
+    from .analysis import WARNING_TIME, lognormal_fit, uncertainty_values
 
-    vals = {k: v for k, (v, _) in uncertainty_values(study).items()}
-    return histograms(vals, out, {k: lognormal_fit(v) for k, v in vals.items()})
+    vals, notes = {}, {}
+    for k, (v, cens) in uncertainty_values(study).items():
+        if k == WARNING_TIME and cens.any():
+            notes[k] = f"{int(cens.sum())} without an observed value left out"
+            v = v[~cens]
+        vals[k] = v
+    return histograms(vals, out, {k: lognormal_fit(v) for k, v in vals.items()},
+                      log=transform == "log", notes=notes)
 
 
 def failure_probability(result: Mapping[str, Any], out: str | os.PathLike[str]) -> Path:
@@ -306,6 +348,10 @@ FIGURE_KINDS: Mapping[str, tuple[Any, Callable[..., Path]]] = MappingProxyType({
 })
 
 
+# the LHS figures that draw QoIs on axes: --log puts those axes on a log scale
+LOG_AXES_KINDS = ("joint", "histograms")
+
+
 def _samplers(kind: str) -> tuple[str, ...]:
     need = FIGURE_KINDS[kind][0]
     return need if isinstance(need, tuple) else (need,)
@@ -329,8 +375,14 @@ def plot_study(study: Any, kind: str, out: str | os.PathLike[str], *, n: int | N
         return fn(study, Path(out), n)
     if sampler == "sobol":
         return fn(study, Path(out), n, transform)
-    if n is not None or transform != "none":
-        raise ValueError(f"n, transform: only for the Sobol' figures, not {kind}")
+    if n is not None:
+        raise ValueError(f"n: only for the Sobol' figures, not {kind}")
+    if kind in LOG_AXES_KINDS:
+        if transform not in ("none", "log"):
+            raise ValueError(f"transform: must be none or log (got {transform!r})")
+        return fn(study, Path(out), transform)
+    if transform != "none":
+        raise ValueError(f"transform: not for {kind}")
     return fn(study, Path(out))
 
 
