@@ -130,5 +130,13 @@ def test_sobol_figures_use_the_finished_prefix_and_may_show_log_qois(tmp_path, c
     assert not (tmp_path / "c32.png").exists()
     lhs = Study.create(tmp_path / "lhs", model="linear", sampler="lhs", n=8, seed=2)
     record_in_process(lhs, range(8))
-    assert study_main(["plot", str(lhs.path), "joint", "--log", "--out", str(tmp_path / "j.png")]) == 2
+    assert study_main(["plot", str(lhs.path), "joint", "--n", "8", "--out", str(tmp_path / "j.png")]) == 2
     assert "only for the Sobol' figures" in capsys.readouterr().err
+    # log axes for the LHS figures, but not for a QoI that takes non-positive values
+    assert study_main(["plot", str(lhs.path), "histograms", "--log", "--out", str(tmp_path / "h.png")]) == 0
+    ish = Study.create(tmp_path / "ish", model="ishigami", sampler="lhs", n=64, seed=2)
+    record_in_process(ish, range(64))
+    assert (ish.dataframe()["y"] <= 0).any()  # the Ishigami function changes sign
+    assert study_main(["plot", str(ish.path), "histograms", "--log", "--out", str(tmp_path / "j.png")]) == 1
+    assert "log axes need positive values: y has" in capsys.readouterr().err
+    assert not (tmp_path / "j.png").exists()

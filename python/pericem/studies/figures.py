@@ -177,7 +177,9 @@ def histograms(values: Mapping[str, np.ndarray], out: str | os.PathLike[str],
         fit = (fits or {}).get(name)
         label = "runs" + (f" ({notes[name]})" if notes and name in notes else "")
         if log:
-            v = v[v > 0]
+            if np.any(v <= 0):
+                raise ValueError(f"log axes need positive values: {name} has {int(np.sum(v <= 0))} "
+                                 f"value(s) <= 0")
             edges = np.geomspace(v.min(), v.max(), 61)
             counts, _ = np.histogram(v, bins=edges)
             dens = counts / (v.size * np.diff(np.log(edges)))
