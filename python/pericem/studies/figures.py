@@ -141,8 +141,12 @@ def joint(x: np.ndarray, y: np.ndarray, out: str | os.PathLike[str],
     right = fig.add_subplot(gs[1, 1], sharey=ax)
     scale = "log" if log else "linear"
     if x.size >= 2000:
-        ax.hexbin(x, y, gridsize=50, mincnt=1, cmap="viridis", xscale=scale, yscale=scale,
-                  bins="log")
+        hb = ax.hexbin(x, y, gridsize=50, mincnt=1, cmap="viridis", xscale=scale, yscale=scale,
+                       bins="log")
+        cax = ax.inset_axes([0.58, 0.07, 0.36, 0.03])
+        fig.colorbar(hb, cax=cax, orientation="horizontal")
+        cax.set_title("runs per cell", fontsize=7)
+        cax.tick_params(labelsize=6)
     else:
         ax.scatter(x, y, s=6, alpha=0.6)
     if censored is not None and np.any(censored):
@@ -289,7 +293,8 @@ def _plot_joint(study: Any, out: Path, transform: str = "none") -> Path:
     if len(qois) < 2:
         raise ValueError(f"joint plot needs two QoIs; model {study.definition.model} has {qois}")
     (x, cx), (y, cy) = vals[qois[0]], vals[qois[1]]
-    return joint(x, y, out, xlabel=qois[0], ylabel=qois[1], censored=cx | cy,
+    unit = lambda q: f"{q} [yr]" if q.startswith("t_") else q  # noqa: E731 (as histograms)
+    return joint(x, y, out, xlabel=unit(qois[0]), ylabel=unit(qois[1]), censored=cx | cy,
                  log=transform == "log")
 
 
