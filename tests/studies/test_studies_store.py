@@ -129,3 +129,20 @@ def test_results_load_as_an_xarray_dataset_bit_exact(tmp_path):
     np.testing.assert_array_equal(back["t_F"].to_numpy().astype(float), ds["t_F"].to_numpy().astype(float))
     with pytest.raises(ValueError, match="sample"):
         to_xarray(df.drop(columns="sample"))
+
+
+def test_status_reports_the_recent_rate_and_what_is_left_at_it(tmp_path, capsys):
+    from pericem.studies.cli import main as study_main
+
+    study = Study.create(tmp_path / "s", model="ishigami", sampler="sobol", n=8, seed=1)
+    assert study.status()["recent"] is None  # nothing has finished
+    n = study.definition.n_rows
+    t0 = 1.8e9
+    with study.store() as st:  # 20 runs finished 0.5 s apart: 2 runs/s
+        st.put_done((i, '{"y": 1.0}', 0.1, "w", 1, t0 + 0.5 * i) for i in range(20))
+    r = study.status(recent_runs=10)["recent"]
+    assert r["runs"] == 10 and r["first_finished"] == t0 + 5.0 and r["last_finished"] == t0 + 9.5
+    assert r["runs_per_s"] == pytest.approx(2.0)
+    assert r["pending_s_at_rate"] == pytest.approx((n - 20) / 2.0)
+    assert study_main(["status", str(study.path)]) == 0
+    assert f"the {n - 20} pending would take" in capsys.readouterr().out

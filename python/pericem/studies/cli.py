@@ -23,6 +23,7 @@ import json
 import math
 import os
 import sys
+import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -225,9 +226,22 @@ def cmd_status(args: argparse.Namespace) -> int:
           f"seed {st['seed']}")
     print(f"  {st['done']}/{st['rows']} done, {st['failed']} failed, {st['pending']} pending"
           + ("  (complete)" if st["complete"] else ""))
+    r = st["recent"]
+    if r is not None:
+        clock = lambda t: time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(t))  # noqa: E731
+        line = (f"  last {r['runs']} runs finished {clock(r['first_finished'])} to "
+                f"{clock(r['last_finished'])}: {r['runs_per_s']:.3g} runs/s")
+        if st["pending"]:
+            line += f"; the {st['pending']} pending would take {_duration(r['pending_s_at_rate'])} at that rate"
+        print(line)
     for e in st["first_errors"]:
         print(f"  sample {e['sample']}: {e['error']}")
     return 0
+
+
+def _duration(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 3600} h {s % 3600 // 60:02d} min" if s >= 3600 else f"{s // 60} min {s % 60:02d} s"
 
 
 def cmd_extend(args: argparse.Namespace) -> int:

@@ -254,6 +254,13 @@ class ResultStore:
             args.append(limit)
         return [int(r[0]) for r in self._conn.execute(sql + " ORDER BY idx", args)]
 
+    def latest_finish_times(self, k: int) -> list[float]:
+        """The ``k`` latest ``finished_at`` of done or failed runs, oldest first."""
+        rows = self._conn.execute(
+            "SELECT finished_at FROM samples WHERE finished_at IS NOT NULL "
+            "ORDER BY finished_at DESC LIMIT ?", (int(k),)).fetchall()
+        return [float(r[0]) for r in reversed(rows)]
+
     def errors(self, limit: int = 20) -> list[tuple[int, str]]:
         return [
             (int(i), str(e))

@@ -370,12 +370,21 @@ class Study:
         with self.store_readonly() as st:
             return st.counts(limit=self.definition.n_rows)
 
-    def status(self) -> dict[str, Any]:
-        """A JSON-able summary: definition essentials, counts, first errors."""
+    def status(self, recent_runs: int = 2000) -> dict[str, Any]:
+        """A JSON-able summary: definition essentials, counts, first errors, and the rate
+        of the latest ``recent_runs`` finished runs with the time the pending ones would
+        take at it (``recent``; None before two runs have finished). The rate is what
+        the store's timestamps say, pauses included: read it with ``last_finished``."""
         d = self.definition
         with self.store_readonly() as st:
             c = st.counts(limit=d.n_rows)
             errors = st.errors(limit=5)
+            times = st.latest_finish_times(recent_runs)
+        recent = None
+        if len(times) >= 2 and times[-1] > times[0]:
+            rate = (len(times) - 1) / (times[-1] - times[0])
+            recent = {"runs": len(times), "first_finished": times[0], "last_finished": times[-1],
+                      "runs_per_s": rate, "pending_s_at_rate": c.pending / rate}
         return {
             "path": str(self.path),
             "model": d.model,
@@ -388,6 +397,7 @@ class Study:
             "pending": c.pending,
             "complete": c.finished,
             "first_errors": [{"sample": i, "error": e.strip().splitlines()[-1]} for i, e in errors],
+            "recent": recent,
         }
 
     def dataframe(self):  # -> pandas.DataFrame
