@@ -232,16 +232,14 @@ def cmd_status(args: argparse.Namespace) -> int:
         line = (f"  last {r['runs']} runs finished {clock(r['first_finished'])} to "
                 f"{clock(r['last_finished'])}: {r['runs_per_s']:.3g} runs/s")
         if st["pending"]:
-            line += f"; the {st['pending']} pending would take {_duration(r['pending_s_at_rate'])} at that rate"
+            from .execution import format_duration
+
+            line += (f"; the {st['pending']} pending would take "
+                     f"{format_duration(r['pending_s_at_rate'])} (h:mm:ss) at that rate")
         print(line)
     for e in st["first_errors"]:
         print(f"  sample {e['sample']}: {e['error']}")
     return 0
-
-
-def _duration(seconds: float) -> str:
-    s = int(round(seconds))
-    return f"{s // 3600} h {s % 3600 // 60:02d} min" if s >= 3600 else f"{s // 60} min {s % 60:02d} s"
 
 
 def cmd_extend(args: argparse.Namespace) -> int:

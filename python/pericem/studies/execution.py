@@ -151,7 +151,8 @@ class RunSummary:
         return self.pending == 0 and self.failed == 0
 
 
-def _fmt_duration(seconds: float) -> str:
+def format_duration(seconds: float) -> str:
+    """h:mm:ss (the progress line's ETA, and `study status`)."""
     if not math.isfinite(seconds):
         return "--:--:--"
     s = int(round(seconds))
@@ -197,7 +198,7 @@ class ProgressLine:
         eta = left / rate if rate > 0 else math.inf
         pct = 100.0 * self.done / self.total if self.total else 100.0
         return (f"[study] {self.done}/{self.total} done ({pct:.1f}%)  {rate:.2f} runs/s  "
-                f"ETA {_fmt_duration(eta)}  failed {self.failed}")
+                f"ETA {format_duration(eta)}  failed {self.failed}")
 
     def finish(self) -> None:
         if self.stream is None:

@@ -201,9 +201,14 @@ def histograms(values: Mapping[str, np.ndarray], out: str | os.PathLike[str],
                 ax.plot(grid, stats.lognorm.pdf(grid, fit["s"], scale=fit["scale"]), "k-",
                         label=_fit_label(fit))
             ax.set_ylabel("density")
-        ax.set_xlabel(f"{name} [yr]" if name.startswith("t_") else name)
+        ax.set_xlabel(_axis_label(name))
         ax.legend(fontsize=7)
     return _save(fig, out)
+
+
+def _axis_label(name: str) -> str:
+    """A QoI's axis label: the column's times (t_f, t_F, t_F - t_f) are in years."""
+    return f"{name} [yr]" if name.startswith("t_") else name
 
 
 def _fit_label(fit: Mapping[str, float]) -> str:
@@ -293,8 +298,7 @@ def _plot_joint(study: Any, out: Path, transform: str = "none") -> Path:
     if len(qois) < 2:
         raise ValueError(f"joint plot needs two QoIs; model {study.definition.model} has {qois}")
     (x, cx), (y, cy) = vals[qois[0]], vals[qois[1]]
-    unit = lambda q: f"{q} [yr]" if q.startswith("t_") else q  # noqa: E731 (as histograms)
-    return joint(x, y, out, xlabel=unit(qois[0]), ylabel=unit(qois[1]), censored=cx | cy,
+    return joint(x, y, out, xlabel=_axis_label(qois[0]), ylabel=_axis_label(qois[1]), censored=cx | cy,
                  log=transform == "log")
 
 
