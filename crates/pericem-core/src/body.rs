@@ -80,6 +80,12 @@ pub struct Body {
 }
 
 impl Body {
+    /// Points of one full family, the point and its N neighbours: V_h / dV + 1 (the
+    /// horizon is tuned so that V_h = N dV; rounded, so exactly N + 1).
+    pub fn family_points(&self) -> f64 {
+        (self.vh / self.dv).round() + 1.0
+    }
+
     pub fn build(spec: &BodySpec) -> Result<Body> {
         if !(spec.spacing.is_finite() && spec.spacing > 0.0) {
             return input_err("body.spacing", format!("must be > 0 cm, got {}", spec.spacing));
@@ -251,6 +257,24 @@ mod tests {
         }
         // zeroth-order quadrature is exact: N dV = V_h
         assert!((20.0 * b.dv - b.vh).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_family_is_the_point_and_its_n_interior_neighbours_on_every_lattice() {
+        // the default local-mechanism limit: counted here as the bonds of an interior
+        // point plus itself, independently of the V_h / dV identity it is computed from
+        for n in [4usize, 8, 20, 36, 44, 80, 120] {
+            let spec = BodySpec { shape: Shape::Rectangle { min: [0.0, 0.0], max: [8.0, 8.0] }, spacing: 0.5, neighbours: n, slits: vec![], anchor: None };
+            let b = Body::build(&spec).unwrap();
+            let centre = (0..b.n_points())
+                .min_by(|&p, &q| {
+                    let d = |k: usize| (b.points[k][0] - 4.0).hypot(b.points[k][1] - 4.0);
+                    d(p).partial_cmp(&d(q)).unwrap()
+                })
+                .unwrap();
+            assert_eq!(b.family_points(), (b.adjacency.bonds(centre).len() + 1) as f64, "N = {n}");
+            assert_eq!(b.family_points(), (n + 1) as f64);
+        }
     }
 
     #[test]

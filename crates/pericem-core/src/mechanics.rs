@@ -84,8 +84,10 @@ pub struct SolverOptions {
     /// points (participation, `stability.rs`) is a local lattice mechanism, not a failure
     /// of the connected structure: the initial-stress term of the compressed bonds at
     /// those points is dropped from the Newton matrix and the solve goes on. 0 disables.
-    /// Default 21: one point's family at N = 20 neighbours.
-    pub local_mode_points: f64,
+    /// Default (None): one point's family on the body's lattice, `Body::family_points`
+    /// = N + 1 (21 at N = 20). That is the horizon disk, pi h^2 / dV + 1 points, so at a
+    /// fixed horizon the limit is a fixed area whatever the spacing.
+    pub local_mode_points: Option<f64>,
     /// Cap on such local stabilizations per equilibrium solve.
     pub max_local_modes: usize,
     /// Rank budget of the Woodbury correction of the reused factorization for bonds
@@ -146,7 +148,7 @@ impl Default for SolverOptions {
             pcg_max_iterations: 5,
             pcg_rtol: 1e-10,
             drop_compressive_geometric_stiffness: false,
-            local_mode_points: 21.0,
+            local_mode_points: None,
             max_local_modes: 50,
             low_rank_max: 96,
             prediction_step_cap: 0.05,

@@ -55,7 +55,7 @@ pub struct SoftMode {
 ///
 /// When Newton fails (a non-positive pivot, or no convergence) the lowest mode of the
 /// last Newton matrix is computed. If it spreads over at most
-/// `options.local_mode_points` points (one family), those points (amplitude share
+/// `options.local_mode_points` points (default: one family, `Body::family_points`), those points (amplitude share
 /// >= 1 % of the largest) form a local mechanism: a few points next to a crack held only
 /// by collinear or compressed bonds. The remedy, in order:
 /// 1. a non-positive pivot: mark the points `stabilized`, which drops the initial-stress
@@ -78,6 +78,7 @@ pub fn equilibrium<L: BondLaw>(
     work: &mut Vec<(f64, u32)>,
 ) -> EquilibriumReport {
     let mut total = EquilibriumReport::default();
+    let local_limit = mech.options.local_mode_points.unwrap_or_else(|| body.family_points());
     loop {
         let rep = if fracture {
             solve_with_breakage(mech, body, lambda, schedule, work)
@@ -99,7 +100,7 @@ pub fn equilibrium<L: BondLaw>(
         // structure, so the iteration is kept off them
         let mode = lowest_mode(mech, body, failure == SolveFailure::NoConvergence);
         let local = match &mode {
-            Some(m) => m.participation <= mech.options.local_mode_points && total.local_modes < mech.options.max_local_modes,
+            Some(m) => m.participation <= local_limit && total.local_modes < mech.options.max_local_modes,
             None => false,
         };
         let mut newly = 0;
