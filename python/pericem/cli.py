@@ -28,16 +28,37 @@ def _cmd_verify(a) -> int:
 def _cmd_calibrate(a) -> int:
     from . import calibrate
 
-    rec = calibrate.run(a.file)
+    rec = calibrate.run(a.file, neighbours=a.neighbours, spacing=a.spacing)
     print(json.dumps(rec, indent=1))
     return 0
+
+
+def _lattice_argument(name: str):
+    """argparse type for a lattice field, checked as the deck checks it (argparse's
+    message names the option; the check's gives the allowed values)."""
+    from .deck import LATTICE_FIELDS, DeckError
+
+    field = LATTICE_FIELDS[name]
+
+    def parse(raw: str):
+        try:
+            value = field.kind(raw)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {field.kind.__name__}, got {raw!r}") from None
+        try:
+            field.check(name, value)
+        except DeckError as e:
+            raise argparse.ArgumentTypeError(str(e).removeprefix(f"{name}: ")) from None
+        return value
+
+    return parse
 
 
 def _run_deck(deck) -> dict:
     from . import coefficients
     from .scenarios import bending, shrinkage_cylinder, tension
 
-    coeffs = coefficients.values()
+    coeffs = coefficients.values(neighbours=deck.neighbours)
     if deck.scenario == "bending":
         r = bending.run(deck.spacing, deck.neighbours, coefficients=coeffs, penalty_beta=deck.solver.get("penalty_beta", 1e3))
         summary = {k: r[k] for k in ("spacing", "force", "deflection", "slope", "slope_timoshenko", "slope_bending_only")}
@@ -208,6 +229,10 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(func=_cmd_verify)
     c = sub.add_parser("calibrate", help="compute the PD coefficients and write the coefficient file")
     c.add_argument("--file", default=None, help="coefficient file (default: the packaged one)")
+    c.add_argument("--neighbours", type=_lattice_argument("neighbours"), default=20,
+                   help="neighbour count N of every calibration run (the coefficients belong to it; default 20)")
+    c.add_argument("--spacing", type=_lattice_argument("spacing"), default=0.5,
+                   help="lattice spacing of every calibration run [cm] (default 0.5, the spec's)")
     c.set_defaults(func=_cmd_calibrate)
     r = sub.add_parser("run", help="run an input deck (TOML), or `run column [--set name=value ...] [--json]`")
     r.add_argument("deck", help="a deck file, or the scenario name `column`")

@@ -69,7 +69,7 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
         ],
         neighbours=o["neighbours"],
         material=material,
-        coefficients=_coefficients.values(),
+        coefficients=_coefficients.values(neighbours=o["neighbours"]),
         non_mechanical=[flaw],
         no_fail=[disk(*BOTTOM, o["no_fail_radius"]), disk(*TOP, o["no_fail_radius"])],
         tension_limit=True,

@@ -103,12 +103,13 @@ def bond_families(spacing: float = 0.5, neighbours: int = 20) -> dict:
 
 def run(spacing: float = 0.5, coefficients: dict | None = None, increment: float = 1e-5, max_displacement: float = 0.03,
         stop_fraction: float | None = 0.5, tension_limit: bool = True, compression_limit: bool = True, breakage: dict | None = None,
-        refine: int = 1) -> dict:
+        refine: int = 1, neighbours: int = 20) -> dict:
     """Mean stress against top displacement to past the peak; splitting onset; final state.
 
     The default increment (2.5e-5 cm, about 0.1 MPa) resolves the splitting onset; the
     peak is resolved to increment/10**refine by `run_to_peak`."""
-    sp = spec(spacing, coefficients, tension_limit=tension_limit, compression_limit=compression_limit, breakage=breakage)
+    sp = spec(spacing, coefficients, tension_limit=tension_limit, compression_limit=compression_limit, breakage=breakage,
+              neighbours=neighbours)
     out = run_to_peak(sp, "top", 1, increment, max_displacement, stop_fraction, refine, probe_rounds=None)
     res = out["result"]
     u, force, broken = out["load"], out["force"], out["broken"]
@@ -230,12 +231,13 @@ def _row(r: dict, c_c) -> dict:
     }
 
 
-def _secant_c_c(spacing: float, base: dict, target: float, tension_limit: bool, tolerance: float, max_runs: int):
+def _secant_c_c(spacing: float, base: dict, target: float, tension_limit: bool, tolerance: float, max_runs: int,
+                neighbours: int = 20):
     c = _coefficients.CONTINUUM["c_c"]
     hist = []
     r = None
     for _ in range(max_runs):
-        r = run(spacing, dict(base, c_c=c), tension_limit=tension_limit)
+        r = run(spacing, dict(base, c_c=c), tension_limit=tension_limit, neighbours=neighbours)
         hist.append({"c_c": c, "peak_stress": r["peak_stress"]})
         if abs(r["peak_stress"] / target - 1.0) <= tolerance:
             break
@@ -249,7 +251,8 @@ def _secant_c_c(spacing: float, base: dict, target: float, tension_limit: bool, 
     return c, r, hist
 
 
-def calibrate_c_c(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int = 5, coefficients: dict | None = None) -> dict:
+def calibrate_c_c(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int = 5, coefficients: dict | None = None,
+                  neighbours: int = 20) -> dict:
     """C_c so that the A5 peak mean stress equals sigma_c (35 MPa), if C_c can do it.
 
     The compressive limit can only lower the peak (breaking bonds never strengthens), so
@@ -261,19 +264,19 @@ def calibrate_c_c(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int =
     sigma_c in a specimen that does not split. Otherwise a secant iteration on C_c with
     splitting active. `coefficients`: the others (calibrate C_k and C_t first: the
     splitting depends on C_t); default: the coefficient file's."""
-    base = dict(coefficients or _coefficients.values())
-    free = run(spacing, base, compression_limit=False)
+    base = dict(coefficients or _coefficients.values(neighbours=neighbours))
+    free = run(spacing, base, compression_limit=False, neighbours=neighbours)
     target = free["sigma_c_target"]
     cap = free["peak_stress"]
-    scen = f"A5 compression 4 x 8, clamped layers {LAYER} cm, s = {spacing}, N = 20, peak mean stress vs sigma_c"
+    scen = f"A5 compression 4 x 8, clamped layers {LAYER} cm, s = {spacing}, N = {neighbours}, peak mean stress vs sigma_c"
     if cap >= target * (1 - tolerance):
-        c, r, hist = _secant_c_c(spacing, base, target, True, tolerance, max_runs)
+        c, r, hist = _secant_c_c(spacing, base, target, True, tolerance, max_runs, neighbours)
         residual = r["peak_stress"] / target - 1.0
         return {"value": c, "calibrated": bool(abs(residual) <= tolerance), "reachable": True, "scenario": scen, "target": target,
                 "achieved": r["peak_stress"], "residual": residual,
                 "runs": "; ".join(f"C_c = {h['c_c']:.6g}: {h['peak_stress'] * 1e3:.4g} MPa" for h in hist)}
-    c, r_unsplit, hist = _secant_c_c(spacing, base, target, False, tolerance, max_runs)
-    r = run(spacing, dict(base, c_c=c))
+    c, r_unsplit, hist = _secant_c_c(spacing, base, target, False, tolerance, max_runs, neighbours)
+    r = run(spacing, dict(base, c_c=c), neighbours=neighbours)
     return {
         "value": c,
         "calibrated": False,

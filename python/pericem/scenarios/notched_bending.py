@@ -219,13 +219,13 @@ def run_to_peak(sp: dict, constraint: str, component: int, increment: float, max
 
 def run(spacing: float = 0.5, coefficients: dict | None = None, increment: float = 1e-4, max_displacement: float = 0.01,
         stop_fraction: float = 0.3, no_fail_radius: float = 1.5, breakage: dict | None = None, refine: int = 2,
-        refine_factor: int = 10, window: tuple[float, float] | None = None) -> dict:
+        refine_factor: int = 10, window: tuple[float, float] | None = None, neighbours: int = 20) -> dict:
     """The A4 force-displacement curve with its peak resolved to increment/refine_factor**refine.
 
     `force`, `displacement`, `broken`: converged steps of the last pass (force per
     thickness [GPa cm] pushed by the pin; displacement [cm]). `wall_s`: all passes;
     `wall_last_pass_s`: the last pass alone (one curve)."""
-    sp = spec(spacing, coefficients, no_fail_radius, breakage)
+    sp = spec(spacing, coefficients, no_fail_radius, breakage, neighbours=neighbours)
     out = run_to_peak(sp, "load", 1, increment, max_displacement, stop_fraction, refine, refine_factor, window)
     res = out["result"]
     f_peak = out["peak"]
@@ -333,15 +333,15 @@ def increment_study(spacing: float = 0.5, increments=(2e-4, 1e-4, 5e-5, 2.5e-5, 
 
 
 def calibration_runs(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int = 4, refine: int = 2,
-                     coefficients: dict | None = None) -> tuple[dict, dict]:
+                     coefficients: dict | None = None, neighbours: int = 20) -> tuple[dict, dict]:
     """`calibrate_c_t`'s record and its last run (the run at the returned value)."""
-    base = dict(coefficients or _coefficients.values())
+    base = dict(coefficients or _coefficients.values(neighbours=neighbours))
     c = _coefficients.CONTINUUM["c_t"]
     history = []
     window = None
     r = None
     for _ in range(max_runs):
-        r = run(spacing, coefficients=dict(base, c_t=c), refine=refine, window=window)
+        r = run(spacing, coefficients=dict(base, c_t=c), refine=refine, window=window, neighbours=neighbours)
         history.append((c, r["K_I"]))
         if abs(r["K_I"] / r["K_Ic_target"] - 1.0) <= tolerance:
             break
@@ -358,7 +358,7 @@ def calibration_runs(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: in
     rec = {
         "value": c,
         "calibrated": bool(abs(residual) <= tolerance),
-        "scenario": f"A4 notched three-point bending, s = {spacing}, N = 20, a = {NOTCH_DEPTH} cm, no-fail radius 1.5 cm, "
+        "scenario": f"A4 notched three-point bending, s = {spacing}, N = {neighbours}, a = {NOTCH_DEPTH} cm, no-fail radius 1.5 cm, "
                     f"K_I at peak (SENB relation) vs K_Ic; peak resolved to {r['peak_resolution']:.1e} cm",
         "target": r["K_Ic_target"],
         "achieved": r["K_I"],
@@ -372,7 +372,7 @@ def calibration_runs(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: in
 
 
 def calibrate_c_t(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int = 4, refine: int = 2,
-                  coefficients: dict | None = None) -> dict:
+                  coefficients: dict | None = None, neighbours: int = 20) -> dict:
     """C_t such that K_I at the A4 peak equals K_Ic (= 2.8 MPa cm^1/2, nominal pristine).
 
     Start at the continuum value C_t = 1 (MODEL.md section 4); proportional update
@@ -383,7 +383,7 @@ def calibrate_c_t(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int =
     achieved, residual (+ peak, runs, K_I at C_t = 1). Measured at s = 0.5: C_t =
     0.96213, residual 2e-6, 2 runs, 27 s. `coefficients`: the other coefficients (C_k
     first: calibrate C_k before C_t); default: the coefficient file's."""
-    return calibration_runs(spacing, tolerance, max_runs, refine, coefficients)[0]
+    return calibration_runs(spacing, tolerance, max_runs, refine, coefficients, neighbours)[0]
 
 
 def records(res_by_s: dict[float, dict]) -> list[Record]:

@@ -39,7 +39,21 @@ Decisions (documented, measured at s = 0.5, N = 20):
   times (t = 0.5 ... 30; the steady state does not depend on C_d), by bounded Brent
   search (``scipy.optimize.minimize_scalar``) on [5.0, 6.4] around the bulk lattice value
   1/g = 5.679 (g = mean_J |Xi_J| / (4 h) = 0.17610 for N = 20, from the shell sums). The
-  residual reported is that minimal maximum error.
+  residual reported is that minimal maximum error. The record says `calibrated = false`
+  when the minimum sits on the bracket's edge or misses the 0.02 tolerance.
+
+Other lattices (`pericem calibrate --neighbours N --spacing s`, session 15):
+
+- Held edges: R_I + 0.25 and R_O - 0.25 cm (`HELD_EDGE`), i.e. s/2 of the spec's lattice,
+  kept in cm. With s/2 of the lattice in use the held disk shrinks with s, and at N = 44,
+  s = 1/3 (the same horizon, 0.88 cm) the steady log fit put the effective inner radius
+  at 0.885 instead of 0.986; the calibration then raised C_d to ~7.3 (1/g = 5.83) to make
+  up for the farther source, and still missed the tolerance (0.02 at best). With the
+  edge in cm the effective radii are 1.039 / 10.972 there (1.051 / 10.956 at N = 80,
+  s = 1/4). At N = 20, s = 0.5 both rules are the same numbers.
+- The bracket for N != 20 is 1/g -25 % ... +25 % (`default_bracket`); C_d still absorbs
+  the remaining shift of the effective boundary (the calibrated value is ~10 % below 1/g
+  at N = 44 and N = 80), and the record keeps 1/g beside it (`c_d_bulk_lattice`).
 """
 
 from __future__ import annotations
@@ -56,6 +70,9 @@ from ..transport import body, run_transport, source, spec as transport_spec, sta
 from .record import Record, report
 
 R_I, R_O = 1.0, 11.0
+# The held layers' edges lie this far inside the annulus [cm]: s/2 on the spec's lattice
+# (s = 0.5), kept in cm on other lattices (module docstring, "held edges").
+HELD_EDGE = 0.25
 D = 1.4
 TIMES = (0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
 STEADY_TIME = 200.0
@@ -86,7 +103,7 @@ def _horizon(spacing: float, neighbours: int) -> float:
 def spec(c_d: float | None = None, spacing: float = 0.5, neighbours: int = 20, times=TIMES + (STEADY_TIME,)) -> dict:
     """The A7 TransportSpec (dt = the body's stable step)."""
     h = _horizon(spacing, neighbours)
-    r_in, r_out = R_I + spacing / 2, R_O - spacing / 2
+    r_in, r_out = R_I + HELD_EDGE, R_O - HELD_EDGE
     r_body = r_out + h
     centre = _centre(spacing, neighbours)
     coeffs = dict(_coefficients.values())
@@ -101,13 +118,16 @@ def spec(c_d: float | None = None, spacing: float = 0.5, neighbours: int = 20, t
         coefficients=coeffs,
         policy="refuse",
     )
-    sp["dt"] = stable_dt(sp)
+    # a hair below the bound: the core reads the spec's JSON with serde_json's best-effort
+    # float parser, which can land the bound itself one ulp above the bound it computes
+    # (seen at N = 44, s = 1/3); the step count ceil(T / dt) is the same
+    sp["dt"] = stable_dt(sp) * (1.0 - 1e-12)
     return sp
 
 
 def _centre(spacing: float, neighbours: int) -> tuple[float, float]:
     """The annulus centre: origin at the lower-left corner of the body's bounding box."""
-    r_body = R_O - spacing / 2 + _horizon(spacing, neighbours)
+    r_body = R_O - HELD_EDGE + _horizon(spacing, neighbours)
     return (r_body, r_body)
 
 
@@ -124,7 +144,7 @@ class _Problem:
         self.centre = c
         self.r = np.linalg.norm(probe.points - c, axis=1)
         self.free = ~probe.held
-        lo, hi = R_I + spacing / 2 + self.h, R_O - spacing / 2 - self.h
+        lo, hi = R_I + HELD_EDGE + self.h, R_O - HELD_EDGE - self.h
         self.judged = self.free & (self.r > lo) & (self.r < hi)
         self.judged_range = (lo, hi)
         rf = self.r[self.free]
@@ -178,12 +198,25 @@ def transport_dt(res, times) -> float:
     return float((spans / steps).max())
 
 
-def calibrate_c_d(spacing: float = 0.5, neighbours: int = 20, bracket=BRACKET, xatol: float = 1e-3) -> dict:
+def default_bracket(neighbours: int = 20) -> tuple[float, float]:
+    """The search bracket: BRACKET at N = 20 (the one its calibration was made with),
+    otherwise -25 % ... +25 % around the bulk lattice value 1/g of `neighbours` (the
+    held layers shift the effective boundary by a lattice-dependent amount, which C_d
+    absorbs: -10 % at N = 44, s = 1/3)."""
+    if neighbours == 20:
+        return BRACKET
+    g = lattice_factor(neighbours)
+    return (0.75 / g, 1.25 / g)
+
+
+def calibrate_c_d(spacing: float = 0.5, neighbours: int = 20, bracket=None, xatol: float = 1e-3) -> dict:
     """C_d minimising max over t in TIMES of max |w - exact| on the judged points.
 
-    Returns the coefficient record in the style of ``calibrate.calibrate_c_k``."""
+    Returns the coefficient record in the style of ``calibrate.calibrate_c_k``;
+    `calibrated` only when the minimum is inside the bracket and within TOLERANCE."""
     from scipy.optimize import minimize_scalar
 
+    bracket = bracket or default_bracket(neighbours)
     pb = _Problem(spacing, neighbours, TIMES)
     opt = minimize_scalar(lambda c: float(pb.errors(c)[1].max()), bounds=bracket, method="bounded",
                           options={"xatol": xatol})
@@ -193,7 +226,7 @@ def calibrate_c_d(spacing: float = 0.5, neighbours: int = 20, bracket=BRACKET, x
     at_edge = min(c_d - bracket[0], bracket[1] - c_d) < 10 * xatol
     return {
         "value": c_d,
-        "calibrated": True,
+        "calibrated": bool(not at_edge and judged.max() <= TOLERANCE),
         "scenario": (f"A7 radial transient diffusion, annulus {R_I:g}..{R_O:g}, s = {spacing}, N = {neighbours}, "
                      f"t = {', '.join(f'{t:g}' for t in TIMES)} yr, judged {pb.judged_range[0]:.2f} < r < "
                      f"{pb.judged_range[1]:.2f}"),
