@@ -22,6 +22,7 @@ import math
 from .. import _core
 from .. import coefficients as _coefficients
 from ..coupled import run_coupled
+from ..materials import NOMINAL
 from . import column
 
 SERIES = ((20, 0.5), (44, 1.0 / 3.0), (80, 0.25))
@@ -65,6 +66,18 @@ def run_row(neighbours: int, spacing: float, overrides: dict | None = None, **op
 
 def series(pairs=SERIES, **options) -> list[dict]:
     return [run_row(n, s, **options) for n, s in pairs]
+
+
+def d_perturbations(neighbours: int, spacing: float, factors=(0.99, 0.995, 1.0, 1.005, 1.01),
+                    overrides: dict | None = None, **options) -> list[dict]:
+    """Rows at D times each factor (nominal otherwise): how far a single run's t_F is
+    from its neighbours' (path noise), against the smooth response the D law predicts
+    (t_F ~ D^-0.83 from S2: -0.8 % per +1 % of D)."""
+    rows = []
+    for f in factors:
+        r = run_row(neighbours, spacing, overrides, material=NOMINAL.with_(D=NOMINAL.D * f), **options)
+        rows.append(dict(r, D_factor=f))
+    return rows
 
 
 def _fmt(v, digits=3) -> str:
