@@ -85,3 +85,11 @@ def test_first_break_converges_at_a_fixed_horizon_but_not_at_a_fixed_neighbour_c
     fixed_n = column.run(spacing=1.0 / 3.0, t_max=0.45).t_f / column.run(t_max=0.45).t_f
     assert abs(fixed_horizon - 1.0) < 0.1, fixed_horizon
     assert fixed_n < 0.3, fixed_n
+
+
+def test_d_perturbation_rows_are_ordered_and_the_first_break_falls_with_d():
+    # faster transport wets the flaw's neighbours sooner: t_f cannot rise with D
+    rows = column_horizon.d_perturbations(20, 0.5, factors=(0.98, 1.0, 1.02), t_max=0.45)
+    assert [r["D_factor"] for r in rows] == [0.98, 1.0, 1.02]
+    t_f = [r["t_f"] for r in rows]
+    assert t_f[0] > t_f[1] > t_f[2], t_f
