@@ -58,7 +58,7 @@ def test_a7_bracket_of_another_lattice_is_centred_on_its_bulk_value():
 def test_horizon_series_pairs_keep_the_horizon_and_divide_the_column():
     h0 = column_horizon.horizon(*column_horizon.SERIES[0])
     for n, s in column_horizon.SERIES:
-        assert abs(column_horizon.horizon(n, s) / h0 - 1) < 0.012
+        assert abs(column_horizon.horizon(n, s) / h0 - 1) < 0.021
         for length in (4.0, 24.0):
             assert abs(length / s - round(length / s)) < 1e-9
 
@@ -72,10 +72,11 @@ def test_horizon_series_refuses_a_lattice_without_its_coefficients(tmp_path, mon
         column_horizon.run_row(44, 1.0 / 3.0, t_max=0.01)
 
 
-def test_first_break_converges_at_a_fixed_horizon_but_not_at_a_fixed_neighbour_count():
+def test_first_break_moves_little_at_a_fixed_horizon_but_collapses_at_a_fixed_neighbour_count():
     # docs/COLUMN.md: with each lattice's bulk C_d (1/g, an exact shell sum), t_f moves
-    # by under 10 % from (N, s) = (20, 1/2) to (44, 1/3) at the same horizon, while the
-    # same refinement at N = 20 (the horizon shrinking with s) shortens it about 4x
+    # by under 10 % from (N, s) = (20, 1/2) to (44, 1/3) at the same horizon (and stays
+    # within -16 % ... +5 % up to N = 120, too slow for a test), while the same
+    # refinement at N = 20 (the horizon shrinking with s) shortens it about 4x
     from pericem.scenarios import column
 
     def t_f(n, s):

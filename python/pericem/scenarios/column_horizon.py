@@ -4,8 +4,10 @@ lattice with the coefficients calibrated on it (`pericem calibrate --neighbours 
 --spacing s`, written to the packaged ``coefficients_n{N}.toml``).
 
 The pairs are the admissible neighbour counts whose spacing divides the column's
-4 x 24 cm (so that every lattice covers the same body) at a horizon within 1.2 % of the
-nominal one: (20, 1/2) h = 0.892 cm, (44, 1/3) h = 0.882 cm, (80, 1/4) h = 0.892 cm.
+4 x 24 cm (so that every lattice covers the same body) at a horizon within 2 % of the
+nominal one: (20, 1/2) h = 0.892 cm, (44, 1/3) h = 0.882 cm, (80, 1/4) h = 0.892 cm,
+(120, 1/5) h = 0.874 cm. Measured (docs/COLUMN.md): no convergence to within 10 % by
+N = 120, but a band far narrower than the fixed-N series, with N = 20 failing earliest.
 
 The resolution series of docs/COLUMN.md keeps N = 20, so the horizon shrinks with s;
 this one keeps the horizon, so a converging model converges here to its nonlocal limit
@@ -25,7 +27,7 @@ from ..coupled import run_coupled
 from ..materials import NOMINAL
 from . import column
 
-SERIES = ((20, 0.5), (44, 1.0 / 3.0), (80, 0.25))
+SERIES = ((20, 0.5), (44, 1.0 / 3.0), (80, 0.25), (120, 0.2))
 
 
 def horizon(neighbours: int, spacing: float) -> float:
