@@ -264,3 +264,21 @@ def test_cli_reports_an_unstable_step_once_and_writes_nothing(tmp_path):
     line = err.getvalue().strip()
     assert line.startswith("pericem: invalid input: transport.dt: 0.05 yr") and line.count("invalid input") == 1
     assert not (tmp_path / "out").exists() and list(tmp_path.iterdir()) == []
+
+
+def test_the_spec_flaw_holds_three_points_on_its_circle_at_s_half():
+    # DECISIONS.md "The column's discrete flaw": on the spec's lattice the flaw circle
+    # (radius 0.5 about (4, 12)) passes through three lattice points, which the core's
+    # region test includes, so the discrete flaw is 6 points (0.75 cm^2), 1.9x the
+    # half-disk; the held set is the core's own (a transport run on the column's body)
+    from pericem.problem import disk
+    from pericem.transport import body, run_transport, source, spec as transport_spec
+
+    sp = column.spec()
+    b = sp["problem"]["body"]
+    tr = run_transport(transport_spec(body(b["shape"], b["spacing"], b["neighbours"]), dt=1e-3, times=(0.0,),
+                                      sources=[source(disk(4.0, 12.0, 0.5), 1.0)]))
+    held = {tuple(np.round(q, 9)) for q in tr.points[np.asarray(tr.held, bool)]}
+    assert held == {(4.0, 12.0), (3.75, 11.75), (3.75, 12.25), (3.5, 12.0), (4.0, 11.5), (4.0, 12.5)}
+    area = len(held) * 0.5 ** 2 / 2
+    assert area == 0.75 and area / (np.pi * 0.5 ** 2 / 2) > 1.9
