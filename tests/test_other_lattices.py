@@ -94,3 +94,8 @@ def test_d_perturbation_rows_are_ordered_and_the_first_break_falls_with_d():
     assert [r["D_factor"] for r in rows] == [0.98, 1.0, 1.02]
     t_f = [r["t_f"] for r in rows]
     assert t_f[0] > t_f[1] > t_f[2], t_f
+
+
+def test_horizon_row_refuses_an_unknown_coefficient_override_by_name():
+    with pytest.raises(ValueError, match=r"overrides: \['c_x'\] unknown; allowed: \['c_c', 'c_d', 'c_k', 'c_t'\]"):
+        column_horizon.run_row(20, 0.5, overrides={"c_x": 1.0}, t_max=0.01)
