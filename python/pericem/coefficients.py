@@ -75,8 +75,8 @@ def load(path=None, neighbours: int | None = None) -> dict:
 def values(path=None, neighbours: int | None = None) -> dict[str, float]:
     """The coefficient values, as the core's Coefficients. With `neighbours`, the file
     must have been calibrated at that neighbour count (module docstring)."""
+    p = resolve(path, neighbours)
     if neighbours is not None:
-        p = resolve(path, neighbours)
         have = neighbours_of(p)
         make = f"`pericem calibrate --neighbours {neighbours}` (or `--file F`, with PERICEM_COEFFICIENTS=F)"
         if have is None and int(neighbours) != DEFAULT_NEIGHBOURS:
@@ -84,8 +84,7 @@ def values(path=None, neighbours: int | None = None) -> dict[str, float]:
         if have is not None and have != int(neighbours):
             raise ValueError(f"neighbours: {neighbours}, but the coefficient file {p} was calibrated at N = {have}; "
                              f"make one for N = {neighbours} with {make}")
-        return {k: float(v["value"]) for k, v in load(p).items()}
-    return {k: float(v["value"]) for k, v in load(path).items()}
+    return {k: float(v["value"]) for k, v in load(p).items()}
 
 
 def _fmt(v) -> str:
