@@ -49,10 +49,6 @@ def _start(path, neighbours: int) -> dict:
     return {k: {"value": v, "calibrated": False} for k, v in _coefficients.CONTINUUM.items()}
 
 
-def _values(rec: dict) -> dict[str, float]:
-    return {k: float(v["value"]) for k, v in rec.items()}
-
-
 def run(path=None, neighbours: int = 20, spacing: float = DEFAULT_SPACING) -> dict:
     """Calibrates in the order of MODEL.md section 8 and writes each result as soon as
     it is known (the later runs use the earlier coefficients)."""
@@ -62,9 +58,9 @@ def run(path=None, neighbours: int = 20, spacing: float = DEFAULT_SPACING) -> di
 
     rec = _start(path, neighbours)
     steps = (
-        ("c_k", lambda: calibrate_c_k(spacing, neighbours, _values(rec))),
-        ("c_t", lambda: calibrate_c_t(spacing, neighbours=neighbours, coefficients=_values(rec))),
-        ("c_c", lambda: calibrate_c_c(spacing, neighbours=neighbours, coefficients=_values(rec))),
+        ("c_k", lambda: calibrate_c_k(spacing, neighbours, _coefficients.values_of(rec))),
+        ("c_t", lambda: calibrate_c_t(spacing, neighbours=neighbours, coefficients=_coefficients.values_of(rec))),
+        ("c_c", lambda: calibrate_c_c(spacing, neighbours=neighbours, coefficients=_coefficients.values_of(rec))),
         ("c_d", lambda: calibrate_c_d(spacing, neighbours)),
     )
     for name, step in steps:

@@ -84,7 +84,12 @@ def values(path=None, neighbours: int | None = None) -> dict[str, float]:
         if have is not None and have != int(neighbours):
             raise ValueError(f"neighbours: {neighbours}, but the coefficient file {p} was calibrated at N = {have}; "
                              f"make one for N = {neighbours} with {make}")
-    return {k: float(v["value"]) for k, v in load(p).items()}
+    return values_of(load(p))
+
+
+def values_of(records: dict) -> dict[str, float]:
+    """The values of a full record (as `load` returns it)."""
+    return {k: float(v["value"]) for k, v in records.items()}
 
 
 def _fmt(v) -> str:
