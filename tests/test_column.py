@@ -282,3 +282,51 @@ def test_the_spec_flaw_holds_three_points_on_its_circle_at_s_half():
     assert held == {(4.0, 12.0), (3.75, 11.75), (3.75, 12.25), (3.5, 12.0), (4.0, 11.5), (4.0, 12.5)}
     area = len(held) * 0.5 ** 2 / 2
     assert area == 0.75 and area / (np.pi * 0.5 ** 2 / 2) > 1.9
+
+
+def _core_held_points(region: dict, spacing: float) -> set:
+    """The points the core itself holds for a source region on the column's body."""
+    from pericem.transport import body, run_transport, source, spec as transport_spec
+
+    tr = run_transport(transport_spec(body(column.rectangle(0, 0, 4, 24), spacing, 20), dt=1e-3 * spacing**2 / 0.25,
+                                      times=(0.0,), sources=[source(region, 1.0)]))
+    return {tuple(np.round(q, 9)) for q in tr.points[np.asarray(tr.held, bool)]}
+
+
+@pytest.mark.parametrize("spacing", [0.5, 0.25, 0.125])
+def test_area_selected_flaw_is_the_closest_whole_shell_set_to_the_half_disk(spacing):
+    # flaw_selection = "area": the core's held set (its own region test) must be
+    # mirror-symmetric about y = 12, its volume within half the next shell of the
+    # nominal half-disk, and no other whole-shell disk may come closer (brute force
+    # over the point distances, independent of the shell code)
+    geo = column.flaw_geometry(spacing=spacing, flaw_selection="area")
+    held = _core_held_points(column.flaw_region(spacing, 0.5, "area"), spacing)
+    assert len(held) == geo["points"]
+    assert held == {(x, round(24.0 - y, 9)) for x, y in held}
+    dv = spacing**2 / 2
+    nominal = np.pi * 0.5**2 / 2
+    assert geo["area"] == len(held) * dv and geo["nominal_area"] == nominal
+    X = np.array(sorted(_core_held_points(column.disk(4.0, 12.0, 3.0), spacing)))
+    d = np.hypot(X[:, 0] - 4.0, X[:, 1] - 12.0)
+    candidates = [int((d <= r + 1e-9).sum()) * dv for r in np.unique(np.round(d, 9))]
+    assert abs(geo["area"] - nominal) == min(abs(a - nominal) for a in candidates)
+    # no held point on the circle the region test uses
+    assert np.min(np.abs(d - geo["radius"])) > 0.05 * spacing
+
+
+def test_area_selected_flaw_at_the_spec_lattice_drops_the_three_points_on_the_circle():
+    geo = column.flaw_geometry(flaw_selection="area")
+    spec_geo = column.flaw_geometry()
+    assert (spec_geo["points"], spec_geo["area"]) == (6, 0.75)
+    assert (geo["points"], geo["area"]) == (3, 0.375)  # 1 + 2 shells: 0.95 of the half-disk
+    assert 0.3536 < geo["radius"] < 0.5
+
+
+def test_flaw_selection_is_validated_and_the_default_is_the_spec_rule():
+    assert column.spec()["problem"]["non_mechanical"] == [column.disk(4.0, 12.0, 0.5)]
+    with pytest.raises(ValueError, match="flaw_selection: 'nearest' not allowed; allowed: radius, area"):
+        column.spec(flaw_selection="nearest")
+    from pericem.deck import COLUMN_FIELDS, DeckError
+
+    with pytest.raises(DeckError, match="flaw_selection"):
+        COLUMN_FIELDS["flaw_selection"].check("column.flaw_selection", "nearest")

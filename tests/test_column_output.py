@@ -45,6 +45,7 @@ def test_the_deck_names_every_column_option():
     ('[column]\nflaw_radius = 5.0\n', "column.flaw_radius"),
     ('[column]\nhalf_steps = 0\n', "column.half_steps"),
     ('[column]\nwater_source = 1\n', "column.water_source"),
+    ('[column]\nflaw_selection = "nearest"\n', "column.flaw_selection"),
     ('[column]\nbogus = 1\n', "column.bogus"),
     ('[column]\nt_max = 1.0\n[output]\nsnapshots = [0.5, 1.5]\n', "output.snapshots[1]"),
     ('[output]\nsnapshots = 0.5\n', "output.snapshots"),
@@ -95,6 +96,8 @@ def test_a_column_deck_writes_qois_fields_and_cycles_and_damage_only_grows(tmp_p
     out = tmp_path / "out" / "col"
     s = json.loads((out / "summary.json").read_text())
     assert s["material"]["D"] == 2.0 and s["options"]["t_max"] == 2.0
+    assert s["flaw"] == {"selection": "radius", "radius": 0.5, "points": 6, "area": 0.75,
+                         "nominal_area": math.pi * 0.5**2 / 2}  # DECISIONS.md, the discrete flaw
     assert 0 < s["t_f"] < s["t_F"] < 2.0 and s["censored"] is False and s["criterion"]
 
     rows = _read_series(out)
@@ -136,7 +139,19 @@ def test_fields_on_request_leave_the_qois_of_the_study_run_unchanged(tmp_path):
     s = json.loads(r.stdout)
     assert (s["t_f"], s["t_F"], s["criterion"], s["newton_iterations"]) == \
         (bare["t_f"], bare["t_F"], bare["criterion"], bare["newton_iterations"])
+    assert (s["flaw_points"], s["flaw_area"]) == (6, 0.75)
     assert (tmp_path / "o" / "fields" / "column.pvd").is_file()
+
+
+def test_set_flaw_selection_area_reaches_the_run_and_its_report(tmp_path):
+    r = _cli("run", "column", "--json", "--set", "D=2.0", "--set", "t_max=2.0", "--set", "flaw_selection=area",
+             cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert (s["flaw_points"], s["flaw_area"]) == (3, 0.375)
+    api = column.run_qois(FAST, {"t_max": 2.0, "flaw_selection": "area"})
+    assert (s["t_f"], s["t_F"]) == (api["t_f"], api["t_F"])
+    assert api["t_f"] > column.run_qois(FAST, {"t_max": 2.0})["t_f"]  # a smaller flaw wets its neighbours later
 
 
 def test_a_censored_run_keeps_its_final_state(tmp_path):

@@ -161,7 +161,8 @@ def _cmd_run_column(a) -> int:
         return 2
     s = _run_column_to(Path(a.out) if a.out else None, material, options, sorted(snaps), cycles=a.cycles)
     out = {"t_f": s["t_f"], "t_F": s["t_F"], "criterion": s["criterion"], "censored": s["censored"],
-           "preload_broken": s["preload_broken"], "failure_mode": s["failure_mode"], **s["stats"]}
+           "preload_broken": s["preload_broken"], "failure_mode": s["failure_mode"],
+           "flaw_points": s["flaw"]["points"], "flaw_area": s["flaw"]["area"], **s["stats"]}
     if a.json:
         print(json.dumps(out))
     else:

@@ -104,7 +104,8 @@ LATTICE_FIELDS = {"spacing": Field(float, 0.05, 2.0), "neighbours": Field(int, c
 
 #: The column's options (`pericem.scenarios.column.DEFAULTS` less the lattice's).
 COLUMN_FIELDS = {
-    "flaw_radius": Field(float, 0.05, 2.0), "no_fail_radius": Field(float, 0.0, 12.0),
+    "flaw_radius": Field(float, 0.05, 2.0), "flaw_selection": Field(str, choices=("radius", "area")),
+    "no_fail_radius": Field(float, 0.0, 12.0),
     "dt": Field(float, 1e-5, 0.05), "half_steps": Field(int, 1, 1000),
     "t_max": Field(float, 1e-3, 1000.0), "load_scale": Field(float, 1e-3, 10.0),
     "slider_bound": Field(float, 1e-4, 10.0), "water_source": Field(bool),

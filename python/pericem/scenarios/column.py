@@ -3,7 +3,10 @@
 A 4 x 24 column, pinned at the bottom (half-disk at (2, 0)) and pinned on a vertical
 slider at the top (half-disk at (2, 24)) under the constant compressive force
 P = 0.1 sigma_c(nominal) * width. Water enters through a permeable, non-mechanical,
-non-reacting flaw: the points within `flaw_radius` of (4, 12). Bonds with an end within
+non-reacting flaw: the points within `flaw_radius` of (4, 12) (`flaw_selection =
+"radius"`, the spec's rule and the default), or the whole distance shells about (4, 12)
+whose volume is closest to the nominal half-disk pi flaw_radius^2 / 2
+(`flaw_selection = "area"`; DECISIONS.md, "The column's discrete flaw"). Bonds with an end within
 `no_fail_radius` of the support/load points never break. dt = 0.001 yr, a solve every 2
 transport steps (m = 2 half-step pairs per cycle, cycles of 0.002 yr).
 
@@ -20,7 +23,7 @@ from dataclasses import asdict
 from .. import coefficients as _coefficients
 from ..coupled import CoupledResult, run_coupled
 from ..materials import NOMINAL, MaterialInputs
-from ..problem import disk, problem, rectangle, slider_pin, pin
+from ..problem import build_body, disk, problem, rectangle, slider_pin, pin
 
 WIDTH, HEIGHT = 4.0, 24.0
 FLAW_CENTRE = (WIDTH, HEIGHT / 2)
@@ -30,6 +33,7 @@ DEFAULTS = {
     "spacing": 0.5,
     "neighbours": 20,
     "flaw_radius": 0.5,
+    "flaw_selection": "radius",
     "no_fail_radius": 3.0,
     "dt": 0.001,
     "half_steps": 2,
@@ -39,6 +43,9 @@ DEFAULTS = {
     "water_source": True,
     "subcycle": False,
 }
+
+
+FLAW_SELECTIONS = ("radius", "area")
 
 
 def nominal_force() -> float:
@@ -59,7 +66,7 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
     for k in ("spacing", "flaw_radius", "dt", "t_max", "load_scale", "slider_bound"):
         if not (isinstance(o[k], (int, float)) and o[k] > 0 and math.isfinite(o[k])):
             raise ValueError(f"{k}: must be a positive number, got {o[k]!r}")
-    flaw = disk(*FLAW_CENTRE, o["flaw_radius"])
+    flaw = flaw_region(o["spacing"], o["flaw_radius"], o["flaw_selection"], o["neighbours"])
     prob = problem(
         rectangle(0, 0, WIDTH, HEIGHT),
         o["spacing"],
@@ -96,6 +103,67 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
             "subcycle": bool(o["subcycle"]),
         },
         "run": run_options,
+    }
+
+
+def _distances_to_flaw_centre(spacing: float, neighbours: int):
+    import numpy as np
+
+    X = build_body(rectangle(0, 0, WIDTH, HEIGHT), spacing, neighbours)
+    return np.hypot(X["points"][:, 0] - FLAW_CENTRE[0], X["points"][:, 1] - FLAW_CENTRE[1]), X["dv"]
+
+
+def _shells(d, scale: float):
+    """Distinct distances (to a relative 1e-9 of the spacing, the region test's
+    tolerance) and the number of points within each, cumulative."""
+    import numpy as np
+
+    order = np.sort(d)
+    starts = np.concatenate(([0], np.flatnonzero(np.diff(order) > 1e-9 * scale) + 1))
+    return order[starts], np.concatenate((starts[1:], [len(order)]))
+
+
+def area_matched_radius(spacing: float, flaw_radius: float, neighbours: int = 20) -> float:
+    """The flaw radius of `flaw_selection = "area"`: of the disks about (4, 12) that take
+    whole distance shells of lattice points (so the flaw keeps the lattice's mirror
+    symmetry about y = 12), the one whose points' volume is closest to the nominal
+    half-disk pi flaw_radius^2 / 2 (a tie goes to the smaller), returned halfway between
+    its last shell and the next, so that no point lies on the circle."""
+    import numpy as np
+
+    if not (0 < flaw_radius <= WIDTH):
+        raise ValueError(f"flaw_radius: must be in (0, {WIDTH:g}] for flaw_selection = 'area', got {flaw_radius!r}")
+    d, dv = _distances_to_flaw_centre(spacing, neighbours)
+    radii, counts = _shells(d, spacing)
+    nominal = math.pi * flaw_radius**2 / 2.0
+    k = int(np.argmin(np.abs(counts * dv - nominal)))  # first minimum: the smaller on a tie
+    return float(0.5 * (radii[k] + radii[k + 1]))
+
+
+def flaw_region(spacing: float, flaw_radius: float, selection: str = "radius", neighbours: int = 20) -> dict:
+    """The flaw's region for the core: the spec's disk of `flaw_radius`, or (`"area"`)
+    the disk of `area_matched_radius`."""
+    if selection not in FLAW_SELECTIONS:
+        raise ValueError(f"flaw_selection: {selection!r} not allowed; allowed: {', '.join(FLAW_SELECTIONS)}")
+    if selection == "area":
+        return disk(*FLAW_CENTRE, area_matched_radius(spacing, flaw_radius, neighbours))
+    return disk(*FLAW_CENTRE, flaw_radius)
+
+
+def flaw_geometry(**options) -> dict:
+    """The discrete flaw of a column configuration: the selection rule, the radius the
+    region test uses, its point count and volume [cm^2], and the nominal half-disk.
+    Reported beside every single-run result (`pericem run column`)."""
+    unknown = set(options) - set(DEFAULTS)
+    if unknown:
+        raise ValueError(f"column option(s) {sorted(unknown)} unknown; allowed: {sorted(DEFAULTS)}")
+    o = {**DEFAULTS, **options}
+    region = flaw_region(o["spacing"], o["flaw_radius"], o["flaw_selection"], o["neighbours"])
+    d, dv = _distances_to_flaw_centre(o["spacing"], o["neighbours"])
+    points = int((d <= region["radius"] + 1e-9 * o["spacing"]).sum())
+    return {
+        "selection": o["flaw_selection"], "radius": region["radius"], "points": points,
+        "area": points * float(dv), "nominal_area": math.pi * o["flaw_radius"] ** 2 / 2.0,
     }
 
 

@@ -2,7 +2,9 @@
 
 `pericem run DECK.toml` (scenario "column") and `pericem run column --out DIR` write
 
-- ``summary.json``: the inputs (material in table units, the column's options), the QoIs
+- ``summary.json``: the inputs (material in table units, the column's options), the
+  discrete flaw (selection rule, radius used, point count and area against the nominal
+  half-disk), the QoIs
   (t_f, t_F, criterion, censored), the soft mode at failure (without its shape), the
   solver statistics and the list of snapshots;
 - ``fields/column.pvd`` with one VTU per snapshot (when fields are asked for): point
@@ -59,12 +61,14 @@ def ordered_snapshots(result: CoupledResult) -> list[dict]:
 
 
 def summary(material: MaterialInputs, options: dict, result: CoupledResult) -> dict:
+    from .column import flaw_geometry
+
     mode = None
     if result.failure_mode is not None:
         mode = {k: (list(v) if isinstance(v, tuple) else v) for k, v in result.failure_mode.items() if k != "shape"}
     return {
         "scenario": "column", "pericem_version": __version__,
-        "material": asdict(material), "options": dict(options),
+        "material": asdict(material), "options": dict(options), "flaw": flaw_geometry(**options),
         "t_f": result.t_f, "t_F": result.t_F, "criterion": result.criterion, "censored": result.censored,
         "preload_broken": result.preload_broken, "failure_mode": mode, "stats": dict(result.stats),
     }
