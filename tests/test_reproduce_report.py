@@ -21,6 +21,10 @@ def test_column_section_reports_the_runs_it_made(tmp_path):
         assert "not by t_max" in row and "censored" in row
     else:
         assert f"{small.t_F:.3f} yr" in row
+    assert "- discrete flaw (rule `radius`): 6 points, 0.750 cm^2 against the nominal half-disk 0.393 cm^2" in text
+    area = column.run(flaw_selection="area")
+    row = next(ln for ln in lines if ln.startswith("| flaw_selection | area |"))
+    assert row.startswith("| flaw_selection | area | 3 (0.95) |") and f"{area.t_F:.3f} yr" in row
     assert (tmp_path / "C_column_fields.png").is_file()
     assert (tmp_path / "column_run" / "fields" / "column.pvd").is_file()
 

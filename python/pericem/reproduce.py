@@ -1,9 +1,9 @@
 """`pericem reproduce`: regenerates the verification figures and a markdown report.
 
 The main job (``--quick``): the verification cases with their figures, and the
-nominal attacked column to failure with its field pictures. The full mode adds the
-finer A3 resolutions and the column's sensitivity to flaw radius, no-fail radius and
-resolution.
+nominal attacked column to failure with its field pictures, its discrete flaw, and its
+sensitivity to the flaw radius, the flaw selection rule and the no-fail radius. The
+full mode adds the finer A3 resolutions and the column at s = 0.25.
 """
 
 from __future__ import annotations
@@ -96,6 +96,7 @@ def column_section(out: Path, quick: bool) -> list[str]:
              f"- t_f = {_yr(res.t_f)}, t_F = {_yr(res.t_F)}, criterion: {res.criterion or 'none (censored)'}",
              f"- warning time t_F - t_f = {_yr(None if res.t_F is None or res.t_f is None else res.t_F - res.t_f)}",
              f"- bonds broken by the preload alone: {res.preload_broken}",
+             _flaw_line(column.flaw_geometry()),
              ("- failure mode: lowest tangent eigenvalue "
               f"{mode['eigenvalue']:.3g}, {mode['participation']:.0f} points take part (participation), "
               f"centred at ({mode['centre'][0]:.2f}, {mode['centre'][1]:.2f}) cm, slider share "
@@ -109,16 +110,29 @@ def column_section(out: Path, quick: bool) -> list[str]:
               f"| {st['cycles']} | {st['solves']} ({st['skipped_solves']}) | {st['newton_iterations']} | "
               f"{st['breakage_rounds']} | {st['bonds_broken']} | {st['factorizations']} | {st['wall_s']:.2f} |",
               "", "![column](C_column_fields.png)", ""]
-    variants = [("flaw_radius", v) for v in (0.25, 1.0)] + [("no_fail_radius", v) for v in (2.0, 4.0)]
+    variants = [("flaw_radius", v) for v in (0.25, 1.0)] + [("flaw_selection", "area")]
+    variants += [("no_fail_radius", v) for v in (2.0, 4.0)]
     if not quick:
         variants += [("spacing", 0.25)]
-    lines += ["| option | value | t_f | t_F | criterion | wall [s] |", "|---|---|---|---|---|---|",
-              f"| nominal | | {_yr(res.t_f)} | {_yr(res.t_F)} | {res.criterion} | {res.stats['wall_s']:.2f} |"]
+    nominal_flaw = column.flaw_geometry()
+    lines += ["| option | value | flaw points (area / nominal) | t_f | t_F | criterion | wall [s] |",
+              "|---|---|---|---|---|---|---|",
+              f"| nominal | | {_flaw_cell(nominal_flaw)} | {_yr(res.t_f)} | {_yr(res.t_F)} | {res.criterion} | "
+              f"{res.stats['wall_s']:.2f} |"]
     for k, v in variants:
         r = column.run(**{k: v})
-        lines.append(f"| {k} | {v} | {_yr(r.t_f)} | {_yr(r.t_F)} | {r.criterion or 'censored'} | "
-                     f"{r.stats['wall_s']:.2f} |")
+        lines.append(f"| {k} | {v} | {_flaw_cell(column.flaw_geometry(**{k: v}))} | {_yr(r.t_f)} | {_yr(r.t_F)} | "
+                     f"{r.criterion or 'censored'} | {r.stats['wall_s']:.2f} |")
     return lines + [""]
+
+
+def _flaw_cell(geo: dict) -> str:
+    return f"{geo['points']} ({geo['area'] / geo['nominal_area']:.2f})"
+
+
+def _flaw_line(geo: dict) -> str:
+    return (f"- discrete flaw (rule `{geo['selection']}`): {geo['points']} points, {geo['area']:.3f} cm^2 against the "
+            f"nominal half-disk {geo['nominal_area']:.3f} cm^2 (DECISIONS.md, \"The column's discrete flaw\")")
 
 
 def reproduce(out: Path, quick: bool = False) -> int:
