@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pericem.studies import Study, local_sensitivities, plot_study, run_study, uncertainty_summary
+from pericem.studies import (Study, analyze_study, get_model, local_sensitivities, plot_study, run_study,
+                             uncertainty_summary)
 
 
 def test_s1_column_full_oat_study(tmp_path):
@@ -18,6 +19,16 @@ def test_s1_column_full_oat_study(tmp_path):
     e = loc[(loc.qoi == "t_f") & (loc.input == "E")].iloc[0]
     assert abs(e.delta_upper) < abs(d.delta_upper)
     assert plot_study(s, "tornado", tmp_path / "tornado.png").stat().st_size > 1000
+    # the discrete flaw is reported beside the analysis (DECISIONS.md, the discrete flaw)
+    flaw = analyze_study(s)["model_configuration"]["flaw"]
+    assert (flaw["selection"], flaw["points"], flaw["area"]) == ("radius", 6, 0.75)
+
+
+def test_a_column_study_reports_the_flaw_its_options_select():
+    column = get_model("column")
+    assert column.describe({"t_max": 2.0, "flaw_selection": "area"})["flaw"]["points"] == 3
+    assert column.describe({"spacing": 0.25})["flaw"]["points"] == 15
+    assert get_model("toy_column").describe({"t_max": 2.0}) is None
 
 
 def test_s3_column_small_latin_hypercube(tmp_path):

@@ -45,6 +45,7 @@ import pandas as pd
 from scipy import stats
 
 from .inputs import InputTable
+from .models import get_model
 from .samplers import oat_labels, sobol_base_size, sobol_rows
 from .study import Study
 
@@ -525,6 +526,9 @@ def analyze_study(study: Study, *, num_resamples: int = 200,
     if n is not None and d.sampler != "sobol":
         raise ValueError(f"n: only a Sobol' study has base-point prefixes (this one is {d.sampler})")
     result: dict[str, Any] = {"study": str(study.path), "model": d.model, "sampler": d.sampler}
+    configuration = get_model(d.model).describe(d.options)
+    if configuration is not None:
+        result["model_configuration"] = configuration
     if n is not None:
         result["n"] = n
     if d.sampler == "oat":

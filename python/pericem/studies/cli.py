@@ -300,6 +300,10 @@ def _print_analysis(res: dict[str, Any]) -> None:
             t = pd.DataFrame(res["local_sensitivities"])
             print(t[["qoi", "input", "unit", "y_mid", "delta_lower", "delta_upper", "swing",
                      "censored"]].to_string(index=False))
+        flaw = res.get("model_configuration", {}).get("flaw")
+        if flaw is not None:
+            print(f"column flaw (rule {flaw['selection']}): {flaw['points']} points, {flaw['area']:.4g} cm^2 "
+                  f"against the nominal half-disk {flaw['nominal_area']:.4g} cm^2")
         for q, e in res.get("sobol", {}).items():
             print(f"\n== Sobol' indices of {q} (N = {e['N']}, {e['runs']} runs, "
                   f"{int(100 * e['conf_level'])}% bootstrap CI, censored "

@@ -139,6 +139,10 @@ class ModelSpec:
     description: str = ""
     censoring: bool = field(default=False)
     requires: tuple[str, ...] = ()
+    #: ``"module:function"``, options -> a JSON-able dict of what the options make of the
+    #: model that the inputs do not vary (the column's discrete flaw); reported beside
+    #: the analysis (``pericem study analyze``)
+    configuration: str | None = None
 
     def check_available(self) -> None:
         """Import the model and the modules it needs, or raise :class:`ModelUnavailableError`.
@@ -160,6 +164,13 @@ class ModelSpec:
             if attr and not hasattr(module, attr):
                 raise ModelUnavailableError(f"model {self.name!r} needs {what}, which "
                                             f"{module_name} does not define")
+
+    def describe(self, options: Mapping[str, Any]) -> dict[str, Any] | None:
+        """The model's configuration under ``options`` (``configuration``), or None."""
+        if self.configuration is None:
+            return None
+        module_name, _, attr = self.configuration.partition(":")
+        return dict(getattr(importlib.import_module(module_name), attr)(dict(options)))
 
     def option(self, name: str) -> OptionSpec | None:
         for o in self.options:
@@ -313,6 +324,7 @@ MODELS: Mapping[str, ModelSpec] = MappingProxyType(
             open_options=True,
             censoring=True,
             requires=("pericem.scenarios.column:run_qois",),
+            configuration="pericem.scenarios.column:configuration",
             description="attacked column, SCENARIOS.md part C",
         ),
         "toy_column": ModelSpec(
