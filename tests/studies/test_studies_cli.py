@@ -41,6 +41,13 @@ def _listing(path: Path) -> list[str]:
       "--set", "a=seven"], "option a"),
     (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "linear",
       "--set", "novalue"], "--set"),
+    # the column's open options are checked by the column itself at creation
+    (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "column",
+      "--set", 'flaw_selection="nearest"'], "flaw_selection: 'nearest' not allowed; allowed: radius, area"),
+    (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "column",
+      "--set", "flaw_radius=-1"], "flaw_radius: must be a positive number"),
+    (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "column",
+      "--set", "bogus=1"], "['bogus'] unknown"),
 ])
 def test_create_bad_input_exit_2_names_field_and_writes_nothing(tmp_path, capsys, argv, field):
     before = _listing(tmp_path)

@@ -169,9 +169,11 @@ def flaw_geometry(**options) -> dict:
 
 def configuration(options: dict) -> dict:
     """What a study's column options make of the column, the same for every sample:
-    its discrete flaw (`flaw_geometry`). Options the column does not know (a study's
-    own, such as none today) are not its business and are left out."""
-    return {"flaw": flaw_geometry(**{k: v for k, v in options.items() if k in DEFAULTS})}
+    its discrete flaw (`flaw_geometry`). Builds the run spec first, so an unknown or
+    out-of-range option raises here (at study creation) with the field named, not in
+    every sample."""
+    spec(NOMINAL, **options)
+    return {"flaw": flaw_geometry(**options)}
 
 
 def run(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: bool = False, **options) -> CoupledResult:

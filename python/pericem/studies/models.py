@@ -166,11 +166,18 @@ class ModelSpec:
                                             f"{module_name} does not define")
 
     def describe(self, options: Mapping[str, Any]) -> dict[str, Any] | None:
-        """The model's configuration under ``options`` (``configuration``), or None."""
+        """The model's configuration under ``options`` (``configuration``), or None: also
+        where the model's module cannot be imported here (a coordinator may create and
+        analyse a study without the solver; the run then reports the missing module).
+        Bad options raise ``ValueError``."""
         if self.configuration is None:
             return None
         module_name, _, attr = self.configuration.partition(":")
-        return dict(getattr(importlib.import_module(module_name), attr)(dict(options)))
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError:
+            return None
+        return dict(getattr(module, attr)(dict(options)))
 
     def option(self, name: str) -> OptionSpec | None:
         for o in self.options:
@@ -193,6 +200,7 @@ class ModelSpec:
                 out[key] = value
             else:
                 out[key] = spec.validate(value)
+        self.describe(out)  # a model that knows its configuration checks the whole set
         return out
 
     def load(self) -> ModelFn:
