@@ -129,22 +129,29 @@ def area_matched_radius(spacing: float, flaw_radius: float, neighbours: int = 20
     symmetry about y = 12), the one whose points' volume is closest to the nominal
     half-disk pi flaw_radius^2 / 2 (a tie goes to the smaller), returned halfway between
     its last shell and the next, so that no point lies on the circle."""
+    return _area_matched_radius(*_distances_to_flaw_centre(spacing, neighbours), spacing, flaw_radius)
+
+
+def _area_matched_radius(d, dv: float, spacing: float, flaw_radius: float) -> float:
     import numpy as np
 
     if not (0 < flaw_radius <= WIDTH):
         raise ValueError(f"flaw_radius: must be in (0, {WIDTH:g}] for flaw_selection = 'area', got {flaw_radius!r}")
-    d, dv = _distances_to_flaw_centre(spacing, neighbours)
     radii, counts = _shells(d, spacing)
     nominal = math.pi * flaw_radius**2 / 2.0
     k = int(np.argmin(np.abs(counts * dv - nominal)))  # first minimum: the smaller on a tie
     return float(0.5 * (radii[k] + radii[k + 1]))
 
 
+def _check_selection(selection: str) -> None:
+    if selection not in FLAW_SELECTIONS:
+        raise ValueError(f"flaw_selection: {selection!r} not allowed; allowed: {', '.join(FLAW_SELECTIONS)}")
+
+
 def flaw_region(spacing: float, flaw_radius: float, selection: str = "radius", neighbours: int = 20) -> dict:
     """The flaw's region for the core: the spec's disk of `flaw_radius`, or (`"area"`)
     the disk of `area_matched_radius`."""
-    if selection not in FLAW_SELECTIONS:
-        raise ValueError(f"flaw_selection: {selection!r} not allowed; allowed: {', '.join(FLAW_SELECTIONS)}")
+    _check_selection(selection)
     if selection == "area":
         return disk(*FLAW_CENTRE, area_matched_radius(spacing, flaw_radius, neighbours))
     return disk(*FLAW_CENTRE, flaw_radius)
@@ -153,16 +160,18 @@ def flaw_region(spacing: float, flaw_radius: float, selection: str = "radius", n
 def flaw_geometry(**options) -> dict:
     """The discrete flaw of a column configuration: the selection rule, the radius the
     region test uses, its point count and volume [cm^2], and the nominal half-disk.
-    Reported beside every single-run result (`pericem run column`)."""
+    Reported beside every single-run result (`pericem run column`). One body build."""
     unknown = set(options) - set(DEFAULTS)
     if unknown:
         raise ValueError(f"column option(s) {sorted(unknown)} unknown; allowed: {sorted(DEFAULTS)}")
     o = {**DEFAULTS, **options}
-    region = flaw_region(o["spacing"], o["flaw_radius"], o["flaw_selection"], o["neighbours"])
+    _check_selection(o["flaw_selection"])
     d, dv = _distances_to_flaw_centre(o["spacing"], o["neighbours"])
-    points = int((d <= region["radius"] + 1e-9 * o["spacing"]).sum())
+    radius = (_area_matched_radius(d, dv, o["spacing"], o["flaw_radius"]) if o["flaw_selection"] == "area"
+              else o["flaw_radius"])
+    points = int((d <= radius + 1e-9 * o["spacing"]).sum())
     return {
-        "selection": o["flaw_selection"], "radius": region["radius"], "points": points,
+        "selection": o["flaw_selection"], "radius": radius, "points": points,
         "area": points * float(dv), "nominal_area": math.pi * o["flaw_radius"] ** 2 / 2.0,
     }
 
