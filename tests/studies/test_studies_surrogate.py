@@ -296,3 +296,68 @@ def test_s4_on_a_prefix_of_a_larger_design_is_s4_on_the_smaller_design():
     assert not np.array_equal(sobol_reference(big, "y", num_resamples=20).ST, rb.ST)
     with pytest.raises(ValueError, match=r"n: must be in \[2, 32\]"):
         pool_from_study(big, "y", n=64)
+
+
+def test_the_surrogate_command_reports_what_study_runs_needed_gives(tmp_path, capsys):
+    import json
+
+    from pericem.studies.cli import main as study_main
+    from pericem.studies.study import Study
+    from studies_inprocess import record_in_process
+
+    st = Study.create(tmp_path / "s", model="toy_column", sampler="sobol", n=32, seed=4,
+                      options={"t_max": 50.0})
+    record_in_process(st, range(32 * 24))
+    argv = ["surrogate", str(st.path), "--qoi", "t_f", "--log", "--size", "64", "--size", "200",
+            "--resamples", "20"]
+    assert study_main(argv + ["--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    r = study_runs_needed(st, "t_f", transform="log", q=[0.5], sizes=[64, 200], n=32,
+                          num_resamples=20)
+    assert got["n"] == 32 and got["reference_runs"] == 768 and got["qoi"] == "log t_f"
+    assert (got["n_first"], got["n_stable"]) == (r.n_first, r.n_stable)
+    assert [row["n"] for row in got["by_size"]] == [64, 200]
+    np.testing.assert_allclose([row["max_err_ST"] for row in got["by_size"]],
+                               r.table["max_err_ST"], rtol=0, atol=0)
+    np.testing.assert_allclose([row["ST"] for row in got["reference"]], r.reference["ST"])
+    # the toy's log t_f is additive (log D, log K_Ic, log E terms): a PCE of a few
+    # hundred runs holds most of it on the held-out runs, and more runs hold more
+    r2 = [row["test_r2"] for row in got["by_size"]]
+    assert r2[1] > r2[0] and r2[1] > 0.95
+    assert study_main(argv) == 0
+    text = capsys.readouterr().out
+    assert "reference:" in text and "first within +-0.02" in text
+    # a prefix of the design is its reference: --n 16 is the first 384 runs
+    assert study_main(["surrogate", str(st.path), "--qoi", "t_f", "--n", "16", "--size", "64",
+                       "--resamples", "20", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["reference_runs"] == 384
+
+
+@pytest.mark.parametrize("extra, field", [
+    (["--qoi", "nope"], "--qoi"),
+    (["--qoi", "t_f", "--tol", "0"], "--tol"),
+    (["--qoi", "t_f", "--holdout", "1"], "--holdout"),
+    (["--qoi", "t_f", "--q", "1.5"], "--q"),
+    (["--qoi", "t_f", "--size", "100000"], "--size"),
+    (["--qoi", "t_f", "--n", "64"], "--n"),
+])
+def test_the_surrogate_command_refuses_bad_input_by_field(tmp_path, capsys, extra, field):
+    from pericem.studies.cli import main as study_main
+    from pericem.studies.study import Study
+    from studies_inprocess import record_in_process
+
+    st = Study.create(tmp_path / "s", model="toy_column", sampler="sobol", n=8, seed=4,
+                      options={"t_max": 50.0})
+    record_in_process(st, range(8 * 24))
+    assert study_main(["surrogate", str(st.path)] + extra) == 2
+    assert field in capsys.readouterr().err
+
+
+def test_the_surrogate_command_needs_a_sobol_study(tmp_path, capsys):
+    from pericem.studies.cli import main as study_main
+    from pericem.studies.study import Study
+
+    st = Study.create(tmp_path / "s", model="toy_column", sampler="lhs", n=20, seed=4,
+                      options={"t_max": 50.0})
+    assert study_main(["surrogate", str(st.path), "--qoi", "t_f"]) == 2
+    assert "Sobol' study" in capsys.readouterr().err

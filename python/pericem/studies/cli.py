@@ -542,6 +542,77 @@ def cmd_convergence(args: argparse.Namespace) -> int:
     return 0
 
 
+#: S4's default training sizes (runs): the sizes of the tables in docs/S4_SURROGATE.md.
+SURROGATE_SIZES = (32, 48, 64, 96, 128, 192, 256, 512, 1024, 2048, 4096, 8192)
+
+
+def cmd_surrogate(args: argparse.Namespace) -> int:
+    from .analysis import FailedSamplesError, IncompleteStudyError
+    from .surrogate import study_runs_needed
+
+    study = _open(args.dir)
+    d = study.definition
+    if d.sampler != "sobol":
+        raise UsageError("DIR", f"S4 compares against Monte-Carlo Sobol' indices, so it needs "
+                                f"a Sobol' study (this one is {d.sampler})")
+    _check_qois(d, [args.qoi])
+    _check_int("--resamples", args.resamples, 10, 100_000)
+    if not 0.0 < args.tol < 1.0:
+        raise UsageError("--tol", f"{args.tol!r} out of range; allowed: (0, 1)")
+    if not 0.0 < args.holdout < 1.0:
+        raise UsageError("--holdout", f"{args.holdout!r} out of range; allowed: (0, 1)")
+    qs = args.q or [0.5]
+    for q in qs:
+        if not 0.0 < q <= 1.0:
+            raise UsageError("--q", f"{q!r} out of range; allowed: (0, 1]")
+    n = _prefix_arg(study, args.n, "surrogate")
+    if n is None:
+        return 1
+    n_test = int(round(args.holdout * n))
+    if not 1 <= n_test < n:
+        raise UsageError("--holdout", f"{args.holdout} of N = {n} base points leaves no "
+                                      f"training or no test base point")
+    pool = (n - n_test) * sobol_rows(1, len(study.inputs))
+    sizes = sorted(set(args.size)) if args.size else [s for s in SURROGATE_SIZES if s <= pool]
+    for s in sizes:
+        if not 2 <= s <= pool:
+            raise UsageError("--size", f"{s} out of range; allowed: [2, {pool}] (the training "
+                                       f"pool of N = {n} with holdout {args.holdout:g})")
+    transform = "log" if args.log else None
+    t0 = time.perf_counter()
+    try:
+        r = study_runs_needed(study, args.qoi, transform=transform, q=qs, tol=args.tol,
+                              sizes=sizes, holdout=args.holdout, n=n,
+                              num_resamples=args.resamples)
+    except (FailedSamplesError, IncompleteStudyError, ValueError) as exc:
+        print(f"pericem study surrogate: {exc}", file=sys.stderr)
+        return 1
+    label = f"log {args.qoi}" if args.log else args.qoi
+    if args.json:
+        out = {"study": str(study.path), "qoi": label, "n": n, "reference_runs": sobol_rows(n, len(study.inputs)),
+               "holdout": args.holdout, "q": qs, "resamples": args.resamples,
+               "seconds": time.perf_counter() - t0, **r.to_json()}
+        print(json.dumps(out, indent=1, default=_json_default))
+        return 0
+    ref_runs = sobol_rows(n, len(study.inputs))
+    print(f"{study.path}: PCE of {label} against the Monte-Carlo indices of N = {n} "
+          f"({ref_runs} runs; 95 % bootstrap half-widths, {args.resamples} resamples); "
+          f"trained on growing prefixes of {pool} runs, validated on the other {ref_runs - pool}")
+    print("\nreference:")
+    for x in r.reference.itertuples():
+        print(f"  {x.input:>9}  S_1 {x.S1:+.4f} +- {x.S1_conf:.4f}   S_T {x.ST:+.4f} +- {x.ST_conf:.4f}")
+    print(f"\n{'runs':>6} {'p':>3} {'q':>4} {'terms':>5} {'r2 test':>8} "
+          f"{'max err S_1':>18} {'max err S_T':>18}  within {args.tol:g}")
+    for x in r.table.itertuples():
+        print(f"{x.n:>6} {x.degree:>3} {x.q:>4g} {x.terms:>5} {x.test_r2:>8.4f} "
+              f"{x.max_err_S1:>8.4f} ({x.worst_S1:>7}) {x.max_err_ST:>8.4f} ({x.worst_ST:>7})  "
+              f"{'yes' if x.within_tol else 'no'}")
+    fmt = lambda v: "none of the sizes" if v is None else f"{v} runs"  # noqa: E731
+    print(f"\nfirst within +-{args.tol:g}: {fmt(r.n_first)}; within at every larger size "
+          f"tried: {fmt(r.n_stable)} ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
 def _json_default(obj: Any) -> Any:
     import numpy as np
 
@@ -707,6 +778,28 @@ def add_study_subparsers(subparsers: Any) -> None:
     p.add_argument("--input", required=True, metavar="NAME")
     p.add_argument("--n", type=int, default=None, help="Sobol' study: base-size prefix (default: the largest finished)")
     p.add_argument("--resamples", type=int, default=200, help="bootstrap resamples for the exponent (default 200)")
+    p.add_argument("--json", action="store_true")
+
+    p = add("surrogate", cmd_surrogate,
+            "S4: runs a polynomial-chaos surrogate needs for its Sobol' indices to match the "
+            "study's Monte-Carlo ones (Sobol' study; no new runs)")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--qoi", required=True, metavar="NAME")
+    p.add_argument("--log", action="store_true",
+                   help="fit log(QoI) and compare with the indices of log(QoI)")
+    p.add_argument("--n", type=int, default=None,
+                   help="reference: base-size prefix (default: the largest finished)")
+    p.add_argument("--size", action="append", type=int, metavar="RUNS",
+                   help="training size (repeatable; default: "
+                        + ", ".join(map(str, SURROGATE_SIZES)) + ", up to the pool)")
+    p.add_argument("--q", action="append", type=float, metavar="Q",
+                   help="hyperbolic truncation (repeatable, the best by LOO error is kept; "
+                        "default 0.5; 1 is total degree)")
+    p.add_argument("--tol", type=float, default=0.02, help="tolerance on every S_1 and S_T (default 0.02)")
+    p.add_argument("--holdout", type=float, default=0.25,
+                   help="fraction of the base points held out for validation (default 0.25)")
+    p.add_argument("--resamples", type=int, default=200,
+                   help="bootstrap resamples of the reference (default 200)")
     p.add_argument("--json", action="store_true")
 
     p = add("export", cmd_export, "export all samples and results")
