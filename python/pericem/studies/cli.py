@@ -580,6 +580,11 @@ def cmd_surrogate(args: argparse.Namespace) -> int:
                                        f"pool of N = {n} with holdout {args.holdout:g})")
     transform = "log" if args.log else None
     t0 = time.perf_counter()
+    if args.split is not None:
+        if not 2 <= args.split <= pool:
+            raise UsageError("--split", f"{args.split} out of range; allowed: [2, {pool}] "
+                                        f"(the training pool of N = {n})")
+        return _surrogate_split(study, args, n, qs, transform, t0)
     try:
         r = study_runs_needed(study, args.qoi, transform=transform, q=qs, tol=args.tol,
                               sizes=sizes, holdout=args.holdout, n=n,
@@ -610,6 +615,42 @@ def cmd_surrogate(args: argparse.Namespace) -> int:
     fmt = lambda v: "none of the sizes" if v is None else f"{v} runs"  # noqa: E731
     print(f"\nfirst within +-{args.tol:g}: {fmt(r.n_first)}; within at every larger size "
           f"tried: {fmt(r.n_stable)} ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+def _surrogate_split(study: Study, args: argparse.Namespace, n: int, qs: list[float],
+                     transform: str | None, t0: float) -> int:
+    """``surrogate --split RUNS``: each Monte-Carlo S_T split into what the PCE of RUNS
+    runs holds and what it does not (python/pericem/studies/surrogate_gap.py)."""
+    from .analysis import FailedSamplesError, IncompleteStudyError
+    from .surrogate_gap import surrogate_gap
+
+    try:
+        frame, summary = surrogate_gap(study, args.qoi, transform=transform, q=qs,
+                                       size=args.split, holdout=args.holdout, n=n)
+    except (FailedSamplesError, IncompleteStudyError, ValueError) as exc:
+        print(f"pericem study surrogate: {exc}", file=sys.stderr)
+        return 1
+    summary["seconds"] = time.perf_counter() - t0
+    if args.json:
+        print(json.dumps({"study": str(study.path), **summary,
+                          "by_input": frame.to_dict(orient="records")},
+                         indent=1, default=_json_default))
+        return 0
+    print(f"{study.path}: Jansen S_T of {summary['qoi']} on the {summary['runs']} runs of "
+          f"N = {n}, split against a PCE of {args.split} runs (degree {summary['degree']}, "
+          f"q = {summary['q']:g}, {summary['terms']} terms):")
+    print("  S_T(model) = S_T(PCE on the same rows) + cross + residual; gap = S_T(model) - "
+          "S_T(PCE, analytic)")
+    print(f"\n{'input':>9} {'S_T model':>10} {'PCE exact':>10} {'PCE on rows':>12} "
+          f"{'cross':>9} {'residual':>9} {'gap':>9}")
+    for x in frame.itertuples():
+        print(f"{x.input:>9} {x.ST_mc:>10.5f} {x.ST_pce:>10.5f} {x.ST_mc_of_pce:>12.5f} "
+              f"{x.cross:>9.5f} {x.residual:>9.5f} {x.gap:>+9.5f}")
+    print(f"\nresidual variance / variance of the QoI: {summary['residual_var_train']:.5f} on "
+          f"the training runs, {summary['residual_var_other']:.5f} on the others; "
+          f"sum of S_T: model {summary['sum_ST_mc']:.4f}, PCE {summary['sum_ST_pce']:.4f} "
+          f"({summary['seconds']:.0f} s)")
     return 0
 
 
@@ -795,6 +836,10 @@ def add_study_subparsers(subparsers: Any) -> None:
     p.add_argument("--q", action="append", type=float, metavar="Q",
                    help="hyperbolic truncation (repeatable, the best by LOO error is kept; "
                         "default 0.5; 1 is total degree)")
+    p.add_argument("--split", type=int, metavar="RUNS", default=None,
+                   help="instead of the runs-needed table: split every Monte-Carlo S_T into "
+                        "what the PCE of RUNS runs holds, the estimator's error and the "
+                        "residual the PCE cannot hold")
     p.add_argument("--tol", type=float, default=0.02, help="tolerance on every S_1 and S_T (default 0.02)")
     p.add_argument("--holdout", type=float, default=0.25,
                    help="fraction of the base points held out for validation (default 0.25)")
