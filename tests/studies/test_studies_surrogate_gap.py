@@ -87,6 +87,10 @@ def test_surrogate_gap_finds_a_step_the_polynomial_cannot_hold():
     step = 0.2 * (x[:, 2] > 0.3)
     assert 0.05 < summary["residual_var_other"] * np.var(f(x)) / np.var(step) < 1.0
     assert t.loc["w", "residual"] > 20 * max(t.loc["u", "residual"], t.loc["v", "residual"])
+    # changing u or v always changes the output; changing w only when it crosses 0.3
+    a, b = x[0::8], x[7::8]
+    flips = np.mean((a[:, 2] > 0.3) != (b[:, 2] > 0.3))
+    np.testing.assert_allclose(t["changed"], [1.0, 1.0, flips], rtol=0, atol=0)
     # the PCE's analytic S_T of u and v agree with Jansen on its own predictions to MC error
     assert abs(t.loc["u", "ST_pce"] - t.loc["u", "ST_mc_of_pce"]) < 0.02
 

@@ -643,10 +643,12 @@ def _surrogate_split(study: Study, args: argparse.Namespace, n: int, qs: list[fl
     print("  S_T(model) = S_T(PCE on the same rows) + cross + residual; gap = S_T(model) - "
           "S_T(PCE, analytic)")
     print(f"\n{'input':>9} {'S_T model':>10} {'PCE exact':>10} {'PCE on rows':>12} "
-          f"{'cross':>9} {'residual':>9} {'gap':>9}")
+          f"{'cross':>9} {'residual':>9} {'gap':>9} {'changed':>8}")
     for x in frame.itertuples():
         print(f"{x.input:>9} {x.ST_mc:>10.5f} {x.ST_pce:>10.5f} {x.ST_mc_of_pce:>12.5f} "
-              f"{x.cross:>9.5f} {x.residual:>9.5f} {x.gap:>+9.5f}")
+              f"{x.cross:>9.5f} {x.residual:>9.5f} {x.gap:>+9.5f} {x.changed:>8.3f}")
+    print("  (changed: the fraction of base points where changing the input changes the "
+          "run's result at all)")
     print(f"\nresidual variance / variance of the QoI: {summary['residual_var_train']:.5f} on "
           f"the training runs, {summary['residual_var_other']:.5f} on the others; "
           f"sum of S_T: model {summary['sum_ST_mc']:.4f}, PCE {summary['sum_ST_pce']:.4f} "

@@ -104,7 +104,9 @@ def surrogate_gap(study: Any, qoi: str, *, transform: str | None = "log",
     Returns a frame with one row per input (``ST_mc``: Jansen on the model's outputs,
     equal to the S2 analysis; ``ST_pce``: the PCE's analytic index; ``ST_mc_of_pce``:
     Jansen on the PCE's predictions on the same rows; ``cross`` and ``residual``; and
-    ``gap = ST_mc - ST_pce``), and a summary dict (the PCE's degree and terms, the
+    ``gap = ST_mc - ST_pce``; ``changed``: the fraction of base points whose ``AB_i``
+    output differs at all from their ``A`` output, i.e. how often changing input ``i``
+    changes the run's result), and a summary dict (the PCE's degree and terms, the
     residual variance over the variance of the QoI on the training rows and on the
     others, the design's size)."""
     from .analysis import _complete_frame, _require_sobol, _t_max, qoi_values
@@ -126,10 +128,11 @@ def surrogate_gap(study: Any, qoi: str, *, transform: str | None = "log",
     r = yt - g
     split = total_effect_split(g, r, d)
     st_pce = pce.sobol()["ST"]
+    ya, _, yab, _ = saltelli_parts(yt, d)
     frame = pd.DataFrame({
         "input": list(study.inputs.names), "ST_mc": split["T_y"], "ST_pce": st_pce,
         "ST_mc_of_pce": split["T_g"], "cross": split["cross"], "residual": split["T_r"],
-        "gap": split["T_y"] - st_pce})
+        "gap": split["T_y"] - st_pce, "changed": np.mean(yab != ya[:, None], axis=0)})
     # which design rows trained the PCE: the first `size` of the pool, mapped back
     train_mask = np.zeros(x.shape[0], dtype=bool)
     train_mask[_pool_rows(nb, d, holdout)[:size]] = True
