@@ -1,0 +1,36 @@
+"""Helpers shared by the ``pericem study`` command modules: the usage error (exit 2)
+and the checks every command makes of its arguments."""
+
+from __future__ import annotations
+
+from .study import Study, StudyError
+
+__all__ = ["UsageError", "check_int", "open_study"]
+
+
+class UsageError(ValueError):
+    """Bad command-line input: exit code 2."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field = field
+
+
+
+def check_int(field: str, value: int | None, lo: int, hi: int) -> None:
+    if value is None or not lo <= value <= hi:
+        raise UsageError(field, f"must be an integer in [{lo}, {hi}] (got {value})")
+
+
+def open_study(path: str, need_store: bool = True) -> Study:
+    try:
+        study = Study.open(path)
+    except (StudyError, OSError, ValueError, KeyError) as exc:
+        raise UsageError("DIR", f"{path}: {exc}") from None
+    if need_store and not study.results_path.exists():
+        from .archive import ARCHIVE_DIR
+
+        hint = (f"; its finished runs are in {ARCHIVE_DIR}/: run `pericem study restore "
+                f"{path}` first" if (study.path / ARCHIVE_DIR).is_dir() else "")
+        raise UsageError("DIR", f"{path}: no results store ({study.results_path.name})" + hint)
+    return study
