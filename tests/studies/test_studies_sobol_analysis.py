@@ -153,3 +153,25 @@ def test_a_finished_prefix_of_an_unfinished_design_is_analysed_alone(tmp_path, c
     assert cli.main(["analyze", str(study.path), "--n", "32"]) == 2
     assert "--n" in capsys.readouterr().err
     assert cli.main(["analyze", str(study.path)]) == 1
+
+
+def test_an_index_at_round_off_is_reported_as_zero_whatever_its_interval():
+    # an input that changes no output leaves estimator remainders of a few ulps with
+    # intervals of the same size; they must not read as "distinguishable from zero"
+    from pericem.studies.analysis import ZERO_FLOOR, SobolIndices
+
+    tiny = 2.220446049250313e-16
+    s2 = np.full((2, 2), np.nan)
+    s2c = np.full((2, 2), np.nan)
+    s2[0, 1], s2c[0, 1] = tiny, 1.655e-16
+    si = SobolIndices("y", ("a", "b"), 8, np.array([tiny, 0.5]), np.array([1e-16, 0.1]),
+                      np.array([0.0, 0.5]), np.array([0.0, 0.1]), s2, s2c, 0.95)
+    assert si.S1_indistinguishable_from_zero.tolist() == [True, False]
+    assert si.s2_frame()["S2_not_distinguishable_from_zero"].tolist() == [True]
+    # and a real, tiny but resolved index stays resolved
+    s2[0, 1], s2c[0, 1] = 10 * ZERO_FLOOR, ZERO_FLOOR
+    si = SobolIndices("y", ("a", "b"), 8, np.array([10 * ZERO_FLOOR, 0.5]),
+                      np.array([ZERO_FLOOR, 0.1]), np.array([0.0, 0.5]),
+                      np.array([0.0, 0.1]), s2, s2c, 0.95)
+    assert si.S1_indistinguishable_from_zero.tolist() == [False, False]
+    assert si.s2_frame()["S2_not_distinguishable_from_zero"].tolist() == [False]

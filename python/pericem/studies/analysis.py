@@ -161,6 +161,13 @@ def _float_qois(study: Study) -> list[str]:
 # ---------------------------------------------------------------------------------------
 # S2: Sobol' indices
 # ---------------------------------------------------------------------------------------
+#: An index this close to zero is zero whatever its interval says: the estimators are
+#: sums over the runs of products of standardised outputs, so an input that changes no
+#: run's output leaves a remainder of a few ulps (2.2e-16 with a 1.7e-16 interval for
+#: sigma_c-D of t_f at N = 10,000), far below any index that means something.
+ZERO_FLOOR = 1e-12
+
+
 @dataclass(frozen=True)
 class SobolIndices:
     """First, total and second-order indices of one QoI with CI half-widths."""
@@ -180,8 +187,9 @@ class SobolIndices:
 
     @property
     def S1_indistinguishable_from_zero(self) -> np.ndarray:
-        """True where the CI of S_i contains zero."""
-        return np.abs(self.S1) <= self.S1_conf
+        """True where the CI of S_i contains zero (or S_i is within round-off of it:
+        :data:`ZERO_FLOOR`)."""
+        return np.abs(self.S1) <= np.maximum(self.S1_conf, ZERO_FLOOR)
 
     def frame(self) -> pd.DataFrame:
         """One row per input: S1, CI, zero flag, ST, CI."""
@@ -201,7 +209,8 @@ class SobolIndices:
         rows = [
             {"input_i": self.names[i], "input_j": self.names[j], "S2": self.S2[i, j],
              "S2_conf": self.S2_conf[i, j],
-             "S2_not_distinguishable_from_zero": bool(abs(self.S2[i, j]) <= self.S2_conf[i, j])}
+             "S2_not_distinguishable_from_zero":
+                 bool(abs(self.S2[i, j]) <= max(self.S2_conf[i, j], ZERO_FLOOR))}
             for i in range(d) for j in range(i + 1, d)
         ]
         return pd.DataFrame(rows)
