@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -29,6 +28,7 @@ from pericem.studies.surrogate import (
 )
 
 from studies_ishigami_ref import f_ishigami, ishigami_reference
+from studies_sobol_stub import UVW, stub_sobol_study
 
 
 def test_total_degree_basis_size_and_order():
@@ -112,10 +112,6 @@ def test_least_squares_refuses_underdetermined_fit():
 # ---------------------------------------------------------------------------------------
 # transform="log" and the hyperbolic basis
 # ---------------------------------------------------------------------------------------
-UVW = InputTable((InputSpec("u", -1, 1, "-"), InputSpec("v", -1, 1, "-"),
-                  InputSpec("w", -1, 1, "-")))
-
-
 def g_uvw(x):
     """g = 2 (u + u v) on U(-1, 1)^3: S1 = (3/4, 0, 0), ST = (1, 1/4, 0), S_uv = 1/4."""
     return 2.0 * (x[:, 0] + x[:, 0] * x[:, 1])
@@ -227,21 +223,8 @@ def test_selection_is_not_stuck_on_a_nan_loo_error(monkeypatch):
     assert flat.degree == 1
 
 
-def _stub_sobol_study(n, seed, f):
-    """What pool_from_study / sobol_reference read from a finished sobol study."""
-    x = sobol_design(UVW, n, seed)
-    df = pd.DataFrame(x, columns=UVW.names)
-    df.insert(0, "sample", np.arange(len(df)))
-    df["status"] = "done"
-    df["y"] = f(x)
-    definition = SimpleNamespace(sampler="sobol", n=n, seed=seed, t_max=None,
-                                 model_spec=SimpleNamespace(censoring=False, qois=("y",)))
-    return SimpleNamespace(inputs=UVW, definition=definition, path="stub",
-                           dataframe=lambda: df.copy()), x
-
-
 def test_pool_from_study_all_rows_holds_out_whole_base_points():
-    study, x = _stub_sobol_study(16, 2, lambda x: np.exp(g_uvw(x)))
+    study, x = stub_sobol_study(16, 2, lambda x: np.exp(g_uvw(x)))
     xa, ya, xta, _ = pool_from_study(study, "y")  # default: A rows train, B rows test
     np.testing.assert_array_equal(xa, x[0::8])
     np.testing.assert_array_equal(xta, x[7::8])
@@ -260,7 +243,7 @@ def test_pool_from_study_all_rows_holds_out_whole_base_points():
 
 
 def test_study_runs_needed_uses_the_reference_of_the_transformed_qoi():
-    study, x = _stub_sobol_study(16, 2, lambda x: np.exp(g_uvw(x)))
+    study, x = stub_sobol_study(16, 2, lambda x: np.exp(g_uvw(x)))
     ref = sobol_reference(study, "y", transform="log", num_resamples=20)
     direct = sobol_from_outputs(UVW, g_uvw(x), num_resamples=20, bootstrap_seed=3)
     np.testing.assert_allclose(ref.S1, direct.S1, atol=1e-12)
@@ -280,8 +263,8 @@ def test_s4_on_a_prefix_of_a_larger_design_is_s4_on_the_smaller_design():
     # a Sobol' design of base size 32 starts with the design of base size 16 (same
     # seed), so S4 on its N = 16 prefix must give exactly what it gives on the N = 16 study
     f = lambda x: np.exp(g_uvw(x))  # noqa: E731
-    big, _ = _stub_sobol_study(32, 2, f)
-    small, _ = _stub_sobol_study(16, 2, f)
+    big, _ = stub_sobol_study(32, 2, f)
+    small, _ = stub_sobol_study(16, 2, f)
     for a, b in zip(pool_from_study(big, "y", pool="all", n=16), pool_from_study(small, "y", pool="all")):
         np.testing.assert_array_equal(a, b)
     ra = sobol_reference(big, "y", transform="log", num_resamples=20, n=16)

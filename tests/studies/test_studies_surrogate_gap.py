@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
-import pandas as pd
 import pytest
 
 from pericem.studies.analysis import sobol_from_outputs
-from pericem.studies.inputs import InputSpec, InputTable
 from pericem.studies.samplers import sobol_design
+from pericem.studies.surrogate import fit_pce_select, pool_from_study
 from pericem.studies.surrogate_gap import (
     jansen_total,
     saltelli_parts,
@@ -18,20 +15,7 @@ from pericem.studies.surrogate_gap import (
     total_effect_split,
 )
 
-UVW = InputTable((InputSpec("u", -1, 1, "-"), InputSpec("v", -1, 1, "-"),
-                  InputSpec("w", -1, 1, "-")))
-
-
-def _stub(n, seed, f):
-    x = sobol_design(UVW, n, seed)
-    df = pd.DataFrame(x, columns=UVW.names)
-    df.insert(0, "sample", np.arange(len(df)))
-    df["status"] = "done"
-    df["y"] = f(x)
-    definition = SimpleNamespace(sampler="sobol", n=n, seed=seed, t_max=None,
-                                 model_spec=SimpleNamespace(censoring=False, qois=("y",)))
-    return SimpleNamespace(inputs=UVW, definition=definition, path="stub",
-                           dataframe=lambda: df.copy()), x
+from studies_sobol_stub import UVW, stub_sobol_study
 
 
 def test_saltelli_parts_follow_salibs_layout():
@@ -73,7 +57,7 @@ def test_surrogate_gap_finds_a_step_the_polynomial_cannot_hold():
     # smooth in u and v, a small jump in w: a low-degree PCE holds u and v exactly, so
     # every bit of the model's S_T that it misses is on w
     f = lambda x: 2 * x[:, 0] + x[:, 0] * x[:, 1] + 0.2 * (x[:, 2] > 0.3)  # noqa: E731
-    study, x = _stub(512, 2, f)
+    study, x = stub_sobol_study(512, 2, f)
     frame, summary = surrogate_gap(study, "y", transform=None, q=1.0, size=600,
                                    degrees=range(1, 5))
     t = frame.set_index("input")
@@ -82,6 +66,10 @@ def test_surrogate_gap_finds_a_step_the_polynomial_cannot_hold():
     np.testing.assert_allclose(t["ST_mc"], t["ST_mc_of_pce"] + t["cross"] + t["residual"],
                                rtol=1e-12)
     assert summary["runs"] == x.shape[0] and summary["size"] == 600
+    # the PCE is the one S4 fits on the first 600 runs of pool_from_study's pool
+    xp, yp, _, _ = pool_from_study(study, "y", pool="all")
+    ref = fit_pce_select(xp[:600], yp[:600], UVW, range(1, 5), q=1.0)
+    np.testing.assert_array_equal(t["ST_pce"], ref.sobol()["ST"])
     # a jump keeps part of its variance beyond degree 4 (its Legendre coefficients
     # decay like 1/k): the residual is a sizeable share of the step's own variance
     step = 0.2 * (x[:, 2] > 0.3)
@@ -96,7 +84,7 @@ def test_surrogate_gap_finds_a_step_the_polynomial_cannot_hold():
 
 
 def test_surrogate_gap_refuses_an_impossible_size_and_a_non_sobol_study():
-    study, _ = _stub(16, 2, lambda x: x[:, 0])
+    study, _ = stub_sobol_study(16, 2, lambda x: x[:, 0])
     with pytest.raises(ValueError, match=r"size: must be in \[2, 96\]"):
         surrogate_gap(study, "y", transform=None, size=500)
     study.definition.sampler = "lhs"
@@ -124,3 +112,5 @@ def test_the_surrogate_commands_split_is_surrogate_gap(tmp_path, capsys):
     assert "residual variance / variance of the QoI" in capsys.readouterr().out
     assert study_main(argv[:-1] + ["5000"]) == 2
     assert "--split" in capsys.readouterr().err
+    assert study_main(argv + ["--size", "64"]) == 2
+    assert "--size: not with --split" in capsys.readouterr().err

@@ -304,18 +304,20 @@ def cmd_surrogate(args: argparse.Namespace) -> int:
         raise UsageError("--holdout", f"{args.holdout} of N = {n} base points leaves no "
                                       f"training or no test base point")
     pool = (n - n_test) * sobol_rows(1, len(study.inputs))
+    transform = "log" if args.log else None
+    t0 = time.perf_counter()
+    if args.split is not None:
+        if args.size:
+            raise UsageError("--size", "not with --split (which fits one PCE, of --split runs)")
+        if not 2 <= args.split <= pool:
+            raise UsageError("--split", f"{args.split} out of range; allowed: [2, {pool}] "
+                                        f"(the training pool of N = {n})")
+        return _surrogate_split(study, args, n, qs, transform, t0)
     sizes = sorted(set(args.size)) if args.size else [s for s in SURROGATE_SIZES if s <= pool]
     for s in sizes:
         if not 2 <= s <= pool:
             raise UsageError("--size", f"{s} out of range; allowed: [2, {pool}] (the training "
                                        f"pool of N = {n} with holdout {args.holdout:g})")
-    transform = "log" if args.log else None
-    t0 = time.perf_counter()
-    if args.split is not None:
-        if not 2 <= args.split <= pool:
-            raise UsageError("--split", f"{args.split} out of range; allowed: [2, {pool}] "
-                                        f"(the training pool of N = {n})")
-        return _surrogate_split(study, args, n, qs, transform, t0)
     try:
         r = study_runs_needed(study, args.qoi, transform=transform, q=qs, tol=args.tol,
                               sizes=sizes, holdout=args.holdout, n=n,

@@ -26,8 +26,9 @@ Decisions
 ---------
 * The decomposition is for ``S_T`` (the index where S4 found its bias) and uses
   Jansen's estimator because it is what SALib reports for ``S_T``.
-* The PCE is fitted on the first ``size`` runs of :func:`~pericem.studies.surrogate.pool_from_study`
-  (``pool="all"``), as the S4 tables are, and evaluated on every row of the design;
+* The PCE is fitted on the first ``size`` runs of the training pool of
+  :func:`~pericem.studies.surrogate.pool_from_study` (``pool="all"``), as the S4
+  tables are, and evaluated on every row of the design;
   the training rows are a small part of the design (8,192 of 240,000 at N = 10,000), so
   the residual is mostly out of sample; the report gives the residual variance on the
   training and on the other rows separately.
@@ -41,7 +42,7 @@ import numpy as np
 import pandas as pd
 
 from .samplers import sobol_rows
-from .surrogate import PCE, fit_pce_select, pool_from_study, transform_values
+from .surrogate import PCE, fit_pce_select, transform_values
 
 __all__ = ["saltelli_parts", "jansen_total", "total_effect_split", "surrogate_gap"]
 
@@ -110,19 +111,21 @@ def surrogate_gap(study: Any, qoi: str, *, transform: str | None = "log",
     residual variance over the variance of the QoI on the training rows and on the
     others, the design's size)."""
     from .analysis import _complete_frame, _require_sobol, _t_max, qoi_values
-    from .surrogate import _base_size
+    from .surrogate import _base_size, _sobol_pool_rows
 
     _require_sobol(study)
     d = len(study.inputs)
     nb = _base_size(study, n)
-    x_pool, y_pool, _, _ = pool_from_study(study, qoi, factor, pool="all", holdout=holdout, n=nb)
-    if not 2 <= size <= x_pool.shape[0]:
-        raise ValueError(f"size: must be in [2, {x_pool.shape[0]}] (the training pool; got {size})")
-    pce = fit_pce_select(x_pool[:size], y_pool[:size], study.inputs, degrees,
-                         min_ratio=min_ratio, transform=transform, q=q)
+    # one read of the store: the pool is rows of the same frame (pool_from_study's order)
     df = _complete_frame(study, sobol_rows(nb, d))
     x = df[study.inputs.names].to_numpy(float)
     y, cens = qoi_values(df, qoi, _t_max(study), factor)
+    pool_rows, _ = _sobol_pool_rows(nb, d, "all", holdout)
+    if not 2 <= size <= pool_rows.size:
+        raise ValueError(f"size: must be in [2, {pool_rows.size}] (the training pool; got {size})")
+    train_rows = pool_rows[:size]
+    pce = fit_pce_select(x[train_rows], y[train_rows], study.inputs, degrees,
+                         min_ratio=min_ratio, transform=transform, q=q)
     yt = transform_values(y, transform)
     g = _predict_chunked(pce, x, chunk)
     r = yt - g
@@ -133,9 +136,8 @@ def surrogate_gap(study: Any, qoi: str, *, transform: str | None = "log",
         "input": list(study.inputs.names), "ST_mc": split["T_y"], "ST_pce": st_pce,
         "ST_mc_of_pce": split["T_g"], "cross": split["cross"], "residual": split["T_r"],
         "gap": split["T_y"] - st_pce, "changed": np.mean(yab != ya[:, None], axis=0)})
-    # which design rows trained the PCE: the first `size` of the pool, mapped back
     train_mask = np.zeros(x.shape[0], dtype=bool)
-    train_mask[_pool_rows(nb, d, holdout)[:size]] = True
+    train_mask[train_rows] = True
     var_y = float(np.var(yt))
     summary = {
         "qoi": qoi if transform is None else f"{transform}({qoi})", "n": nb,
@@ -147,8 +149,3 @@ def surrogate_gap(study: Any, qoi: str, *, transform: str | None = "log",
     }
     return frame, summary
 
-
-def _pool_rows(nb: int, d: int, holdout: float) -> np.ndarray:
-    from .surrogate import _sobol_pool_rows
-
-    return _sobol_pool_rows(nb, d, "all", holdout)[0]
