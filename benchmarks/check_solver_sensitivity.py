@@ -22,6 +22,8 @@ Usage::
         --from-study s2 --slowest 16 --alt '{"rtol": 1e-9}'
     PYTHONPATH=python python benchmarks/check_solver_sensitivity.py \\
         --from-study s2 --first 60 --alt '{"weak_point_bonds": 0}'
+    PYTHONPATH=python python benchmarks/check_solver_sensitivity.py \\
+        --from-study s2 --first 200 --alt '{"breakage": {"linear_prediction": false}}'
 
 Prints a table and one JSON line.
 """
@@ -70,8 +72,15 @@ def _study_inputs(path: str, slowest: int | None, first: int | None):
 
 
 def _run(material, solver: dict) -> dict:
+    """One column run; a "breakage" entry of the setting goes to the breakage schedule
+    (for example {"breakage": {"linear_prediction": false}}, the exact path), the rest
+    to the solver."""
+    solver = dict(solver)
+    breakage = solver.pop("breakage", None)
     sp = column.spec(material)
     sp["problem"]["solver"] = solver
+    if breakage is not None:
+        sp["problem"]["breakage"] = {**sp["problem"]["breakage"], **breakage}
     t = time.perf_counter()
     r = run_coupled(sp)
     return {"t_f": math.nan if r.t_f is None else r.t_f, "t_F": math.nan if r.t_F is None else r.t_F,

@@ -39,6 +39,8 @@ def test_the_deck_names_every_column_option():
     d = parse('scenario = "column"\n[lattice]\nspacing = 1.0\n[column]\nt_max = 2\nwater_source = false\n')
     assert d.column_options() == {"spacing": 1.0, "neighbours": 20, "t_max": 2.0, "water_source": False}
     column.spec(d.material, **d.column_options())  # every accepted deck is a valid spec
+    exact = parse('scenario = "column"\n[column]\nlinear_prediction = false\n')
+    assert column.spec(exact.material, **exact.column_options())["problem"]["breakage"] == {"linear_prediction": False}
 
 
 @pytest.mark.parametrize("body,field", [
@@ -46,6 +48,7 @@ def test_the_deck_names_every_column_option():
     ('[column]\nhalf_steps = 0\n', "column.half_steps"),
     ('[column]\nwater_source = 1\n', "column.water_source"),
     ('[column]\nflaw_selection = "nearest"\n', "column.flaw_selection"),
+    ('[column]\nlinear_prediction = "no"\n', "column.linear_prediction"),
     ('[column]\nbogus = 1\n', "column.bogus"),
     ('[column]\nt_max = 1.0\n[output]\nsnapshots = [0.5, 1.5]\n', "output.snapshots[1]"),
     ('[output]\nsnapshots = 0.5\n', "output.snapshots"),

@@ -76,3 +76,12 @@ def test_documented_scans_parse_with_the_module_as_it_is_now():
     for c in cmds:
         a = cr.build_parser().parse_args(shlex.split(c))
         cr.input_range(a.input)
+
+
+def test_exact_path_option_reaches_the_breakage_schedule_and_the_default_leaves_it_alone():
+    assert column.spec()["problem"]["breakage"] == {}  # the core's default schedule, as every study row ran
+    assert column.spec(linear_prediction=False)["problem"]["breakage"] == {"linear_prediction": False}
+    with pytest.raises(ValueError, match="linear_prediction"):
+        column.spec(linear_prediction="no")
+    a = cr.build_parser().parse_args(["K_Ic", "--exact-path"])
+    assert a.exact_path

@@ -42,6 +42,7 @@ DEFAULTS = {
     "slider_bound": 0.1,
     "water_source": True,
     "subcycle": False,
+    "linear_prediction": True,
 }
 
 
@@ -66,6 +67,8 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
     for k in ("spacing", "flaw_radius", "dt", "t_max", "load_scale", "slider_bound"):
         if not (isinstance(o[k], (int, float)) and o[k] > 0 and math.isfinite(o[k])):
             raise ValueError(f"{k}: must be a positive number, got {o[k]!r}")
+    if not isinstance(o["linear_prediction"], bool):
+        raise ValueError(f"linear_prediction: must be true or false, got {o['linear_prediction']!r}")
     flaw = flaw_region(o["spacing"], o["flaw_radius"], o["flaw_selection"], o["neighbours"])
     prob = problem(
         rectangle(0, 0, WIDTH, HEIGHT),
@@ -82,6 +85,9 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
         tension_limit=True,
         compression_limit=True,
     )
+    if not o["linear_prediction"]:
+        # the exact path: a full solve after every round of breaks (DECISIONS.md)
+        prob["breakage"] = {**prob["breakage"], "linear_prediction": False}
     run_options = {
         "t_max": o["t_max"],
         "slider_bound": o["slider_bound"],

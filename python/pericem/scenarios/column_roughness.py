@@ -87,6 +87,7 @@ def scan(name: str, points: int, neighbours: int = 20, spacing: float = 0.5,
     nan = float("nan")
     return {
         "input": name, "neighbours": neighbours, "spacing": spacing, "x": xs,
+        "exact_path": options.get("linear_prediction", True) is False,
         "t_f": np.array([nan if r[0] is None else r[0] for r in rows]),
         "t_F": np.array([nan if r[1] is None else r[1] for r in rows]),
         "criterion": [r[2] for r in rows],
@@ -116,7 +117,8 @@ def summary(result: dict, lag_fractions=LAG_FRACTIONS) -> list[dict]:
 
 def table(result: dict, rows: list[dict]) -> str:
     head = (f"{result['input']} over {result['x'][0]:g} ... {result['x'][-1]:g} in {len(result['x'])} points, "
-            f"N = {result['neighbours']}, s = {result['spacing']:.4g}: mean t_F {np.nanmean(result['t_F']):.3f} yr, "
+            f"N = {result['neighbours']}, s = {result['spacing']:.4g}"
+            f"{', exact path' if result.get('exact_path') else ''}: mean t_F {np.nanmean(result['t_F']):.3f} yr, "
             f"log t_F range {np.nanmax(np.log(result['t_F'])) - np.nanmin(np.log(result['t_F'])):.3f}, "
             f"{int(np.sum(np.isnan(result['t_F'])))} censored, {np.mean(result['wall_s']):.1f} s per run")
     out = [head, "", "| lag [of range] | gamma(log t_F) | sqrt [~ % of t_F] | t_F changed | gamma(log t_f) |",
@@ -144,6 +146,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--points", type=int, default=65)
     p.add_argument("--neighbours", type=int, default=20)
     p.add_argument("--spacing", type=_spacing, default=0.5, help="cm; a fraction like 1/3 is allowed")
+    p.add_argument("--exact-path", action="store_true",
+                   help="break bonds on the exact path (a full solve after every round of breaks, no linear prediction)")
     p.add_argument("--json", metavar="FILE", help="also write the scan's runs there")
     return p
 
@@ -151,7 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     a = build_parser().parse_args(argv)
     try:
-        res = scan(a.input, a.points, a.neighbours, a.spacing)
+        res = scan(a.input, a.points, a.neighbours, a.spacing, **({"linear_prediction": False} if a.exact_path else {}))
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
