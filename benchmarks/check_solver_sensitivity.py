@@ -95,7 +95,7 @@ def main(argv=None) -> int:
     p.add_argument("--slowest", type=int, default=16, help="with --from-study: how many")
     p.add_argument("--first", type=int, help="with --from-study: its first FIRST samples instead")
     p.add_argument("--alt", action="append", default=[], metavar="JSON",
-                   help="solver options of an alternative setting (repeatable)")
+                   help="solver options of an alternative setting (repeatable); a \"breakage\" entry goes to the breakage schedule")
     a = p.parse_args(argv)
     if a.n < 2 or a.slowest < 2:
         p.error("--n and --slowest must be >= 2")
