@@ -7,7 +7,7 @@ surrogate holds it. That was measured from the S2 design, which exists only at N
 This scan measures the same thing on one line through the input space, cheaply enough
 to repeat on a finer lattice: the input runs over its STUDIES.md range in equal steps
 at the nominal point otherwise, each lattice with its own calibrated coefficients
-(`column_horizon.run_row`), and the result is the variogram of log t and log t_f
+(`column_horizon.run_row`), and the result is the variogram of log t_F and log t_f
 
     gamma(k) = 1/2 mean_i (y_{i+k} - y_i)^2,
 
@@ -41,27 +41,31 @@ LAG_FRACTIONS = (1 / 64, 1 / 32, 1 / 16, 1 / 8, 1 / 4)
 
 def input_range(name: str) -> tuple[float, float]:
     """The STUDIES.md range of one of the eleven inputs."""
-    for s in COLUMN_INPUTS.specs:
-        if s.name == name:
-            return s.lower, s.upper
-    raise ValueError(f"input: {name!r} unknown; allowed: {[s.name for s in COLUMN_INPUTS.specs]}")
+    try:
+        spec = COLUMN_INPUTS[name]
+    except KeyError:
+        raise ValueError(f"input: {name!r} unknown; allowed: {COLUMN_INPUTS.names}") from None
+    return spec.lower, spec.upper
+
+
+def _pairs(y, lag: int) -> tuple[np.ndarray, np.ndarray]:
+    """The values lag steps apart: (y[i + lag], y[i]) for every i."""
+    y = np.asarray(y, dtype=float)
+    if not 1 <= lag < len(y):
+        raise ValueError(f"lag: {lag} outside 1 ... {len(y) - 1} for {len(y)} values")
+    return y[lag:], y[:-lag]
 
 
 def variogram(y, lag: int) -> float:
     """1/2 mean (y[i + lag] - y[i])^2 over the equally spaced values y."""
-    y = np.asarray(y, dtype=float)
-    if not 1 <= lag < len(y):
-        raise ValueError(f"lag: {lag} outside 1 ... {len(y) - 1} for {len(y)} values")
-    d = y[lag:] - y[:-lag]
-    return float(0.5 * np.mean(d * d))
+    a, b = _pairs(y, lag)
+    return float(0.5 * np.mean((a - b) ** 2))
 
 
 def changed_fraction(y, lag: int) -> float:
     """Fraction of the pairs at that lag whose values differ at all."""
-    y = np.asarray(y, dtype=float)
-    if not 1 <= lag < len(y):
-        raise ValueError(f"lag: {lag} outside 1 ... {len(y) - 1} for {len(y)} values")
-    return float(np.mean(y[lag:] != y[:-lag]))
+    a, b = _pairs(y, lag)
+    return float(np.mean(a != b))
 
 
 def scan(name: str, points: int, neighbours: int = 20, spacing: float = 0.5,
