@@ -2,7 +2,8 @@
 
 Runs the nominal column and ``--n`` Latin-hypercube inputs (the S3 design, seed 2),
 or with ``--from-study DIR --slowest K`` the K slowest finished runs of a column study
-(the tail, where Newton struggles), under the default solver and under each alternative solver setting, all equally valid
+(the tail, where Newton struggles), under a base setting (`--base`, default: the default
+solver) and under each alternative solver setting, all equally valid
 (another tolerance, a shortcut switched off), interleaved in one process. For each
 QoI and alternative it reports:
 
@@ -94,6 +95,9 @@ def main(argv=None) -> int:
     p.add_argument("--from-study", metavar="DIR", help="take inputs from a column study")
     p.add_argument("--slowest", type=int, default=16, help="with --from-study: how many")
     p.add_argument("--first", type=int, help="with --from-study: its first FIRST samples instead")
+    p.add_argument("--base", default="{}", metavar="JSON",
+                   help="the setting the alternatives are compared with (default: the default solver); "
+                        "for example '{\"breakage\": {\"linear_prediction\": false}}', the exact path")
     p.add_argument("--alt", action="append", default=[], metavar="JSON",
                    help="solver options of an alternative setting (repeatable); a \"breakage\" entry goes to the breakage schedule")
     a = p.parse_args(argv)
@@ -101,9 +105,10 @@ def main(argv=None) -> int:
         p.error("--n and --slowest must be >= 2")
     try:
         alts = [json.loads(s) for s in a.alt] or [{"rtol": 1e-9}]
+        base_setting = json.loads(a.base)
     except json.JSONDecodeError as exc:
-        p.error(f"--alt: not JSON ({exc})")
-    settings = [{}] + alts
+        p.error(f"--alt / --base: not JSON ({exc})")
+    settings = [base_setting] + alts
     if a.first is not None and a.first < 2:
         p.error("--first must be >= 2")
     mats = _study_inputs(a.from_study, a.slowest, a.first) if a.from_study else _inputs(a.n, a.seed)
@@ -115,7 +120,8 @@ def main(argv=None) -> int:
             else f"the {len(mats)} slowest runs of {a.from_study}" if a.from_study
             else f"{len(mats)} inputs (nominal + {a.n} LHS, seed {a.seed})")
     report["inputs"] = what
-    print(f"{what}; default solver {t_base:.1f} s")
+    report["base"] = base_setting
+    print(f"{what}; base setting {json.dumps(base_setting)} {t_base:.1f} s")
     for k, s in enumerate(alts, start=1):
         alt = [r[k] for r in runs]
         entry = {"solver": s, "wall_s": sum(r["wall_s"] for r in alt), "qois": {}}
@@ -140,7 +146,7 @@ def main(argv=None) -> int:
                   f"{100 * e['max_rel_change']:.1f} %, numerical / parametric variance "
                   f"{e['ratio']:.2e}")
         print(f"  {json.dumps(s)}: {entry['criterion_changed']} criteria changed; time "
-              f"{entry['wall_s']:.1f} s ({entry['time_ratio']:.2f} of the default)")
+              f"{entry['wall_s']:.1f} s ({entry['time_ratio']:.2f} of the base)")
         report["alternatives"].append(entry)
     report["runs"] = [[{k: r[k] for k in ("t_f", "t_F", "criterion", "wall_s")} for r in row] for row in runs]
     print(json.dumps(report))

@@ -110,6 +110,7 @@ COLUMN_FIELDS = {
     "t_max": Field(float, 1e-3, 1000.0), "load_scale": Field(float, 1e-3, 10.0),
     "slider_bound": Field(float, 1e-4, 10.0), "water_source": Field(bool),
     "subcycle": Field(bool), "linear_prediction": Field(bool),
+    "converged_prediction": Field(bool),
 }
 
 SCHEMA = {

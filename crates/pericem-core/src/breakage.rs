@@ -38,11 +38,20 @@ pub struct BreakageSchedule {
     /// about the solver tolerance (and by the elimination order's rounding): without the
     /// tie, `batch_ratio = 1` would break one of them first and make the crack asymmetric.
     pub tie_tolerance: f64,
+    /// With `linear_prediction`: iterate each prediction by chord steps on the same
+    /// factorization until Newton's convergence test passes
+    /// (`Mechanics::predict_to_equilibrium`), so that every break decision is made on an
+    /// equilibrium, as on the exact path (`linear_prediction = false`), instead of on a
+    /// one-step linearization. A prediction that does not converge within
+    /// `max_prediction_steps` is finished by a full Newton solve.
+    pub converged_prediction: bool,
+    /// Chord steps allowed to a converged prediction (>= 1).
+    pub max_prediction_steps: usize,
 }
 
 impl Default for BreakageSchedule {
     fn default() -> Self {
-        BreakageSchedule { initial_inflation: 1.5, stages: 4, batch_ratio: 0.95, max_rounds: 20000, linear_prediction: true, tie_tolerance: 1e-6 }
+        BreakageSchedule { initial_inflation: 1.5, stages: 4, batch_ratio: 0.95, max_rounds: 20000, linear_prediction: true, tie_tolerance: 1e-6, converged_prediction: false, max_prediction_steps: 8 }
     }
 }
 
@@ -115,7 +124,7 @@ pub fn solve_with_breakage<L: BondLaw>(
         loop {
             if !equilibrated && !predicted {
                 scanned = false;
-                if schedule.linear_prediction && rep.rounds > 0 && !confirm && mech.predict(body, lambda).is_ok() {
+                if schedule.linear_prediction && rep.rounds > 0 && !confirm && predict(mech, body, lambda, schedule) {
                     predicted = true;
                     rep.predictions += 1;
                 } else {
@@ -178,4 +187,14 @@ pub fn solve_with_breakage<L: BondLaw>(
         }
     }
     rep
+}
+
+/// One prediction of the schedule (`linear_prediction`, `converged_prediction`): true
+/// when the state is now a prediction; false when the caller must make a full solve.
+fn predict<L: BondLaw>(mech: &mut Mechanics<L>, body: &Body, lambda: f64, schedule: &BreakageSchedule) -> bool {
+    if schedule.converged_prediction {
+        mech.predict_to_equilibrium(body, lambda, schedule.max_prediction_steps).is_ok()
+    } else {
+        mech.predict(body, lambda).is_ok()
+    }
 }

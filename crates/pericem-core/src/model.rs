@@ -146,6 +146,9 @@ fn validate(spec: &ProblemSpec) -> Result<()> {
     if !(b.tie_tolerance >= 0.0 && b.tie_tolerance <= 1e-3) {
         return input_err("breakage.tie_tolerance", format!("must be in [0, 1e-3], got {}", b.tie_tolerance));
     }
+    if !(1..=100).contains(&b.max_prediction_steps) {
+        return input_err("breakage.max_prediction_steps", format!("must be in [1, 100], got {}", b.max_prediction_steps));
+    }
     let o = &spec.solver;
     if !(o.penalty_beta > 0.0) {
         return input_err("solver.penalty_beta", format!("must be > 0, got {}", o.penalty_beta));

@@ -1,6 +1,7 @@
 //! The staged breakage schedule with linear prediction between breaks: whatever the
-//! predicted path, the solve ends in a converged equilibrium with no bond beyond its
-//! limit, and broken bonds stay broken and carry no force.
+//! predicted path (one linear step, or one iterated to equilibrium by chord steps), the
+//! solve ends in a converged equilibrium with no bond beyond its limit, and broken
+//! bonds stay broken and carry no force.
 
 use pericem_core::bond_law::BondLaw;
 use pericem_core::breakage::BreakageSchedule;
@@ -33,8 +34,8 @@ fn strip(linear_prediction: bool) -> Model {
 
 #[test]
 fn every_solve_ends_in_equilibrium_with_no_overstrained_bond() {
-    for lp in [true, false] {
-        let mut m = strip(lp);
+    for (lp, converged) in [(true, false), (false, false), (true, true)] {
+        let mut m = if converged { strip_converged() } else { strip(lp) };
         let sched = m.spec_breakage.clone();
         let mut work = Vec::new();
         let mut broken_before = 0;
@@ -155,4 +156,71 @@ fn shared_scans_and_kept_forces_give_the_same_bits_as_the_plain_schedule() {
         }
     }
     assert!(cascades > 0, "no cascade exercised the kept forces");
+}
+
+/// The strip with the converged prediction (`converged_prediction`).
+fn strip_converged() -> Model {
+    let mut m = strip(true);
+    m.spec_breakage.converged_prediction = true;
+    m
+}
+
+#[test]
+fn a_converged_prediction_is_an_equilibrium_of_the_newton_test() {
+    // break the most strained bonds of an equilibrium, then compare the chord-iterated
+    // prediction with a Newton solve from the same state
+    let mut m = strip_converged();
+    let lambda = 2.5e-3;
+    let mut work = Vec::new();
+    assert!(m.mechanics.solve(&m.body, lambda).failure.is_none());
+    m.mechanics.overstrained(&m.body, 0.5, &mut work);
+    work.sort_by(|a, b| b.0.total_cmp(&a.0));
+    assert!(work.len() >= 3, "the strip is strained at this load: {} bonds", work.len());
+    let mut newton = strip_converged();
+    newton.mechanics.u.clone_from(&m.mechanics.u);
+    for mech in [&mut m.mechanics, &mut newton.mechanics] {
+        for &(_, b) in &work[..3] {
+            mech.break_bond(&m.body, b as usize);
+        }
+    }
+    assert!(newton.mechanics.solve(&newton.body, lambda).failure.is_none());
+    let steps = m.mechanics.predict_to_equilibrium(&m.body, lambda, 8).expect("the chord iteration converges");
+    assert!(steps >= 2, "one linear step is not an equilibrium: {steps}");
+    let r = m.mechanics.residual(&m.body, lambda);
+    let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let f = m.mechanics.constraint_forces(&m.body, lambda);
+    let reaction = f.iter().map(|p| p[1].abs()).sum::<f64>();
+    assert!(rn <= 1e-6 * reaction, "residual {rn} against the reaction {reaction}");
+    let umax = newton.mechanics.u.iter().fold(0.0f64, |a, p| a.max(p[0].abs()).max(p[1].abs()));
+    let dmax = m.mechanics.u.iter().zip(&newton.mechanics.u).fold(0.0f64, |a, (p, q)| a.max((p[0] - q[0]).abs()).max((p[1] - q[1]).abs()));
+    assert!(dmax <= 1e-6 * umax, "the two equilibria differ by {dmax} (displacements up to {umax})");
+}
+
+#[test]
+fn the_converged_prediction_takes_the_exact_paths_break_decisions() {
+    // the exact path makes a full Newton solve after every round of breaks; the
+    // converged prediction replaces it by chord steps on the reused factorization, so
+    // the same bonds must break in the same rounds, load step by load step. (On this
+    // small strip the one-step prediction happens to agree too; the column test
+    // `tests/test_column_prediction.py` has an input where it does not.)
+    let mut fast = strip_converged();
+    let mut exact = strip(false);
+    let (s_fast, s_exact) = (fast.spec_breakage.clone(), exact.spec_breakage.clone());
+    let (mut w1, mut w2) = (Vec::new(), Vec::new());
+    let (mut predictions, mut solves_fast, mut solves_exact) = (0, 0, 0);
+    for step in 1..=12 {
+        let lambda = 2.5e-4 * step as f64;
+        let a = equilibrium(&mut fast.mechanics, &fast.body, lambda, true, &s_fast, &mut w1);
+        let b = equilibrium(&mut exact.mechanics, &exact.body, lambda, true, &s_exact, &mut w2);
+        assert_eq!((a.rounds, a.broken, a.failure.is_some()), (b.rounds, b.broken, b.failure.is_some()), "step {step}");
+        assert!(fast.mechanics.intact == exact.mechanics.intact, "step {step}: broken bonds differ");
+        predictions += a.predictions;
+        solves_fast += a.solves;
+        solves_exact += b.solves;
+        if a.failure.is_some() {
+            break;
+        }
+    }
+    assert!(exact.mechanics.broken_count() > 20, "the crack grew");
+    assert!(predictions > 0 && solves_fast < solves_exact, "predictions {predictions}, solves {solves_fast} against {solves_exact}");
 }

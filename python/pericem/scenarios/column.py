@@ -43,6 +43,7 @@ DEFAULTS = {
     "water_source": True,
     "subcycle": False,
     "linear_prediction": True,
+    "converged_prediction": False,
 }
 
 
@@ -69,6 +70,10 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
             raise ValueError(f"{k}: must be a positive number, got {o[k]!r}")
     if not isinstance(o["linear_prediction"], bool):
         raise ValueError(f"linear_prediction: must be true or false, got {o['linear_prediction']!r}")
+    if not isinstance(o["converged_prediction"], bool):
+        raise ValueError(f"converged_prediction: must be true or false, got {o['converged_prediction']!r}")
+    if o["converged_prediction"] and not o["linear_prediction"]:
+        raise ValueError("converged_prediction: iterates the linear prediction; it needs linear_prediction = true")
     flaw = flaw_region(o["spacing"], o["flaw_radius"], o["flaw_selection"], o["neighbours"])
     prob = problem(
         rectangle(0, 0, WIDTH, HEIGHT),
@@ -88,6 +93,9 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
     if not o["linear_prediction"]:
         # the exact path: a full solve after every round of breaks (DECISIONS.md)
         prob["breakage"] = {**prob["breakage"], "linear_prediction": False}
+    if o["converged_prediction"]:
+        # each prediction iterated to equilibrium by chord steps (DECISIONS.md)
+        prob["breakage"] = {**prob["breakage"], "converged_prediction": True}
     run_options = {
         "t_max": o["t_max"],
         "slider_bound": o["slider_bound"],

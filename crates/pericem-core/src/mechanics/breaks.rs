@@ -5,6 +5,11 @@
 
 use super::*;
 
+/// A chord step along which the tangent's curvature falls below this fraction of the
+/// reused factorization's hands the state to a full Newton solve
+/// (`Mechanics::predict_to_equilibrium`).
+const CHORD_MIN_CURVATURE: f64 = 0.5;
+
 impl<L: BondLaw> Mechanics<L> {
     /// One linearized step from the current state, without line search or convergence
     /// test: u <- u - M^-1 R(u), with M the last factorization corrected (Woodbury) for
@@ -41,6 +46,61 @@ impl<L: BondLaw> Mechanics<L> {
         }
         self.solver.solve_in_place(&mut self.step);
         self.take_predicted_step(body)
+    }
+
+    /// The linear prediction iterated to equilibrium: after `predict`, chord steps
+    /// u <- u - M^-1 R(u) with the same corrected factorization M (no new tangent, no
+    /// PCG), until the residual passes `solve`'s convergence test. Break decisions made
+    /// on the result are then made on an equilibrium, as on the exact path, at a
+    /// fraction of a Newton solve's cost (M is the exact tangent of the last
+    /// factorization less the broken bonds; only the state's drift since separates it
+    /// from the current tangent). Ok(steps) when converged within `max_steps` chord
+    /// steps (the prediction is step 1). Err when a step is refused, the residual stops
+    /// falling by at least half per step, or `max_steps` are spent: the state is then
+    /// the last iterate taken (or unchanged, if the first prediction was refused) and
+    /// the caller makes a full solve from it.
+    pub fn predict_to_equilibrium(&mut self, body: &Body, lambda: f64, max_steps: usize) -> std::result::Result<usize, SolveFailure> {
+        self.predict(body, lambda)?;
+        let floor = 1e-13 * self.point_scale * body.horizon;
+        let mut last = f64::INFINITY;
+        // the residual before the step just taken (PCG's buffers are idle here)
+        self.pcg[0].copy_from_slice(&self.grad);
+        for k in 1..=max_steps {
+            let scale = self.evaluate(body, false, lambda, false);
+            let rn = norm(&self.grad);
+            if !rn.is_finite() {
+                return Err(SolveFailure::NonFinite);
+            }
+            if rn <= (self.options.rtol * scale).max(floor) {
+                return Ok(k);
+            }
+            // the secant curvature along the step d = -M^-1 R0 against M's:
+            // d.(R1 - R0) / d.(-R0) = d.K d / d.M d. Newton's PCG starts along the same
+            // d and gives up on non-positive curvature; a tangent much softer than M
+            // along d is where a local mechanism or a structural limit may be near, and
+            // a full Newton solve (with its definiteness checks) decides there
+            let (mut dk, mut dm) = (0.0, 0.0);
+            for ((d, r1), r0) in self.step.iter().zip(self.grad.iter()).zip(self.pcg[0].iter()) {
+                dk += d * (r1 - r0);
+                dm -= d * r0;
+            }
+            if !(dm > 0.0 && dk > CHORD_MIN_CURVATURE * dm) {
+                break;
+            }
+            if k == max_steps || rn > 0.5 * last || !self.solver.is_factorized() {
+                break;
+            }
+            last = rn;
+            self.pcg[0].copy_from_slice(&self.grad);
+            let st = std::mem::take(&mut self.step);
+            let (st, ok) = self.flush_pending_solving_minus_gradient(body, st);
+            self.step = st;
+            if !ok {
+                break;
+            }
+            self.take_predicted_step(body)?;
+        }
+        Err(SolveFailure::NoConvergence)
     }
 
     pub(super) fn take_predicted_step(&mut self, body: &Body) -> std::result::Result<(), SolveFailure> {
