@@ -5,6 +5,7 @@ the one-step prediction does not."""
 
 import pytest
 
+from pericem.coupled import run_coupled
 from pericem.deck import parse
 from pericem.scenarios import column
 
@@ -38,13 +39,20 @@ def test_the_converged_prediction_fails_where_the_exact_path_fails():
     assert one_step["t_F"] < 0.9 * exact["t_F"]
     # and the chord steps replace most of the exact path's Newton work
     assert converged["newton_iterations"] < 0.6 * exact["newton_iterations"]
+    # its own tolerance test: chord steps to a thousandth of Newton's target change nothing
+    tight = column.spec(column.NOMINAL.with_(**CASCADE), converged_prediction=True)
+    tight["problem"]["breakage"].update(prediction_tolerance=1e-3, max_prediction_steps=16)
+    assert run_coupled(tight).t_F == converged["t_F"]
 
 
-@pytest.mark.parametrize("steps", [0, 101])
-def test_a_bad_chord_step_budget_names_the_field_and_its_range(steps):
-    from pericem.coupled import run_coupled
-
+@pytest.mark.parametrize("field,value,message", [
+    ("max_prediction_steps", 0, r"breakage\.max_prediction_steps: must be in \[1, 100\]"),
+    ("max_prediction_steps", 101, r"breakage\.max_prediction_steps: must be in \[1, 100\]"),
+    ("prediction_tolerance", 0.0, r"breakage\.prediction_tolerance: must be in \(0, 1\]"),
+    ("prediction_tolerance", 2.0, r"breakage\.prediction_tolerance: must be in \(0, 1\]"),
+])
+def test_a_bad_chord_setting_names_the_field_and_its_range(field, value, message):
     sp = column.spec(converged_prediction=True)
-    sp["problem"]["breakage"]["max_prediction_steps"] = steps
-    with pytest.raises(ValueError, match=r"breakage\.max_prediction_steps: must be in \[1, 100\]"):
+    sp["problem"]["breakage"][field] = value
+    with pytest.raises(ValueError, match=message):
         run_coupled(sp)

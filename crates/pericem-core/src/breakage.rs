@@ -47,11 +47,14 @@ pub struct BreakageSchedule {
     pub converged_prediction: bool,
     /// Chord steps allowed to a converged prediction (>= 1).
     pub max_prediction_steps: usize,
+    /// A converged prediction stops at this fraction of Newton's convergence target
+    /// (`rtol` times the force scale), in (0, 1].
+    pub prediction_tolerance: f64,
 }
 
 impl Default for BreakageSchedule {
     fn default() -> Self {
-        BreakageSchedule { initial_inflation: 1.5, stages: 4, batch_ratio: 0.95, max_rounds: 20000, linear_prediction: true, tie_tolerance: 1e-6, converged_prediction: false, max_prediction_steps: 8 }
+        BreakageSchedule { initial_inflation: 1.5, stages: 4, batch_ratio: 0.95, max_rounds: 20000, linear_prediction: true, tie_tolerance: 1e-6, converged_prediction: false, max_prediction_steps: 8, prediction_tolerance: 1.0 }
     }
 }
 
@@ -193,7 +196,7 @@ pub fn solve_with_breakage<L: BondLaw>(
 /// when the state is now a prediction; false when the caller must make a full solve.
 fn predict<L: BondLaw>(mech: &mut Mechanics<L>, body: &Body, lambda: f64, schedule: &BreakageSchedule) -> bool {
     if schedule.converged_prediction {
-        mech.predict_to_equilibrium(body, lambda, schedule.max_prediction_steps).is_ok()
+        mech.predict_to_equilibrium(body, lambda, schedule.max_prediction_steps, schedule.prediction_tolerance).is_ok()
     } else {
         mech.predict(body, lambda).is_ok()
     }

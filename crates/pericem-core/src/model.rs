@@ -149,6 +149,9 @@ fn validate(spec: &ProblemSpec) -> Result<()> {
     if !(1..=100).contains(&b.max_prediction_steps) {
         return input_err("breakage.max_prediction_steps", format!("must be in [1, 100], got {}", b.max_prediction_steps));
     }
+    if !(b.prediction_tolerance > 0.0 && b.prediction_tolerance <= 1.0) {
+        return input_err("breakage.prediction_tolerance", format!("must be in (0, 1], got {}", b.prediction_tolerance));
+    }
     let o = &spec.solver;
     if !(o.penalty_beta > 0.0) {
         return input_err("solver.penalty_beta", format!("must be > 0, got {}", o.penalty_beta));

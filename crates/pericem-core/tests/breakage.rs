@@ -184,7 +184,7 @@ fn a_converged_prediction_is_an_equilibrium_of_the_newton_test() {
         }
     }
     assert!(newton.mechanics.solve(&newton.body, lambda).failure.is_none());
-    let steps = m.mechanics.predict_to_equilibrium(&m.body, lambda, 8).expect("the chord iteration converges");
+    let steps = m.mechanics.predict_to_equilibrium(&m.body, lambda, 8, 1.0).expect("the chord iteration converges");
     assert!(steps >= 2, "one linear step is not an equilibrium: {steps}");
     let r = m.mechanics.residual(&m.body, lambda);
     let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();

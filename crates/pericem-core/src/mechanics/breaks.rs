@@ -50,7 +50,7 @@ impl<L: BondLaw> Mechanics<L> {
 
     /// The linear prediction iterated to equilibrium: after `predict`, chord steps
     /// u <- u - M^-1 R(u) with the same corrected factorization M (no new tangent, no
-    /// PCG), until the residual passes `solve`'s convergence test. Break decisions made
+    /// PCG), until the residual passes `solve`'s convergence test (or `tolerance` times its target). Break decisions made
     /// on the result are then made on an equilibrium, as on the exact path, at a
     /// fraction of a Newton solve's cost (M is the exact tangent of the last
     /// factorization less the broken bonds; only the state's drift since separates it
@@ -59,7 +59,7 @@ impl<L: BondLaw> Mechanics<L> {
     /// falling by at least half per step, or `max_steps` are spent: the state is then
     /// the last iterate taken (or unchanged, if the first prediction was refused) and
     /// the caller makes a full solve from it.
-    pub fn predict_to_equilibrium(&mut self, body: &Body, lambda: f64, max_steps: usize) -> std::result::Result<usize, SolveFailure> {
+    pub fn predict_to_equilibrium(&mut self, body: &Body, lambda: f64, max_steps: usize, tolerance: f64) -> std::result::Result<usize, SolveFailure> {
         self.predict(body, lambda)?;
         let floor = 1e-13 * self.point_scale * body.horizon;
         let mut last = f64::INFINITY;
@@ -71,7 +71,7 @@ impl<L: BondLaw> Mechanics<L> {
             if !rn.is_finite() {
                 return Err(SolveFailure::NonFinite);
             }
-            if rn <= (self.options.rtol * scale).max(floor) {
+            if rn <= (tolerance * self.options.rtol * scale).max(floor) {
                 return Ok(k);
             }
             // the secant curvature along the step d = -M^-1 R0 against M's:
