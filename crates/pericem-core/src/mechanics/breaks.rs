@@ -50,9 +50,9 @@ impl<L: BondLaw> Mechanics<L> {
 
     /// The linear prediction iterated to equilibrium: after `predict`, chord steps
     /// u <- u - M^-1 R(u) with the same corrected factorization M (no new tangent, no
-    /// PCG), until the residual passes `solve`'s convergence test (or `tolerance` times its target). Break decisions made
-    /// on the result are then made on an equilibrium, as on the exact path, at a
-    /// fraction of a Newton solve's cost (M is the exact tangent of the last
+    /// PCG), until the residual passes `solve`'s convergence test (or `tolerance` times
+    /// its target). Break decisions made on the result are then made on an equilibrium,
+    /// as on the exact path, at a fraction of a Newton solve's cost (M is the exact tangent of the last
     /// factorization less the broken bonds; only the state's drift since separates it
     /// from the current tangent). Ok(steps) when converged within `max_steps` chord
     /// steps (the prediction is step 1). Err when a step is refused, the residual stops
