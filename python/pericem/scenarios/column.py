@@ -68,10 +68,9 @@ def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: b
     for k in ("spacing", "flaw_radius", "dt", "t_max", "load_scale", "slider_bound"):
         if not (isinstance(o[k], (int, float)) and o[k] > 0 and math.isfinite(o[k])):
             raise ValueError(f"{k}: must be a positive number, got {o[k]!r}")
-    if not isinstance(o["linear_prediction"], bool):
-        raise ValueError(f"linear_prediction: must be true or false, got {o['linear_prediction']!r}")
-    if not isinstance(o["converged_prediction"], bool):
-        raise ValueError(f"converged_prediction: must be true or false, got {o['converged_prediction']!r}")
+    for k in ("linear_prediction", "converged_prediction"):
+        if not isinstance(o[k], bool):
+            raise ValueError(f"{k}: must be true or false, got {o[k]!r}")
     if o["converged_prediction"] and not o["linear_prediction"]:
         raise ValueError("converged_prediction: iterates the linear prediction; it needs linear_prediction = true")
     flaw = flaw_region(o["spacing"], o["flaw_radius"], o["flaw_selection"], o["neighbours"])
