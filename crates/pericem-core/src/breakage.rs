@@ -42,8 +42,10 @@ pub struct BreakageSchedule {
     /// factorization until Newton's convergence test passes
     /// (`Mechanics::predict_to_equilibrium`), so that every break decision is made on an
     /// equilibrium, as on the exact path (`linear_prediction = false`), instead of on a
-    /// one-step linearization. A prediction that does not converge within
-    /// `max_prediction_steps` is finished by a full Newton solve.
+    /// one-step linearization. A full Newton solve finishes a prediction that does not
+    /// converge within `max_prediction_steps`, whose residual falls by less than half in
+    /// a step, whose step is refused, or along whose step the tangent is much softer
+    /// than the reused factorization (the list is on `predict_to_equilibrium`).
     pub converged_prediction: bool,
     /// Chord steps allowed to a converged prediction (>= 1).
     pub max_prediction_steps: usize,

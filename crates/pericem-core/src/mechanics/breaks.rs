@@ -87,7 +87,8 @@ impl<L: BondLaw> Mechanics<L> {
             if !(dm > 0.0 && dk > CHORD_MIN_CURVATURE * dm) {
                 break;
             }
-            if k == max_steps || rn > 0.5 * last || !self.solver.is_factorized() {
+            // (`predict` succeeded, so a factorization exists, and nothing below drops it)
+            if k == max_steps || rn > 0.5 * last {
                 break;
             }
             last = rn;
