@@ -116,13 +116,17 @@ def test_a_sobol_analysis_reports_the_outputs_distribution_and_criteria(tmp_path
 
 
 def test_sobol_figures_use_the_finished_prefix_and_may_show_log_qois(tmp_path, capsys):
-    from pericem.studies.figures import plot_study
+    from pericem.studies.figures import plot_study, sobol_panels
 
     st = Study.create(tmp_path / "lin", model="linear", sampler="sobol", n=32, seed=2)
     record_in_process(st, range(sobol_rows(16, len(st.inputs))))  # N = 32 half done
     for kind in ("convergence", "sobol-bars", "s2-heatmap"):
         out = plot_study(st, kind, tmp_path / f"{kind}.png", transform="log")
         assert out.stat().st_size > 1000
+    # the bar and heat-map panels are titled by what was analysed, log y here
+    panels = sobol_panels(st, transform="log")
+    assert list(panels) == ["log y"] and panels["log y"].n == 16
+    assert list(sobol_panels(st)) == ["y"]
     # an explicit prefix beyond what has run is refused, with no file written
     assert study_main(["plot", str(st.path), "convergence", "--n", "32",
                        "--out", str(tmp_path / "c32.png")]) == 1

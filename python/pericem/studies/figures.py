@@ -263,20 +263,24 @@ def _sobol_prefix(study: Any, n: int | None) -> int:
     return m
 
 
-def _plot_sobol_bars(study: Any, out: Path, n: int | None = None, transform: str = "none") -> Path:
+def sobol_panels(study: Any, n: int | None = None, transform: str = "none") -> dict[str, Any]:
+    """The Sobol' indices of every QoI on the prefix ``n`` (the largest finished by
+    default), keyed by the analysed quantity's label: ``"log t_F"`` under
+    ``transform="log"``, so a figure's panel titles say what was analysed."""
     from .analysis import sobol_indices
 
     m = _sobol_prefix(study, n)
-    return sobol_bars({q: sobol_indices(study, q, n=m, transform=transform)
-                       for q in study.definition.model_spec.qois}, out)
+    panels = (sobol_indices(study, q, n=m, transform=transform)
+              for q in study.definition.model_spec.qois)
+    return {r.qoi: r for r in panels}
+
+
+def _plot_sobol_bars(study: Any, out: Path, n: int | None = None, transform: str = "none") -> Path:
+    return sobol_bars(sobol_panels(study, n, transform), out)
 
 
 def _plot_s2(study: Any, out: Path, n: int | None = None, transform: str = "none") -> Path:
-    from .analysis import sobol_indices
-
-    m = _sobol_prefix(study, n)
-    return s2_heatmap({q: sobol_indices(study, q, n=m, transform=transform)
-                       for q in study.definition.model_spec.qois}, out)
+    return s2_heatmap(sobol_panels(study, n, transform), out)
 
 
 def _plot_convergence(study: Any, out: Path, n: int | None = None, transform: str = "none") -> Path:
