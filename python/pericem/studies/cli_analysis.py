@@ -1,5 +1,5 @@
 """``pericem study`` commands that read a study's results: analyze, convergence,
-failure, fit, surrogate (S4), export and plot.  They never run the model and never
+failure, fit, compare, surrogate (S4), export and plot.  They never run the model and never
 write the store; the commands that create and run studies are in ``cli.py``."""
 
 from __future__ import annotations
@@ -227,6 +227,58 @@ def cmd_fit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_comparison(r: dict[str, Any]) -> None:
+    print(f"{r['b']} (B) against {r['a']} (A): {r['shared_rows']} shared sample rows, "
+          f"{r['done_in_both']} done in both")
+    if r["model_a"] != r["model_b"]:
+        print(f"  models: {r['model_a']} -> {r['model_b']}")
+    for key, (va, vb) in r["options_differ"].items():
+        print(f"  option {key}: {json.dumps(va)} -> {json.dumps(vb)}")
+    if r["code_a"] != r["code_b"]:
+        print(f"  code at creation: {str(r['code_a'])[:10]} -> {str(r['code_b'])[:10]}")
+    for q, e in r["qois"].items():
+        print(f"\n{q}: {e['uncensored_in_both']} uncensored in both (censored in A only "
+              f"{e['censored_in_a_only']}, in B only {e['censored_in_b_only']}, in both "
+              f"{e['censored_in_both']})")
+        if not e["uncensored_in_both"]:
+            continue
+        print(f"  changed in {e['changed']} ({100 * e['fraction_changed']:.1f} %): B lower in "
+              f"{e['b_lower']}, higher in {e['b_higher']} (sign test p = {e['sign_test_p']:.3g})")
+        if "ratio" in e:
+            lr, ra = e["log_ratio"], e["ratio"]
+            print(f"  B/A: median {ra['q50']:.4g}, 5-95 % {ra['q05']:.4g} ... {ra['q95']:.4g}; "
+                  f"mean log(B/A) {lr['mean']:+.4f} +- {lr['half_width_95']:.4f} (95 %), "
+                  f"sd {lr['sd']:.4f}")
+        d = e["difference"]
+        print(f"  B - A: median {d['q50']:+.4g}, 5-95 % {d['q05']:+.4g} ... {d['q95']:+.4g}, "
+              f"mean {d['mean']:+.4g}; medians {e['median_a']:.4g} -> {e['median_b']:.4g}")
+    for name, e in r["labels"].items():
+        print(f"\n{name}: the same in {e['same']} of {r['done_in_both']} rows "
+              f"({100 * e['fraction_same']:.1f} %)")
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .paired import paired_comparison
+
+    a, b = _open(args.a), _open(args.b)
+    if args.n is not None:
+        _check_int("--n", args.n, 1, 10**9)
+    try:
+        r = paired_comparison(a, b, qois=args.qoi, n_rows=args.n)
+    except ValueError as exc:
+        print(f"pericem study compare: {exc}", file=sys.stderr)
+        return 1
+    if not r["done_in_both"]:
+        print(f"pericem study compare: no row is done in both {a.path} and {b.path}",
+              file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(r, indent=1, default=_json_default))
+    else:
+        _print_comparison(r)
+    return 0
+
+
 def cmd_convergence(args: argparse.Namespace) -> int:
     from .analysis import FailedSamplesError, IncompleteStudyError, sobol_convergence
 
@@ -445,7 +497,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def add_analysis_subparsers(add: Callable[[str, Callable[[argparse.Namespace], int], str], Any]
                             ) -> None:
-    """Add analyze/convergence/failure/fit/surrogate/export/plot through ``add(name, fn,
+    """Add analyze/convergence/failure/fit/compare/surrogate/export/plot through ``add(name, fn,
     help)`` (``cli.add_study_subparsers``'s adder: it wraps ``fn`` for exit codes)."""
     from .figures import FIGURE_KINDS
 
@@ -486,6 +538,17 @@ def add_analysis_subparsers(add: Callable[[str, Callable[[argparse.Namespace], i
     p.add_argument("--input", required=True, metavar="NAME")
     p.add_argument("--n", type=int, default=None, help="Sobol' study: base-size prefix (default: the largest finished)")
     p.add_argument("--resamples", type=int, default=200, help="bootstrap resamples for the exponent (default 200)")
+    p.add_argument("--json", action="store_true")
+
+    p = add("compare", cmd_compare,
+            "row-by-row comparison of study B against study A on the sample rows they share "
+            "(a model variant on the same design; no new runs)")
+    p.add_argument("a", metavar="A")
+    p.add_argument("b", metavar="B")
+    p.add_argument("--qoi", action="append", metavar="NAME",
+                   help="QoI (repeatable; default: the QoIs of both models)")
+    p.add_argument("--n", type=int, default=None, metavar="ROWS",
+                   help="compare the first ROWS shared rows only")
     p.add_argument("--json", action="store_true")
 
     p = add("surrogate", cmd_surrogate,

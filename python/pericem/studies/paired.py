@@ -1,0 +1,149 @@
+"""Paired comparison of two studies on the samples they share (``pericem study compare``).
+
+Two studies made with the same sampler, seed and input table share their sample rows:
+a Saltelli design of base size 512 is the first 12,288 rows of the same design at 16,384,
+whatever the model options. Running a model variant (an option, a code change, another
+rounding) on such a design and comparing row by row measures what the variant does to
+each QoI on the same inputs, with none of the sampling noise that comparing two
+distributions or two sets of indices carries. No run is made.
+
+Decisions
+---------
+* Rows are paired by position and used only where the two sample matrices agree bit for
+  bit: the longest common prefix of the two matrices. Designs that share no row (another
+  seed or sampler) are refused; a study still running is compared on the rows done in
+  both, so a variant can be judged while it runs.
+* A QoI is compared where it is uncensored in both studies. Rows censored in one study
+  only are counted apart (they are where the variant moves a run past or back inside
+  ``t_max``), never given a substituted value in a difference.
+* Positive QoIs get the ratio B/A (its quantiles, and the mean of log(B/A) with a normal
+  95 % interval), every QoI the difference B - A. "Changed" means not equal as floats:
+  a variant that only reorders rounding shows up as a few changed rows.
+* The direction of the changes gets a two-sided sign test (binomial, p = 1/2, over the
+  changed rows), since a variant that moves many rows a little but always the same way
+  is a bias, not noise.
+* String outputs (the column's failure ``criterion``) are compared as labels: the
+  fraction of rows done in both that carry the same one.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from .analysis import _t_max, qoi_values
+from .study import Study
+
+__all__ = ["shared_prefix", "paired_comparison", "RATIO_QUANTILES"]
+
+RATIO_QUANTILES = (0.05, 0.5, 0.95)
+
+
+def shared_prefix(a: Study, b: Study) -> int:
+    """Number of leading sample rows that ``a`` and ``b`` have in common, bit for bit.
+
+    Raises ``ValueError`` if their inputs differ or they share no row."""
+    if tuple(a.inputs.names) != tuple(b.inputs.names):
+        raise ValueError(f"the studies have different inputs: {list(a.inputs.names)} "
+                         f"against {list(b.inputs.names)}")
+    xa, xb = a.samples(), b.samples()
+    k = min(len(xa), len(xb))
+    same = np.all(xa[:k].view(np.uint64) == xb[:k].view(np.uint64), axis=1)
+    first_diff = int(np.argmin(same)) if not same.all() else k
+    if first_diff == 0:
+        raise ValueError(f"{a.path} and {b.path} share no sample row (row 0 differs): "
+                         "a paired comparison needs one design (same sampler, seed and "
+                         "input table)")
+    return first_diff
+
+
+def _frame(study: Study, rows: int):
+    with study.store_readonly() as st:
+        return st.to_dataframe(limit=rows)
+
+
+def _summary(v: np.ndarray) -> dict[str, float]:
+    return {"mean": float(np.mean(v)),
+            **{f"q{int(round(100 * p)):02d}": float(np.quantile(v, p)) for p in RATIO_QUANTILES}}
+
+
+def _qoi_comparison(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | None
+                    ) -> dict[str, Any]:
+    from scipy.stats import binomtest
+
+    va, ca = qoi_values(fa, qoi, t_max_a)
+    vb, cb = qoi_values(fb, qoi, t_max_b)
+    both = ~ca & ~cb
+    x, y = va[both], vb[both]
+    lower, higher = int(np.sum(y < x)), int(np.sum(y > x))
+    changed = lower + higher
+    out: dict[str, Any] = {
+        "rows": int(len(va)),
+        "uncensored_in_both": int(both.sum()),
+        "censored_in_a_only": int(np.sum(ca & ~cb)),
+        "censored_in_b_only": int(np.sum(cb & ~ca)),
+        "censored_in_both": int(np.sum(ca & cb)),
+        "identical": int(both.sum()) - changed,
+        "changed": changed,
+        "fraction_changed": changed / int(both.sum()) if both.any() else float("nan"),
+        "b_lower": lower,
+        "b_higher": higher,
+        "sign_test_p": float(binomtest(lower, changed, 0.5).pvalue) if changed else 1.0,
+    }
+    if both.any():
+        out["difference"] = _summary(y - x)
+        out["median_a"], out["median_b"] = float(np.median(x)), float(np.median(y))
+    if both.any() and np.all(x > 0) and np.all(y > 0):
+        r = np.log(y / x)
+        half = 1.96 * float(np.std(r, ddof=1)) / np.sqrt(len(r)) if len(r) > 1 else float("nan")
+        out["log_ratio"] = {"mean": float(np.mean(r)), "half_width_95": half,
+                            "sd": float(np.std(r, ddof=1)) if len(r) > 1 else float("nan")}
+        out["ratio"] = {k: float(np.exp(v)) for k, v in _summary(r).items() if k != "mean"}
+    return out
+
+
+def paired_comparison(a: Study, b: Study, qois: Sequence[str] | None = None,
+                      n_rows: int | None = None) -> dict[str, Any]:
+    """Row-by-row comparison of study ``b`` against study ``a`` on their shared rows
+    (the first ``n_rows`` of them if given), for each QoI (default: the QoIs both
+    models have). See the module docstring for what is compared."""
+    k = shared_prefix(a, b)
+    if n_rows is not None:
+        if n_rows < 1:
+            raise ValueError(f"n_rows: must be >= 1 (got {n_rows})")
+        k = min(k, n_rows)
+    qa, qb = a.definition.model_spec.qois, b.definition.model_spec.qois
+    if qois is None:
+        qois = [q for q in qa if q in qb]
+    for q in qois:
+        if q not in qa or q not in qb:
+            raise ValueError(f"QoI {q!r} is not a QoI of both models ({list(qa)} and {list(qb)})")
+    fa, fb = _frame(a, k), _frame(b, k)
+    done = ((fa["status"] == "done") & (fb["status"] == "done")).to_numpy()
+    fa, fb = fa[done].reset_index(drop=True), fb[done].reset_index(drop=True)
+    oa, ob = dict(a.definition.options), dict(b.definition.options)
+    result: dict[str, Any] = {
+        "a": str(a.path), "b": str(b.path),
+        "model_a": a.definition.model, "model_b": b.definition.model,
+        "options_differ": {key: [oa.get(key), ob.get(key)]
+                           for key in sorted(set(oa) | set(ob)) if oa.get(key) != ob.get(key)},
+        "code_a": a.definition.code.get("git_commit"),
+        "code_b": b.definition.code.get("git_commit"),
+        "shared_rows": k,
+        "done_in_both": int(done.sum()),
+        "qois": {},
+        "labels": {},
+    }
+    if not done.any():
+        return result
+    for q in qois:
+        result["qois"][q] = _qoi_comparison(fa, fb, q, _t_max(a), _t_max(b))
+    floats = set(qa) | set(qb) | {"censored"}
+    for name in a.definition.model_spec.outputs:
+        if name in floats or name not in b.definition.model_spec.outputs:
+            continue
+        if name in fa.columns and name in fb.columns:
+            same = (fa[name].astype(str) == fb[name].astype(str)).to_numpy()
+            result["labels"][name] = {"same": int(same.sum()), "fraction_same": float(same.mean())}
+    return result

@@ -1,0 +1,111 @@
+"""``pericem study compare``: a model variant against the base model on the same design,
+row by row, checked against what the analytic models make of their options."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from pericem.studies.cli import main as study_main
+from pericem.studies.models import toy_column
+from pericem.studies.paired import paired_comparison, shared_prefix
+from pericem.studies.study import Study
+
+from studies_inprocess import record_in_process
+
+
+def _ishigami(tmp_path, name, n, a, seed=3):
+    return Study.create(tmp_path / name, model="ishigami", sampler="sobol", n=n, seed=seed,
+                        options={"a": a})
+
+
+def test_an_option_change_is_measured_row_by_row_on_the_shared_prefix(tmp_path):
+    base = _ishigami(tmp_path, "a7", 32, 7.0)
+    var = _ishigami(tmp_path, "a5", 16, 5.0)  # the first half of the same design
+    record_in_process(base, range(base.definition.n_rows))
+    record_in_process(var, range(var.definition.n_rows))
+    k = var.definition.n_rows
+    assert shared_prefix(base, var) == k
+    r = paired_comparison(base, var)
+    assert r["shared_rows"] == r["done_in_both"] == k
+    assert r["options_differ"] == {"a": [7.0, 5.0]}
+    e = r["qois"]["y"]
+    # y(a=5) - y(a=7) = -2 sin^2 x2, computed here from the inputs alone
+    x2 = var.samples()[:, 1]
+    d = -2.0 * np.sin(x2) ** 2
+    assert e["uncensored_in_both"] == k and e["censored_in_a_only"] == 0
+    assert e["difference"]["mean"] == pytest.approx(d.mean(), rel=1e-12, abs=1e-12)
+    assert e["difference"]["q50"] == pytest.approx(np.median(d), abs=1e-12)
+    assert e["b_higher"] == 0 and e["b_lower"] == e["changed"] == int(np.sum(d < 0))
+    assert e["sign_test_p"] < 1e-10
+    assert "ratio" not in e  # the Ishigami function takes both signs
+
+
+def test_censoring_moved_by_the_variant_is_counted_apart_and_not_differenced(tmp_path):
+    common = dict(model="toy_column", sampler="lhs", n=200, seed=5)
+    a = Study.create(tmp_path / "tmax10", **common, options={"t_max": 10.0})
+    b = Study.create(tmp_path / "tmax1", **common, options={"t_max": 1.0})
+    record_in_process(a, range(200))
+    record_in_process(b, range(200))
+    names = a.inputs.names
+    t_F = np.array([toy_column(dict(zip(names, map(float, x))), {"t_max": 10.0})["t_F"]
+                    for x in a.samples()])
+    r = paired_comparison(a, b, qois=["t_F"])
+    e = r["qois"]["t_F"]
+    over1 = np.isfinite(t_F) & (t_F > 1.0)
+    assert over1.any() and (~over1).any()
+    assert e["censored_in_b_only"] == int(over1.sum())
+    assert e["censored_in_both"] == int(np.sum(~np.isfinite(t_F)))
+    assert e["censored_in_a_only"] == 0
+    # t_max does not move an uncensored value: every row left is identical
+    assert e["identical"] == e["uncensored_in_both"] == int(np.sum(np.isfinite(t_F) & ~over1))
+    assert e["changed"] == 0 and e["sign_test_p"] == 1.0
+    assert e["ratio"]["q05"] == e["ratio"]["q95"] == 1.0 and e["log_ratio"]["mean"] == 0.0
+    # the failure label: 'censored' where B censors and A does not
+    same = r["labels"]["criterion"]["same"]
+    assert same == 200 - int(over1.sum())
+
+
+def test_a_running_variant_is_compared_on_the_rows_done_in_both(tmp_path):
+    a = _ishigami(tmp_path, "a", 16, 7.0)
+    b = _ishigami(tmp_path, "b", 16, 7.0)
+    record_in_process(a, range(a.definition.n_rows))
+    record_in_process(b, range(0, 100, 3))
+    r = paired_comparison(a, b)
+    assert r["done_in_both"] == len(range(0, 100, 3))
+    e = r["qois"]["y"]
+    assert e["identical"] == r["done_in_both"] and e["changed"] == 0
+    assert paired_comparison(a, b, n_rows=10)["done_in_both"] == len(range(0, 10, 3))
+
+
+def test_designs_that_share_no_row_are_refused_with_a_clear_error(tmp_path, capsys):
+    a = _ishigami(tmp_path, "s3", 16, 7.0, seed=3)
+    b = _ishigami(tmp_path, "s4", 16, 7.0, seed=4)
+    record_in_process(a, range(10))
+    record_in_process(b, range(10))
+    with pytest.raises(ValueError, match="share no sample row"):
+        paired_comparison(a, b)
+    assert study_main(["compare", str(a.path), str(b.path)]) == 1
+    assert "share no sample row" in capsys.readouterr().err
+    lin = Study.create(tmp_path / "lin", model="linear", sampler="sobol", n=16, seed=3)
+    with pytest.raises(ValueError, match="different inputs"):
+        shared_prefix(a, lin)
+    assert study_main(["compare", str(a.path), str(a.path), "--n", "0"]) == 2
+    assert "--n" in capsys.readouterr().err
+
+
+def test_cli_prints_and_writes_json(tmp_path, capsys):
+    a = _ishigami(tmp_path, "a", 16, 7.0)
+    b = _ishigami(tmp_path, "b", 16, 6.0)
+    record_in_process(a, range(a.definition.n_rows))
+    record_in_process(b, range(a.definition.n_rows))
+    assert study_main(["compare", str(a.path), str(b.path)]) == 0
+    out = capsys.readouterr().out
+    assert "option a: 7.0 -> 6.0" in out and "y:" in out
+    assert study_main(["compare", str(a.path), str(b.path), "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["qois"]["y"]["uncensored_in_both"] == a.definition.n_rows
+    assert math.isfinite(r["qois"]["y"]["difference"]["mean"])
