@@ -44,6 +44,36 @@ def test_an_option_change_is_measured_row_by_row_on_the_shared_prefix(tmp_path):
     assert "ratio" not in e  # the Ishigami function takes both signs
 
 
+def test_the_change_is_traced_to_the_input_it_depends_on(tmp_path):
+    # y(a=5) - y(a=7) = -2 sin^2 x2: a function of x2 alone, and not a monotone one
+    base = _ishigami(tmp_path, "a7", 64, 7.0)
+    var = _ishigami(tmp_path, "a5", 64, 5.0)
+    record_in_process(base, range(base.definition.n_rows))
+    record_in_process(var, range(var.definition.n_rows))
+    dep = {t["input"]: t for t in paired_comparison(base, var)["qois"]["y"]["change_vs_inputs"]}
+    rows = var.definition.n_rows
+    # eta^2 of sin^2 x2 over ten equal-count bins of x2 ~ U(-pi, pi), by quadrature
+    g = np.sin(np.linspace(-np.pi, np.pi, 200_001)[:-1] + np.pi / 200_000) ** 2
+    means = g.reshape(10, -1).mean(axis=1)
+    expected = np.mean((means - g.mean()) ** 2) / np.var(g)
+    assert 0.8 < expected < 0.95
+    assert dep["x2"]["eta2"] == pytest.approx(expected, abs=0.03)
+    for other in ("x1", "x3"):
+        assert dep[other]["eta2"] < 9 / rows + 0.03   # the bias of ten bins, plus noise
+        assert abs(dep[other]["spearman"]) < 0.1
+    assert abs(dep["x2"]["spearman"]) < 0.1           # rho misses it, eta^2 does not
+
+
+def test_correlation_ratio_of_a_step_and_of_noise():
+    from pericem.studies.paired import correlation_ratio
+
+    x = np.linspace(0.0, 1.0, 1000)
+    assert correlation_ratio(np.where(x < 0.5, 1.0, 0.0), x) == pytest.approx(1.0)
+    assert correlation_ratio(np.ones(1000), x) == 0.0
+    noise = np.random.default_rng(1).standard_normal(1000)
+    assert correlation_ratio(noise, x) < 0.03
+
+
 def test_censoring_moved_by_the_variant_is_counted_apart_and_not_differenced(tmp_path):
     common = dict(model="toy_column", sampler="lhs", n=200, seed=5)
     a = Study.create(tmp_path / "tmax10", **common, options={"t_max": 10.0})

@@ -228,6 +228,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 
 def _print_comparison(r: dict[str, Any]) -> None:
+    import numpy as np
+
     print(f"{r['b']} (B) against {r['a']} (A): {r['shared_rows']} shared sample rows, "
           f"{r['done_in_both']} done in both")
     if r["model_a"] != r["model_b"]:
@@ -252,6 +254,11 @@ def _print_comparison(r: dict[str, Any]) -> None:
         d = e["difference"]
         print(f"  B - A: median {d['q50']:+.4g}, 5-95 % {d['q05']:+.4g} ... {d['q95']:+.4g}, "
               f"mean {d['mean']:+.4g}; medians {e['median_a']:.4g} -> {e['median_b']:.4g}")
+        dep = [t for t in e.get("change_vs_inputs", [])[:3] if np.isfinite(t["eta2"])]
+        if dep and e["changed"]:
+            what = "log(B/A)" if "ratio" in e else "B - A"
+            print(f"  {what} depends most on: " + ", ".join(
+                f"{t['input']} (eta^2 {t['eta2']:.3f}, rho {t['spearman']:+.3f})" for t in dep))
     for name, e in r["labels"].items():
         print(f"\n{name}: the same in {e['same']} of {r['done_in_both']} rows "
               f"({100 * e['fraction_same']:.1f} %)")

@@ -24,6 +24,14 @@ Decisions
   is a bias, not noise.
 * String outputs (the column's failure ``criterion``) are compared as labels: the
   fraction of rows done in both that carry the same one.
+* Where the change depends on the inputs, each input gets two numbers over the rows
+  uncensored in both: Spearman's rho of the change (log(B/A), or B - A for a QoI that
+  is not positive) with the input, for a monotone dependence, and the correlation ratio
+  eta^2 = Var(E[change | input bin]) / Var(change) over ten equal-count bins of the
+  input, which also catches a dependence that is not monotone. eta^2 is biased upwards
+  by about (bins - 1) / rows for a change that does not depend on the input at all.
+  Both are descriptive: the rows of a Saltelli design come in blocks that share most
+  of their inputs, so they are not independent draws and no p-value is attached.
 """
 
 from __future__ import annotations
@@ -68,8 +76,32 @@ def _summary(v: np.ndarray) -> dict[str, float]:
             **{f"q{int(round(100 * p)):02d}": float(np.quantile(v, p)) for p in RATIO_QUANTILES}}
 
 
-def _qoi_comparison(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | None
-                    ) -> dict[str, Any]:
+def correlation_ratio(change: np.ndarray, x: np.ndarray, bins: int = 10) -> float:
+    """eta^2 of ``change`` on ``x``: the share of its variance explained by the means over
+    ``bins`` equal-count bins of ``x`` (0 when ``change`` is constant)."""
+    total = float(np.sum((change - change.mean()) ** 2))
+    if total == 0.0 or len(change) < 2 * bins:
+        return 0.0 if total == 0.0 else float("nan")
+    order = np.argsort(x, kind="stable")
+    parts = np.array_split(change[order], bins)
+    between = sum(len(p) * (p.mean() - change.mean()) ** 2 for p in parts)
+    return float(between / total)
+
+
+def _input_dependence(change: np.ndarray, frame, names: Sequence[str]) -> list[dict[str, Any]]:
+    from scipy.stats import spearmanr
+
+    rows = []
+    for name in names:
+        x = frame[name].to_numpy(dtype=float)
+        constant = np.ptp(change) == 0.0 or np.ptp(x) == 0.0
+        rho = 0.0 if constant else float(spearmanr(change, x).statistic)
+        rows.append({"input": name, "spearman": rho, "eta2": correlation_ratio(change, x)})
+    return sorted(rows, key=lambda r: -np.nan_to_num(r["eta2"]))
+
+
+def _qoi_comparison(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | None,
+                    names: Sequence[str]) -> dict[str, Any]:
     from scipy.stats import binomtest
 
     va, ca = qoi_values(fa, qoi, t_max_a)
@@ -100,6 +132,9 @@ def _qoi_comparison(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | No
         out["log_ratio"] = {"mean": float(np.mean(r)), "half_width_95": half,
                             "sd": float(np.std(r, ddof=1)) if len(r) > 1 else float("nan")}
         out["ratio"] = {k: float(np.exp(v)) for k, v in _summary(r).items() if k != "mean"}
+    if both.sum() >= 2:
+        change = np.log(y / x) if "ratio" in out else y - x
+        out["change_vs_inputs"] = _input_dependence(change, fa[both], names)
     return out
 
 
@@ -138,7 +173,7 @@ def paired_comparison(a: Study, b: Study, qois: Sequence[str] | None = None,
     if not done.any():
         return result
     for q in qois:
-        result["qois"][q] = _qoi_comparison(fa, fb, q, _t_max(a), _t_max(b))
+        result["qois"][q] = _qoi_comparison(fa, fb, q, _t_max(a), _t_max(b), a.inputs.names)
     floats = set(qa) | set(qb) | {"censored"}
     for name in a.definition.model_spec.outputs:
         if name in floats or name not in b.definition.model_spec.outputs:
