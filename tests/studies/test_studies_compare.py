@@ -62,6 +62,13 @@ def test_the_change_is_traced_to_the_input_it_depends_on(tmp_path):
         assert dep[other]["eta2"] < 9 / rows + 0.03   # the bias of ten bins, plus noise
         assert abs(dep[other]["spearman"]) < 0.1
     assert abs(dep["x2"]["spearman"]) < 0.1           # rho misses it, eta^2 does not
+    # the figure's arrays: the change on the rows, against the input found above
+    from pericem.studies.paired import paired_panels
+
+    p = paired_panels(base, var)["y"]
+    assert p["input"] == "x2" and not p["positive"]
+    np.testing.assert_allclose(p["change"], -2.0 * np.sin(p["input_values"]) ** 2,
+                               atol=1e-12)
 
 
 def test_correlation_ratio_of_a_step_and_of_noise():
@@ -135,6 +142,9 @@ def test_cli_prints_and_writes_json(tmp_path, capsys):
     assert study_main(["compare", str(a.path), str(b.path)]) == 0
     out = capsys.readouterr().out
     assert "option a: 7.0 -> 6.0" in out and "y:" in out
+    png = tmp_path / "cmp.png"
+    assert study_main(["compare", str(a.path), str(b.path), "--plot", str(png)]) == 0
+    assert png.stat().st_size > 1000 and f"wrote {png}" in capsys.readouterr().out
     assert study_main(["compare", str(a.path), str(b.path), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["qois"]["y"]["uncensored_in_both"] == a.definition.n_rows

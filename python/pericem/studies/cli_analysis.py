@@ -279,10 +279,17 @@ def cmd_compare(args: argparse.Namespace) -> int:
         print(f"pericem study compare: no row is done in both {a.path} and {b.path}",
               file=sys.stderr)
         return 1
+    if args.plot:
+        from .figures import paired
+        from .paired import paired_panels
+
+        out = paired(paired_panels(a, b, qois=args.qoi, n_rows=args.n), args.plot)
     if args.json:
         print(json.dumps(r, indent=1, default=_json_default))
     else:
         _print_comparison(r)
+        if args.plot:
+            print(f"\nwrote {out}")
     return 0
 
 
@@ -556,6 +563,9 @@ def add_analysis_subparsers(add: Callable[[str, Callable[[argparse.Namespace], i
                    help="QoI (repeatable; default: the QoIs of both models)")
     p.add_argument("--n", type=int, default=None, metavar="ROWS",
                    help="compare the first ROWS shared rows only")
+    p.add_argument("--plot", metavar="FILE", default=None,
+                   help="also write a PNG: B against A, and the change against the input "
+                        "it depends on most, per QoI")
     p.add_argument("--json", action="store_true")
 
     p = add("surrogate", cmd_surrogate,

@@ -32,6 +32,7 @@ __all__ = [
     "histograms",
     "convergence",
     "failure_probability",
+    "paired",
     "plot_study",
 ]
 
@@ -350,6 +351,34 @@ def _plot_failure_probability(study: Any, out: Path, n: int | None = None) -> Pa
     if study.definition.sampler == "sobol":
         n = _sobol_prefix(study, n)
     return failure_probability(study_failure_probability(study, qois, n=n), out)
+
+
+def paired(panels: Mapping[str, Mapping[str, Any]], out: str | os.PathLike[str]) -> Path:
+    """Two studies on one design, one row of panels per QoI: B against A with the line
+    B = A (log axes for a positive QoI), and the change against the input it depends on
+    most (``paired.paired_panels``)."""
+    if not panels:
+        raise ValueError("no QoI has two rows uncensored in both studies")
+    fig = _figure(figsize=(9, 3.6 * len(panels)), layout="constrained")
+    for k, (q, p) in enumerate(panels.items()):
+        ax = fig.add_subplot(len(panels), 2, 2 * k + 1)
+        ax.scatter(p["a"], p["b"], s=4, alpha=0.4, color="tab:blue", rasterized=True)
+        lo = float(min(p["a"].min(), p["b"].min()))
+        hi = float(max(p["a"].max(), p["b"].max()))
+        ax.plot([lo, hi], [lo, hi], color="k", lw=0.8, label="B = A")
+        if p["positive"]:
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+        ax.set_xlabel(f"{q}, A = {p['label_a']}", fontsize=8)
+        ax.set_ylabel(f"{q}, B = {p['label_b']}", fontsize=8)
+        ax.legend(fontsize=8)
+        ax = fig.add_subplot(len(panels), 2, 2 * k + 2)
+        ax.scatter(p["input_values"], p["change"], s=4, alpha=0.4, color="tab:red",
+                   rasterized=True)
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_xlabel(f"{p['input']} (largest eta^2 = {p['eta2']:.2f})")
+        ax.set_ylabel(p["change_label"])
+    return _save(fig, out)
 
 
 FIGURE_KINDS: Mapping[str, tuple[Any, Callable[..., Path]]] = MappingProxyType({

@@ -43,7 +43,8 @@ import numpy as np
 from .analysis import _t_max, qoi_values
 from .study import Study
 
-__all__ = ["shared_prefix", "paired_comparison", "RATIO_QUANTILES"]
+__all__ = ["shared_prefix", "aligned_frames", "paired_values", "paired_comparison",
+           "paired_panels", "RATIO_QUANTILES"]
 
 RATIO_QUANTILES = (0.05, 0.5, 0.95)
 
@@ -69,6 +70,28 @@ def shared_prefix(a: Study, b: Study) -> int:
 def _frame(study: Study, rows: int):
     with study.store_readonly() as st:
         return st.to_dataframe(limit=rows)
+
+
+def aligned_frames(a: Study, b: Study, n_rows: int | None = None):
+    """``(fa, fb, k)``: the rows of the ``k`` shared ones (the first ``n_rows`` if given)
+    that are done in both studies, as two frames in the same row order."""
+    k = shared_prefix(a, b)
+    if n_rows is not None:
+        if n_rows < 1:
+            raise ValueError(f"n_rows: must be >= 1 (got {n_rows})")
+        k = min(k, n_rows)
+    fa, fb = _frame(a, k), _frame(b, k)
+    done = ((fa["status"] == "done") & (fb["status"] == "done")).to_numpy()
+    return fa[done].reset_index(drop=True), fb[done].reset_index(drop=True), k
+
+
+def paired_values(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | None):
+    """``(x, y, both, ca, cb)``: ``qoi`` in A and B where it is uncensored in both, the
+    mask of those rows, and each study's censored mask."""
+    va, ca = qoi_values(fa, qoi, t_max_a)
+    vb, cb = qoi_values(fb, qoi, t_max_b)
+    both = ~ca & ~cb
+    return va[both], vb[both], both, ca, cb
 
 
 def _summary(v: np.ndarray) -> dict[str, float]:
@@ -104,14 +127,11 @@ def _qoi_comparison(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | No
                     names: Sequence[str]) -> dict[str, Any]:
     from scipy.stats import binomtest
 
-    va, ca = qoi_values(fa, qoi, t_max_a)
-    vb, cb = qoi_values(fb, qoi, t_max_b)
-    both = ~ca & ~cb
-    x, y = va[both], vb[both]
+    x, y, both, ca, cb = paired_values(fa, fb, qoi, t_max_a, t_max_b)
     lower, higher = int(np.sum(y < x)), int(np.sum(y > x))
     changed = lower + higher
     out: dict[str, Any] = {
-        "rows": int(len(va)),
+        "rows": int(len(both)),
         "uncensored_in_both": int(both.sum()),
         "censored_in_a_only": int(np.sum(ca & ~cb)),
         "censored_in_b_only": int(np.sum(cb & ~ca)),
@@ -138,25 +158,47 @@ def _qoi_comparison(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | No
     return out
 
 
+def _common_qois(a: Study, b: Study, qois: Sequence[str] | None) -> list[str]:
+    qa, qb = a.definition.model_spec.qois, b.definition.model_spec.qois
+    if qois is None:
+        return [q for q in qa if q in qb]
+    for q in qois:
+        if q not in qa or q not in qb:
+            raise ValueError(f"QoI {q!r} is not a QoI of both models ({list(qa)} and {list(qb)})")
+    return list(qois)
+
+
+def paired_panels(a: Study, b: Study, qois: Sequence[str] | None = None,
+                  n_rows: int | None = None) -> dict[str, dict[str, Any]]:
+    """Per QoI, the arrays of a comparison figure (``figures.paired``): A and B where
+    both are uncensored, the change (log(B/A) or B - A) and the input it depends on most
+    (largest eta^2) with its values."""
+    qois = _common_qois(a, b, qois)
+    fa, fb, _ = aligned_frames(a, b, n_rows)
+    panels = {}
+    for q in qois:
+        x, y, both, _, _ = paired_values(fa, fb, q, _t_max(a), _t_max(b))
+        if len(x) < 2:
+            continue
+        positive = bool(np.all(x > 0) and np.all(y > 0))
+        change = np.log(y / x) if positive else y - x
+        dep = _input_dependence(change, fa[both], a.inputs.names)
+        top = dep[0]["input"]
+        panels[q] = {"a": x, "b": y, "positive": positive, "change": change,
+                     "change_label": f"log(B/A) of {q}" if positive else f"B - A of {q}",
+                     "input": top, "input_values": fa[both][top].to_numpy(dtype=float),
+                     "eta2": dep[0]["eta2"], "label_a": str(a.path), "label_b": str(b.path)}
+    return panels
+
+
 def paired_comparison(a: Study, b: Study, qois: Sequence[str] | None = None,
                       n_rows: int | None = None) -> dict[str, Any]:
     """Row-by-row comparison of study ``b`` against study ``a`` on their shared rows
     (the first ``n_rows`` of them if given), for each QoI (default: the QoIs both
     models have). See the module docstring for what is compared."""
-    k = shared_prefix(a, b)
-    if n_rows is not None:
-        if n_rows < 1:
-            raise ValueError(f"n_rows: must be >= 1 (got {n_rows})")
-        k = min(k, n_rows)
+    qois = _common_qois(a, b, qois)
+    fa, fb, k = aligned_frames(a, b, n_rows)
     qa, qb = a.definition.model_spec.qois, b.definition.model_spec.qois
-    if qois is None:
-        qois = [q for q in qa if q in qb]
-    for q in qois:
-        if q not in qa or q not in qb:
-            raise ValueError(f"QoI {q!r} is not a QoI of both models ({list(qa)} and {list(qb)})")
-    fa, fb = _frame(a, k), _frame(b, k)
-    done = ((fa["status"] == "done") & (fb["status"] == "done")).to_numpy()
-    fa, fb = fa[done].reset_index(drop=True), fb[done].reset_index(drop=True)
     oa, ob = dict(a.definition.options), dict(b.definition.options)
     result: dict[str, Any] = {
         "a": str(a.path), "b": str(b.path),
@@ -166,11 +208,11 @@ def paired_comparison(a: Study, b: Study, qois: Sequence[str] | None = None,
         "code_a": a.definition.code.get("git_commit"),
         "code_b": b.definition.code.get("git_commit"),
         "shared_rows": k,
-        "done_in_both": int(done.sum()),
+        "done_in_both": int(len(fa)),
         "qois": {},
         "labels": {},
     }
-    if not done.any():
+    if not len(fa):
         return result
     for q in qois:
         result["qois"][q] = _qoi_comparison(fa, fb, q, _t_max(a), _t_max(b), a.inputs.names)
