@@ -11,10 +11,12 @@ import pytest
 
 from pericem.studies.cli import main as study_main
 from pericem.studies.models import toy_column
-from pericem.studies.paired import paired_comparison, shared_prefix
+from pericem.studies.analysis import sobol_indices
+from pericem.studies.paired import paired_comparison, paired_index_differences, shared_prefix
 from pericem.studies.study import Study
 
 from studies_inprocess import record_in_process
+from studies_ishigami_ref import ishigami_reference
 
 
 def _ishigami(tmp_path, name, n, a, seed=3):
@@ -145,7 +147,40 @@ def test_cli_prints_and_writes_json(tmp_path, capsys):
     png = tmp_path / "cmp.png"
     assert study_main(["compare", str(a.path), str(b.path), "--plot", str(png)]) == 0
     assert png.stat().st_size > 1000 and f"wrote {png}" in capsys.readouterr().out
+    assert study_main(["compare", str(a.path), str(b.path), "--sobol", "--resamples", "20"]) == 0
+    assert "B - A on the first N = 16 base points" in capsys.readouterr().out
     assert study_main(["compare", str(a.path), str(b.path), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["qois"]["y"]["uncensored_in_both"] == a.definition.n_rows
     assert math.isfinite(r["qois"]["y"]["difference"]["mean"])
+
+
+def test_paired_index_differences_recover_the_analytic_change_of_the_ishigami_indices(tmp_path):
+    base = _ishigami(tmp_path, "a7", 512, 7.0)
+    var = _ishigami(tmp_path, "a5", 512, 5.0)
+    record_in_process(base, range(base.definition.n_rows))
+    record_in_process(var, range(var.definition.n_rows))
+    r = paired_index_differences(base, var, "y", resamples=300, conf_level=0.99, seed=1)
+    assert r["N"] == 512 and r["runs"] == base.definition.n_rows
+    # the point values are the analysis' (SALib's estimators)
+    for study, key in ((base, "a"), (var, "b")):
+        si = sobol_indices(study, "y", num_resamples=10)
+        np.testing.assert_allclose([t[f"S1_{key}"] for t in r["inputs"]], si.S1, atol=1e-12)
+        np.testing.assert_allclose([t[f"ST_{key}"] for t in r["inputs"]], si.ST, atol=1e-12)
+    s1_7, st_7, _, _ = ishigami_reference(a=7.0)
+    s1_5, st_5, _, _ = ishigami_reference(a=5.0)
+    for i, t in enumerate(r["inputs"]):
+        assert t["dS1_lo"] <= s1_5[i] - s1_7[i] <= t["dS1_hi"], t
+        assert t["dST_lo"] <= st_5[i] - st_7[i] <= t["dST_hi"], t
+    # pairing: the difference's interval is narrower than the two indices' own ones
+    si7, si5 = sobol_indices(base, "y"), sobol_indices(var, "y")
+    x1 = r["inputs"][0]
+    assert x1["dST_hi"] - x1["dST_lo"] < si7.ST_conf[0] + si5.ST_conf[0]
+    # a study against itself: every difference and interval is zero
+    same = paired_index_differences(base, base, "y", resamples=20)
+    assert all(t["dS1"] == t["dS1_lo"] == t["dS1_hi"] == 0.0 for t in same["inputs"])
+    with pytest.raises(ValueError, match="n: must be"):
+        paired_index_differences(base, var, "y", n=1024)
+    lhs = Study.create(tmp_path / "lhs", model="ishigami", sampler="lhs", n=64, seed=3)
+    with pytest.raises(ValueError, match="two Sobol' studies"):
+        paired_index_differences(base, lhs, "y")

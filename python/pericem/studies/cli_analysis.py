@@ -279,6 +279,20 @@ def cmd_compare(args: argparse.Namespace) -> int:
         print(f"pericem study compare: no row is done in both {a.path} and {b.path}",
               file=sys.stderr)
         return 1
+    sobol = []
+    if args.sobol:
+        from .paired import paired_index_differences
+
+        _check_int("--resamples", args.resamples, 10, 100_000)
+        try:
+            sobol = [paired_index_differences(a, b, q, n=args.sobol_n,
+                                              transform="log" if args.log else "none",
+                                              resamples=args.resamples)
+                     for q in (args.qoi or list(r["qois"]))]
+        except ValueError as exc:
+            print(f"pericem study compare: {exc}", file=sys.stderr)
+            return 1
+        r["sobol_differences"] = sobol
     if args.plot:
         from .figures import paired
         from .paired import paired_panels
@@ -288,6 +302,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
         print(json.dumps(r, indent=1, default=_json_default))
     else:
         _print_comparison(r)
+        for e in sobol:
+            print(f"\nSobol' indices of {e['qoi']}, B - A on the first N = {e['N']} base "
+                  f"points ({e['runs']} rows; paired bootstrap, {e['resamples']} resamples, "
+                  f"{100 * e['conf_level']:g} %):")
+            for t in e["inputs"]:
+                print(f"  {t['input']:<10} S_T {t['ST_a']:.4f} -> {t['ST_b']:.4f}  "
+                      f"d {t['dST']:+.4f} [{t['dST_lo']:+.4f}, {t['dST_hi']:+.4f}]   "
+                      f"S_1 {t['S1_a']:.4f} -> {t['S1_b']:.4f}  d {t['dS1']:+.4f} "
+                      f"[{t['dS1_lo']:+.4f}, {t['dS1_hi']:+.4f}]")
         if args.plot:
             print(f"\nwrote {out}")
     return 0
@@ -563,6 +586,14 @@ def add_analysis_subparsers(add: Callable[[str, Callable[[argparse.Namespace], i
                    help="QoI (repeatable; default: the QoIs of both models)")
     p.add_argument("--n", type=int, default=None, metavar="ROWS",
                    help="compare the first ROWS shared rows only")
+    p.add_argument("--sobol", action="store_true",
+                   help="also B - A of every S_1 and S_T (two Sobol' studies), with a paired "
+                        "bootstrap over the shared base points")
+    p.add_argument("--sobol-n", type=int, default=None, metavar="N",
+                   help="with --sobol: base size (default: the largest in the shared rows)")
+    p.add_argument("--log", action="store_true", help="with --sobol: indices of log(QoI)")
+    p.add_argument("--resamples", type=int, default=1000,
+                   help="with --sobol: bootstrap resamples (default 1000)")
     p.add_argument("--plot", metavar="FILE", default=None,
                    help="also write a PNG: B against A, and the change against the input "
                         "it depends on most, per QoI")

@@ -32,6 +32,12 @@ Decisions
   by about (bins - 1) / rows for a change that does not depend on the input at all.
   Both are descriptive: the rows of a Saltelli design come in blocks that share most
   of their inputs, so they are not independent draws and no p-value is attached.
+* For two Sobol' studies, ``paired_index_differences`` gives B - A of every S_1 and S_T
+  with a paired bootstrap: both studies are resampled with the same base points, so
+  the interval is that of the difference, much narrower than the two indices' own
+  intervals when the studies' outputs are correlated row by row. The estimators are
+  SALib's (Saltelli 2010 for S_1, Jansen for S_T, on outputs standardised over the
+  rows used), so the point values are those of ``pericem study analyze``.
 """
 
 from __future__ import annotations
@@ -40,11 +46,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .analysis import _t_max, qoi_values
+from .analysis import _complete_frame, _t_max, _transformed, qoi_values
+from .samplers import sobol_base_size, sobol_rows
 from .study import Study
 
 __all__ = ["shared_prefix", "aligned_frames", "paired_values", "paired_comparison",
-           "paired_panels", "RATIO_QUANTILES"]
+           "paired_panels", "paired_index_differences", "RATIO_QUANTILES"]
 
 RATIO_QUANTILES = (0.05, 0.5, 0.95)
 
@@ -224,3 +231,65 @@ def paired_comparison(a: Study, b: Study, qois: Sequence[str] | None = None,
             same = (fa[name].astype(str) == fb[name].astype(str)).to_numpy()
             result["labels"][name] = {"same": int(same.sum()), "fraction_same": float(same.mean())}
     return result
+
+
+def _saltelli_estimates(y: np.ndarray, d: int, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """S_1 (Saltelli 2010) and S_T (Jansen) of every input on the base points ``idx``."""
+    step = 2 * d + 2
+    blocks = y.reshape(-1, step)[idx]
+    a, b, ab = blocks[:, 0], blocks[:, -1], blocks[:, 1:d + 1]
+    v = np.var(np.r_[a, b])
+    s1 = np.mean(b[:, None] * (ab - a[:, None]), axis=0) / v
+    st = 0.5 * np.mean((a[:, None] - ab) ** 2, axis=0) / v
+    return s1, st
+
+
+def _design_outputs(study: Study, qoi: str, rows: int, transform: str) -> tuple[np.ndarray, str]:
+    y, _ = qoi_values(_complete_frame(study, rows), qoi, _t_max(study))
+    y, label = _transformed(y, qoi, transform)
+    return (y - y.mean()) / y.std(), label
+
+
+def paired_index_differences(a: Study, b: Study, qoi: str, *, n: int | None = None,
+                             transform: str = "none", resamples: int = 1000,
+                             conf_level: float = 0.95, seed: int = 0) -> dict[str, Any]:
+    """B - A of every first-order and total Sobol' index of ``qoi`` (or log ``qoi``) on
+    the first ``n`` base points, which both studies must have done (default: the largest
+    base size inside the shared rows), with a paired percentile bootstrap."""
+    for st in (a, b):
+        if st.definition.sampler != "sobol":
+            raise ValueError(f"{st.path} is a {st.definition.sampler} study: index "
+                             "differences need two Sobol' studies")
+    d = len(a.inputs)
+    k = shared_prefix(a, b)
+    if n is None:
+        n = sobol_base_size(k - k % (2 * d + 2), d) if k >= 2 * d + 2 else 0
+    if n < 2 or sobol_rows(n, d) > k:
+        raise ValueError(f"n: must be in [2, {k // (2 * d + 2)}] base points, the shared "
+                         f"rows' (got {n})")
+    if not 0 < conf_level < 1 or resamples < 10:
+        raise ValueError("conf_level must be in (0, 1) and resamples >= 10")
+    rows = sobol_rows(n, d)
+    ya, label = _design_outputs(a, qoi, rows, transform)
+    yb, _ = _design_outputs(b, qoi, rows, transform)
+    every = np.arange(n)
+    s1a, sta = _saltelli_estimates(ya, d, every)
+    s1b, stb = _saltelli_estimates(yb, d, every)
+    rng = np.random.default_rng(seed)
+    d1, dt = np.empty((resamples, d)), np.empty((resamples, d))
+    for r in range(resamples):
+        idx = rng.integers(0, n, n)
+        x1a, xta = _saltelli_estimates(ya, d, idx)
+        x1b, xtb = _saltelli_estimates(yb, d, idx)
+        d1[r], dt[r] = x1b - x1a, xtb - xta
+    lo, hi = (1 - conf_level) / 2, 1 - (1 - conf_level) / 2
+    q1, qt = np.quantile(d1, [lo, hi], axis=0), np.quantile(dt, [lo, hi], axis=0)
+    return {
+        "qoi": label, "N": n, "runs": rows, "resamples": resamples, "conf_level": conf_level,
+        "inputs": [{"input": name,
+                    "S1_a": float(s1a[i]), "S1_b": float(s1b[i]), "dS1": float(s1b[i] - s1a[i]),
+                    "dS1_lo": float(q1[0, i]), "dS1_hi": float(q1[1, i]),
+                    "ST_a": float(sta[i]), "ST_b": float(stb[i]), "dST": float(stb[i] - sta[i]),
+                    "dST_lo": float(qt[0, i]), "dST_hi": float(qt[1, i])}
+                   for i, name in enumerate(a.inputs.names)],
+    }
