@@ -2,7 +2,7 @@
 
 Runs the first ``--rows`` samples of a column study's design (by default the S2 design of
 ``studies/s2_sobol``) with the column's default options and with the options given by
-``--set KEY=VALUE`` (the same syntax as ``pericem study create --set``), interleaved
+``--set KEY=VALUE`` (``pericem study create --set``'s parser and option check), interleaved
 A, B, A, B, ... in one process, ``--repeats`` times. It prints, per setting, the median
 over the repeats of the total time over the rows, and the ratio B / A from the same run,
 so the figure does not depend on how fast this machine is today. It also prints the
@@ -27,20 +27,9 @@ import sys
 import time
 
 from pericem.scenarios import column
+from pericem.studies.cli_common import UsageError, parse_set
+from pericem.studies.models import get_model
 from pericem.studies.study import Study
-
-
-def _parse_set(items: list[str]) -> dict:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise SystemExit(f"--set: expected KEY=VALUE (got {item!r})")
-        try:
-            out[key] = json.loads(value)
-        except json.JSONDecodeError:
-            out[key] = value
-    return out
 
 
 def _total(rows: list[dict], options: dict) -> tuple[float, list]:
@@ -59,7 +48,10 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.rows < 1 or a.repeats < 1:
         raise SystemExit("--rows and --repeats: must be >= 1")
-    options_b = _parse_set(a.set)
+    try:
+        options_b = get_model("column").validate_options(parse_set(a.set))
+    except (UsageError, ValueError) as exc:
+        raise SystemExit(f"--set: {exc}")
     if not options_b:
         raise SystemExit("--set: give at least one option for setting B")
     study = Study.open(a.study)

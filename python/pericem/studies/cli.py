@@ -28,6 +28,7 @@ from typing import Any, Callable, Sequence
 
 from .cli_analysis import add_analysis_subparsers
 from .cli_common import UsageError
+from .cli_common import parse_set as _parse_set
 from .cli_common import check_int as _check_int
 from .cli_common import open_study as _open
 from .models import ModelUnavailableError, get_model, model_names
@@ -43,24 +44,6 @@ MAX_SEED = 2**32 - 1
 # ---------------------------------------------------------------------------------------
 # Validation helpers
 # ---------------------------------------------------------------------------------------
-def _parse_set(items: Sequence[str]) -> dict[str, Any]:
-    """``key=value`` pairs; values parsed as JSON (numbers, true/false, "strings"),
-    falling back to the raw text so ``--set log_file=/tmp/x`` needs no quotes."""
-    out: dict[str, Any] = {}
-    for item in items:
-        key, eq, text = item.partition("=")
-        if not eq or not key:
-            raise UsageError("--set", f"expected key=value (got {item!r})")
-        try:
-            value = json.loads(text)
-        except json.JSONDecodeError:
-            value = text
-        if isinstance(value, float) and not math.isfinite(value):
-            raise UsageError(f"--set {key}", "must be finite")
-        out[key] = value
-    return out
-
-
 # ---------------------------------------------------------------------------------------
 # Commands
 # ---------------------------------------------------------------------------------------

@@ -265,13 +265,14 @@ def _print_comparison(r: dict[str, Any]) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from .paired import paired_comparison
+    from .paired import aligned_frames, paired_comparison
 
     a, b = _open(args.a), _open(args.b)
     if args.n is not None:
         _check_int("--n", args.n, 1, 10**9)
     try:
-        r = paired_comparison(a, b, qois=args.qoi, n_rows=args.n)
+        frames = aligned_frames(a, b, args.n)
+        r = paired_comparison(a, b, qois=args.qoi, frames=frames)
     except ValueError as exc:
         print(f"pericem study compare: {exc}", file=sys.stderr)
         return 1
@@ -297,7 +298,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         from .figures import paired
         from .paired import paired_panels
 
-        out = paired(paired_panels(a, b, qois=args.qoi, n_rows=args.n), args.plot)
+        out = paired(paired_panels(a, b, qois=args.qoi, frames=frames), args.plot)
     if args.json:
         print(json.dumps(r, indent=1, default=_json_default))
     else:

@@ -3,9 +3,13 @@ and the checks every command makes of its arguments."""
 
 from __future__ import annotations
 
+import json
+import math
+from typing import Any, Sequence
+
 from .study import Study, StudyError
 
-__all__ = ["UsageError", "check_int", "open_study"]
+__all__ = ["UsageError", "check_int", "open_study", "parse_set"]
 
 
 class UsageError(ValueError):
@@ -34,3 +38,21 @@ def open_study(path: str, need_store: bool = True) -> Study:
                 f"{path}` first" if (study.path / ARCHIVE_DIR).is_dir() else "")
         raise UsageError("DIR", f"{path}: no results store ({study.results_path.name})" + hint)
     return study
+
+
+def parse_set(items: Sequence[str]) -> dict[str, Any]:
+    """``key=value`` pairs; values parsed as JSON (numbers, true/false, "strings"),
+    falling back to the raw text so ``--set log_file=/tmp/x`` needs no quotes."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        if not eq or not key:
+            raise UsageError("--set", f"expected key=value (got {item!r})")
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        if isinstance(value, float) and not math.isfinite(value):
+            raise UsageError(f"--set {key}", "must be finite")
+        out[key] = value
+    return out

@@ -49,6 +49,7 @@ import numpy as np
 from .analysis import _complete_frame, _t_max, _transformed, qoi_values
 from .samplers import sobol_base_size, sobol_rows
 from .study import Study
+from .surrogate_gap import saltelli_parts
 
 __all__ = ["shared_prefix", "aligned_frames", "paired_values", "paired_comparison",
            "paired_panels", "paired_index_differences", "RATIO_QUANTILES"]
@@ -130,6 +131,12 @@ def _input_dependence(change: np.ndarray, frame, names: Sequence[str]) -> list[d
     return sorted(rows, key=lambda r: -np.nan_to_num(r["eta2"]))
 
 
+def _change(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, bool]:
+    """The per-row change B - A as log(B/A) where both are positive, else B - A."""
+    positive = bool(np.all(x > 0) and np.all(y > 0))
+    return (np.log(y / x) if positive else y - x), positive
+
+
 def _qoi_comparison(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | None,
                     names: Sequence[str]) -> dict[str, Any]:
     from scipy.stats import binomtest
@@ -153,14 +160,14 @@ def _qoi_comparison(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | No
     if both.any():
         out["difference"] = _summary(y - x)
         out["median_a"], out["median_b"] = float(np.median(x)), float(np.median(y))
-    if both.any() and np.all(x > 0) and np.all(y > 0):
-        r = np.log(y / x)
+    change, positive = _change(x, y)
+    if both.any() and positive:
+        r = change
         half = 1.96 * float(np.std(r, ddof=1)) / np.sqrt(len(r)) if len(r) > 1 else float("nan")
         out["log_ratio"] = {"mean": float(np.mean(r)), "half_width_95": half,
                             "sd": float(np.std(r, ddof=1)) if len(r) > 1 else float("nan")}
         out["ratio"] = {k: float(np.exp(v)) for k, v in _summary(r).items() if k != "mean"}
     if both.sum() >= 2:
-        change = np.log(y / x) if "ratio" in out else y - x
         out["change_vs_inputs"] = _input_dependence(change, fa[both], names)
     return out
 
@@ -176,19 +183,18 @@ def _common_qois(a: Study, b: Study, qois: Sequence[str] | None) -> list[str]:
 
 
 def paired_panels(a: Study, b: Study, qois: Sequence[str] | None = None,
-                  n_rows: int | None = None) -> dict[str, dict[str, Any]]:
+                  n_rows: int | None = None, frames=None) -> dict[str, dict[str, Any]]:
     """Per QoI, the arrays of a comparison figure (``figures.paired``): A and B where
     both are uncensored, the change (log(B/A) or B - A) and the input it depends on most
     (largest eta^2) with its values."""
     qois = _common_qois(a, b, qois)
-    fa, fb, _ = aligned_frames(a, b, n_rows)
+    fa, fb, _ = frames or aligned_frames(a, b, n_rows)
     panels = {}
     for q in qois:
         x, y, both, _, _ = paired_values(fa, fb, q, _t_max(a), _t_max(b))
         if len(x) < 2:
             continue
-        positive = bool(np.all(x > 0) and np.all(y > 0))
-        change = np.log(y / x) if positive else y - x
+        change, positive = _change(x, y)
         dep = _input_dependence(change, fa[both], a.inputs.names)
         top = dep[0]["input"]
         panels[q] = {"a": x, "b": y, "positive": positive, "change": change,
@@ -199,12 +205,13 @@ def paired_panels(a: Study, b: Study, qois: Sequence[str] | None = None,
 
 
 def paired_comparison(a: Study, b: Study, qois: Sequence[str] | None = None,
-                      n_rows: int | None = None) -> dict[str, Any]:
+                      n_rows: int | None = None, frames=None) -> dict[str, Any]:
     """Row-by-row comparison of study ``b`` against study ``a`` on their shared rows
     (the first ``n_rows`` of them if given), for each QoI (default: the QoIs both
-    models have). See the module docstring for what is compared."""
+    models have). See the module docstring for what is compared. ``frames``: the
+    result of ``aligned_frames(a, b, n_rows)``, if the caller has it already."""
     qois = _common_qois(a, b, qois)
-    fa, fb, k = aligned_frames(a, b, n_rows)
+    fa, fb, k = frames or aligned_frames(a, b, n_rows)
     qa, qb = a.definition.model_spec.qois, b.definition.model_spec.qois
     oa, ob = dict(a.definition.options), dict(b.definition.options)
     result: dict[str, Any] = {
@@ -233,11 +240,10 @@ def paired_comparison(a: Study, b: Study, qois: Sequence[str] | None = None,
     return result
 
 
-def _saltelli_estimates(y: np.ndarray, d: int, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """S_1 (Saltelli 2010) and S_T (Jansen) of every input on the base points ``idx``."""
-    step = 2 * d + 2
-    blocks = y.reshape(-1, step)[idx]
-    a, b, ab = blocks[:, 0], blocks[:, -1], blocks[:, 1:d + 1]
+def _saltelli_estimates(parts, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """S_1 (Saltelli 2010) and S_T (Jansen) of every input on the base points ``idx``
+    (``parts``: ``surrogate_gap.saltelli_parts`` of the outputs)."""
+    a, b, ab = parts[0][idx], parts[1][idx], parts[2][idx]
     v = np.var(np.r_[a, b])
     s1 = np.mean(b[:, None] * (ab - a[:, None]), axis=0) / v
     st = 0.5 * np.mean((a[:, None] - ab) ** 2, axis=0) / v
@@ -272,15 +278,16 @@ def paired_index_differences(a: Study, b: Study, qoi: str, *, n: int | None = No
     rows = sobol_rows(n, d)
     ya, label = _design_outputs(a, qoi, rows, transform)
     yb, _ = _design_outputs(b, qoi, rows, transform)
+    pa, pb = saltelli_parts(ya, d), saltelli_parts(yb, d)
     every = np.arange(n)
-    s1a, sta = _saltelli_estimates(ya, d, every)
-    s1b, stb = _saltelli_estimates(yb, d, every)
+    s1a, sta = _saltelli_estimates(pa, every)
+    s1b, stb = _saltelli_estimates(pb, every)
     rng = np.random.default_rng(seed)
     d1, dt = np.empty((resamples, d)), np.empty((resamples, d))
     for r in range(resamples):
         idx = rng.integers(0, n, n)
-        x1a, xta = _saltelli_estimates(ya, d, idx)
-        x1b, xtb = _saltelli_estimates(yb, d, idx)
+        x1a, xta = _saltelli_estimates(pa, idx)
+        x1b, xtb = _saltelli_estimates(pb, idx)
         d1[r], dt[r] = x1b - x1a, xtb - xta
     lo, hi = (1 - conf_level) / 2, 1 - (1 - conf_level) / 2
     q1, qt = np.quantile(d1, [lo, hi], axis=0), np.quantile(dt, [lo, hi], axis=0)
