@@ -6,10 +6,22 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{input_err, Result};
-use crate::geometry::{Shape, Slit, P2};
+use crate::error::{input_err, PericemError, Result};
+use crate::geometry::{check_point, Shape, Slit, P2};
 use crate::horizon::horizon_over_s;
 use crate::lattice::lattice_points;
+use crate::memory;
+
+/// Most lattice points a body may have: the estimate of [`BodySpec::estimated_points`]
+/// is refused above it, before any point is made (5e7 points carry about 5e8 bonds at
+/// N = 20, some 250 GB for the mechanics: far beyond any machine this runs on, so the
+/// cap only refuses mistakes such as a spacing in the wrong unit).
+pub const MAX_POINTS: f64 = 5.0e7;
+
+/// Most bonds a body may have (estimated as points times N / 2): bond ids, the
+/// point-to-bond adjacency (2 entries per bond) and the tangent's value positions (about
+/// 4 per bond) are stored as `u32`.
+pub const MAX_BONDS: f64 = 1.0e9;
 
 /// What a body is made from: its shape, resolution, horizon and cuts.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -30,6 +42,67 @@ pub struct BodySpec {
 
 fn default_neighbours() -> usize {
     20
+}
+
+impl BodySpec {
+    /// The horizon `h = (h/s)(N) s` [cm]; an error naming `body.neighbours` when N is
+    /// not admissible (the admissible counts are listed).
+    pub fn horizon(&self) -> Result<f64> {
+        let h_over_s = horizon_over_s(self.neighbours).map_err(|e| match e {
+            PericemError::Input { message, .. } => PericemError::Input { field: "body.neighbours".into(), message },
+            other => other,
+        })?;
+        Ok(h_over_s * self.spacing)
+    }
+
+    /// Lattice points in the shape's bounding box at this spacing (one per `s^2 / 2`):
+    /// an upper bound on the body's points for every shape (the lattice loop visits
+    /// that box, so it also bounds the time of building the point set).
+    pub fn estimated_points(&self) -> f64 {
+        let (lo, hi) = self.shape.bbox();
+        let half = self.spacing / 2.0;
+        ((hi[0] - lo[0]) / half).ceil() * ((hi[1] - lo[1]) / half).ceil() / 2.0
+    }
+
+    /// Checks the whole specification before anything is built: a finite spacing > 0,
+    /// an admissible N, finite shape and slit numbers, a finite anchor, and at most
+    /// [`MAX_POINTS`] points and [`MAX_BONDS`] bonds by the estimate. Each error names
+    /// its field (`body.spacing`, `body.neighbours`, `body.shape...`, `body.slits[k]...`,
+    /// `body.anchor`) and the allowed range.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.spacing.is_finite() && self.spacing > 0.0) {
+            return input_err("body.spacing", format!("must be a finite length > 0 cm, got {}", self.spacing));
+        }
+        self.horizon()?;
+        self.shape.validate("body.shape")?;
+        for (k, sl) in self.slits.iter().enumerate() {
+            sl.validate(&format!("body.slits[{k}]"), self.spacing)?;
+        }
+        if let Some(a) = self.anchor {
+            check_point("body.anchor", a)?;
+        }
+        let points = self.estimated_points();
+        if !(points.is_finite() && points <= MAX_POINTS) {
+            return input_err(
+                "body.spacing",
+                format!(
+                    "s = {} cm gives about {points:.3e} lattice points in the shape's bounding box; the limit is {MAX_POINTS:e} (use a coarser spacing or a smaller body)",
+                    self.spacing
+                ),
+            );
+        }
+        let bonds = points * self.neighbours as f64 / 2.0;
+        if bonds > MAX_BONDS {
+            return input_err(
+                "body.neighbours",
+                format!(
+                    "N = {} on about {points:.3e} points gives about {bonds:.3e} bonds; the limit is {MAX_BONDS:e} (use fewer neighbours, a coarser spacing or a smaller body)",
+                    self.neighbours
+                ),
+            );
+        }
+        Ok(())
+    }
 }
 
 /// Bond list in structure-of-arrays form; `i < j` for every bond.
@@ -86,28 +159,18 @@ impl Body {
         (self.vh / self.dv).round() + 1.0
     }
 
+    /// The body of a specification ([`BodySpec::validate`] first). The point set, the
+    /// bond list and the adjacency are allocated fallibly (`memory.rs`): a body too
+    /// large for the machine is `OutOfMemory`, not an abort.
     pub fn build(spec: &BodySpec) -> Result<Body> {
-        if !(spec.spacing.is_finite() && spec.spacing > 0.0) {
-            return input_err("body.spacing", format!("must be > 0 cm, got {}", spec.spacing));
-        }
-        let h = horizon_over_s(spec.neighbours).map_err(|e| match e {
-            crate::error::PericemError::Input { message, .. } => crate::error::PericemError::Input {
-                field: "body.neighbours".into(),
-                message,
-            },
-            other => other,
-        })? * spec.spacing;
-        for (k, s) in spec.slits.iter().enumerate() {
-            if !(s.width >= 0.0 && s.width < spec.spacing) {
-                return input_err(&format!("body.slits[{k}].width"), format!("must be in [0, s = {}) cm, got {}", spec.spacing, s.width));
-            }
-        }
+        spec.validate()?;
+        let h = spec.horizon()?;
         let points = lattice_points(&spec.shape, spec.spacing, spec.anchor, &spec.slits)?;
         if points.is_empty() {
             return input_err("body.shape", "contains no lattice point at this spacing");
         }
-        let bonds = find_bonds(&points, h, &spec.slits);
-        let adjacency = adjacency(points.len(), &bonds);
+        let bonds = find_bonds(&points, h, &spec.slits, spec.neighbours)?;
+        let adjacency = adjacency(points.len(), &bonds)?;
         let dv = spec.spacing * spec.spacing / 2.0;
         Ok(Body { points, spacing: spec.spacing, dv, horizon: h, vh: std::f64::consts::PI * h * h, bonds, adjacency })
     }
@@ -123,8 +186,10 @@ impl Body {
     }
 }
 
-/// Cell-list neighbour search: O(n) at fixed density.
-pub fn find_bonds(points: &[P2], h: f64, slits: &[Slit]) -> Bonds {
+/// Cell-list neighbour search: O(n) at fixed density. `neighbours` (N) only sizes the
+/// first reservation of the bond list (at most N bonds per point, counted once: n N / 2);
+/// every array is allocated fallibly.
+pub fn find_bonds(points: &[P2], h: f64, slits: &[Slit], neighbours: usize) -> Result<Bonds> {
     let n = points.len();
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
@@ -143,7 +208,7 @@ pub fn find_bonds(points: &[P2], h: f64, slits: &[Slit]) -> Bonds {
         )
     };
     // counting sort of points into cells
-    let mut start = vec![0u32; nx * ny + 1];
+    let mut start = memory::filled("the neighbour-search cells", memory::checked_len("the neighbour-search cells", nx, ny)? + 1, 0u32)?;
     for p in points {
         let (cx, cy) = cell_of(p);
         start[cy * nx + cx + 1] += 1;
@@ -151,8 +216,8 @@ pub fn find_bonds(points: &[P2], h: f64, slits: &[Slit]) -> Bonds {
     for c in 0..nx * ny {
         start[c + 1] += start[c];
     }
-    let mut fill = start.clone();
-    let mut members = vec![0u32; n];
+    let mut fill = memory::collect("the neighbour-search cells", start.iter().copied())?;
+    let mut members = memory::filled("the neighbour-search cells", n, 0u32)?;
     for (idx, p) in points.iter().enumerate() {
         let (cx, cy) = cell_of(p);
         let c = cy * nx + cx;
@@ -160,7 +225,14 @@ pub fn find_bonds(points: &[P2], h: f64, slits: &[Slit]) -> Bonds {
         fill[c] += 1;
     }
     let r2max = (h * (1.0 + 1e-9)).powi(2);
-    let mut bonds = Bonds::default();
+    let expected = n.saturating_mul(neighbours) / 2;
+    let what = "the bond list";
+    let mut bonds = Bonds {
+        i: memory::with_capacity(what, expected)?,
+        j: memory::with_capacity(what, expected)?,
+        xi0: memory::with_capacity(what, expected)?,
+        len0: memory::with_capacity(what, expected)?,
+    };
     for (i, p) in points.iter().enumerate() {
         let (cx, cy) = cell_of(p);
         for dy in -1i64..=1 {
@@ -182,27 +254,33 @@ pub fn find_bonds(points: &[P2], h: f64, slits: &[Slit]) -> Bonds {
                     if r2 > r2max || slits.iter().any(|s| s.cuts(*p, q)) {
                         continue;
                     }
-                    bonds.i.push(i as u32);
-                    bonds.j.push(j as u32);
-                    bonds.xi0.push(d);
-                    bonds.len0.push(r2.sqrt());
+                    memory::push(&mut bonds.i, what, i as u32)?;
+                    memory::push(&mut bonds.j, what, j as u32)?;
+                    memory::push(&mut bonds.xi0, what, d)?;
+                    memory::push(&mut bonds.len0, what, r2.sqrt())?;
                 }
             }
         }
     }
     // deterministic order independent of the cell traversal: sort by (i, j)
-    let mut order: Vec<usize> = (0..bonds.len()).collect();
+    let mut order: Vec<usize> = memory::collect("the bond order", 0..bonds.len())?;
     order.sort_unstable_by_key(|&b| (bonds.i[b], bonds.j[b]));
-    Bonds {
-        i: order.iter().map(|&b| bonds.i[b]).collect(),
-        j: order.iter().map(|&b| bonds.j[b]).collect(),
-        xi0: order.iter().map(|&b| bonds.xi0[b]).collect(),
-        len0: order.iter().map(|&b| bonds.len0[b]).collect(),
-    }
+    Ok(Bonds {
+        i: memory::collect(what, order.iter().map(|&b| bonds.i[b]))?,
+        j: memory::collect(what, order.iter().map(|&b| bonds.j[b]))?,
+        xi0: memory::collect(what, order.iter().map(|&b| bonds.xi0[b]))?,
+        len0: memory::collect(what, order.iter().map(|&b| bonds.len0[b]))?,
+    })
 }
 
-pub fn adjacency(n: usize, bonds: &Bonds) -> Adjacency {
-    let mut start = vec![0u32; n + 1];
+/// The point-to-bond adjacency (fallibly allocated); its `u32` offsets hold up to
+/// `u32::MAX / 2` bonds, which [`MAX_BONDS`] keeps far below.
+pub fn adjacency(n: usize, bonds: &Bonds) -> Result<Adjacency> {
+    if bonds.len() > u32::MAX as usize / 2 {
+        return input_err("body", format!("has {} bonds; the adjacency holds at most {}", bonds.len(), u32::MAX / 2));
+    }
+    let what = "the point-to-bond adjacency";
+    let mut start = memory::filled(what, n + 1, 0u32)?;
     for b in 0..bonds.len() {
         start[bonds.i[b] as usize + 1] += 1;
         start[bonds.j[b] as usize + 1] += 1;
@@ -210,15 +288,15 @@ pub fn adjacency(n: usize, bonds: &Bonds) -> Adjacency {
     for p in 0..n {
         start[p + 1] += start[p];
     }
-    let mut fill = start.clone();
-    let mut bond_of = vec![0u32; 2 * bonds.len()];
+    let mut fill = memory::collect(what, start.iter().copied())?;
+    let mut bond_of = memory::filled(what, 2 * bonds.len(), 0u32)?;
     for b in 0..bonds.len() {
         for p in [bonds.i[b], bonds.j[b]] {
             bond_of[fill[p as usize] as usize] = b as u32;
             fill[p as usize] += 1;
         }
     }
-    Adjacency { start, bond_of }
+    Ok(Adjacency { start, bond_of })
 }
 
 #[cfg(test)]
@@ -290,5 +368,77 @@ mod tests {
         }
         let full = Body::build(&BodySpec { slits: vec![], ..spec }).unwrap();
         assert!(b.bonds.len() < full.bonds.len());
+    }
+
+    fn spec(spacing: f64, neighbours: usize) -> BodySpec {
+        BodySpec { shape: Shape::Rectangle { min: [0.0, 0.0], max: [8.0, 3.0] }, spacing, neighbours, slits: vec![], anchor: None }
+    }
+
+    fn message(s: &BodySpec) -> String {
+        Body::build(s).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn a_nan_zero_negative_or_infinite_spacing_is_refused_by_name() {
+        for v in [f64::NAN, 0.0, -0.5, f64::INFINITY] {
+            let m = message(&spec(v, 20));
+            assert!(m.starts_with("invalid input: body.spacing: must be a finite length > 0 cm"), "{m}");
+        }
+    }
+
+    #[test]
+    fn an_absurd_neighbour_count_is_refused_at_once() {
+        let m = message(&spec(0.5, 1_000_000_000));
+        assert!(m.starts_with("invalid input: body.neighbours: 1000000000 admits no horizon; allowed: 4, 8, 20"), "{m}");
+    }
+
+    #[test]
+    fn a_body_beyond_the_point_or_bond_cap_is_refused_before_any_point_is_made() {
+        // 8 x 3 cm at s = 1e-4 cm: 4.8e9 points
+        let m = message(&spec(1e-4, 20));
+        assert!(m.starts_with("invalid input: body.spacing: s = 0.0001 cm gives about 4.800e9 lattice points"), "{m}");
+        assert!(m.contains("the limit is 5e7"), "{m}");
+        // 1.2e7 points are allowed by the point cap, but at N = 884 they carry 5.3e9 bonds
+        let m = message(&spec(0.002, 884));
+        assert!(m.starts_with("invalid input: body.neighbours: N = 884 on about 1.20"), "{m}");
+        assert!(m.contains("the limit is 1e9"), "{m}");
+        let mut big = spec(0.5, 20);
+        big.shape = Shape::Rectangle { min: [0.0, 0.0], max: [1e30, 1.0] };
+        assert!(message(&big).starts_with("invalid input: body.spacing: s = 0.5 cm gives about"));
+    }
+
+    #[test]
+    fn non_finite_shape_slit_and_anchor_numbers_are_refused_by_name() {
+        let mut s = spec(0.5, 20);
+        s.shape = Shape::Rectangle { min: [0.0, f64::NAN], max: [8.0, 3.0] };
+        assert!(message(&s).starts_with("invalid input: body.shape.min: must be a finite point"));
+        let mut s = spec(0.5, 20);
+        s.slits = vec![Slit { a: [4.0, -1.0], b: [4.0, f64::INFINITY], width: 0.0 }];
+        assert!(message(&s).starts_with("invalid input: body.slits[0].b: must be a finite point"));
+        let mut s = spec(0.5, 20);
+        s.slits = vec![Slit { a: [4.0, -1.0], b: [4.0, 1.0], width: f64::NAN }];
+        assert!(message(&s).starts_with("invalid input: body.slits[0].width: must be in [0, s = 0.5) cm"));
+        let mut s = spec(0.5, 20);
+        s.anchor = Some([f64::NAN, 0.0]);
+        assert!(message(&s).starts_with("invalid input: body.anchor: must be a finite point"));
+    }
+
+    #[test]
+    fn the_fallible_build_gives_the_bonds_of_the_sorted_brute_force_list() {
+        // the bond list, in (i, j) order, is exactly the pairs within the horizon
+        let b = Body::build(&spec(0.5, 36)).unwrap();
+        let mut pairs = Vec::new();
+        let r2max = (b.horizon * (1.0 + 1e-9)).powi(2);
+        for i in 0..b.n_points() {
+            for j in i + 1..b.n_points() {
+                let d = [b.points[j][0] - b.points[i][0], b.points[j][1] - b.points[i][1]];
+                if d[0] * d[0] + d[1] * d[1] <= r2max {
+                    pairs.push((i as u32, j as u32));
+                }
+            }
+        }
+        let got: Vec<(u32, u32)> = b.bonds.i.iter().copied().zip(b.bonds.j.iter().copied()).collect();
+        assert_eq!(got, pairs);
+        assert_eq!(b.adjacency.bond_of.len(), 2 * b.bonds.len());
     }
 }

@@ -66,7 +66,8 @@ impl LinearBrittle {
         Self::with_limits(material, coefficients, bonds, horizon, c, true, true)
     }
 
-    /// A law whose tension / compression limits are switched on or off.
+    /// A law whose tension / compression limits are switched on or off. Panics where
+    /// [`LinearBrittle::try_with_limits`] returns `OutOfMemory`.
     pub fn with_limits(
         material: Material,
         coefficients: Coefficients,
@@ -76,17 +77,31 @@ impl LinearBrittle {
         tension_limit: bool,
         compression_limit: bool,
     ) -> Self {
+        Self::try_with_limits(material, coefficients, bonds, horizon, c, tension_limit, compression_limit).expect("bond parameter allocation")
+    }
+
+    /// [`LinearBrittle::with_limits`] with the per-bond parameters allocated fallibly
+    /// (`memory.rs`).
+    pub fn try_with_limits(
+        material: Material,
+        coefficients: Coefficients,
+        bonds: &Bonds,
+        horizon: f64,
+        c: &[f64],
+        tension_limit: bool,
+        compression_limit: bool,
+    ) -> crate::error::Result<Self> {
         let n = bonds.len();
         let mut law = LinearBrittle {
             material,
             coefficients,
             tension_limit,
             compression_limit,
-            params: vec![LinearBond::default(); n],
+            params: crate::memory::filled("the bond parameters", n, LinearBond::default())?,
             scale: coefficients.c_k * material.youngs_modulus.pristine / horizon,
         };
         law.update(bonds, horizon, c);
-        law
+        Ok(law)
     }
 }
 

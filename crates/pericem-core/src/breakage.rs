@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::body::Body;
 use crate::bond_law::BondLaw;
+use crate::error::{input_err, Result};
 use crate::mechanics::{Mechanics, SolveFailure};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -60,7 +61,36 @@ impl Default for BreakageSchedule {
     }
 }
 
+/// Most break-and-resolve rounds one solve may be allowed (`max_rounds`).
+pub const MAX_ROUNDS: usize = 10_000_000;
+
 impl BreakageSchedule {
+    /// Checks every field's range (fields `breakage.<name>`); NaN fails every range.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.initial_inflation >= 1.0 && self.initial_inflation <= 100.0) {
+            return input_err("breakage.initial_inflation", format!("must be in [1, 100], got {}", self.initial_inflation));
+        }
+        if !(1..=50).contains(&self.stages) {
+            return input_err("breakage.stages", format!("must be in [1, 50], got {}", self.stages));
+        }
+        if !(self.batch_ratio > 0.0 && self.batch_ratio <= 1.0) {
+            return input_err("breakage.batch_ratio", format!("must be in (0, 1], got {}", self.batch_ratio));
+        }
+        if self.max_rounds > MAX_ROUNDS {
+            return input_err("breakage.max_rounds", format!("must be in [0, {MAX_ROUNDS}], got {}", self.max_rounds));
+        }
+        if !(self.tie_tolerance >= 0.0 && self.tie_tolerance <= 1e-3) {
+            return input_err("breakage.tie_tolerance", format!("must be in [0, 1e-3], got {}", self.tie_tolerance));
+        }
+        if !(1..=100).contains(&self.max_prediction_steps) {
+            return input_err("breakage.max_prediction_steps", format!("must be in [1, 100], got {}", self.max_prediction_steps));
+        }
+        if !(self.prediction_tolerance > 0.0 && self.prediction_tolerance <= 1.0) {
+            return input_err("breakage.prediction_tolerance", format!("must be in (0, 1], got {}", self.prediction_tolerance));
+        }
+        Ok(())
+    }
+
     pub fn inflation(&self, k: usize) -> f64 {
         if self.stages <= 1 {
             return 1.0;

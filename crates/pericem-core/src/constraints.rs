@@ -8,7 +8,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::{Shape, P2};
+use crate::error::{input_err, Result};
+use crate::geometry::{check_point, Shape, P2};
 
 /// The kind of condition and its prescribed values (per unit load factor).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -33,6 +34,50 @@ pub struct ConstraintSpec {
     pub region: Shape,
     #[serde(flatten)]
     pub kind: ConstraintKind,
+}
+
+impl ConstraintSpec {
+    /// Checks the region's numbers and the prescribed values: finite values, a finite
+    /// normal or slider direction of non-zero length (it is normalised), a finite force.
+    /// Fields are named `constraints.<name>.<field>`.
+    pub fn validate(&self) -> Result<()> {
+        let f = |x: &str| format!("constraints.{}.{x}", self.name);
+        self.region.validate(&f("region"))?;
+        match &self.kind {
+            ConstraintKind::Fixed { value } => check_point(&f("value"), *value),
+            ConstraintKind::Roller { normal, value } => {
+                check_direction(&f("normal"), *normal)?;
+                check_finite(&f("value"), *value)
+            }
+            ConstraintKind::Pin { centre, displacement } => {
+                check_point(&f("centre"), *centre)?;
+                check_point(&f("displacement"), *displacement)
+            }
+            ConstraintKind::SliderPin { centre, direction, force } => {
+                check_point(&f("centre"), *centre)?;
+                check_direction(&f("direction"), *direction)?;
+                check_finite(&f("force"), *force)
+            }
+        }
+    }
+}
+
+/// Checks that `v` (named `field`) is finite.
+fn check_finite(field: &str, v: f64) -> Result<()> {
+    if !v.is_finite() {
+        return input_err(field, format!("must be finite, got {v}"));
+    }
+    Ok(())
+}
+
+/// Checks that `v` (named `field`) is a finite vector of non-zero length, whose unit
+/// vector [`unit`] is therefore finite.
+fn check_direction(field: &str, v: P2) -> Result<()> {
+    let l = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    if !(v[0].is_finite() && v[1].is_finite() && l > 0.0 && l.is_finite()) {
+        return input_err(field, format!("must be a finite vector of non-zero length, got [{}, {}]", v[0], v[1]));
+    }
+    Ok(())
 }
 
 /// A condition bound to its point group.

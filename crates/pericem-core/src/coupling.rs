@@ -24,6 +24,7 @@ use crate::breakage::EquilibriumReport;
 use crate::error::{input_err, PericemError, Result};
 use crate::geometry::{Shape, P2};
 use crate::mechanics::SolveFailure;
+use crate::memory;
 use crate::model::{Model, ProblemSpec};
 use crate::reaction::{Reaction, StepTrigger};
 use crate::stability::{equilibrium, SoftMode};
@@ -98,6 +99,102 @@ pub struct CoupledSpec {
     pub problem: ProblemSpec,
     pub transport: TransportOptions,
     pub run: RunOptions,
+}
+
+/// Most transport half steps (`dt / 2` each) one coupled run may take, counted to
+/// `t_max` or over `max_cycles` cycles, whichever ends first: 1e9 is hours of transport
+/// on the nominal column (the deck's ranges are far tighter), so the bound refuses
+/// only a mistyped `dt` or `t_max` (1e9 yr at dt = 1e-3 yr would need 2e12).
+pub const MAX_HALF_STEPS: f64 = 1.0e9;
+
+/// Most coupling cycles one run may take (each is a mechanical solve).
+pub const MAX_CYCLES: f64 = 1.0e8;
+
+/// Most requested snapshot times.
+pub const MAX_SNAPSHOT_TIMES: usize = 100_000;
+
+impl TransportOptions {
+    /// Checks `dt` (finite, > 0), `half_steps` (at most [`MAX_HALF_STEPS`]) and the
+    /// source and non-reacting regions (fields `transport.<name>`).
+    pub fn validate(&self) -> Result<()> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return input_err("transport.dt", format!("must be > 0 yr, got {}", self.dt));
+        }
+        if self.half_steps as f64 > MAX_HALF_STEPS {
+            return input_err("transport.half_steps", format!("must be in [0, {MAX_HALF_STEPS:e}], got {}", self.half_steps));
+        }
+        for (k, r) in self.sources.iter().enumerate() {
+            r.validate(&format!("transport.sources[{k}]"))?;
+        }
+        for (k, r) in self.non_reacting.iter().enumerate() {
+            r.validate(&format!("transport.non_reacting[{k}]"))?;
+        }
+        Ok(())
+    }
+}
+
+impl RunOptions {
+    /// Checks the run's own fields (`run.<name>`): a finite `t_max >= 0`, finite load
+    /// factors, a finite `slider_bound > 0`, finite snapshot times `>= 0` (at most
+    /// [`MAX_SNAPSHOT_TIMES`]).
+    pub fn validate(&self) -> Result<()> {
+        if !(self.t_max.is_finite() && self.t_max >= 0.0) {
+            return input_err("run.t_max", format!("must be >= 0 yr, got {}", self.t_max));
+        }
+        for (name, v) in [("run.load_start", self.load_start), ("run.load_increment", self.load_increment)] {
+            if !v.is_finite() {
+                return input_err(name, format!("must be finite, got {v}"));
+            }
+        }
+        if !(self.slider_bound.is_finite() && self.slider_bound > 0.0) {
+            return input_err("run.slider_bound", format!("must be finite and > 0 cm, got {}", self.slider_bound));
+        }
+        if self.snapshot_times.len() > MAX_SNAPSHOT_TIMES {
+            return input_err("run.snapshot_times", format!("lists {} times; at most {MAX_SNAPSHOT_TIMES}", self.snapshot_times.len()));
+        }
+        for (k, &t) in self.snapshot_times.iter().enumerate() {
+            if !(t.is_finite() && t >= 0.0) {
+                return input_err(&format!("run.snapshot_times[{k}]"), format!("must be finite and >= 0 yr, got {t}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl CoupledSpec {
+    /// Checks the problem, the transport and run options, and the run's length: the
+    /// cycles (to `t_max` or `max_cycles`, whichever ends first; `max_cycles` is
+    /// required when `half_steps = 0`) at most [`MAX_CYCLES`] and their transport half
+    /// steps at most [`MAX_HALF_STEPS`], so that no mistyped number runs for days.
+    pub fn validate(&self) -> Result<()> {
+        let (t, r) = (&self.transport, &self.run);
+        t.validate()?;
+        r.validate()?;
+        let cycle_len = t.half_steps as f64 * t.dt;
+        let cycles = match (cycle_len > 0.0, r.max_cycles) {
+            (true, Some(m)) => (r.t_max / cycle_len).ceil().min(m as f64),
+            (true, None) => (r.t_max / cycle_len).ceil(),
+            (false, Some(m)) => m as f64,
+            (false, None) => return input_err("run.max_cycles", "required when transport.half_steps = 0 (pure mechanics)"),
+        };
+        if cycles > MAX_CYCLES {
+            return input_err(
+                "run.t_max",
+                format!("{} yr in cycles of {cycle_len} yr (or max_cycles) makes {cycles:.3e} cycles; the limit is {MAX_CYCLES:e}", r.t_max),
+            );
+        }
+        let half_steps = 2.0 * t.half_steps as f64 * cycles;
+        if half_steps > MAX_HALF_STEPS {
+            return input_err(
+                "transport.dt",
+                format!(
+                    "{} yr to t_max = {} yr (or over max_cycles) makes {half_steps:.3e} transport half steps; the limit is {MAX_HALF_STEPS:e}",
+                    t.dt, r.t_max
+                ),
+            );
+        }
+        self.problem.validate()
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -208,18 +305,10 @@ pub struct Coupled {
 }
 
 impl Coupled {
+    /// The simulation of a specification ([`CoupledSpec::validate`] first).
     pub fn build(spec: &CoupledSpec) -> Result<Coupled> {
+        spec.validate()?;
         let t = &spec.transport;
-        if !(t.dt.is_finite() && t.dt > 0.0) {
-            return input_err("transport.dt", format!("must be > 0 yr, got {}", t.dt));
-        }
-        let r = &spec.run;
-        if !(r.t_max.is_finite() && r.t_max >= 0.0) {
-            return input_err("run.t_max", format!("must be >= 0 yr, got {}", r.t_max));
-        }
-        if !(r.slider_bound > 0.0) {
-            return input_err("run.slider_bound", format!("must be > 0 cm, got {}", r.slider_bound));
-        }
         let model = Model::build(&spec.problem)?;
         let body = &model.body;
         let mut transport = Transport::from_material(body, &spec.problem.material, &spec.problem.coefficients)?;
@@ -324,15 +413,18 @@ impl Coupled {
         Ok(rep)
     }
 
-    fn snapshot(&self, label: &str) -> Snapshot {
-        Snapshot {
+    /// A copy of the fields now (fallibly allocated: a long run that keeps many
+    /// snapshots ends with `OutOfMemory`, not an abort).
+    fn snapshot(&self, label: &str) -> Result<Snapshot> {
+        let what = "a field snapshot";
+        Ok(Snapshot {
             label: label.to_string(),
             time: self.time,
-            u: self.model.mechanics.u.clone(),
-            w: self.transport.w().to_vec(),
-            c: self.model.c.clone(),
-            intact: self.model.mechanics.intact.clone(),
-        }
+            u: memory::collect(what, self.model.mechanics.u.iter().copied())?,
+            w: memory::collect(what, self.transport.w().iter().copied())?,
+            c: memory::collect(what, self.model.c.iter().copied())?,
+            intact: memory::collect(what, self.model.mechanics.intact.iter().copied())?,
+        })
     }
 }
 
@@ -370,14 +462,14 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
     if out.preload_broken > 0 {
         out.t_f = Some(0.0);
         if keep_fields {
-            out.snapshots.push(sim.snapshot("first_breakage"));
+            memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot("first_breakage")?)?;
         }
     }
     if let Some(f) = rep.failure {
         out.t_failure = Some(0.0);
         out.criterion = Some(f.into());
     }
-    let mut last_good = if keep_fields { Some(sim.snapshot("last_equilibrium")) } else { None };
+    let mut last_good = if keep_fields { Some(sim.snapshot("last_equilibrium")?) } else { None };
     let mut cycle = 0usize;
     while out.criterion.is_none() || !ro.stop_at_failure {
         if let Some(mc) = ro.max_cycles {
@@ -415,7 +507,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
             if broken > 0 && out.t_f.is_none() {
                 out.t_f = Some(sim.time);
                 if keep_fields {
-                    out.snapshots.push(sim.snapshot("first_breakage"));
+                    memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot("first_breakage")?)?;
                 }
             }
             let runaway = sim.model.mechanics.sliders.iter().any(|s| s.abs() > ro.slider_bound);
@@ -426,15 +518,15 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
                     out.criterion = Some(f);
                     out.failure_mode = rep.soft_mode.take();
                     if let Some(g) = last_good.take() {
-                        out.snapshots.push(g);
-                        out.snapshots.push(sim.snapshot("failure"));
+                        memory::push(&mut out.snapshots, "the field snapshots", g)?;
+                        memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot("failure")?)?;
                     }
                 }
                 if ro.stop_at_failure {
                     break;
                 }
             } else if keep_fields && (broken != before || next_snap < snaps.len()) {
-                last_good = Some(sim.snapshot("last_equilibrium"));
+                last_good = Some(sim.snapshot("last_equilibrium")?);
             }
         } else {
             stats.skipped_solves += 1;
@@ -444,6 +536,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
         stats.transport_s += tt.elapsed().as_secs_f64();
         sim.reaction_pending = reacted2;
         if ro.record_cycles {
+            memory::reserve(&mut out.cycles, "the cycle records", 1)?;
             out.cycles.push(CycleRecord {
                 time: sim.time,
                 load_factor: lambda,
@@ -458,11 +551,11 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
         }
         if let Some(k) = ro.snapshot_every_cycles {
             if k > 0 && cycle % k == 0 {
-                out.snapshots.push(sim.snapshot(&format!("cycle={cycle}")));
+                memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot(&format!("cycle={cycle}"))?)?;
             }
         }
         while next_snap < snaps.len() && sim.time + 1e-12 >= snaps[next_snap] {
-            out.snapshots.push(sim.snapshot(&format!("t={}", snaps[next_snap])));
+            memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot(&format!("t={}", snaps[next_snap]))?)?;
             next_snap += 1;
         }
     }
@@ -470,7 +563,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
     // the final state of a censored run, only on explicit request: a run that asked for
     // times or a cycle interval gets exactly those (and the events)
     if ro.keep_fields && out.censored {
-        out.snapshots.push(sim.snapshot("final"));
+        memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot("final")?)?;
     }
     stats.cycles = cycle;
     stats.bonds_broken = sim.model.mechanics.broken_count();

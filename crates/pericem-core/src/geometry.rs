@@ -8,7 +8,25 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::{input_err, Result};
+
 pub type P2 = [f64; 2];
+
+/// Checks that both coordinates of `p` (named `field`) are finite.
+pub(crate) fn check_point(field: &str, p: P2) -> Result<()> {
+    if !(p[0].is_finite() && p[1].is_finite()) {
+        return input_err(field, format!("must be a finite point [x, y] in cm, got [{}, {}]", p[0], p[1]));
+    }
+    Ok(())
+}
+
+/// Checks that the length `v` (named `field`) is finite and >= 0.
+fn check_length(field: &str, v: f64) -> Result<()> {
+    if !(v.is_finite() && v >= 0.0) {
+        return input_err(field, format!("must be a finite length >= 0 cm, got {v}"));
+    }
+    Ok(())
+}
 
 /// A closed planar region.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -22,6 +40,38 @@ pub enum Shape {
 }
 
 impl Shape {
+    /// Checks the shape's numbers (its name in messages is `field`): finite coordinates,
+    /// finite radii >= 0 and `inner <= outer`, part by part. A NaN coordinate would make
+    /// every containment test false and the lattice's bounding box NaN.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        match self {
+            Shape::Rectangle { min, max } => {
+                check_point(&format!("{field}.min"), *min)?;
+                check_point(&format!("{field}.max"), *max)
+            }
+            Shape::Disk { centre, radius } => {
+                check_point(&format!("{field}.centre"), *centre)?;
+                check_length(&format!("{field}.radius"), *radius)
+            }
+            Shape::Annulus { centre, inner, outer } => {
+                check_point(&format!("{field}.centre"), *centre)?;
+                check_length(&format!("{field}.inner"), *inner)?;
+                check_length(&format!("{field}.outer"), *outer)?;
+                if inner > outer {
+                    return input_err(&format!("{field}.inner"), format!("must be <= outer = {outer} cm, got {inner}"));
+                }
+                Ok(())
+            }
+            Shape::Union { parts } => {
+                parts.iter().enumerate().try_for_each(|(k, p)| p.validate(&format!("{field}.parts[{k}]")))
+            }
+            Shape::Difference { base, minus } => {
+                base.validate(&format!("{field}.base"))?;
+                minus.iter().enumerate().try_for_each(|(k, p)| p.validate(&format!("{field}.minus[{k}]")))
+            }
+        }
+    }
+
     /// Whether `p` lies in the closed shape, with absolute tolerance `tol`.
     pub fn contains(&self, p: P2, tol: f64) -> bool {
         match self {
@@ -84,6 +134,17 @@ pub struct Slit {
 }
 
 impl Slit {
+    /// Checks the end points (finite) and the width (finite, `0 <= width < spacing`: a
+    /// wider slit removes whole lattice rows); `field` names the slit in messages.
+    pub fn validate(&self, field: &str, spacing: f64) -> Result<()> {
+        check_point(&format!("{field}.a"), self.a)?;
+        check_point(&format!("{field}.b"), self.b)?;
+        if !(self.width >= 0.0 && self.width < spacing) {
+            return input_err(&format!("{field}.width"), format!("must be in [0, s = {spacing}) cm, got {}", self.width));
+        }
+        Ok(())
+    }
+
     /// Distance from `p` to the slit segment.
     pub fn distance(&self, p: P2) -> f64 {
         let d = [self.b[0] - self.a[0], self.b[1] - self.a[1]];
@@ -154,5 +215,26 @@ mod tests {
         assert!(!s.cuts([-0.5, 1.5], [0.5, 1.5])); // above the tip
         assert!(!s.cuts([0.0, 1.5], [0.5, 0.0])); // touches the line only at its own end
         assert!((s.distance([0.3, 0.0]) - 0.3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn validation_names_the_bad_number_of_a_nested_shape() {
+        let msg = |s: &Shape| s.validate("body.shape").unwrap_err().to_string();
+        let bad = Shape::Difference {
+            base: Box::new(Shape::Rectangle { min: [0.0, 0.0], max: [8.0, 3.0] }),
+            minus: vec![Shape::Disk { centre: [1.0, 1.0], radius: 0.2 }, Shape::Disk { centre: [f64::NAN, 1.0], radius: 0.2 }],
+        };
+        assert!(msg(&bad).starts_with("invalid input: body.shape.minus[1].centre: must be a finite point"), "{}", msg(&bad));
+        let r = Shape::Disk { centre: [0.0, 0.0], radius: -1.0 };
+        assert!(msg(&r).starts_with("invalid input: body.shape.radius: must be a finite length >= 0 cm, got -1"));
+        let a = Shape::Annulus { centre: [0.0, 0.0], inner: 2.0, outer: 1.0 };
+        assert!(msg(&a).starts_with("invalid input: body.shape.inner: must be <= outer"));
+        let u = Shape::Union { parts: vec![Shape::Rectangle { min: [0.0, f64::INFINITY], max: [1.0, 1.0] }] };
+        assert!(msg(&u).starts_with("invalid input: body.shape.parts[0].min"));
+        assert!(Shape::Rectangle { min: [0.0, 0.0], max: [8.0, 3.0] }.validate("x").is_ok());
+        let s = Slit { a: [0.0, 0.0], b: [0.0, f64::NAN], width: 0.0 };
+        assert!(s.validate("body.slits[0]", 0.5).unwrap_err().to_string().contains("body.slits[0].b"));
+        let s = Slit { a: [0.0, 0.0], b: [0.0, 1.0], width: 0.5 };
+        assert!(s.validate("body.slits[0]", 0.5).unwrap_err().to_string().contains("body.slits[0].width: must be in [0, s = 0.5)"));
     }
 }

@@ -9,9 +9,11 @@
 
 use crate::error::{input_err, Result};
 use crate::geometry::{Shape, Slit, P2};
+use crate::memory;
 
 /// Lattice points of `shape`, minus those within `width/2` of a slit, in row-major
-/// order (y, then x). `anchor` defaults to the bounding-box centre.
+/// order (y, then x). `anchor` defaults to the bounding-box centre. The point array
+/// grows fallibly (`memory.rs`).
 pub fn lattice_points(shape: &Shape, spacing: f64, anchor: Option<P2>, slits: &[Slit]) -> Result<Vec<P2>> {
     if !(spacing.is_finite() && spacing > 0.0) {
         return input_err("spacing", format!("must be a positive length in cm, got {spacing}"));
@@ -36,7 +38,7 @@ pub fn lattice_points(shape: &Shape, spacing: f64, anchor: Option<P2>, slits: &[
             }
             let p = [anchor[0] + a as f64 * half, anchor[1] + b as f64 * half];
             if shape.contains(p, tol) && slits.iter().all(|s| s.distance(p) >= s.width / 2.0 - tol || s.width == 0.0) {
-                pts.push(p);
+                memory::push(&mut pts, "the lattice points", p)?;
             }
         }
     }

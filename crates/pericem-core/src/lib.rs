@@ -27,3 +27,4 @@ pub mod static_driver;
 pub mod reaction;
 pub mod transport;
 pub mod coupling;
+pub mod memory;

@@ -26,6 +26,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use crate::error::{PericemError, Result};
+use crate::memory;
 use crate::profile_cholesky::{envelope_size, ProfileCholesky};
 use crate::supernodal_factor::SupernodalFactor;
 use crate::supernodal_solve::SupernodalSolve;
@@ -47,11 +48,19 @@ pub struct Pattern {
 
 impl Pattern {
     /// Builds the pattern from (row, col) pairs with row <= col (duplicates merged).
+    /// Panics where [`Pattern::try_from_entries`] returns `OutOfMemory` (tests and
+    /// small systems).
     pub fn from_entries(n: usize, entries: &mut Vec<(usize, usize)>) -> Pattern {
+        Self::try_from_entries(n, entries).expect("pattern allocation")
+    }
+
+    /// [`Pattern::from_entries`] with its arrays allocated fallibly (`memory.rs`).
+    pub fn try_from_entries(n: usize, entries: &mut Vec<(usize, usize)>) -> Result<Pattern> {
         entries.sort_unstable_by_key(|&(r, c)| (c, r));
         entries.dedup();
-        let mut col_ptr = vec![0usize; n + 1];
-        let mut row_idx = Vec::with_capacity(entries.len());
+        let what = "the tangent's pattern";
+        let mut col_ptr = memory::filled(what, n + 1, 0usize)?;
+        let mut row_idx = memory::with_capacity(what, entries.len())?;
         for &(r, c) in entries.iter() {
             debug_assert!(r <= c);
             col_ptr[c + 1] += 1;
@@ -60,7 +69,7 @@ impl Pattern {
         for c in 0..n {
             col_ptr[c + 1] += col_ptr[c];
         }
-        let mut p = Pattern { n, col_ptr, row_idx, paired: vec![false; n] };
+        let mut p = Pattern { n, col_ptr, row_idx, paired: memory::filled(what, n, false)? };
         let mut c = 0;
         while c + 1 < n {
             if p.twin_columns(c) {
@@ -70,7 +79,18 @@ impl Pattern {
                 c += 1;
             }
         }
-        p
+        Ok(p)
+    }
+
+    /// A copy, allocated fallibly.
+    pub fn try_clone(&self) -> Result<Pattern> {
+        let what = "the tangent's pattern";
+        Ok(Pattern {
+            n: self.n,
+            col_ptr: memory::collect(what, self.col_ptr.iter().copied())?,
+            row_idx: memory::collect(what, self.row_idx.iter().copied())?,
+            paired: memory::collect(what, self.paired.iter().copied())?,
+        })
     }
 
     /// Whether column c + 1 has the rows of column c (whose last row is its diagonal c)
@@ -202,6 +222,22 @@ impl Pattern {
     }
 }
 
+/// faer's symbolic analysis error: `OutOfMemory` when its own (fallible) allocations
+/// failed, else a linear-algebra failure.
+fn symbolic_error(e: faer::sparse::FaerError) -> PericemError {
+    match e {
+        faer::sparse::FaerError::OutOfMemory => {
+            PericemError::OutOfMemory { what: "the symbolic analysis (ordering and factor structure)".into(), bytes: 0 }
+        }
+        other => PericemError::LinearAlgebra(format!("symbolic analysis: {other:?}")),
+    }
+}
+
+/// faer's work space of `req`, allocated fallibly.
+fn scratch(what: &str, req: StackReq) -> Result<MemBuffer> {
+    MemBuffer::try_new(req).map_err(|_| PericemError::OutOfMemory { what: what.into(), bytes: req.size_bytes() })
+}
+
 /// Candidate fill-reducing orderings: AMD, plus any caller-supplied permutations (for
 /// example banded orderings along each axis of a slender body). `new` keeps the one
 /// with the fewest factor entries.
@@ -261,14 +297,14 @@ impl SparseCholesky {
             },
             ..Default::default()
         };
-        let mut symbolic = factorize_symbolic_cholesky(pattern.symbolic(), Side::Upper, SymmetricOrdering::Amd, params)
-            .map_err(|e| PericemError::LinearAlgebra(format!("symbolic analysis: {e:?}")))?;
+        let mut symbolic =
+            factorize_symbolic_cholesky(pattern.symbolic(), Side::Upper, SymmetricOrdering::Amd, params).map_err(symbolic_error)?;
         for fwd in &candidates.custom {
             let n = pattern.n;
             if fwd.len() != n {
                 return Err(PericemError::LinearAlgebra(format!("ordering of length {} for {} unknowns", fwd.len(), n)));
             }
-            let mut inv = vec![usize::MAX; n];
+            let mut inv = memory::filled("the ordering's inverse", n, usize::MAX)?;
             for (k, &i) in fwd.iter().enumerate() {
                 if i >= n || inv[i] != usize::MAX {
                     return Err(PericemError::LinearAlgebra("custom ordering is not a permutation".into()));
@@ -277,7 +313,7 @@ impl SparseCholesky {
             }
             let perm = faer::perm::PermRef::new_checked(fwd, &inv, n);
             let s = factorize_symbolic_cholesky(pattern.symbolic(), Side::Upper, SymmetricOrdering::Custom(perm), params)
-                .map_err(|e| PericemError::LinearAlgebra(format!("symbolic analysis: {e:?}")))?;
+                .map_err(symbolic_error)?;
             if s.len_val() < symbolic.len_val() {
                 symbolic = s;
             }
@@ -292,14 +328,17 @@ impl SparseCholesky {
             }
         }
         let profile = match best {
-            Some((e, fwd)) if force_supernodal && e <= symbolic.len_val() => Some(ProfileCholesky::new(&pattern, fwd, MAX_RHS)),
+            Some((e, fwd)) if force_supernodal && e <= symbolic.len_val() => Some(ProfileCholesky::try_new(&pattern, fwd, MAX_RHS)?),
             _ => None,
         };
-        let l_values = vec![0.0; symbolic.len_val()];
-        let factor_mem = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
-        let solve_mem = MemBuffer::new(StackReq::any_of(&[symbolic.solve_in_place_scratch::<f64>(MAX_RHS, Par::Seq)]));
-        let own_solve = SupernodalSolve::from_symbolic(&symbolic, MAX_RHS);
-        let own_factor = own_solve.as_ref().map(|st| SupernodalFactor::new(&pattern, st));
+        let l_values = memory::filled("the factor", symbolic.len_val(), 0.0)?;
+        let factor_mem = scratch("the factorization's work space", symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()))?;
+        let solve_mem = scratch("the solve's work space", StackReq::any_of(&[symbolic.solve_in_place_scratch::<f64>(MAX_RHS, Par::Seq)]))?;
+        let own_solve = SupernodalSolve::try_from_symbolic(&symbolic, MAX_RHS)?;
+        let own_factor = match own_solve.as_ref() {
+            Some(st) => Some(SupernodalFactor::try_new(&pattern, st)?),
+            None => None,
+        };
         Ok(SparseCholesky { pattern, symbolic, l_values, factor_mem, solve_mem, factorized: false, own_solve, faer_solves: false, own_factor, faer_factorization: false, profile, profile_on: true, n_factorizations: 0, factor_s: 0.0, n_solves: 0, n_solve_columns: 0, solve_s: 0.0 })
     }
 

@@ -55,13 +55,23 @@ pub struct LowRankUpdate {
 }
 
 impl LowRankUpdate {
+    /// Room for `max_rank` columns on `n` unknowns. Panics where
+    /// [`LowRankUpdate::try_new`] returns `OutOfMemory`.
     pub fn new(n: usize, max_rank: usize) -> LowRankUpdate {
-        LowRankUpdate {
+        Self::try_new(n, max_rank).expect("Woodbury column allocation")
+    }
+
+    /// [`LowRankUpdate::new`] with V (n x (max_rank + 1) values, the largest array)
+    /// allocated fallibly (`memory.rs`); the rank-sized arrays are small.
+    pub fn try_new(n: usize, max_rank: usize) -> crate::error::Result<LowRankUpdate> {
+        let what = "the Woodbury columns V";
+        let v = crate::memory::filled(what, crate::memory::checked_len(what, n, max_rank.saturating_add(1))?, 0.0)?;
+        Ok(LowRankUpdate {
             n,
             max_rank,
             rank: 0,
             sigma: Vec::with_capacity(max_rank),
-            v: vec![0.0; n * (max_rank + 1)],
+            v,
             start: vec![0; max_rank + 1],
             s: vec![0.0; max_rank * max_rank],
             lu: vec![0.0; max_rank * max_rank],
@@ -70,8 +80,8 @@ impl LowRankUpdate {
             perm: Vec::with_capacity(max_rank),
             exhausted: false,
             t: vec![0.0; max_rank],
-            w: vec![0.0; n],
-        }
+            w: crate::memory::filled("the Woodbury work vector", n, 0.0)?,
+        })
     }
 
     pub fn rank(&self) -> usize {

@@ -4,7 +4,7 @@
 use crate::body::Body;
 use crate::geometry::P2;
 use crate::horizon::horizon_over_s;
-use crate::error::Result;
+use crate::error::{input_err, Result};
 
 /// F_I = [sum_J (x_J - x_I) (x) Xi dV] [sum_J Xi (x) Xi dV]^-1 over all bonds of the
 /// body's bond list (intact or broken). Row-major 2x2 per point.
@@ -69,8 +69,12 @@ pub fn damage(body: &Body, mech_bond: &[bool], intact: &[bool]) -> Vec<f64> {
 
 /// Independent components of C_ijkl = (k dV / (2 V_h)) sum_J |Xi_J| n_i n_j n_k n_l for
 /// an interior point: [C1111, C1122 (= C1212), C2222, C1112, C1222], per unit k.
-/// Depends on the lattice only through N and s (k is factored out).
+/// Depends on the lattice only through N and s (k is factored out). `spacing` must be
+/// finite and > 0 (at 0 every component is 0/0), `neighbours` admissible.
 pub fn lattice_stiffness(neighbours: usize, spacing: f64) -> Result<[f64; 5]> {
+    if !(spacing.is_finite() && spacing > 0.0) {
+        return input_err("spacing", format!("must be a finite length > 0 cm, got {spacing}"));
+    }
     let h = horizon_over_s(neighbours)? * spacing;
     let dv = spacing * spacing / 2.0;
     let vh = std::f64::consts::PI * h * h;
@@ -136,5 +140,15 @@ mod tests {
         assert!(c[3].abs() < 1e-12 * c[0] && c[4].abs() < 1e-12 * c[0]);
         // SCENARIOS.md A2: C1111/C1122 = 2.86 for N = 20 (3 would be isotropic)
         assert!((c[0] / c[1] - 2.86).abs() < 0.01, "{}", c[0] / c[1]);
+    }
+
+    #[test]
+    fn lattice_stiffness_refuses_a_zero_nan_or_negative_spacing_and_absurd_neighbours() {
+        for s in [0.0, -0.5, f64::NAN, f64::INFINITY] {
+            let e = lattice_stiffness(20, s).unwrap_err().to_string();
+            assert!(e.starts_with("invalid input: spacing: must be a finite length > 0 cm"), "{e}");
+        }
+        let e = lattice_stiffness(1_000_000_000, 0.5).unwrap_err().to_string();
+        assert!(e.starts_with("invalid input: neighbours: 1000000000 admits no horizon"), "{e}");
     }
 }

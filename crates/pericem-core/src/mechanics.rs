@@ -35,6 +35,7 @@ use crate::error::{PericemError, Result};
 use crate::geometry::P2;
 use crate::linear_solver::{OrderingCandidates, Pattern, SparseCholesky};
 use crate::low_rank::LowRankUpdate;
+use crate::memory;
 
 mod assembly;
 mod breaks;
@@ -161,13 +162,84 @@ impl Default for SolverOptions {
     }
 }
 
+/// Most Woodbury columns `low_rank_max` may ask for: V holds n x (r + 1) values and S
+/// and its LU r x r each (1024: 8 MB each for S and its LU, 8 kB per unknown for V).
+pub const MAX_LOW_RANK: usize = 1024;
+
+impl SolverOptions {
+    /// Checks every option's range (fields `solver.<name>`): finite tolerances and
+    /// factors (NaN fails every range), iteration and cut-back budgets below limits that
+    /// no converging solve approaches, and the Woodbury rank below [`MAX_LOW_RANK`].
+    pub fn validate(&self) -> Result<()> {
+        fn range(field: &str, v: f64, lo: f64, hi: f64, open_lo: bool, open_hi: bool) -> Result<()> {
+            let ok = v.is_finite() && (if open_lo { v > lo } else { v >= lo }) && (if open_hi { v < hi } else { v <= hi });
+            if !ok {
+                let (l, r) = (if open_lo { "(" } else { "[" }, if open_hi { ")" } else { "]" });
+                return crate::error::input_err(field, format!("must be in {l}{lo}, {hi}{r}, got {v}"));
+            }
+            Ok(())
+        }
+        fn count(field: &str, v: usize, hi: usize, note: &str) -> Result<()> {
+            if v > hi {
+                return crate::error::input_err(field, format!("must be in [0, {hi}]{note}, got {v}"));
+            }
+            Ok(())
+        }
+        if !(self.penalty_beta.is_finite() && self.penalty_beta > 0.0) {
+            return crate::error::input_err("solver.penalty_beta", format!("must be finite and > 0, got {}", self.penalty_beta));
+        }
+        range("solver.rtol", self.rtol, 0.0, 1.0, true, false)?;
+        range("solver.utol", self.utol, 0.0, 1.0, false, false)?;
+        count("solver.max_iterations", self.max_iterations, 10_000, "")?;
+        count("solver.max_cutbacks", self.max_cutbacks, 100, "")?;
+        if !(self.stabilization.is_finite() && self.stabilization >= 0.0) {
+            return crate::error::input_err("solver.stabilization", format!("must be finite and >= 0, got {}", self.stabilization));
+        }
+        if !(self.detached_spring.is_finite() && self.detached_spring >= 0.0) {
+            return crate::error::input_err("solver.detached_spring", format!("must be finite and >= 0, got {}", self.detached_spring));
+        }
+        count("solver.pcg_max_iterations", self.pcg_max_iterations, 10_000, "")?;
+        range("solver.pcg_rtol", self.pcg_rtol, 0.0, 1.0, false, true)?;
+        if let Some(v) = self.local_mode_points {
+            if !(v.is_finite() && v >= 0.0) {
+                return crate::error::input_err("solver.local_mode_points", format!("must be finite and >= 0 (0 disables), got {v}"));
+            }
+        }
+        count("solver.max_local_modes", self.max_local_modes, 1_000_000, "")?;
+        count("solver.low_rank_max", self.low_rank_max, MAX_LOW_RANK, " (0 disables)")?;
+        if !(self.prediction_step_cap > 0.0 && self.prediction_step_cap <= 1.0) {
+            return crate::error::input_err("solver.prediction_step_cap", format!("must be in (0, 1], got {}", self.prediction_step_cap));
+        }
+        if self.weak_point_bonds > 8 {
+            return crate::error::input_err("solver.weak_point_bonds", format!("must be in [0, 8] (0 disables), got {}", self.weak_point_bonds));
+        }
+        if self.stagnation_window > 32 {
+            return crate::error::input_err("solver.stagnation_window", format!("must be in [0, 32] (0 disables), got {}", self.stagnation_window));
+        }
+        if !(self.pcg_pace_slack >= 0.0 && self.pcg_pace_slack.is_finite()) {
+            return crate::error::input_err("solver.pcg_pace_slack", format!("must be >= 0 (0 disables), got {}", self.pcg_pace_slack));
+        }
+        if !(0.0..=0.1).contains(&self.pcg_target_fraction) {
+            return crate::error::input_err("solver.pcg_target_fraction", format!("must be in [0, 0.1] (0 disables), got {}", self.pcg_target_fraction));
+        }
+        if !(self.speculative_tangent_ratio >= 0.0 && self.speculative_tangent_ratio.is_finite()) {
+            return crate::error::input_err("solver.speculative_tangent_ratio", format!("must be >= 0 and finite (0 disables), got {}", self.speculative_tangent_ratio));
+        }
+        if !(self.stagnation_ratio > 0.0 && self.stagnation_ratio < 1.0) {
+            return crate::error::input_err("solver.stagnation_ratio", format!("must be in (0, 1), got {}", self.stagnation_ratio));
+        }
+        Ok(())
+    }
+}
+
 /// Points searched at most when checking that a broken bond's ends stay connected.
 const CONNECTIVITY_SEARCH_POINTS: usize = 64;
 
 /// The bonds of each point, as CSR (pointers, bond ids).
-fn point_bonds(body: &Body) -> (Vec<u32>, Vec<u32>) {
+fn point_bonds(body: &Body) -> Result<(Vec<u32>, Vec<u32>)> {
     let n = body.n_points();
-    let mut count = vec![0u32; n + 1];
+    let what = "the point-to-bond lists";
+    let mut count = memory::filled(what, n + 1, 0u32)?;
     for b in 0..body.bonds.len() {
         count[body.bonds.i[b] as usize + 1] += 1;
         count[body.bonds.j[b] as usize + 1] += 1;
@@ -175,15 +247,15 @@ fn point_bonds(body: &Body) -> (Vec<u32>, Vec<u32>) {
     for p in 0..n {
         count[p + 1] += count[p];
     }
-    let mut next = count.clone();
-    let mut adj = vec![0u32; count[n] as usize];
+    let mut next = memory::collect(what, count.iter().copied())?;
+    let mut adj = memory::filled(what, count[n] as usize, 0u32)?;
     for b in 0..body.bonds.len() {
         for p in [body.bonds.i[b], body.bonds.j[b]] {
             adj[next[p as usize] as usize] = b as u32;
             next[p as usize] += 1;
         }
     }
-    (count, adj)
+    Ok((count, adj))
 }
 
 /// Why an equilibrium solve failed.
@@ -302,10 +374,14 @@ pub struct Mechanics<L: BondLaw> {
 }
 
 impl<L: BondLaw> Mechanics<L> {
+    /// The mechanical system on `body`. The arrays that grow with the body (per point,
+    /// per bond, per pattern entry) and the factor are allocated fallibly
+    /// (`memory.rs`): a system too large for the machine is `OutOfMemory`, not an abort.
     pub fn new(body: &Body, law: L, mut constraints: Vec<Constraint>, mech: Vec<bool>, unbreakable: Vec<bool>, options: SolverOptions) -> Result<Self> {
+        options.validate()?;
         let n = body.n_points();
         let nb = body.bonds.len();
-        let mut dof = vec![NONE; n];
+        let mut dof = memory::filled("the unknowns' numbering", n, NONE)?;
         let mut n_dof = 0usize;
         for p in 0..n {
             if mech[p] {
@@ -341,8 +417,8 @@ impl<L: BondLaw> Mechanics<L> {
                 .collect();
         }
         let n_total = n_dof + n_slider;
-        let mech_bond: Vec<bool> = (0..nb).map(|b| mech[body.bonds.i[b] as usize] && mech[body.bonds.j[b] as usize]).collect();
-        let mut intact_count = vec![0u32; n];
+        let mech_bond: Vec<bool> = memory::collect("the mechanical-bond flags", (0..nb).map(|b| mech[body.bonds.i[b] as usize] && mech[body.bonds.j[b] as usize]))?;
+        let mut intact_count = memory::filled("the intact-bond counts", n, 0u32)?;
         for b in 0..nb {
             if mech_bond[b] {
                 intact_count[body.bonds.i[b] as usize] += 1;
@@ -350,7 +426,11 @@ impl<L: BondLaw> Mechanics<L> {
             }
         }
         // pattern
-        let mut entries: Vec<(usize, usize)> = Vec::with_capacity(nb * 10 + n_dof * 2);
+        // exactly the entries pushed below: 3 per point, 4 per bond, 1 + 2 per slider point
+        let n_entries = 3 * (n_dof / 2)
+            + 4 * mech_bond.iter().filter(|&&m| m).count()
+            + constraints.iter().filter(|c| c.slider.is_some()).map(|c| 1 + 2 * c.points.len()).sum::<usize>();
+        let mut entries: Vec<(usize, usize)> = memory::with_capacity("the tangent's pattern entries", n_entries)?;
         for p in 0..n {
             if dof[p] != NONE {
                 let d = dof[p] as usize;
@@ -374,20 +454,28 @@ impl<L: BondLaw> Mechanics<L> {
                 }
             }
         }
-        let pattern = Pattern::from_entries(n_total, &mut entries);
-        let diag_pos: Vec<[usize; 3]> = (0..n)
-            .map(|p| {
+        let pattern = Pattern::try_from_entries(n_total, &mut entries)?;
+        drop(entries);
+        let diag_pos: Vec<[usize; 3]> = memory::collect(
+            "the diagonal positions",
+            (0..n).map(|p| {
                 if dof[p] == NONE {
                     [0; 3]
                 } else {
                     let d = dof[p] as usize;
                     [pattern.position(d, d), pattern.position(d, d + 1), pattern.position(d + 1, d + 1)]
                 }
-            })
-            .collect();
-        assert!(pattern.nnz() < u32::MAX as usize, "tangent pattern too large for u32 positions");
-        let bond_pos: Vec<[u32; 7]> = (0..nb)
-            .map(|b| {
+            }),
+        )?;
+        if pattern.nnz() >= u32::MAX as usize {
+            return crate::error::input_err(
+                "body",
+                format!("its tangent has {} entries; positions are u32, at most {} (use a coarser spacing or a smaller body)", pattern.nnz(), u32::MAX - 1),
+            );
+        }
+        let bond_pos: Vec<[u32; 7]> = memory::collect(
+            "the bonds' tangent positions",
+            (0..nb).map(|b| {
                 if !mech_bond[b] {
                     return [0; 7];
                 }
@@ -402,8 +490,8 @@ impl<L: BondLaw> Mechanics<L> {
                     pattern.position(di + 1, dj), pattern.position(di + 1, dj + 1),
                 ]
                 .map(|x| x as u32)
-            })
-            .collect();
+            }),
+        )?;
         let mut slider_pos = Vec::new();
         let mut slider_diag = Vec::new();
         for c in &constraints {
@@ -421,8 +509,8 @@ impl<L: BondLaw> Mechanics<L> {
                 );
             }
         }
-        let diag_all: Vec<usize> = (0..n_total).map(|d| pattern.position(d, d)).collect();
-        let mut constrained = vec![false; n];
+        let diag_all: Vec<usize> = memory::collect("the diagonal positions", (0..n_total).map(|d| pattern.position(d, d)))?;
+        let mut constrained = memory::filled("the constrained flags", n, false)?;
         for c in &constraints {
             for &p in &c.points {
                 constrained[p as usize] = true;
@@ -431,11 +519,11 @@ impl<L: BondLaw> Mechanics<L> {
         let k = law.stiffness_scale();
         let h = body.horizon;
         let eps = options.penalty_beta * k / h;
-        let solver = SparseCholesky::with_orderings(pattern.clone(), options.force_supernodal, &band_orderings(body, &dof, n_dof, n_total))?;
+        let solver = SparseCholesky::with_orderings(pattern.try_clone()?, options.force_supernodal, &band_orderings(body, &dof, n_dof, n_total)?)?;
         let nnz = pattern.nnz();
         let options_low_rank_max = options.low_rank_max;
-        let (adj_ptr, adj) = point_bonds(body);
-        let mut first_bond = vec![0u32; n + 1];
+        let (adj_ptr, adj) = point_bonds(body)?;
+        let mut first_bond = memory::filled("the first-bond offsets", n + 1, 0u32)?;
         for b in 0..nb {
             let i = body.bonds.i[b] as usize;
             assert!(b == 0 || body.bonds.i[b - 1] as usize <= i, "bonds must be sorted by their first end");
@@ -444,31 +532,32 @@ impl<L: BondLaw> Mechanics<L> {
         for p in 0..n {
             first_bond[p + 1] += first_bond[p];
         }
-        let bond_end: Vec<[u32; 2]> = (0..nb)
-            .map(|b| {
+        let bond_end: Vec<[u32; 2]> = memory::collect(
+            "the bonds' far ends",
+            (0..nb).map(|b| {
                 let j = body.bonds.j[b];
                 [j, if mech_bond[b] { dof[j as usize] } else { 0 }]
-            })
-            .collect();
+            }),
+        )?;
         // the bond loops' unchecked indices (with n_dof = 0 they skip every bond)
         assert!(bond_end.iter().all(|e| (e[0] as usize) < n && (n_dof == 0 || e[1] as usize + 1 < n_dof)), "bond ends out of range");
         assert!(nnz == 0 || bond_pos.iter().all(|p| p.iter().all(|&x| (x as usize) < nnz)), "tangent positions out of range");
         let mut m = Mechanics {
             law,
             options,
-            intact: mech_bond.clone(),
+            intact: memory::collect("the intact-bond flags", mech_bond.iter().copied())?,
             mech_bond,
             mech,
             unbreakable,
             constraints,
-            u: vec![[0.0; 2]; n],
+            u: memory::filled("the displacements", n, [0.0; 2])?,
             sliders: vec![0.0; n_slider],
-            detached: vec![false; n],
-            stabilized: vec![false; n],
-            held: vec![false; n],
+            detached: memory::filled("the point flags", n, false)?,
+            stabilized: memory::filled("the point flags", n, false)?,
+            held: memory::filled("the point flags", n, false)?,
             intact_count,
             n_weak_holds: 0,
-            hold: vec![[0.0; 2]; n],
+            hold: memory::filled("the hold positions", n, [0.0; 2])?,
             dof,
             n_dof,
             eps,
@@ -483,14 +572,19 @@ impl<L: BondLaw> Mechanics<L> {
             diag_all,
             constrained,
             solver,
-            values: vec![0.0; nnz],
-            values_trial: vec![0.0; nnz],
-            grad: vec![0.0; n_total],
-            step: vec![0.0; n_total],
-            u_trial: vec![[0.0; 2]; n],
+            values: memory::filled("the tangent's values", nnz, 0.0)?,
+            values_trial: memory::filled("the tangent's values", nnz, 0.0)?,
+            grad: memory::filled("the Newton vectors", n_total, 0.0)?,
+            step: memory::filled("the Newton vectors", n_total, 0.0)?,
+            u_trial: memory::filled("the displacements", n, [0.0; 2])?,
             s_trial: vec![0.0; n_slider],
-            pcg: [vec![0.0; n_total], vec![0.0; n_total], vec![0.0; n_total], vec![0.0; n_total]],
-            low_rank: LowRankUpdate::new(n_total, options_low_rank_max),
+            pcg: [
+                memory::filled("the PCG vectors", n_total, 0.0)?,
+                memory::filled("the PCG vectors", n_total, 0.0)?,
+                memory::filled("the PCG vectors", n_total, 0.0)?,
+                memory::filled("the PCG vectors", n_total, 0.0)?,
+            ],
+            low_rank: LowRankUpdate::try_new(n_total, options_low_rank_max)?,
             pending_bonds: Vec::new(),
             pending_points: Vec::new(),
             n_solves: 0,
@@ -504,10 +598,10 @@ impl<L: BondLaw> Mechanics<L> {
             broken_since_check: Vec::new(),
             adj_ptr,
             adj,
-            seen: vec![0; body.n_points()],
+            seen: memory::filled("the connectivity marks", body.n_points(), 0)?,
             seen_stamp: 0,
             queue: Vec::with_capacity(CONNECTIVITY_SEARCH_POINTS),
-            scan_forces: vec![[0.0; 2]; nb],
+            scan_forces: memory::filled("the scan's bond forces", nb, [0.0; 2])?,
             scan_forces_valid: false,
         };
         m.update_detached(body);
@@ -660,16 +754,18 @@ impl<L: BondLaw> Mechanics<L> {
 /// Banded orderings along each axis: unknowns sorted by the point's coordinate along
 /// the axis (then across it), sliders last. For a slender body (the column) a band
 /// along its length has less fill than AMD; the solver keeps whichever is smallest.
-fn band_orderings(body: &Body, dof: &[u32], n_dof: usize, n_total: usize) -> OrderingCandidates {
-    let pts: Vec<usize> = (0..dof.len()).filter(|&p| dof[p] != NONE).collect();
+fn band_orderings(body: &Body, dof: &[u32], n_dof: usize, n_total: usize) -> Result<OrderingCandidates> {
+    let what = "the band orderings";
+    let mut pts: Vec<usize> = memory::with_capacity(what, n_dof / 2)?;
+    pts.extend((0..dof.len()).filter(|&p| dof[p] != NONE));
     let mut custom = Vec::new();
     for axis in 0..2 {
-        let mut order = pts.clone();
+        let mut order = memory::collect(what, pts.iter().copied())?;
         order.sort_by(|&a, &b| {
             let (xa, xb) = (body.points[a], body.points[b]);
             (xa[axis], xa[1 - axis]).partial_cmp(&(xb[axis], xb[1 - axis])).unwrap()
         });
-        let mut fwd = Vec::with_capacity(n_total);
+        let mut fwd = memory::with_capacity(what, n_total)?;
         for p in order {
             fwd.push(dof[p] as usize);
             fwd.push(dof[p] as usize + 1);
@@ -677,7 +773,7 @@ fn band_orderings(body: &Body, dof: &[u32], n_dof: usize, n_total: usize) -> Ord
         fwd.extend(n_dof..n_total);
         custom.push(fwd);
     }
-    OrderingCandidates { custom }
+    Ok(OrderingCandidates { custom })
 }
 
 /// A bond's current length r and direction e = xi / r, xi = Xi0 + u_j - u_i: the one

@@ -38,6 +38,7 @@
 //! compare with faer's supernodal factorization on the same ordering.
 
 use crate::linear_solver::Pattern;
+use crate::memory;
 
 /// Rows per block (the dot products computed together).
 const ROWS: usize = 4;
@@ -101,16 +102,23 @@ fn block_first(pattern: &Pattern, fwd: &[usize], inv: &[u32]) -> Vec<u32> {
 impl ProfileCholesky {
     /// The envelope structure of `pattern` (upper triangle, original numbering) under
     /// the ordering `fwd`, with work space for `max_rhs` right-hand sides per solve.
+    /// Panics where [`ProfileCholesky::try_new`] returns `OutOfMemory`.
     pub fn new(pattern: &Pattern, fwd: &[usize], max_rhs: usize) -> ProfileCholesky {
+        Self::try_new(pattern, fwd, max_rhs).expect("envelope factor allocation")
+    }
+
+    /// [`ProfileCholesky::new`] with the envelope, its index maps and the work space
+    /// allocated fallibly (`memory.rs`).
+    pub fn try_new(pattern: &Pattern, fwd: &[usize], max_rhs: usize) -> crate::error::Result<ProfileCholesky> {
         let n = pattern.n;
         let inv = inverse(fwd);
         let first = block_first(pattern, fwd, &inv);
-        let mut ptr = Vec::with_capacity(n + 1);
+        let mut ptr = memory::with_capacity("the envelope factor's row pointers", n + 1)?;
         ptr.push(0usize);
         for i in 0..n {
             ptr.push(ptr[i] + i - first[i] as usize + 1);
         }
-        let mut a_to_l = Vec::with_capacity(pattern.nnz());
+        let mut a_to_l = memory::with_capacity("the envelope factor's index map", pattern.nnz())?;
         for c in 0..n {
             for &r in &pattern.row_idx[pattern.col_ptr[c]..pattern.col_ptr[c + 1]] {
                 let (pr, pc) = (inv[r] as usize, inv[c] as usize);
@@ -118,18 +126,19 @@ impl ProfileCholesky {
                 a_to_l.push(ptr[i] + j - first[i] as usize);
             }
         }
-        ProfileCholesky {
+        let work = memory::checked_len("the envelope solve's work space", n, max_rhs.max(1))?;
+        Ok(ProfileCholesky {
             n,
-            fwd: fwd.iter().map(|&v| v as u32).collect(),
+            fwd: memory::collect("the envelope factor's ordering", fwd.iter().map(|&v| v as u32))?,
             inv,
             first,
-            l: vec![0.0; ptr[n]],
+            l: memory::filled("the envelope factor", ptr[n], 0.0)?,
             ptr,
             a_to_l,
-            inv_diag: vec![0.0; n],
-            x: vec![0.0; n * max_rhs.max(1)],
+            inv_diag: memory::filled("the envelope factor's diagonal", n, 0.0)?,
+            x: memory::filled("the envelope solve's work space", work, 0.0)?,
             avx2_fma: crate::supernodal_solve::cpu_has_avx2_fma(),
-        }
+        })
     }
 
     /// Stored entries of L.

@@ -24,6 +24,7 @@
 //! (or not finite) is reported like faer's, as not positive definite.
 
 use crate::linear_solver::Pattern;
+use crate::memory;
 use crate::supernodal_solve::SupernodalSolve;
 
 /// Precomputed maps for one sparsity pattern and one supernodal structure.
@@ -51,7 +52,23 @@ struct UpdateGroup {
 }
 
 impl SupernodalFactor {
+    /// The update plan of `st`'s supernodes and the pattern-to-factor map. Panics where
+    /// [`SupernodalFactor::try_new`] returns `OutOfMemory`.
     pub fn new(pattern: &Pattern, st: &SupernodalSolve) -> SupernodalFactor {
+        Self::try_new(pattern, st).expect("supernodal factor allocation")
+    }
+
+    /// [`SupernodalFactor::new`] with the index maps allocated fallibly (`memory.rs`).
+    /// Positions in the factor are `u32`: a factor of `u32::MAX` entries or more is an
+    /// input error naming the body (it could not be addressed).
+    pub fn try_new(pattern: &Pattern, st: &SupernodalSolve) -> crate::error::Result<SupernodalFactor> {
+        let len_val = *st.val_ptr.last().unwrap_or(&0);
+        if len_val >= u32::MAX as usize {
+            return crate::error::input_err(
+                "body",
+                format!("its factor has {len_val} entries; the supernodal kernels address at most {} (use a coarser spacing or a smaller body)", u32::MAX - 1),
+            );
+        }
         let ns = st.n_supernodes();
         let rows_of = |s: usize| -> (usize, usize, &[u32]) {
             let (b0, b1) = (st.begin[s] as usize, st.begin[s + 1] as usize);
@@ -67,7 +84,7 @@ impl SupernodalFactor {
                 (b1 - b0) + pat.binary_search(&(r as u32)).expect("row not in the supernode's pattern")
             }
         };
-        let mut a_to_l = Vec::with_capacity(pattern.nnz());
+        let mut a_to_l = memory::with_capacity("the supernodal factor's index map", pattern.nnz())?;
         for c in 0..pattern.n {
             for k in pattern.col_ptr[c]..pattern.col_ptr[c + 1] {
                 let r = pattern.row_idx[k];
@@ -96,6 +113,7 @@ impl SupernodalFactor {
                     e += 1;
                 }
                 let rel_start = rel.len() as u32;
+                memory::reserve(&mut rel, "the supernodal update map", pat.len() - b)?;
                 for &r in &pat[b..] {
                     rel.push(local_row(t, r as usize) as u32);
                 }
@@ -104,7 +122,7 @@ impl SupernodalFactor {
             }
         }
         group_ptr.push(groups.len() as u32);
-        SupernodalFactor { a_to_l, group_ptr, groups, rel, work: vec![0.0; max_rows] }
+        Ok(SupernodalFactor { a_to_l, group_ptr, groups, rel, work: vec![0.0; max_rows] })
     }
 
     /// Factorizes the matrix with upper-triangle `values` (in `pattern`'s order) into

@@ -21,6 +21,8 @@
 
 use faer::sparse::linalg::cholesky::{SymbolicCholesky, SymbolicCholeskyRaw};
 
+use crate::memory;
+
 /// The supernodal structure in compact arrays, plus work space for `MAX_RHS` columns.
 #[derive(Clone, Debug)]
 pub struct SupernodalSolve {
@@ -48,19 +50,27 @@ pub struct SupernodalSolve {
 
 impl SupernodalSolve {
     /// The solver for a supernodal symbolic factorization; None for a simplicial one
-    /// (whose solve faer does without per-supernode calls).
+    /// (whose solve faer does without per-supernode calls). Panics where
+    /// [`SupernodalSolve::try_from_symbolic`] returns `OutOfMemory`.
     pub fn from_symbolic(symbolic: &SymbolicCholesky<usize>, max_rhs: usize) -> Option<SupernodalSolve> {
+        Self::try_from_symbolic(symbolic, max_rhs).expect("supernodal solve allocation")
+    }
+
+    /// [`SupernodalSolve::from_symbolic`] with the per-row arrays, the row indices and
+    /// the work space allocated fallibly (`memory.rs`).
+    pub fn try_from_symbolic(symbolic: &SymbolicCholesky<usize>, max_rhs: usize) -> crate::error::Result<Option<SupernodalSolve>> {
         let s = match symbolic.raw() {
             SymbolicCholeskyRaw::Supernodal(s) => s,
-            SymbolicCholeskyRaw::Simplicial(_) => return None,
+            SymbolicCholeskyRaw::Simplicial(_) => return Ok(None),
         };
         let n = s.nrows();
+        let what = "the supernodal solve's ordering";
         let (fwd, inv): (Vec<u32>, Vec<u32>) = match symbolic.perm() {
             Some(p) => {
                 let (f, i) = p.arrays();
-                (f.iter().map(|&v| v as u32).collect(), i.iter().map(|&v| v as u32).collect())
+                (memory::collect(what, f.iter().map(|&v| v as u32))?, memory::collect(what, i.iter().map(|&v| v as u32))?)
             }
-            None => ((0..n as u32).collect(), (0..n as u32).collect()),
+            None => (memory::collect(what, 0..n as u32)?, memory::collect(what, 0..n as u32)?),
         };
         let ns = s.n_supernodes();
         let mut begin = Vec::with_capacity(ns + 1);
@@ -72,6 +82,7 @@ impl SupernodalSolve {
             let sn = s.supernode(k);
             begin.push(sn.start() as u32);
             pat_ptr.push(row_idx.len() as u32);
+            memory::reserve(&mut row_idx, "the supernodal row indices", sn.pattern().len())?;
             row_idx.extend(sn.pattern().iter().map(|&r| r as u32));
             val_ptr.push(s.col_ptr_for_val()[k]);
             let nc = s.supernode_end()[k] - s.supernode_begin()[k];
@@ -80,11 +91,13 @@ impl SupernodalSolve {
         begin.push(n as u32);
         pat_ptr.push(row_idx.len() as u32);
         val_ptr.push(s.col_ptr_for_val()[ns]);
-        let mut sn_of = vec![0u32; n];
+        let mut sn_of = memory::filled("the supernode of each row", n, 0u32)?;
         for k in 0..ns {
             sn_of[begin[k] as usize..begin[k + 1] as usize].iter_mut().for_each(|v| *v = k as u32);
         }
-        Some(SupernodalSolve { n, fwd, inv, begin, pat_ptr, row_idx, val_ptr, sn_of, x: vec![0.0; n * max_rhs.max(1)], y: vec![0.0; max_rows], inv_diag: vec![0.0; n], avx2_fma: cpu_has_avx2_fma() })
+        let x = memory::filled("the supernodal solve's work space", memory::checked_len("the supernodal solve's work space", n, max_rhs.max(1))?, 0.0)?;
+        let inv_diag = memory::filled("the factor's diagonal", n, 0.0)?;
+        Ok(Some(SupernodalSolve { n, fwd, inv, begin, pat_ptr, row_idx, val_ptr, sn_of, x, y: vec![0.0; max_rows], inv_diag, avx2_fma: cpu_has_avx2_fma() }))
     }
 
     pub fn n_supernodes(&self) -> usize {

@@ -71,7 +71,13 @@
 use crate::body::Body;
 use crate::error::{input_err, PericemError, Result};
 use crate::horizon::horizon_over_s;
+use crate::memory;
 use crate::properties::{Coefficients, Linear, Material};
+
+/// Most forward-Euler steps one [`Transport::advance`] call may take (steps times
+/// substeps): a guard against a subcycled step many orders of magnitude above the stable
+/// one, which would otherwise run for days (or overflow the step count).
+pub const MAX_EULER_STEPS: f64 = 1.0e10;
 
 /// What [`Transport::advance`] does with a step `dt` above the stable bound.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -136,7 +142,7 @@ pub struct Transport {
 impl Transport {
     /// Transport on `body` with `D(c) = diffusivity.at(c)` and `kappa = c_d D / h`;
     /// pristine state (`c = 1`), `w = 0`, nothing held, reference lengths, policy
-    /// `Refuse`.
+    /// `Refuse`. The per-bond and per-point arrays are allocated fallibly (`memory.rs`).
     pub fn new(body: &Body, diffusivity: Linear, c_d: f64) -> Result<Transport> {
         if !(c_d.is_finite() && c_d > 0.0) {
             return input_err("coefficients.c_d", format!("must be > 0, got {c_d}"));
@@ -158,19 +164,20 @@ impl Transport {
         if body.bonds.len0.iter().any(|&l| !(l.is_finite() && l > 0.0)) {
             return input_err("body.bonds", "bond of zero length");
         }
+        let (bonds, points) = ("the transport's bond arrays", "the transport's point arrays");
         let mut t = Transport {
             n,
-            bi: body.bonds.i.clone(),
-            bj: body.bonds.j.clone(),
-            kappa: vec![0.0; nb],
-            len: body.bonds.len0.clone(),
-            inv_len: body.bonds.len0.iter().map(|l| 1.0 / l).collect(),
-            g: vec![0.0; nb],
-            diag: vec![0.0; n],
-            free: vec![1.0; n],
-            held_value: vec![0.0; n],
-            w: vec![0.0; n],
-            flux: vec![0.0; n],
+            bi: memory::collect(bonds, body.bonds.i.iter().copied())?,
+            bj: memory::collect(bonds, body.bonds.j.iter().copied())?,
+            kappa: memory::filled(bonds, nb, 0.0)?,
+            len: memory::collect(bonds, body.bonds.len0.iter().copied())?,
+            inv_len: memory::collect(bonds, body.bonds.len0.iter().map(|l| 1.0 / l))?,
+            g: memory::filled(bonds, nb, 0.0)?,
+            diag: memory::filled(points, n, 0.0)?,
+            free: memory::filled(points, n, 1.0)?,
+            held_value: memory::filled(points, n, 0.0)?,
+            w: memory::filled(points, n, 0.0)?,
+            flux: memory::filled(points, n, 0.0)?,
             diffusivity,
             c_d,
             horizon: body.horizon,
@@ -465,11 +472,16 @@ impl Transport {
                 let r = safety * dt / bound;
                 if r <= 1.0 {
                     1
-                } else {
+                } else if r <= MAX_EULER_STEPS {
                     r.ceil() as usize
+                } else {
+                    return input_err("dt", format!("{dt} yr needs {r:.3e} substeps of the stable step {bound:.6e} yr; the limit is {MAX_EULER_STEPS:e}"));
                 }
             }
         };
+        if steps as f64 * sub as f64 > MAX_EULER_STEPS {
+            return input_err("dt", format!("{steps} steps of {sub} substeps exceed the limit of {MAX_EULER_STEPS:e} Euler steps per call"));
+        }
         let h = dt / sub as f64;
         let before = self.inflow;
         for _ in 0..steps * sub {

@@ -99,7 +99,7 @@ fn tension(beta: f64, spacing: f64) -> (f64, f64) {
     );
     sp.solver.penalty_beta = beta;
     let mut m = Model::build(&sp).unwrap();
-    let rec = run_static(&mut m, &[1.0], &Default::default(), None);
+    let rec = run_static(&mut m, &[1.0], &Default::default(), None).unwrap();
     assert!(rec[0].report.failure.is_none());
     let f = deformation_gradient(&m.body, &m.mechanics.u);
     // central region, away from penalty layers and free surfaces

@@ -1,24 +1,28 @@
 //! Thin PyO3 binding of pericem-core. Specifications arrive as JSON text (built and
-//! validated by the Python package), results leave as flat NumPy arrays in a dict
-//! (the Python side reshapes them). Runs release the GIL. A core error becomes a
-//! `ValueError` (bad input, with the field named) or `RuntimeError`; a Rust panic is
-//! caught and re-raised as `RuntimeError` with its message, never an abort.
+//! validated by the Python package, and again by the core's `validate` of each spec
+//! type), results leave as flat NumPy arrays in a dict (the Python side reshapes them).
+//! Every entry point releases the GIL while the core works. A core error becomes a
+//! `ValueError` (bad input, with the field named), a `MemoryError` (an array that grows
+//! with the problem could not be allocated: the core allocates those fallibly, see
+//! `pericem_core::memory`) or a `RuntimeError`; a Rust panic is caught and re-raised as
+//! `RuntimeError` with its message, never an abort.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use numpy::PyArray1;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use pericem_core::error::PericemError;
-use pericem_core::{body, coupling, horizon, measures, model, static_driver};
+use pericem_core::{body, coupling, horizon, measures, memory, model, static_driver};
 
 mod transport_api;
 
 pub(crate) fn to_py(e: PericemError) -> PyErr {
     match e {
         PericemError::Input { .. } | PericemError::Spec(_) => PyValueError::new_err(e.to_string()),
+        PericemError::OutOfMemory { .. } => PyMemoryError::new_err(e.to_string()),
         other => PyRuntimeError::new_err(other.to_string()),
     }
 }
@@ -44,26 +48,49 @@ pub(crate) fn parse<T: serde::de::DeserializeOwned>(json: &str) -> Result<T, Per
     serde_json::from_str(json).map_err(|e| PericemError::Spec(e.to_string()))
 }
 
-pub(crate) fn flat2(v: &[[f64; 2]]) -> Vec<f64> {
-    v.iter().flat_map(|p| p.iter().copied()).collect()
+/// A point array as flat x, y pairs, allocated fallibly (a `MemoryError`, not an abort).
+pub(crate) fn flat2(v: &[[f64; 2]]) -> PyResult<Vec<f64>> {
+    let what = "an output array";
+    let mut out = memory::with_capacity(what, memory::checked_len(what, v.len(), 2).map_err(to_py)?).map_err(to_py)?;
+    out.extend(v.iter().flat_map(|p| p.iter().copied()));
+    Ok(out)
 }
 
-/// Admissible (N, h/s) pairs up to h/s = max_h_over_s.
-#[pyfunction]
-fn horizon_table(max_h_over_s: f64) -> Vec<(usize, f64)> {
-    horizon::admissible_horizons(max_h_over_s)
+/// Most repetitions of a timing helper (`newton_iteration_timings`,
+/// `linear_kernel_timings`).
+const MAX_REPEATS: usize = 100_000;
+
+/// Checks a timing helper's load factor (finite) and repetitions (at most
+/// `MAX_REPEATS`).
+fn check_timing_args(load_factor: f64, repeats: usize) -> Result<(), PericemError> {
+    if !load_factor.is_finite() {
+        return Err(PericemError::Input { field: "load_factor".into(), message: format!("must be finite, got {load_factor}") });
+    }
+    if repeats > MAX_REPEATS {
+        return Err(PericemError::Input { field: "repeats".into(), message: format!("must be in [0, {MAX_REPEATS}], got {repeats}") });
+    }
+    Ok(())
 }
 
-/// Relative zeroth-order quadrature error at each h/s.
+/// Admissible (N, h/s) pairs up to h/s = max_h_over_s, which must be finite and in
+/// [0, 64] (`horizon::MAX_H_OVER_S`; a `ValueError` otherwise). Runs without the GIL.
 #[pyfunction]
-fn quadrature_error(h_over_s: Vec<f64>) -> Vec<f64> {
-    h_over_s.into_iter().map(horizon::quadrature_error).collect()
+fn horizon_table(py: Python<'_>, max_h_over_s: f64) -> PyResult<Vec<(usize, f64)>> {
+    guarded(py, move || horizon::admissible_horizons(max_h_over_s))
 }
 
-/// [C1111, C1122, C2222, C1112, C1222] per unit bond stiffness k.
+/// Relative zeroth-order quadrature error at each h/s, each finite and in (0, 64] (a
+/// `ValueError` naming the first bad one otherwise). Runs without the GIL.
 #[pyfunction]
-fn lattice_stiffness(neighbours: usize, spacing: f64) -> PyResult<Vec<f64>> {
-    measures::lattice_stiffness(neighbours, spacing).map(|c| c.to_vec()).map_err(to_py)
+fn quadrature_error(py: Python<'_>, h_over_s: Vec<f64>) -> PyResult<Vec<f64>> {
+    guarded(py, move || h_over_s.into_iter().map(horizon::quadrature_error).collect())
+}
+
+/// [C1111, C1122, C2222, C1112, C1222] per unit bond stiffness k; `spacing` finite and
+/// > 0, `neighbours` admissible (a `ValueError` otherwise). Runs without the GIL.
+#[pyfunction]
+fn lattice_stiffness(py: Python<'_>, neighbours: usize, spacing: f64) -> PyResult<Vec<f64>> {
+    guarded(py, move || measures::lattice_stiffness(neighbours, spacing).map(|c| c.to_vec()))
 }
 
 /// Builds a body from a BodySpec JSON: points, bonds and lattice constants.
@@ -75,8 +102,10 @@ fn build_body<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyDi
         body::Body::build(&s)
     })?;
     let d = PyDict::new(py);
-    d.set_item("points", PyArray1::from_vec(py, flat2(&b.points)))?;
-    let pairs: Vec<u32> = b.bonds.i.iter().zip(b.bonds.j.iter()).flat_map(|(i, j)| [*i, *j]).collect();
+    d.set_item("points", PyArray1::from_vec(py, flat2(&b.points)?))?;
+    let what = "the output bond pairs";
+    let mut pairs: Vec<u32> = memory::with_capacity(what, memory::checked_len(what, b.bonds.len(), 2).map_err(to_py)?).map_err(to_py)?;
+    pairs.extend(b.bonds.i.iter().zip(b.bonds.j.iter()).flat_map(|(i, j)| [*i, *j]));
     d.set_item("bonds", PyArray1::from_vec(py, pairs))?;
     d.set_item("dv", b.dv)?;
     d.set_item("horizon", b.horizon)?;
@@ -95,14 +124,14 @@ fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>
         let stop: Option<static_driver::StopRule> = match stop { Some(j) => Some(parse(&j)?), None => None };
         let t0 = std::time::Instant::now();
         let mut m = model::Model::build(&s)?;
-        let recs = static_driver::run_static(&mut m, &load_factors, &s.breakage, stop.as_ref());
+        let recs = static_driver::run_static(&mut m, &load_factors, &s.breakage, stop.as_ref())?;
         Ok((m, recs, t0.elapsed().as_secs_f64()))
     })?;
     let d = PyDict::new(py);
     let body = &m.body;
     let mech = &m.mechanics;
-    d.set_item("points", PyArray1::from_vec(py, flat2(&body.points)))?;
-    d.set_item("u", PyArray1::from_vec(py, flat2(&mech.u)))?;
+    d.set_item("points", PyArray1::from_vec(py, flat2(&body.points)?))?;
+    d.set_item("u", PyArray1::from_vec(py, flat2(&mech.u)?))?;
     let f = measures::deformation_gradient(body, &mech.u);
     d.set_item("F", PyArray1::from_vec(py, f.iter().flat_map(|x| [x[0][0], x[0][1], x[1][0], x[1][1]]).collect::<Vec<f64>>()))?;
     d.set_item("damage", PyArray1::from_vec(py, measures::damage(body, &mech.mech_bond, &mech.intact)))?;
@@ -111,7 +140,7 @@ fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>
     d.set_item("mechanical", PyArray1::from_vec(py, mech.mech.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
     d.set_item("detached", PyArray1::from_vec(py, mech.detached.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
     d.set_item("load_factor", PyArray1::from_vec(py, recs.iter().map(|r| r.load_factor).collect::<Vec<f64>>()))?;
-    d.set_item("reactions", PyArray1::from_vec(py, recs.iter().flat_map(|r| flat2(&r.reactions)).collect::<Vec<f64>>()))?;
+    d.set_item("reactions", PyArray1::from_vec(py, recs.iter().flat_map(|r| r.reactions.iter().flat_map(|p| p.iter().copied())).collect::<Vec<f64>>()))?;
     d.set_item("sliders", PyArray1::from_vec(py, recs.iter().flat_map(|r| r.sliders.clone()).collect::<Vec<f64>>()))?;
     d.set_item("iterations", PyArray1::from_vec(py, recs.iter().map(|r| r.report.newton_iterations as u32).collect::<Vec<u32>>()))?;
     d.set_item("solves", PyArray1::from_vec(py, recs.iter().map(|r| r.report.solves as u32).collect::<Vec<u32>>()))?;
@@ -142,6 +171,7 @@ fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>
 fn newton_iteration_timings<'py>(py: Python<'py>, problem_json: &str, load_factor: f64, repeats: usize) -> PyResult<Bound<'py, PyDict>> {
     let spec: String = problem_json.to_string();
     let (m, ta, tf, ts, step) = guarded(py, move || {
+        check_timing_args(load_factor, repeats)?;
         let s: model::ProblemSpec = parse(&spec)?;
         let mut m = model::Model::build(&s)?;
         let (mut ta, mut tf, mut ts) = (vec![], vec![], vec![]);
@@ -184,6 +214,7 @@ fn linear_kernel_timings<'py>(py: Python<'py>, problem_json: &str, load_factor: 
     // kernels: 0 the envelope factorization (profile_cholesky.rs), 1 the own
     // supernodal one (supernodal_factor.rs, supernodal_solve.rs), 2 faer's (reference)
     let (times, diffs, nnz, n, ns) = guarded(py, move || {
+        check_timing_args(load_factor, repeats)?;
         let s: model::ProblemSpec = parse(&spec)?;
         let mut m = model::Model::build(&s)?;
         m.mechanics.assemble(&m.body, load_factor);
@@ -291,14 +322,14 @@ fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyD
         e.set_item("iterations", m.iterations)?;
         e.set_item("converged", m.converged)?;
         if !out.snapshots.is_empty() {
-            e.set_item("shape", PyArray1::from_vec(py, flat2(&m.shape)))?;
+            e.set_item("shape", PyArray1::from_vec(py, flat2(&m.shape)?))?;
         }
         d.set_item("failure_mode", e)?;
     }
     if !out.cycles.is_empty() {
         d.set_item("cycle_time", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.time).collect::<Vec<f64>>()))?;
         d.set_item("cycle_load", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.load_factor).collect::<Vec<f64>>()))?;
-        d.set_item("cycle_reactions", PyArray1::from_vec(py, out.cycles.iter().flat_map(|c| flat2(&c.reactions)).collect::<Vec<f64>>()))?;
+        d.set_item("cycle_reactions", PyArray1::from_vec(py, out.cycles.iter().flat_map(|c| c.reactions.iter().flat_map(|p| p.iter().copied())).collect::<Vec<f64>>()))?;
         d.set_item("cycle_sliders", PyArray1::from_vec(py, out.cycles.iter().flat_map(|c| c.sliders.clone()).collect::<Vec<f64>>()))?;
         d.set_item("cycle_broken", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.broken as u32).collect::<Vec<u32>>()))?;
         d.set_item("cycle_rounds", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.rounds as u32).collect::<Vec<u32>>()))?;
@@ -307,13 +338,13 @@ fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyD
         d.set_item("cycle_newton_iterations", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.newton_iterations as u32).collect::<Vec<u32>>()))?;
     }
     if !out.snapshots.is_empty() {
-        d.set_item("points", PyArray1::from_vec(py, flat2(&points)))?;
+        d.set_item("points", PyArray1::from_vec(py, flat2(&points)?))?;
         let snaps = pyo3::types::PyList::empty(py);
         for s in &out.snapshots {
             let e = PyDict::new(py);
             e.set_item("label", s.label.clone())?;
             e.set_item("time", s.time)?;
-            e.set_item("u", PyArray1::from_vec(py, flat2(&s.u)))?;
+            e.set_item("u", PyArray1::from_vec(py, flat2(&s.u)?))?;
             e.set_item("w", PyArray1::from_vec(py, s.w.clone()))?;
             e.set_item("c", PyArray1::from_vec(py, s.c.clone()))?;
             e.set_item("intact", PyArray1::from_vec(py, s.intact.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;

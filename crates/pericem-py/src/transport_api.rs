@@ -46,6 +46,7 @@ use serde::Deserialize;
 
 use pericem_core::body::{Body, BodySpec};
 use pericem_core::error::PericemError;
+use pericem_core::memory;
 use pericem_core::geometry::Shape;
 use pericem_core::properties::{Coefficients, Material};
 use pericem_core::reaction::{Reaction, StepTrigger};
@@ -185,58 +186,94 @@ fn steps_for(span: f64, dt: f64) -> usize {
     m
 }
 
-/// Runs a [`TransportSpec`].
+/// Most output times of one run (each keeps `w` and `c` on every point).
+const MAX_TIMES: usize = 100_000;
+
+impl TransportSpec {
+    /// Checks the whole specification before anything is built: `dt` (finite, > 0),
+    /// the output times (at least one, at most [`MAX_TIMES`], finite, >= 0,
+    /// non-decreasing, reached in at most [`MAX_STEPS`] steps), the initial and held
+    /// values (finite), the state values (in [0, 1]), every region's numbers, the body
+    /// (`BodySpec::validate`), D and K (finite) and `coefficients.c_d` (finite, > 0).
+    pub fn validate(&self) -> Result<(), PericemError> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return err("dt", format!("must be a finite step > 0 yr, got {}", self.dt));
+        }
+        if self.times.is_empty() {
+            return err("times", "must list at least one output time".into());
+        }
+        if self.times.len() > MAX_TIMES {
+            return err("times", format!("lists {} times; at most {MAX_TIMES}", self.times.len()));
+        }
+        let mut prev = 0.0;
+        for (k, &t) in self.times.iter().enumerate() {
+            if !(t.is_finite() && t >= prev) {
+                return err(&format!("times[{k}]"), format!("must be finite, >= 0 and non-decreasing, got {t} after {prev}"));
+            }
+            prev = t;
+        }
+        let last = *self.times.last().unwrap();
+        if last / self.dt > MAX_STEPS {
+            return err("dt", format!("{} yr needs {:.3e} steps to reach {last} yr; the limit is {MAX_STEPS:e}", self.dt, last / self.dt));
+        }
+        if !(self.initial_w.is_finite()) {
+            return err("initial_w", format!("must be finite, got {}", self.initial_w));
+        }
+        for (k, s) in self.state.iter().enumerate() {
+            if !(s.c >= 0.0 && s.c <= 1.0) {
+                return err(&format!("state[{k}].c"), format!("must be in [0, 1], got {}", s.c));
+            }
+            s.region.validate(&format!("state[{k}].region"))?;
+        }
+        for (k, r) in self.initial.iter().enumerate() {
+            if !r.w.is_finite() {
+                return err(&format!("initial[{k}].w"), format!("must be finite, got {}", r.w));
+            }
+            r.region.validate(&format!("initial[{k}].region"))?;
+        }
+        for (k, s) in self.sources.iter().enumerate() {
+            if !s.value.is_finite() {
+                return err(&format!("sources[{k}].value"), format!("must be finite, got {}", s.value));
+            }
+            s.region.validate(&format!("sources[{k}].region"))?;
+        }
+        for (name, p) in [("material.diffusivity", self.material.diffusivity), ("material.reaction_rate", self.material.reaction_rate)] {
+            if !(p.pristine.is_finite() && p.change.is_finite()) {
+                return err(name, format!("must be finite; got pristine {} and change {}", p.pristine, p.change));
+            }
+        }
+        if !(self.coefficients.c_d.is_finite() && self.coefficients.c_d > 0.0) {
+            return err("coefficients.c_d", format!("must be finite and > 0, got {}", self.coefficients.c_d));
+        }
+        self.body.validate()
+    }
+}
+
+/// Runs a [`TransportSpec`] ([`TransportSpec::validate`] first). The stored fields
+/// (`w` and `c` at every output time) are allocated fallibly, before the run.
 pub fn run(spec: &TransportSpec) -> Result<TransportOut, PericemError> {
     let t0 = std::time::Instant::now();
-    if !(spec.dt.is_finite() && spec.dt > 0.0) {
-        return err("dt", format!("must be a finite step > 0 yr, got {}", spec.dt));
-    }
-    if spec.times.is_empty() {
-        return err("times", "must list at least one output time".into());
-    }
-    let mut prev = 0.0;
-    for (k, &t) in spec.times.iter().enumerate() {
-        if !(t.is_finite() && t >= prev) {
-            return err(&format!("times[{k}]"), format!("must be finite, >= 0 and non-decreasing, got {t} after {prev}"));
-        }
-        prev = t;
-    }
-    let last = *spec.times.last().unwrap();
-    if last / spec.dt > MAX_STEPS {
-        return err("dt", format!("{} yr needs {:.3e} steps to reach {last} yr; the limit is {MAX_STEPS:e}", spec.dt, last / spec.dt));
-    }
-    if !(spec.initial_w.is_finite()) {
-        return err("initial_w", format!("must be finite, got {}", spec.initial_w));
-    }
+    spec.validate()?;
     let body = Body::build(&spec.body)?;
     let n = body.n_points();
     let mut t = Transport::from_material(&body, &spec.material, &spec.coefficients)?;
 
-    let mut c = vec![1.0; n];
-    for (k, s) in spec.state.iter().enumerate() {
-        if !(s.c >= 0.0 && s.c <= 1.0) {
-            return err(&format!("state[{k}].c"), format!("must be in [0, 1], got {}", s.c));
-        }
+    let mut c = memory::filled("the solid state c", n, 1.0)?;
+    for s in &spec.state {
         for p in body.select(&s.region) {
             c[p as usize] = s.c;
         }
     }
     t.update_properties(&body, &c)?;
 
-    let mut w0 = vec![spec.initial_w; n];
-    for (k, r) in spec.initial.iter().enumerate() {
-        if !r.w.is_finite() {
-            return err(&format!("initial[{k}].w"), format!("must be finite, got {}", r.w));
-        }
+    let mut w0 = memory::filled("the initial w", n, spec.initial_w)?;
+    for r in &spec.initial {
         for p in body.select(&r.region) {
             w0[p as usize] = r.w;
         }
     }
     t.set_w(&w0)?;
     for (k, s) in spec.sources.iter().enumerate() {
-        if !s.value.is_finite() {
-            return err(&format!("sources[{k}].value"), format!("must be finite, got {}", s.value));
-        }
         let sel = body.select(&s.region);
         if sel.is_empty() {
             return err(&format!("sources[{k}].region"), "selects no point of the body".into());
@@ -267,11 +304,12 @@ pub fn run(spec: &TransportSpec) -> Result<TransportOut, PericemError> {
     let d_depends_on_c = spec.material.diffusivity.change != 0.0;
 
     let nt = spec.times.len();
+    let fields = memory::checked_len("the stored fields w and c", nt, n)?;
     let mut out = TransportOut {
-        points: body.points.clone(),
-        held: (0..n).map(|p| t.is_held(p) as u8).collect(),
-        w: Vec::with_capacity(nt * n),
-        c: Vec::with_capacity(nt * n),
+        points: memory::collect("the points", body.points.iter().copied())?,
+        held: memory::collect("the held flags", (0..n).map(|p| t.is_held(p) as u8))?,
+        w: memory::with_capacity("the stored fields w and c", fields)?,
+        c: memory::with_capacity("the stored fields w and c", fields)?,
         total_water: Vec::with_capacity(nt),
         inflow: Vec::with_capacity(nt),
         total_water0: t.total_water(),
@@ -333,7 +371,7 @@ fn run_transport<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, P
         Ok((out, s.times))
     })?;
     let d = PyDict::new(py);
-    d.set_item("points", PyArray1::from_vec(py, flat2(&out.points)))?;
+    d.set_item("points", PyArray1::from_vec(py, flat2(&out.points)?))?;
     d.set_item("held", PyArray1::from_vec(py, out.held))?;
     d.set_item("times", PyArray1::from_vec(py, times))?;
     d.set_item("w", PyArray1::from_vec(py, out.w))?;
