@@ -41,13 +41,13 @@ def _listing(path: Path) -> list[str]:
       "--set", "a=seven"], "option a"),
     (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "linear",
       "--set", "novalue"], "--set"),
-    # the column's open options are checked by the column itself at creation
+    # the column's options are checked by the deck's fields (pericem.deck) at creation
     (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "column",
       "--set", 'flaw_selection="nearest"'], "flaw_selection: 'nearest' not allowed; allowed: radius, area"),
     (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "column",
-      "--set", "flaw_radius=-1"], "flaw_radius: must be a positive number"),
+      "--set", "flaw_radius=-1"], "flaw_radius: -1.0 out of range; allowed: [0.05, 2] cm"),
     (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "column",
-      "--set", "bogus=1"], "['bogus'] unknown"),
+      "--set", "bogus=1"], "option bogus: not an option of model column"),
 ])
 def test_create_bad_input_exit_2_names_field_and_writes_nothing(tmp_path, capsys, argv, field):
     before = _listing(tmp_path)

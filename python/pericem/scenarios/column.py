@@ -21,7 +21,9 @@ import math
 from dataclasses import asdict
 
 from .. import coefficients as _coefficients
+from .. import resources
 from ..coupled import CoupledResult, run_coupled
+from ..deck import COLUMN_FIELDS, LATTICE_FIELDS, check_spacing_divides
 from ..materials import NOMINAL, MaterialInputs
 from ..problem import build_body, disk, problem, rectangle, slider_pin, pin
 
@@ -29,25 +31,13 @@ WIDTH, HEIGHT = 4.0, 24.0
 FLAW_CENTRE = (WIDTH, HEIGHT / 2)
 BOTTOM, TOP = (WIDTH / 2, 0.0), (WIDTH / 2, HEIGHT)
 
-DEFAULTS = {
-    "spacing": 0.5,
-    "neighbours": 20,
-    "flaw_radius": 0.5,
-    "flaw_selection": "radius",
-    "no_fail_radius": 3.0,
-    "dt": 0.001,
-    "half_steps": 2,
-    "t_max": 10.0,
-    "load_scale": 1.0,
-    "slider_bound": 0.1,
-    "water_source": True,
-    "subcycle": False,
-    "linear_prediction": True,
-    "converged_prediction": False,
-}
+#: every option and its default: the deck's fields (`deck.LATTICE_FIELDS`,
+#: `deck.COLUMN_FIELDS`), which also check them (`check_options`)
+FIELDS = {**LATTICE_FIELDS, **COLUMN_FIELDS}
+DEFAULTS = {name: f.default for name, f in FIELDS.items()}
 
 
-FLAW_SELECTIONS = ("radius", "area")
+FLAW_SELECTIONS = COLUMN_FIELDS["flaw_selection"].choices
 
 
 def nominal_force() -> float:
@@ -55,24 +45,40 @@ def nominal_force() -> float:
     return 0.1 * NOMINAL.sigma_c * 1e-3 * WIDTH
 
 
+def _unknown(options: dict) -> None:
+    unknown = set(options) - set(DEFAULTS)
+    if unknown:
+        raise ValueError(f"column option(s) {sorted(unknown)} unknown; allowed: {sorted(DEFAULTS)}")
+
+
+def check_options(options: dict) -> dict:
+    """All the column's options (`DEFAULTS` under `options`), each given one checked by
+    its deck field (type and range; the one check of the deck, `run column --set` and
+    `study create --set`), then together: the converged prediction needs the linear
+    one; the spacing divides the 4 x 24 column (else the lattice ends short of its
+    edges, `deck.check_spacing_divides`); the run fits the machine's memory and the
+    time budget (`resources.check`, estimated before any lattice is built). Raises
+    ValueError naming the option."""
+    _unknown(options)
+    o = {**DEFAULTS, **{k: FIELDS[k].check(k, v) for k, v in options.items()}}
+    if o["converged_prediction"] and not o["linear_prediction"]:
+        raise ValueError("converged_prediction: iterates the linear prediction; it needs linear_prediction = true")
+    check_spacing_divides("spacing", o["spacing"], (WIDTH, HEIGHT), f"the {WIDTH:g} x {HEIGHT:g} cm column")
+    need = resources.column_estimate(WIDTH, HEIGHT, o["spacing"], o["neighbours"], o["t_max"], o["dt"], o["half_steps"])
+    resources.check(need, f"the column run (N = {o['neighbours']}, s = {o['spacing']:g} cm)")
+    return o
+
+
 def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: bool = False, *,
          keep_fields: bool = False, snapshot_every_cycles: int | None = None, **options) -> dict:
     """The core's run spec. Fields are kept at `snapshot_times`, every
     `snapshot_every_cycles` cycles, and with `keep_fields` (or either of the others) at
     the events: first breakage, the last equilibrium and the failure state; with
-    `keep_fields` also the final state of a censored run."""
-    unknown = set(options) - set(DEFAULTS)
-    if unknown:
-        raise ValueError(f"column option(s) {sorted(unknown)} unknown; allowed: {sorted(DEFAULTS)}")
-    o = {**DEFAULTS, **options}
-    for k in ("spacing", "flaw_radius", "dt", "t_max", "load_scale", "slider_bound"):
-        if not (isinstance(o[k], (int, float)) and o[k] > 0 and math.isfinite(o[k])):
-            raise ValueError(f"{k}: must be a positive number, got {o[k]!r}")
-    for k in ("linear_prediction", "converged_prediction"):
-        if not isinstance(o[k], bool):
-            raise ValueError(f"{k}: must be true or false, got {o[k]!r}")
-    if o["converged_prediction"] and not o["linear_prediction"]:
-        raise ValueError("converged_prediction: iterates the linear prediction; it needs linear_prediction = true")
+    `keep_fields` also the final state of a censored run. The options and the material
+    are checked first (`check_options`, `MaterialInputs.check_degradation`), before
+    any lattice is built."""
+    o = check_options(options)
+    material.check_degradation()
     flaw = flaw_region(o["spacing"], o["flaw_radius"], o["flaw_selection"], o["neighbours"])
     prob = problem(
         rectangle(0, 0, WIDTH, HEIGHT),
@@ -173,12 +179,9 @@ def flaw_region(spacing: float, flaw_radius: float, selection: str = "radius", n
 def flaw_geometry(**options) -> dict:
     """The discrete flaw of a column configuration: the selection rule, the radius the
     region test uses, its point count and volume [cm^2], and the nominal half-disk.
-    Reported beside every single-run result (`pericem run column`). One body build."""
-    unknown = set(options) - set(DEFAULTS)
-    if unknown:
-        raise ValueError(f"column option(s) {sorted(unknown)} unknown; allowed: {sorted(DEFAULTS)}")
-    o = {**DEFAULTS, **options}
-    _check_selection(o["flaw_selection"])
+    Reported beside every single-run result (`pericem run column`). One body build,
+    after `check_options`."""
+    o = check_options(options)
     d, dv = _distances_to_flaw_centre(o["spacing"], o["neighbours"])
     radius = (_area_matched_radius(d, dv, o["spacing"], o["flaw_radius"]) if o["flaw_selection"] == "area"
               else o["flaw_radius"])

@@ -7,7 +7,7 @@ import json
 import math
 from typing import Any, Sequence
 
-from .study import Study, StudyError
+from .study import StoreDamagedError, Study, StudyError
 
 __all__ = ["UsageError", "check_int", "open_study", "parse_set"]
 
@@ -27,10 +27,19 @@ def check_int(field: str, value: int | None, lo: int, hi: int) -> None:
 
 
 def open_study(path: str, need_store: bool = True) -> Study:
+    """The study at ``path`` for a command: its definition read and, with
+    ``need_store``, its results store present and checked (``Study.check_store``).
+    A damaged store raises ``StoreDamagedError`` (its message names the file and the
+    ``restore`` command); a missing or unreadable definition, or a missing store, is a
+    ``UsageError`` on DIR. Either exits 2 (``cli._guarded``)."""
     try:
-        study = Study.open(path)
-    except (StudyError, OSError, ValueError, KeyError) as exc:
-        raise UsageError("DIR", f"{path}: {exc}") from None
+        study = Study.open(path, check_store=need_store)
+    except StoreDamagedError:
+        raise
+    except StudyError as exc:
+        raise UsageError("DIR", str(exc)) from None
+    except OSError as exc:
+        raise UsageError("DIR", f"{exc.filename or path}: {exc.strerror or exc}") from None
     if need_store and not study.results_path.exists():
         from .archive import ARCHIVE_DIR
 
@@ -40,14 +49,26 @@ def open_study(path: str, need_store: bool = True) -> Study:
     return study
 
 
-def parse_set(items: Sequence[str]) -> dict[str, Any]:
-    """``key=value`` pairs; values parsed as JSON (numbers, true/false, "strings"),
-    falling back to the raw text so ``--set log_file=/tmp/x`` needs no quotes."""
+def parse_set(items: Sequence[str], model: Any = None) -> dict[str, Any]:
+    """``key=value`` pairs. An option that ``model`` (a ``ModelSpec``) declares with a
+    deck field (the column's) is read by that field (``OptionSpec.parse``: the syntax
+    of ``pericem run column --set``, so ``flaw_selection=area`` and
+    ``flaw_selection="area"`` are the same); any other value is parsed as JSON
+    (numbers, true/false, "strings"), falling back to the raw text so ``--set
+    log_file=/tmp/x`` needs no quotes. Ranges are checked later, by
+    ``ModelSpec.validate_options``."""
     out: dict[str, Any] = {}
     for item in items:
         key, eq, text = item.partition("=")
         if not eq or not key:
             raise UsageError("--set", f"expected key=value (got {item!r})")
+        option = model.option(key) if model is not None else None
+        if option is not None and option.field is not None:
+            try:
+                out[key] = option.parse(text)
+            except ValueError as exc:
+                raise UsageError("--set", str(exc)) from None
+            continue
         try:
             value = json.loads(text)
         except json.JSONDecodeError:

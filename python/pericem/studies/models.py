@@ -11,7 +11,8 @@ Decisions
   nothing until it is used.
 * Each spec carries its default input table, its output names and an option schema, so
   ``pericem study create`` can reject an unknown option or an out-of-range value before
-  anything is written.
+  anything is written.  The column's schema is the deck's fields (``pericem.deck``):
+  one definition of its options, ranges and ``--set`` syntax.
 * Models must be deterministic functions of (inputs, options): that is what makes study
   results independent of worker count and completion order.
 
@@ -21,9 +22,12 @@ Registered models
     The attacked column of SCENARIOS.md part C: ``pericem.scenarios.column.run_qois``.
     Inputs are the 11 inputs of STUDIES.md **in the table units** (GPa, MPa cm^1/2, MPa,
     cm^2/yr, 1/yr); the column module converts them.  Outputs: ``t_f``, ``t_F`` (years),
-    ``criterion`` (str) and ``censored`` (bool).  Options are the column deck (passed
-    through); ``t_max`` (years, default 10) is also read by the censoring rule of the
-    analysis.
+    ``criterion`` (str) and ``censored`` (bool).  Options are the column deck's
+    (``[lattice]`` and ``[column]``), each read and checked by its deck field, the
+    same check as the deck's and ``pericem run column --set``'s; the combination
+    (the spacing divides the column, the run fits the machine) is checked by
+    ``pericem.scenarios.column.configuration`` where the column can be imported.
+    ``t_max`` (years, default 10) is also read by the censoring rule of the analysis.
 ``toy_column``
     NOT physics.  A cheap analytic stand-in with the column's inputs and outputs
     (including censoring beyond ``t_max``) so the whole S1-S4 pipeline, figures and CLI
@@ -76,7 +80,11 @@ class ModelUnavailableError(RuntimeError):
 
 @dataclass(frozen=True)
 class OptionSpec:
-    """One model option: type, default and allowed range, for validation and help."""
+    """One model option: type, default and allowed range, for validation and help.
+
+    With ``field`` (a ``pericem.deck.Field``: the column's options) that field is the
+    check and the parser, so ``study create --set`` reads and checks an option exactly
+    as the deck and ``pericem run column --set`` do."""
 
     name: str
     kind: type
@@ -84,9 +92,12 @@ class OptionSpec:
     minimum: float | None = None
     maximum: float | None = None
     help: str = ""
+    field: Any = None
 
     def allowed(self) -> str:
         """Human-readable allowed range (used in error messages)."""
+        if self.field is not None:
+            return self.field.allowed()
         kind = {float: "a number", int: "an integer", str: "a string", bool: "true/false"}[
             self.kind
         ]
@@ -95,8 +106,15 @@ class OptionSpec:
         both = " and".join(p for p in (lo, hi) if p)
         return kind + both
 
+    def parse(self, text: str) -> Any:
+        """The value of ``--set name=text`` by the field's syntax (``Field.parse``), or
+        None where the option has no field (the caller reads it as JSON)."""
+        return None if self.field is None else self.field.parse(self.name, text)
+
     def validate(self, value: Any) -> Any:
         """Coerce ``value`` to the option type or raise ``ValueError`` naming the option."""
+        if self.field is not None:
+            return self.field.check(self.name, value)
         bad = ValueError(f"option {self.name}: must be {self.allowed()} (got {value!r})")
         if self.kind is bool:
             if not isinstance(value, bool):
@@ -120,13 +138,22 @@ class OptionSpec:
         return v
 
 
+def _deck_options() -> tuple[OptionSpec, ...]:
+    """The column's options as the deck defines them (``deck.LATTICE_FIELDS`` and
+    ``deck.COLUMN_FIELDS``: type, range, unit, default), each checked by its field."""
+    from ..deck import COLUMN_FIELDS, LATTICE_FIELDS
+
+    return tuple(OptionSpec(name, f.kind, f.default, f.lo, f.hi, f"column option ({f.allowed()})", field=f)
+                 for name, f in {**LATTICE_FIELDS, **COLUMN_FIELDS}.items())
+
+
 @dataclass(frozen=True)
 class ModelSpec:
     """A registered model.
 
     ``target`` is ``"module:function"``; ``qois`` are the float outputs to analyse;
-    ``open_options`` lets unknown options pass through (the column deck belongs to the
-    scenarios module, not to the studies subsystem).
+    ``open_options`` lets unknown options pass through (no registered model uses it
+    now: the column's options are the deck's fields).
     """
 
     name: str
@@ -328,8 +355,7 @@ MODELS: Mapping[str, ModelSpec] = MappingProxyType(
             inputs=COLUMN_INPUTS,
             outputs=("t_f", "t_F", "criterion", "censored"),
             qois=("t_f", "t_F"),
-            options=(_T_MAX,),
-            open_options=True,
+            options=_deck_options(),
             censoring=True,
             requires=("pericem.scenarios.column:run_qois",),
             configuration="pericem.scenarios.column:configuration",
