@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pericem import coefficients, output
-from pericem.cli import _write_directory
+from pericem.output_directory import OutputDirectory
 from pericem.studies.study import Study
 
 
@@ -31,7 +31,7 @@ def test_atomic_outputs_follow_the_umask(tmp_path, umask):
     assert _mode(tmp_path / "t.csv") == f
     coefficients.save({"c_k": {"value": 9.0}}, tmp_path / "c.toml")
     assert _mode(tmp_path / "c.toml") == f
-    _write_directory(tmp_path / "run", lambda tmp: (tmp / "x.txt").write_text("x"))
+    OutputDirectory.checked(tmp_path / "run", flag="--out").write(lambda tmp: (tmp / "x.txt").write_text("x"), "test")
     assert _mode(tmp_path / "run") == d and _mode(tmp_path / "run" / "x.txt") == f
     st = Study.create(tmp_path / "s", model="ishigami", sampler="sobol", n=8, seed=1)
     assert _mode(st.path) == d

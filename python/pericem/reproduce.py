@@ -9,12 +9,12 @@ full mode adds the finer A3 resolutions and the column at s = 0.25.
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
 
 from . import coefficients
+from .output_directory import OutputDirectory
 from .scenarios import bending, horizon_table, shrinkage_cylinder, tension
 
 
@@ -84,11 +84,12 @@ def column_section(out: Path, quick: bool) -> list[str]:
     from .materials import NOMINAL
     from .scenarios import column_output
 
+    from . import provenance
+
     spec, res = column_figures.run_with_snapshots()
-    column_figures.plot(spec, res, out / "C_column_fields.png")
+    with provenance.figure_subject(provenance.column_record(NOMINAL, {}, res.stats)):
+        column_figures.plot(spec, res, out / "C_column_fields.png")
     run_dir = out / "column_run"
-    if run_dir.exists():
-        shutil.rmtree(run_dir)
     run_dir.mkdir()
     column_output.write_run(run_dir, spec, NOMINAL, {}, res)
     mode = res.failure_mode
@@ -135,8 +136,18 @@ def _flaw_line(geo: dict) -> str:
             f"nominal half-disk {geo['nominal_area']:.3f} cm^2 (DECISIONS.md, \"The column's discrete flaw\")")
 
 
-def reproduce(out: Path, quick: bool = False) -> int:
-    out.mkdir(parents=True, exist_ok=True)
+def reproduce(out: Path, quick: bool = False, overwrite: bool = False) -> int:
+    """Write the figures and report.md into the folder `out` (`--out`), under the rules
+    of output_directory.py: refused before any work unless `out` is new, empty, or an
+    earlier pericem output and `overwrite` is given; replaced atomically."""
+    target = OutputDirectory.checked(out, flag="--out", overwrite=overwrite)
+    target.write(lambda tmp: _write_report(tmp, quick), "pericem reproduce")
+    print(f"wrote {target.path / 'report.md'}")
+    return 0
+
+
+def _write_report(out: Path, quick: bool) -> None:
+    """Every section's runs, figures and files, and report.md, into the folder `out`."""
     lines = ["# pericem reproduction report", ""]
     a1 = horizon_table.run()
     horizon_table.plot(a1, out / "A1_horizon.png")
@@ -170,5 +181,3 @@ def reproduce(out: Path, quick: bool = False) -> int:
     lines += column_section(out, quick)
     lines += ["## Coefficients in use", "", "```", json.dumps(coefficients.load(), indent=1, default=str), "```", ""]
     (out / "report.md").write_text("\n".join(lines))
-    print(f"wrote {out / 'report.md'}")
-    return 0
