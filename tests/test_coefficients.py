@@ -1,9 +1,15 @@
 """The coefficient files belong to one neighbour count: a run at another N is refused by
 name, a file without the field is N = 20's, and a calibration for another N starts from
-the continuum values and writes its own file."""
+the continuum values and writes its own file. Runs find files through one search order
+(argument, $PERICEM_COEFFICIENTS, the per-user data folder, the package) and record
+which, with the uncalibrated coefficients; `calibrate` never writes into the package
+and exits 1, writing nothing, when a coefficient could not be calibrated unless
+--allow-uncalibrated (the calibration steps are stand-ins here: the logic, not the
+numerics)."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -100,3 +106,218 @@ def test_a_deck_on_a_lattice_without_coefficients_exits_2_with_nothing_written(t
     assert p.returncode == 2
     assert "neighbours: 36 has no coefficient file" in p.stderr
     assert not out.exists()
+
+
+# --- where coefficient files live, which one a run uses, and what calibrate writes ---
+
+def _calibrated(name: str, value: float) -> dict:
+    return {"value": value, "calibrated": True, "scenario": f"fake {name}", "residual": 0.0}
+
+
+def _fake_steps(failing: dict | None = None):
+    """calibrate._steps stand-in: every coefficient calibrated at its continuum value
+    plus 0.01, except those of `failing` ({name: why}), returned uncalibrated."""
+    failing = failing or {}
+
+    def steps(spacing, neighbours, rec):
+        def one(name):
+            if name in failing:
+                return lambda: {"value": 1.5, "calibrated": False, "reachable": False, "why_uncalibrated": failing[name]}
+            return lambda: _calibrated(name, coefficients.CONTINUUM[name] + 0.01)
+        return tuple((k, one(k)) for k in coefficients.CONTINUUM)
+    return steps
+
+
+def _package_state() -> dict:
+    """Every file of the installed package with its size, mtime and contents' hash."""
+    import hashlib
+
+    out = {}
+    for p in sorted(coefficients.PACKAGE_DIR.rglob("*")):
+        if p.is_file() and "__pycache__" not in p.parts:
+            st = p.stat()
+            out[str(p)] = (st.st_size, st.st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+    return out
+
+
+@pytest.fixture()
+def user_data(tmp_path, monkeypatch):
+    """An empty per-user data folder and no PERICEM_COEFFICIENTS."""
+    d = tmp_path / "user-data"
+    monkeypatch.setenv("PERICEM_DATA_DIR", str(d))
+    monkeypatch.delenv("PERICEM_COEFFICIENTS", raising=False)
+    return d
+
+
+def test_the_user_data_folder_is_pericem_data_dir_else_xdg_else_home(tmp_path, monkeypatch):
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    monkeypatch.delenv("PERICEM_DATA_DIR", raising=False)
+    monkeypatch.delenv("XDG_DATA_HOME", raising=False)
+    assert coefficients.user_dir() == tmp_path / "home" / ".local" / "share" / "pericem"
+    monkeypatch.setenv("XDG_DATA_HOME", "relative/ignored")  # the XDG spec ignores a relative path
+    assert coefficients.user_dir() == tmp_path / "home" / ".local" / "share" / "pericem"
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
+    assert coefficients.user_dir() == tmp_path / "xdg" / "pericem"
+    monkeypatch.setenv("PERICEM_DATA_DIR", str(tmp_path / "own"))
+    assert coefficients.user_dir() == tmp_path / "own"
+    assert coefficients.user_path(20) == tmp_path / "own" / "coefficients.toml"
+    assert coefficients.user_path(44) == tmp_path / "own" / "coefficients_n44.toml"
+
+
+def test_the_search_order_is_argument_env_user_folder_package(user_data, tmp_path, monkeypatch):
+    assert coefficients.locate() == (coefficients.DEFAULT_PATH, "package")
+    assert coefficients.locate(neighbours=44) == (coefficients.packaged_path(44), "package")
+    mine = coefficients.save(_record(9.1), neighbours=20)  # default target: the user folder
+    assert mine == user_data / "coefficients.toml"
+    assert coefficients.locate() == (mine, "user data folder")
+    assert coefficients.values(neighbours=20)["c_k"] == 9.1
+    assert coefficients.locate(neighbours=44)[1] == "package"  # the user folder has no N = 44 file
+    env = coefficients.save(_record(9.2), tmp_path / "env.toml")
+    monkeypatch.setenv("PERICEM_COEFFICIENTS", str(env))
+    assert coefficients.locate() == (env, "PERICEM_COEFFICIENTS")
+    assert coefficients.values(neighbours=20)["c_k"] == 9.2
+    arg = coefficients.save(_record(9.3), tmp_path / "arg.toml")
+    assert coefficients.locate(arg) == (arg, "argument")
+    assert coefficients.values(arg, neighbours=20)["c_k"] == 9.3
+
+
+def test_a_missing_file_for_another_n_names_both_places_searched(user_data):
+    with pytest.raises(ValueError, match=r"neighbours: 36 has no coefficient file \(neither .*coefficients_n36.toml nor "):
+        coefficients.values(neighbours=36)
+
+
+def test_an_unreadable_coefficient_file_is_a_value_error_naming_it(tmp_path, monkeypatch):
+    monkeypatch.setenv("PERICEM_COEFFICIENTS", str(tmp_path))  # a folder
+    with pytest.raises(ValueError, match=rf"coefficient file {tmp_path}: cannot be read"):
+        coefficients.values(neighbours=20)
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xff\xfe not toml")
+    with pytest.raises(ValueError, match=r"bad.toml: cannot be read as TOML"):
+        coefficients.load(bad)
+
+
+def test_save_refuses_the_installed_package(user_data):
+    before = _package_state()
+    with pytest.raises(ValueError, match="inside the installed pericem package"):
+        coefficients.save(_record(9.0), coefficients.DEFAULT_PATH)
+    assert _package_state() == before
+
+
+def test_provenance_names_the_file_its_hash_and_the_uncalibrated(user_data):
+    import hashlib
+
+    p = coefficients.provenance(20)
+    assert p["path"] == str(coefficients.DEFAULT_PATH) and p["source"] == "package" and p["packaged"]
+    assert p["sha256"] == hashlib.sha256(coefficients.DEFAULT_PATH.read_bytes()).hexdigest()
+    assert p["neighbours"] == 20
+    # the published C_c is not reachable (A5, docs/DECISIONS.md): every run says so
+    assert p["uncalibrated"] == ["c_c"] and p["why_uncalibrated"]["c_c"].startswith("not reachable: lateral splitting")
+    assert coefficients.notes(p) == []  # the packaged file: no stderr line
+    assert coefficients.uncalibrated_line(p) == f"c_c ({p['why_uncalibrated']['c_c']})"
+    rec = _record(9.1)
+    for k in ("c_t", "c_c", "c_d"):
+        rec[k] = _calibrated(k, 1.0)
+    mine = coefficients.save(rec)
+    q = coefficients.provenance(20)
+    assert (q["path"], q["source"], q["packaged"], q["uncalibrated"]) == (str(mine), "user data folder", False, [])
+    assert coefficients.notes(q) == [f"coefficients from {mine} (via the per-user data folder), not the packaged calibration"]
+    assert coefficients.uncalibrated_line(q) is None
+    missing = coefficients.provenance(20, path=user_data / "none.toml")
+    assert missing["sha256"] is None and missing["uncalibrated"] == list(coefficients.CONTINUUM)
+    assert "continuum starting value" in missing["why_uncalibrated"]["c_k"]
+
+
+def test_calibrate_writes_the_user_folder_and_never_the_package(user_data, monkeypatch, capsys):
+    from pericem import cli
+
+    monkeypatch.setattr(calibrate, "_steps", _fake_steps())
+    before = _package_state()
+    assert cli.main(["calibrate"]) == 0
+    assert _package_state() == before
+    written = user_data / "coefficients.toml"
+    assert coefficients.values(written, neighbours=20)["c_k"] == pytest.approx(9.61)
+    assert f"wrote {written}" in capsys.readouterr().err
+    assert cli.main(["calibrate", "--neighbours", "44", "--spacing", "0.3333333333333333"]) == 0
+    assert coefficients.neighbours_of(user_data / "coefficients_n44.toml") == 44
+    assert coefficients.locate(neighbours=44) == (user_data / "coefficients_n44.toml", "user data folder")
+    assert _package_state() == before
+
+
+def test_a_coefficient_that_cannot_be_calibrated_exits_1_and_writes_nothing(user_data, tmp_path, monkeypatch, capsys):
+    from pericem import cli
+
+    monkeypatch.setattr(calibrate, "_steps", _fake_steps({"c_c": "not reachable: fake cap", "c_d": "bracket edge: fake"}))
+    assert cli.main(["calibrate"]) == 1
+    out = capsys.readouterr()
+    assert "c_c could not be calibrated: not reachable: fake cap" in out.err
+    assert "c_d could not be calibrated: bracket edge: fake" in out.err
+    assert "nothing written" in out.err and "--allow-uncalibrated" in out.err
+    assert json.loads(out.out)["c_k"]["calibrated"] is True  # the numbers are still shown
+    assert not user_data.exists()
+    # an existing target keeps what it held
+    old = coefficients.save(_record(9.05), tmp_path / "old.toml")
+    content = old.read_bytes()
+    assert cli.main(["calibrate", "--file", str(old)]) == 1
+    assert old.read_bytes() == content
+
+
+def test_allow_uncalibrated_writes_them_marked_and_runs_say_so(user_data, monkeypatch, capsys):
+    from types import SimpleNamespace
+
+    from pericem import cli
+    from pericem.materials import NOMINAL
+    from pericem.scenarios import column_output
+
+    monkeypatch.setattr(calibrate, "_steps", _fake_steps({"c_t": "K_I 3 % from K_Ic (fake)"}))
+    assert cli.main(["calibrate", "--allow-uncalibrated"]) == 0
+    assert "c_t could not be calibrated" in capsys.readouterr().err
+    rec = coefficients.load(neighbours=20)
+    assert rec["c_t"]["calibrated"] is False and rec["c_t"]["why_uncalibrated"] == "K_I 3 % from K_Ic (fake)"
+    assert rec["c_k"]["calibrated"] is True
+    # a run's summary records the file and the uncalibrated coefficient
+    result = SimpleNamespace(failure_mode=None, t_f=1.0, t_F=2.0, criterion="test", censored=False, preload_broken=0, stats={})
+    s = column_output.summary(NOMINAL, {}, result)["provenance"]["coefficients"]
+    assert s["path"] == str(user_data / "coefficients.toml") and not s["packaged"]
+    assert s["uncalibrated"] == ["c_t"] and s["why_uncalibrated"] == {"c_t": "K_I 3 % from K_Ic (fake)"}
+    # the command line prints which file (stderr) and puts what is uncalibrated in the summary
+    cli._note_coefficients(None)
+    err = capsys.readouterr().err
+    assert f"pericem: coefficients from {user_data / 'coefficients.toml'}" in err and "in use" not in err
+    assert cli._uncalibrated(s) == {"uncalibrated_coefficients": "c_t (K_I 3 % from K_Ic (fake))"}
+
+
+def test_calibrate_notes_an_env_file_that_overrides_what_it_wrote(user_data, tmp_path, monkeypatch, capsys):
+    from pericem import cli
+
+    monkeypatch.setattr(calibrate, "_steps", _fake_steps())
+    monkeypatch.setenv("PERICEM_COEFFICIENTS", str(tmp_path / "other.toml"))
+    assert cli.main(["calibrate"]) == 0
+    assert "PERICEM_COEFFICIENTS=" in capsys.readouterr().err
+    assert (user_data / "coefficients.toml").exists()
+
+
+def test_calibrate_builds_on_its_target_only(user_data, tmp_path, monkeypatch):
+    seen = {}
+
+    def steps(spacing, neighbours, rec):
+        seen["start"] = coefficients.values_of(rec)
+        return _fake_steps()(spacing, neighbours, rec)
+
+    monkeypatch.setattr(calibrate, "_steps", steps)
+    target = coefficients.save(_record(9.05), tmp_path / "t.toml")
+    res = calibrate.run(target)
+    assert seen["start"]["c_k"] == 9.05 and res.written and res.uncalibrated == {}
+    calibrate.run()  # the user folder has no file yet: the continuum values, not the packaged file
+    assert seen["start"] == coefficients.CONTINUUM
+
+
+def test_a_calibration_step_says_why_it_is_not_calibrated():
+    from pericem.scenarios import radial_diffusion as a7
+
+    assert coefficients.why_uncalibrated({"calibrated": True}) is None
+    assert coefficients.why_uncalibrated({"calibrated": False, "bracket_edge": True}).startswith("optimum at the edge")
+    assert "residual" in coefficients.why_uncalibrated({"calibrated": False, "residual": 0.1})
+    rec = a7.calibrate_c_d(0.5, 20, bracket=(5.0, 5.3))  # the optimum (5.70) lies outside
+    assert rec["calibrated"] is False and rec["why_uncalibrated"].startswith("bracket edge: the optimum C_d = 5.29")
+    assert rec["why_uncalibrated"].endswith("edge of the search bracket [5, 5.3]")
+    assert coefficients.why_uncalibrated(rec) == rec["why_uncalibrated"]

@@ -11,9 +11,22 @@ The coefficients belong to one neighbour count N (`coefficients.py`). `neighbour
 `spacing` choose the lattice of every calibration run; the default (N = 20, s = 0.5) is
 the spec's. Each run takes the coefficients found before it from the record being built,
 never from another file.
+
+Where it writes and when (`run`): to the given path, else to the per-user data folder's
+file of N (`coefficients.user_path`), never into the installed package; the target is
+checked before any work (`coefficients.check_target`). Every step runs, so one call
+reports every coefficient. The file is written once, atomically, at the end, and only if
+every coefficient was calibrated or `allow_uncalibrated` is set (then the failed ones are
+kept with ``calibrated = false`` and ``why_uncalibrated``). Otherwise nothing is written
+and the target keeps what it held: a file that runs find must not silently change to
+hold an uncalibrated coefficient. The records are returned either way, so a refused
+calibration's numbers are not lost (`pericem calibrate` prints them).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
 
 from . import coefficients as _coefficients
 from .scenarios import bending
@@ -49,21 +62,49 @@ def _start(path, neighbours: int) -> dict:
     return {k: {"value": v, "calibrated": False} for k, v in _coefficients.CONTINUUM.items()}
 
 
-def run(path=None, neighbours: int = 20, spacing: float = DEFAULT_SPACING) -> dict:
-    """Calibrates in the order of MODEL.md section 8 and writes each result as soon as
-    it is known (the later runs use the earlier coefficients)."""
+@dataclass
+class Calibration:
+    """What `run` did: the records of every coefficient, the target path, whether the
+    file was written, {name: why} of the coefficients that could not be calibrated, and
+    why the write failed (the file system's message) if it did."""
+
+    records: dict
+    path: Path
+    written: bool
+    uncalibrated: dict[str, str]
+    write_error: str | None = None
+
+
+def _steps(spacing: float, neighbours: int, rec: dict) -> tuple:
+    """(name, step) in the order of MODEL.md section 8; each step reads the coefficients
+    found before it from `rec` when it runs."""
     from .scenarios.compression import calibrate_c_c
     from .scenarios.notched_bending import calibrate_c_t
     from .scenarios.radial_diffusion import calibrate_c_d
 
-    rec = _start(path, neighbours)
-    steps = (
+    return (
         ("c_k", lambda: calibrate_c_k(spacing, neighbours, _coefficients.values_of(rec))),
         ("c_t", lambda: calibrate_c_t(spacing, neighbours=neighbours, coefficients=_coefficients.values_of(rec))),
         ("c_c", lambda: calibrate_c_c(spacing, neighbours=neighbours, coefficients=_coefficients.values_of(rec))),
         ("c_d", lambda: calibrate_c_d(spacing, neighbours)),
     )
-    for name, step in steps:
+
+
+def run(path=None, neighbours: int = 20, spacing: float = DEFAULT_SPACING, allow_uncalibrated: bool = False) -> Calibration:
+    """Calibrates every coefficient in order (the later runs use the earlier results) and
+    writes the file to `path` (default: the per-user data folder's) when all were
+    calibrated or `allow_uncalibrated` (module docstring). A bad target is a ValueError
+    before any run."""
+    target = _coefficients.check_target(path if path is not None else _coefficients.user_path(neighbours), neighbours,
+                                        what="--file" if path is not None else "the per-user data folder's file")
+    rec = _start(target, neighbours)
+    for name, step in _steps(spacing, neighbours, rec):
         rec[name] = step()
-        _coefficients.save(rec, path, neighbours)
-    return rec
+    missing = _coefficients.uncalibrated(rec)
+    if missing and not allow_uncalibrated:
+        return Calibration(rec, target, False, missing)
+    try:
+        _coefficients.save(rec, target, neighbours)
+    except OSError as e:  # the folder changed during the run, or the disk is full
+        return Calibration(rec, target, False, missing, e.strerror or str(e))
+    return Calibration(rec, target, True, missing)

@@ -258,8 +258,8 @@ def calibrate_c_c(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int =
     The compressive limit can only lower the peak (breaking bonds never strengthens), so
     the peak with no compressive limit is the most C_c can reach. If that cap is below
     sigma_c, the target is unreachable: the record says so (`calibrated = false`,
-    `reachable = false`, achieved = the peak at the returned value, residual against
-    sigma_c), and the value returned is the C_c that gives sigma_c when splitting is
+    `reachable = false`, `why_uncalibrated`, achieved = the peak at the returned
+    value, residual against sigma_c), and the value returned is the C_c that gives sigma_c when splitting is
     suppressed (tensile limit off), i.e. the compressive bond limit consistent with
     sigma_c in a specimen that does not split. Otherwise a secant iteration on C_c with
     splitting active. `coefficients`: the others (calibrate C_k and C_t first: the
@@ -272,9 +272,13 @@ def calibrate_c_c(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int =
     if cap >= target * (1 - tolerance):
         c, r, hist = _secant_c_c(spacing, base, target, True, tolerance, max_runs, neighbours)
         residual = r["peak_stress"] / target - 1.0
-        return {"value": c, "calibrated": bool(abs(residual) <= tolerance), "reachable": True, "scenario": scen, "target": target,
-                "achieved": r["peak_stress"], "residual": residual,
-                "runs": "; ".join(f"C_c = {h['c_c']:.6g}: {h['peak_stress'] * 1e3:.4g} MPa" for h in hist)}
+        rec = {"value": c, "calibrated": bool(abs(residual) <= tolerance), "reachable": True, "scenario": scen, "target": target,
+               "achieved": r["peak_stress"], "residual": residual,
+               "runs": "; ".join(f"C_c = {h['c_c']:.6g}: {h['peak_stress'] * 1e3:.4g} MPa" for h in hist)}
+        if not rec["calibrated"]:
+            rec["why_uncalibrated"] = (f"peak mean stress is {residual:+.3%} from sigma_c after {len(hist)} runs "
+                                       f"(tolerance {tolerance:.2%})")
+        return rec
     c, r_unsplit, hist = _secant_c_c(spacing, base, target, False, tolerance, max_runs, neighbours)
     r = run(spacing, dict(base, c_c=c), neighbours=neighbours)
     return {
@@ -293,6 +297,8 @@ def calibrate_c_c(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int =
         "half_lateral_broken_stress": r["half_lateral_broken"]["stress_before"] if r["half_lateral_broken"] else None,
         "end_of_run": r["failure"] or "stop rule",
         "runs_without_splitting": "; ".join(f"C_c = {h['c_c']:.6g}: {h['peak_stress'] * 1e3:.4g} MPa" for h in hist),
+        "why_uncalibrated": (f"not reachable: lateral splitting caps the peak mean stress at {cap * 1e3:.4g} MPa, below "
+                             f"sigma_c = {target * 1e3:.4g} MPa, whatever C_c"),
     }
 
 

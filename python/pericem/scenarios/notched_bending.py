@@ -355,9 +355,10 @@ def calibration_runs(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: in
         window = (u_pred - 3e-4, u_pred + 2e-4)
         c = c_new
     residual = r["K_I"] / r["K_Ic_target"] - 1.0
+    calibrated = bool(abs(residual) <= tolerance)
     rec = {
         "value": c,
-        "calibrated": bool(abs(residual) <= tolerance),
+        "calibrated": calibrated,
         "scenario": f"A4 notched three-point bending, s = {spacing}, N = {neighbours}, a = {NOTCH_DEPTH} cm, no-fail radius 1.5 cm, "
                     f"K_I at peak (SENB relation) vs K_Ic; peak resolved to {r['peak_resolution']:.1e} cm",
         "target": r["K_Ic_target"],
@@ -368,6 +369,9 @@ def calibration_runs(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: in
         "runs": len(history),
         "K_I_at_continuum_c_t": history[0][1],
     }
+    if not calibrated:
+        rec["why_uncalibrated"] = (f"K_I at the peak is {residual:+.3%} from K_Ic after {len(history)} runs "
+                                   f"(tolerance {tolerance:.2%})")
     return rec, r
 
 
@@ -380,7 +384,8 @@ def calibrate_c_t(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int =
     until |K_I / K_Ic - 1| <= `tolerance` (default 0.2 %, above the peak's resolution of
     0.025 % at refine = 2). The residual reported is the last run's relative error.
     Record fields as `calibrate.calibrate_c_k`: value, calibrated, scenario, target,
-    achieved, residual (+ peak, runs, K_I at C_t = 1). Measured at s = 0.5: C_t =
+    achieved, residual (+ peak, runs, K_I at C_t = 1; when not calibrated,
+    why_uncalibrated). Measured at s = 0.5: C_t =
     0.96213, residual 2e-6, 2 runs, 27 s. `coefficients`: the other coefficients (C_k
     first: calibrate C_k before C_t); default: the coefficient file's."""
     return calibration_runs(spacing, tolerance, max_runs, refine, coefficients, neighbours)[0]

@@ -66,6 +66,7 @@ from .. import coefficients as _coefficients
 from ..analytic import radial_diffusion
 from ..materials import NOMINAL, pristine_only
 from ..problem import annulus, disk
+from ..provenance import savefig
 from ..transport import body, run_transport, source, spec as transport_spec, stable_dt
 from .record import Record, report
 
@@ -213,7 +214,8 @@ def calibrate_c_d(spacing: float = 0.5, neighbours: int = 20, bracket=None, xato
     """C_d minimising max over t in TIMES of max |w - exact| on the judged points.
 
     Returns the coefficient record in the style of ``calibrate.calibrate_c_k``;
-    `calibrated` only when the minimum is inside the bracket and within TOLERANCE."""
+    `calibrated` only when the minimum is inside the bracket and within TOLERANCE
+    (otherwise `why_uncalibrated` says which)."""
     from scipy.optimize import minimize_scalar
 
     bracket = bracket or default_bracket(neighbours)
@@ -224,7 +226,7 @@ def calibrate_c_d(spacing: float = 0.5, neighbours: int = 20, bracket=None, xato
     _, judged, everywhere = pb.errors(c_d)
     g = lattice_factor(neighbours)
     at_edge = min(c_d - bracket[0], bracket[1] - c_d) < 10 * xatol
-    return {
+    rec = {
         "value": c_d,
         "calibrated": bool(not at_edge and judged.max() <= TOLERANCE),
         "scenario": (f"A7 radial transient diffusion, annulus {R_I:g}..{R_O:g}, s = {spacing}, N = {neighbours}, "
@@ -238,6 +240,12 @@ def calibrate_c_d(spacing: float = 0.5, neighbours: int = 20, bracket=None, xato
         "c_d_bulk_lattice": 1.0 / g,
         "bracket_edge": bool(at_edge),
     }
+    if at_edge:
+        rec["why_uncalibrated"] = (f"bracket edge: the optimum C_d = {c_d:.5g} lies at the edge of the search bracket "
+                                   f"[{bracket[0]:.5g}, {bracket[1]:.5g}]")
+    elif not rec["calibrated"]:
+        rec["why_uncalibrated"] = f"max error {judged.max():.3g} above the tolerance {TOLERANCE:g}"
+    return rec
 
 
 def records(res: dict) -> list[Record]:
@@ -282,5 +290,5 @@ def plot(res: dict, path) -> None:
     ax.set_title(f"A7: radial diffusion, C_d = {res['c_d']:.3f}; points (grey: within h of a held layer), exact (black)")
     ax.title.set_fontsize(8)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)
