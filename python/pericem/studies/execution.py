@@ -56,7 +56,9 @@ __all__ = [
     "run_batch",
     "run_study",
     "connect",
+    "check_scheduler_argument",
     "SchedulerConnectError",
+    "ClusterStartError",
 ]
 
 MAX_ERROR_CHARS = 4000
@@ -160,7 +162,39 @@ def format_duration(seconds: float) -> str:
 
 
 class SchedulerConnectError(ConnectionError):
-    """The scheduler given by address or scheduler file cannot be reached."""
+    """The scheduler given by address or scheduler file cannot be reached, or the
+    scheduler file is not one."""
+
+
+class ClusterStartError(RuntimeError):
+    """pericem's own LocalCluster did not start (a worker process died while starting,
+    no free port, too many processes): the message says what Dask reported."""
+
+
+def check_scheduler_argument(scheduler: str | None) -> str | None:
+    """The scheduler address that ``--scheduler`` names: itself, or the ``address`` of
+    the scheduler file it names (as ``dask scheduler --scheduler-file F`` writes it).
+    ``SchedulerConnectError`` for a folder or a file that is not a scheduler file, read
+    here so the message says so instead of Dask's retry loop failing obscurely."""
+    if not scheduler:
+        return None
+    if os.path.isdir(scheduler):
+        raise SchedulerConnectError(f"{scheduler} is a folder, not a scheduler address "
+                                    f"or scheduler file")
+    if not os.path.isfile(scheduler):
+        return scheduler
+    import json
+
+    try:
+        with open(scheduler, encoding="utf-8") as fh:
+            address = json.load(fh).get("address")
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError) as exc:
+        raise SchedulerConnectError(f"{scheduler} is not a Dask scheduler file (a JSON "
+                                    f"object with an 'address'; {type(exc).__name__})") from None
+    if not isinstance(address, str) or not address:
+        raise SchedulerConnectError(f"{scheduler} is not a Dask scheduler file (no "
+                                    f"'address' in it)")
+    return address
 
 
 class ProgressLine:
@@ -234,10 +268,9 @@ def connect(stack: ExitStack, scheduler: str | None, workers: int | None,
     from .study import default_worker_count
 
     if scheduler:
-        kwargs: dict[str, Any] = ({"scheduler_file": scheduler} if os.path.isfile(scheduler)
-                                  else {"address": scheduler})
+        address = check_scheduler_argument(scheduler)
         try:
-            client = Client(timeout=timeout_s, **kwargs)
+            client = Client(address=address, timeout=timeout_s)
         except (OSError, TimeoutError, ValueError) as exc:
             raise SchedulerConnectError(
                 f"cannot connect to Dask scheduler {scheduler!r}: {exc}") from exc
@@ -245,12 +278,17 @@ def connect(stack: ExitStack, scheduler: str | None, workers: int | None,
     n = workers or default_worker_count()
     # The scheduler always serves HTTP (health, metrics; the dashboard if bokeh is
     # installed); ":0" takes a free port instead of clashing on 8787 with other studies.
-    with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures, **QUIET_LOCAL_CLUSTER}):
-        cluster = stack.enter_context(LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-            silence_logs=logging.WARNING,
-        ))
-    return stack.enter_context(Client(cluster, timeout=timeout_s))
+    try:
+        with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures, **QUIET_LOCAL_CLUSTER}):
+            cluster = stack.enter_context(LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                silence_logs=logging.WARNING,
+            ))
+        return stack.enter_context(Client(cluster, timeout=timeout_s))
+    except Exception as exc:  # noqa: BLE001 - any failure here means no cluster
+        cause = f" ({exc.__cause__})" if exc.__cause__ is not None else ""
+        raise ClusterStartError(f"the local Dask cluster of {n} worker process(es) did not "
+                                f"start: {type(exc).__name__}: {exc}{cause}") from exc
 
 
 def _chunks(seq: Sequence[int], size: int) -> Iterator[list[int]]:

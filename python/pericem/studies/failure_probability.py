@@ -13,8 +13,12 @@ Decisions
   the same for any substitution factor (a test checks it) and stops at t_max, where the
   estimate of P(T <= t_max) is 1 - (censored fraction). The t_max substitution of the
   indices (analysis.py) is not involved.
-* **Pointwise intervals** are Wilson score intervals of a binomial proportion. For a
-  Latin hypercube of n runs they use n - 1 as the sample size: Owen (1997, "Monte Carlo
+* **Pointwise intervals** are Wilson score intervals of a binomial proportion: the
+  estimate k/n of k runs with T <= t out of n, and a sample size m for its variance.
+  With m = n this is the binomial Wilson interval (SciPy's
+  ``binomtest(k, n).proportion_ci(method="wilson")``, a test checks both agree); the
+  estimate is always in [0, 1] and so is the interval, all runs failed or none. For a
+  Latin hypercube of n runs m is n - 1: Owen (1997, "Monte Carlo
   variance of scrambled net quadrature"; for LHS: Owen 1997, Statistics & Probability
   Letters 33) shows Var_LHS <= n / (n - 1) Var_MC for every square-integrable function,
   the indicator 1{T <= t} included, so the interval is at least as wide as the iid one
@@ -46,12 +50,20 @@ __all__ = ["failure_curve", "quantile_interval", "study_failure_probability", "D
 DEFAULT_PROBABILITIES = (0.01, 0.05, 0.1, 0.5)
 
 
-def wilson_interval(k: np.ndarray, n: float, conf_level: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
-    """Wilson score interval of k successes in n trials (n may be an effective size)."""
+def wilson_interval(k: np.ndarray, n: int, conf_level: float = 0.95, *,
+                    n_eff: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval of the proportion k/n of k successes in n trials, with the
+    variance of a sample of ``n_eff`` (default n; an LHS's n - 1, module doc). The
+    proportion is k/n whatever ``n_eff`` is, so it and the interval stay in [0, 1]."""
+    if n < 1 or (n_eff is not None and not n_eff > 0):
+        raise ValueError(f"n: must be >= 1 and n_eff > 0 (got n = {n}, n_eff = {n_eff})")
+    m = float(n if n_eff is None else n_eff)
     z = stats.norm.ppf(0.5 + conf_level / 2)
     p = np.asarray(k, dtype=float) / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    if np.any((p < 0) | (p > 1)):
+        raise ValueError(f"k: must be in [0, n = {n}]")
+    centre = (p + z * z / (2 * m)) / (1 + z * z / m)
+    half = z * np.sqrt(p * (1 - p) / m + z * z / (4 * m * m)) / (1 + z * z / m)
     return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
 
 
@@ -71,7 +83,7 @@ def failure_curve(values: np.ndarray, censored: np.ndarray, times: Sequence[floa
     event = np.sort(values[~censored])
     k = np.searchsorted(event, times, side="right")
     n = values.size
-    lo, hi = wilson_interval(k, n if n_eff is None else n_eff, conf_level)
+    lo, hi = wilson_interval(k, n, conf_level, n_eff=n_eff)
     return pd.DataFrame({"t": times, "P": k / n, "P_lo": lo, "P_hi": hi, "failed": k})
 
 

@@ -17,6 +17,12 @@ Decisions
   ``repr`` (shortest round-trip form) and reads them back exactly, so results stay bit
   identical through the store; NaN/inf are written as ``NaN``/``Infinity``.
 * Only the coordinator writes; :meth:`ResultStore.open_readonly` is for inspection.
+* :meth:`ResultStore.check` is what opening a study runs: SQLite's ``quick_check``
+  (0.2-0.3 s on S2's 214 MB store of 393,216 rows with the file in the page cache, 1.9 s
+  from a cold disk; 20 ms at 20,000 rows), the schema, the input names and the row
+  count. The count uses the status index and the rowid bounds (milliseconds), not a
+  scan. Only :meth:`create` writes the schema: opening an existing file never turns an
+  empty or foreign file into an empty store.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Iterator, Sequence
+from urllib.parse import quote
 
 import numpy as np
 
@@ -42,6 +49,7 @@ __all__ = [
     "StoreCounts",
     "ResultStore",
     "META_COLUMNS",
+    "StoreError",
     "read_export",
 ]
 
@@ -65,6 +73,16 @@ CREATE TABLE IF NOT EXISTS samples (
 );
 CREATE INDEX IF NOT EXISTS samples_status ON samples(status);
 """
+
+
+SAMPLE_COLUMNS = ("idx", "inputs", "status", "outputs", "error", "wall_s", "worker",
+                  "attempts", "finished_at")
+SQLITE_HEADER = b"SQLite format 3\x00"
+
+
+class StoreError(RuntimeError):
+    """The file is not a readable results store of the expected study (empty, truncated,
+    corrupted, another schema or another study's); the message says which."""
 
 
 @dataclass(frozen=True)
@@ -131,17 +149,26 @@ class ResultStore:
         conn = sqlite3.connect(path, isolation_level=None, timeout=30.0)
         conn.execute("PRAGMA journal_mode=WAL")
         conn.execute("PRAGMA synchronous=FULL")
-        conn.executescript(_SCHEMA)
+        if _create:
+            conn.executescript(_SCHEMA)
         return cls(conn, path, readonly=False)
 
     @classmethod
     def open_readonly(cls, path: str | os.PathLike[str]) -> "ResultStore":
-        """Open for reading while a coordinator may be writing (WAL readers don't block)."""
+        """Open for reading while a coordinator may be writing (WAL readers don't block).
+
+        With no write-ahead log beside the file, or an empty one, every committed result
+        is in the file itself, and it is opened ``immutable``: SQLite then creates no
+        ``-wal``/``-shm`` files, so reading writes nothing into the study folder and
+        works in a read-only one. Otherwise (a coordinator connected, or one killed with
+        frames in its log) it is opened as a WAL reader, which sees those frames."""
         path = Path(path)
         if not path.exists():
             raise FileNotFoundError(f"no results store at {path}")
-        conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True, isolation_level=None,
-                               timeout=30.0)
+        wal = Path(f"{path}-wal")
+        quiet = not wal.exists() or wal.stat().st_size == 0
+        uri = f"file:{quote(str(path))}?mode=ro" + ("&immutable=1" if quiet else "")
+        conn = sqlite3.connect(uri, uri=True, isolation_level=None, timeout=30.0)
         return cls(conn, path, readonly=True)
 
     def close(self) -> None:
@@ -167,6 +194,77 @@ class ResultStore:
             raise
         else:
             cur.execute("COMMIT")
+
+    # -- checking ------------------------------------------------------------------------
+    @classmethod
+    def check_file(cls, path: str | os.PathLike[str], input_names: Sequence[str],
+                   rows: Sequence[int]) -> None:
+        """Raise ``StoreError`` unless ``path`` is a sound store with these input names
+        and one of ``rows`` sample rows (``check``); the file is only read. SQLite's
+        operational errors (cannot open, locked, I/O) pass through as they are: they
+        say nothing about the file's contents."""
+        path = Path(path)
+        _check_header(path)
+        try:
+            with cls.open_readonly(path) as st:
+                st.check(input_names, rows)
+        except sqlite3.OperationalError:
+            raise
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"unreadable by SQLite ({exc})") from None
+
+    def check(self, input_names: Sequence[str], rows: Sequence[int]) -> None:
+        """Raise ``StoreError`` unless the store passes SQLite's ``quick_check``, has
+        this schema and these input names, and holds the samples ``0 .. r - 1`` for one
+        ``r`` of ``rows`` (the study's rows; a Sobol' study also accepts the rows of its
+        next extension, which an interrupted ``extend`` leaves)."""
+        self._check_integrity()
+        self._check_schema()
+        names = self.input_names()
+        if names != list(input_names):
+            raise StoreError(f"its inputs are {names}, the study's are {list(input_names)} "
+                             f"(a store of another study)")
+        self._check_rows(rows)
+
+    def _check_integrity(self) -> None:
+        """SQLite's ``quick_check``: every page and b-tree readable (not the index
+        contents, which ``integrity_check`` would add at about 1.3 x the time)."""
+        found = [r[0] for r in self._conn.execute("PRAGMA quick_check(3)")]
+        if found != ["ok"]:
+            detail = "; ".join(" ".join(str(f).split()) for f in found)[:300]
+            raise StoreError(f"fails SQLite's quick_check (corrupted: {detail})")
+
+    def _check_schema(self) -> None:
+        tables = {r[0] for r in self._conn.execute(
+            "SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if not tables:
+            raise StoreError("holds no tables (an empty database, not a results store)")
+        if not {"meta", "samples"} <= tables:
+            raise StoreError(f"has tables {sorted(tables)}, not a results store's "
+                             f"meta and samples")
+        columns = {r[1] for r in self._conn.execute("PRAGMA table_info(samples)")}
+        missing = [c for c in SAMPLE_COLUMNS if c not in columns]
+        if missing:
+            raise StoreError(f"its samples table lacks the columns {missing}")
+        row = self._conn.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
+        if row is None or row[0] != str(SCHEMA_VERSION):
+            raise StoreError(f"schema version {None if row is None else row[0]!r}; this "
+                             f"pericem reads version {SCHEMA_VERSION}")
+
+    def _check_rows(self, rows: Sequence[int]) -> None:
+        """The sample rows are exactly 0 .. r - 1 with r in ``rows``: the count from the
+        status index, the ends from the rowid b-tree (no table scan)."""
+        n = self.n_samples()
+        lo = self._conn.execute("SELECT MIN(idx) FROM samples").fetchone()[0]
+        hi = self._conn.execute("SELECT MAX(idx) FROM samples").fetchone()[0]
+        if n == 0:
+            raise StoreError(f"holds no sample rows; the study has {rows[0]}")
+        if lo != 0 or hi != n - 1:
+            raise StoreError(f"its {n} sample rows are numbered {lo} .. {hi}, not "
+                             f"0 .. {n - 1} (rows are missing)")
+        if n not in rows:
+            raise StoreError(f"has {n} sample rows, the study has {rows[0]} (truncated, "
+                             f"or the store of another study)")
 
     # -- writing -------------------------------------------------------------------------
     def add_samples(self, start: int, matrix: np.ndarray, input_names: Sequence[str]) -> int:
@@ -230,6 +328,12 @@ class ResultStore:
     def input_names(self) -> list[str]:
         row = self._conn.execute("SELECT value FROM meta WHERE key='input_names'").fetchone()
         return json.loads(row[0]) if row else []
+
+    def inputs_of(self, indices: Sequence[int]) -> dict[int, dict[str, float]]:
+        """The stored inputs of the samples ``indices`` (those present), by index."""
+        marks = ",".join("?" * len(indices))
+        return {int(i): json.loads(text) for i, text in self._conn.execute(
+            f"SELECT idx, inputs FROM samples WHERE idx IN ({marks})", [int(i) for i in indices])}
 
     def n_samples(self) -> int:
         return int(self._conn.execute("SELECT COUNT(*) FROM samples").fetchone()[0])
@@ -323,15 +427,22 @@ class ResultStore:
             frame[k] = _output_column([o.get(k) for o in outs])
         return pd.DataFrame(frame)
 
-    def export(self, out: str | os.PathLike[str], fmt: str) -> Path:
-        """Write the table to Parquet or CSV atomically (temp file, then rename)."""
+    def export(self, out: str | os.PathLike[str], fmt: str, provenance: dict | None = None) -> Path:
+        """Write the table to Parquet or CSV atomically (temp file, then rename). A
+        `provenance` record (`pericem.provenance.study_output_record`) goes into a
+        Parquet file's schema metadata and, for either format, into
+        ``OUT.provenance.json`` beside it (`pericem.provenance.write_sidecar`)."""
+        from .. import provenance as _provenance
+
         out = Path(out)
         if fmt not in ("parquet", "csv"):
             raise ValueError(f"format: must be parquet or csv (got {fmt!r})")
         df = self.to_dataframe()
         tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
         try:
-            if fmt == "parquet":
+            if fmt == "parquet" and provenance is not None:
+                _provenance.write_parquet(df, tmp, provenance)
+            elif fmt == "parquet":
                 df.to_parquet(tmp, engine="pyarrow", index=False)
             else:
                 df.to_csv(tmp, index=False)
@@ -339,7 +450,23 @@ class ResultStore:
         finally:
             if tmp.exists():
                 tmp.unlink()
+        if provenance is not None:
+            _provenance.write_sidecar(out, provenance)
         return out
+
+
+def _check_header(path: Path) -> None:
+    """``StoreError`` for a file that is empty or does not start as an SQLite database
+    (SQLite itself would open an empty file as a new, empty database)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(len(SQLITE_HEADER))
+    except FileNotFoundError:
+        raise StoreError("missing") from None
+    if not head:
+        raise StoreError("empty (0 bytes)")
+    if head != SQLITE_HEADER:
+        raise StoreError("not an SQLite database (it does not begin with SQLite's header)")
 
 
 def _output_column(values: list[Any]) -> "pd.Series":
