@@ -23,6 +23,7 @@ from .. import coefficients as _coefficients
 from ..coupled import run_coupled
 from ..materials import NOMINAL
 from ..problem import disk, pin, problem, rectangle, slider_pin, slit
+from ..provenance import savefig
 from . import bending
 
 DURATIONS = (0.0, 4.0, 8.0, 16.0, 32.0, 48.0, 64.0)
@@ -84,7 +85,7 @@ def plot_panels(runs: dict, path, title: str) -> None:
     axes[-1].legend(fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)
 
 
@@ -202,7 +203,7 @@ def plot_snapshots(run: dict, path, title: str, max_panels: int = 6, f11_limit: 
     if fmax > lim:
         cap += f" (saturated: max |F11 - 1| = {fmax:.2g})"
     fig.suptitle(f"{title}\n{cap}", fontsize=9)
-    fig.savefig(path, dpi=130)
+    savefig(fig, path, dpi=130)
     plt.close(fig)
     return {"interval_cm": interval, "f11_limit": lim, "shown": len(drawn), "total": n,
             "snapshots": [{"label": s["label"], "time": s["time"], "U": s["U"], "max_w": float(s["w"].max()),

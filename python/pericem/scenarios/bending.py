@@ -29,6 +29,7 @@ from .. import coefficients as _coefficients
 from ..analytic import bending_only_compliance, timoshenko_compliance
 from ..materials import NOMINAL, pristine_only
 from ..problem import half_disk, pin, problem, rectangle, roller, slider_pin, solve_static
+from ..provenance import savefig
 from .record import Record, relative, report
 
 LENGTH, HEIGHT, SUPPORTS, LOAD_X = 80.0, 10.0, (8.0, 72.0), 40.0
@@ -138,5 +139,5 @@ def plot(res_by_s: dict[float, dict], path) -> None:
     ax.set_title(f"A3: elastic slope, C_k = {res_by_s[ss[0]]['c_k']:.3f}", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)

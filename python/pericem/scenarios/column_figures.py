@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..fields import damage
+from ..provenance import savefig
 from . import column
 from .column_output import mechanical_bonds
 
@@ -59,5 +60,5 @@ def plot(spec: dict, result, path, magnify: float = 200.0) -> None:
             if k == len(snaps) - 1:
                 fig.colorbar(sc, ax=ax, shrink=0.6)
     fig.suptitle(f"column: t_f = {result.t_f:.3f} yr, t_F = {result.t_F:.3f} yr ({result.criterion}); u x {magnify:g}", fontsize=9)
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)

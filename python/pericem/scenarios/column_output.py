@@ -6,7 +6,12 @@
   discrete flaw (selection rule, radius used, point count and area against the nominal
   half-disk), the QoIs
   (t_f, t_F, criterion, censored), the soft mode at failure (without its shape), the
-  solver statistics and the list of snapshots;
+  solver statistics, the list of snapshots and ``provenance``
+  (`pericem.provenance.column_record`: code version, git commit and build id, the
+  coefficient file used (path, SHA-256, whether packaged, the uncalibrated
+  coefficients and why), every option with the defaults, the full material,
+  the lattice's N, s, h, points and bonds, and the unit of every quantity here, in the
+  fields and in cycles.csv);
 - ``fields/column.pvd`` with one VTU per snapshot (when fields are asked for): point
   data ``u`` (displacement), ``w`` (water), ``c`` (solid calcium state), ``damage``
   (the broken fraction of each point's mechanical bonds) and, in the failure snapshot
@@ -28,7 +33,6 @@ run that writes none is the study's run, bit for bit (a test checks it).
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict
 from pathlib import Path
 
@@ -37,6 +41,7 @@ import numpy as np
 from .. import __version__
 from ..coupled import CoupledResult
 from ..fields import damage
+from ..json_output import strict_json
 from ..materials import MaterialInputs
 from ..output import SeriesWriter, write_table_csv
 from ..problem import build_body
@@ -61,16 +66,21 @@ def ordered_snapshots(result: CoupledResult) -> list[dict]:
 
 
 def summary(material: MaterialInputs, options: dict, result: CoupledResult) -> dict:
+    """The run's summary; ``provenance.coefficients`` is the file it used and which of
+    its coefficients are uncalibrated (`coefficients.provenance`)."""
     from .column import flaw_geometry
 
     mode = None
     if result.failure_mode is not None:
         mode = {k: (list(v) if isinstance(v, tuple) else v) for k, v in result.failure_mode.items() if k != "shape"}
+    from ..provenance import column_record
+
     return {
         "scenario": "column", "pericem_version": __version__,
         "material": asdict(material), "options": dict(options), "flaw": flaw_geometry(**options),
         "t_f": result.t_f, "t_F": result.t_F, "criterion": result.criterion, "censored": result.censored,
         "preload_broken": result.preload_broken, "failure_mode": mode, "stats": dict(result.stats),
+        "provenance": column_record(material, options, result.stats),
     }
 
 
@@ -106,5 +116,6 @@ def write_run(directory: Path, spec: dict, material: MaterialInputs, options: di
         for k in range(c["sliders"].shape[1]):
             table[f"slider_{k}"] = c["sliders"][:, k]
         write_table_csv(directory / "cycles.csv", table)
-    (directory / "summary.json").write_text(json.dumps(out, indent=1, default=float))
+    # strict JSON: a censored run's missing t_F is null, as in every --json output
+    (directory / "summary.json").write_text(strict_json(out, indent=1))
     return out

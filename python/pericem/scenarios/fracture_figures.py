@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..provenance import savefig
+
 
 def _plt():
     import matplotlib
@@ -46,7 +48,7 @@ def a4_curves(res_by_s: dict[float, dict], path) -> Path:
     ax.set_title("A4: notched three-point bending (dotted: increment that failed)", fontsize=10)
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)
     return Path(path)
 
@@ -73,7 +75,7 @@ def a4_crack(res: dict, path, half_width: float = 6.0) -> Path:
     ax.set_title(f"A4 crack path, s = {res['spacing']:.3g} cm, end of run ({end})", fontsize=10)
     ax.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)
     return Path(path)
 
@@ -98,7 +100,7 @@ def a5_curves(results: dict[str, dict], path) -> Path:
     ax.set_title("A5: compression 4 x 8 (triangles: first bond broken)", fontsize=10)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)
     return Path(path)
 
@@ -121,7 +123,7 @@ def a5_damage(res: dict, path, magnify: float | None = None) -> Path:
     ax.set_title(f"A5 damage, s = {res['spacing']:g} cm, U = {r.load_factor[-1] * 1e3:.2f}e-3 cm\n"
                  f"displacements x {magnify:.0f} (dashed: undeformed)", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)
     return Path(path)
 

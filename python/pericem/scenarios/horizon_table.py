@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _core
+from ..provenance import savefig
 from .record import Record, report
 
 # spec's table (MODEL.md section 2) is the independent reference the computation must meet
@@ -46,5 +47,5 @@ def plot(res: dict, path) -> None:
     ax.set_ylim(-1, 1.5)
     ax.set_title("A1: zeroth-order quadrature error; roots (admissible N) marked")
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)

@@ -66,6 +66,7 @@ from .. import coefficients as _coefficients
 from ..analytic import erfc_front
 from ..materials import NOMINAL, pristine_only
 from ..problem import rectangle
+from ..provenance import savefig
 from ..transport import body, run_transport, source, spec as transport_spec, stable_dt, state
 from .radial_diffusion import lattice_factor
 from .record import Record, report
@@ -255,5 +256,5 @@ def plot(res: dict, path) -> None:
         ax.set_title(f"A8 fronts, {name}")
         ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)

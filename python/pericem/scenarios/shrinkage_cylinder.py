@@ -17,6 +17,7 @@ from .. import coefficients as _coefficients
 from ..analytic import shrinkage_cylinder_u
 from ..materials import NOMINAL, pristine_only
 from ..problem import disk, fixed, problem, roller, solve_static
+from ..provenance import savefig
 from .record import Record, report
 
 R_OUT = 8.0
@@ -77,5 +78,5 @@ def plot(res: dict, path) -> None:
     ax.legend()
     ax.set_title("A6: shrinkage cylinder")
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)

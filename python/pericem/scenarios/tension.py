@@ -17,6 +17,7 @@ from .. import _core
 from .. import coefficients as _coefficients
 from ..materials import NOMINAL, pristine_only
 from ..problem import disk, interior_traction, problem, rectangle, roller, solve_static
+from ..provenance import savefig
 from .record import Record, relative, report
 
 WIDTH, HEIGHT = 4.0, 8.0
@@ -128,5 +129,5 @@ def plot(res: dict, path) -> None:
         fig.colorbar(sc, ax=ax, shrink=0.8)
     fig.suptitle(f"A2 tension: interior nu = {res['nu_interior']:.4f} (lattice {res['lattice']['nu_axis']:.4f}, isotropic 1/3)", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    savefig(fig, path, dpi=150)
     plt.close(fig)

@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..provenance import savefig
+
 if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
@@ -52,7 +54,7 @@ def _save(fig: "Figure", out: str | os.PathLike[str]) -> Path:
     out = Path(out)
     tmp = out.with_name(f".{out.stem}.tmp-{os.getpid()}.png")
     try:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
+        savefig(fig, tmp, dpi=120, bbox_inches="tight", format="png")
         os.replace(tmp, out)
     finally:
         if tmp.exists():
@@ -405,7 +407,16 @@ def plot_study(study: Any, kind: str, out: str | os.PathLike[str], *, n: int | N
                transform: str = "none") -> Path:
     """Write figure ``kind`` of ``study`` to ``out`` (PNG). A Sobol' figure uses the
     prefix of base size ``n``, by default the largest finished one (the whole design
-    once it has run), and may show the indices of log QoI (``transform="log"``)."""
+    once it has run), and may show the indices of log QoI (``transform="log"``). The
+    PNG's metadata records the study's provenance (`pericem.provenance.savefig`)."""
+    from ..provenance import figure_subject, study_output_record
+
+    with figure_subject(study_output_record(study)):
+        return _plot_study(study, kind, out, n=n, transform=transform)
+
+
+def _plot_study(study: Any, kind: str, out: Path, *, n: int | None, transform: str) -> Path:
+    """`plot_study` without the provenance context."""
     if kind not in FIGURE_KINDS:
         raise ValueError(f"kind: must be one of {', '.join(FIGURE_KINDS)} (got {kind!r})")
     fn = FIGURE_KINDS[kind][1]
