@@ -12,20 +12,27 @@ Mounting in the main CLI::
 ``python -m pericem.studies.cli create ...`` or ``main(argv)``.
 
 Exit codes: 0 success; 1 the command ran but the study is not in the required state
-(failed samples remain after ``run``, analysis blocked by failures, model unavailable);
-2 bad input (the message names the field and its allowed range; nothing is written).
+(failed samples remain after ``run``, analysis blocked by failures, model unavailable,
+busy study) or the local Dask cluster did not start; 2 bad input (the message names the
+field and its allowed range; nothing is written) or a study folder that cannot be used
+as it is: a damaged store or sample matrix (the message names the file and the
+``restore`` command that rebuilds it), a read-only folder, a full disk, an unreadable
+file; 141 the reader of stdout went away (``| head``), quietly (``json_output``).
+Every error is one line on stderr, never a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
+import sqlite3
 import sys
 import time
+from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from ..json_output import exit_on_closed_stdout, strict_json
 from .cli_analysis import add_analysis_subparsers
 from .cli_common import UsageError
 from .cli_common import parse_set as _parse_set
@@ -33,7 +40,7 @@ from .cli_common import check_int as _check_int
 from .cli_common import open_study as _open
 from .models import ModelUnavailableError, get_model, model_names
 from .samplers import MAX_SOBOL_N, SAMPLERS, is_power_of_two, sobol_rows
-from .study import Study, StudyBusyError
+from .study import StoreDamagedError, Study, StudyBusyError, StudyError
 
 __all__ = ["add_study_subparsers", "add_study_command", "build_parser", "main", "UsageError"]
 
@@ -62,7 +69,7 @@ def cmd_create(args: argparse.Namespace) -> int:
     else:
         _check_int("--n", args.n, 2, MAX_LHS_N)
     _check_int("--seed", args.seed, 0, MAX_SEED)
-    options = _parse_set(args.set or [])
+    options = _parse_set(args.set or [], spec)
     try:
         options = spec.validate_options(options)
     except ValueError as exc:
@@ -79,7 +86,7 @@ def cmd_create(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .execution import SchedulerConnectError, run_study
+    from .execution import SchedulerConnectError, check_scheduler_argument, run_study
 
     if args.workers is not None:
         _check_int("--workers", args.workers, 1, 4096)
@@ -90,6 +97,11 @@ def cmd_run(args: argparse.Namespace) -> int:
                          f"must be in (0, 3600] s (got {args.connect_timeout})")
     shard = _parse_shard(args.shard) if args.shard is not None else None
     study = _open(args.dir)
+    try:
+        check_scheduler_argument(args.scheduler)
+    except SchedulerConnectError as exc:
+        raise UsageError("--scheduler", str(exc)) from None
+    _check_runnable(study)
     for diff in study.check_code_version():
         print(f"warning: code changed since the study was created ({diff})", file=sys.stderr)
     try:
@@ -106,6 +118,16 @@ def cmd_run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def _check_runnable(study: Study) -> None:
+    """Before the lock, the store and the cluster: the sample matrix against the
+    definition's hash (``Study.samples``) and a folder the coordinator can write, so a
+    damaged design or a read-only folder is refused with nothing written."""
+    if not os.access(study.path, os.W_OK):
+        raise UsageError("DIR", f"{study.path}: the folder is read-only (the run writes "
+                                f"its lock and the store's journal there)")
+    study.samples()
 
 
 def _parse_shard(text: str) -> tuple[int, int]:
@@ -157,10 +179,20 @@ def cmd_archive(args: argparse.Namespace) -> int:
 
 
 def cmd_restore(args: argparse.Namespace) -> int:
-    from .archive import ArchiveError, restore_study
+    from .archive import ArchiveError, archived_rows, restore_study
 
     study = _open(args.dir, need_store=False)
+    damage = _store_damage(study)
     try:
+        if damage is not None and args.dry_run:
+            print(f"{study.results_path} is damaged ({damage}); would keep it as "
+                  f"{study.results_path.name}.damaged-* and restore "
+                  f"{len(archived_rows(study))} run(s) into a new store")
+            return 0
+        if damage is not None:
+            kept = _move_damaged_store(study)
+            print(f"{study.results_path} was damaged ({damage}); kept it as {kept.name}",
+                  file=sys.stderr)
         r = restore_study(study, dry_run=args.dry_run)
     except ArchiveError as exc:
         print(f"pericem study restore: error: {exc}", file=sys.stderr)
@@ -174,11 +206,41 @@ def cmd_restore(args: argparse.Namespace) -> int:
     return 0
 
 
+def _store_damage(study: Study) -> str | None:
+    """What is wrong with the study's store (``Study.check_store``), or None when it is
+    sound or absent."""
+    if not study.results_path.exists():
+        return None
+    try:
+        study.check_store()
+    except StoreDamagedError as exc:
+        return exc.problem
+    return None
+
+
+def _move_damaged_store(study: Study) -> Path:
+    """Rename a damaged ``results.sqlite`` (with its ``-wal`` and ``-shm``) to
+    ``results.sqlite.damaged-<time>``, under the coordinator lock, so ``restore`` can
+    build a new store and nothing of the old one is lost."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    with study.coordinator_lock():
+        base = study.results_path
+        kept = Path(f"{base}.damaged-{stamp}")
+        k = 1
+        while kept.exists():
+            kept, k = Path(f"{base}.damaged-{stamp}-{k}"), k + 1
+        for suffix in ("-wal", "-shm", ""):
+            src = Path(f"{base}{suffix}")
+            if src.exists():
+                os.rename(src, Path(f"{kept}{suffix}"))
+    return kept
+
+
 def cmd_status(args: argparse.Namespace) -> int:
     study = _open(args.dir)
     st = study.status()
     if args.json:
-        print(json.dumps(st, indent=2))
+        print(strict_json(st, indent=2))
         return 0
     print(f"{st['path']}: model {st['model']}, sampler {st['sampler']}, n {st['n']}, "
           f"seed {st['seed']}")
@@ -334,22 +396,56 @@ def add_study_command(top_subparsers: Any) -> argparse.ArgumentParser:
 
 def _guarded(fn: Callable[[argparse.Namespace], int], name: str
              ) -> Callable[[argparse.Namespace], int]:
-    """Map expected errors to messages and exit codes (2: bad input, 1: state)."""
+    """Run ``fn`` and turn every expected error into one line on stderr and an exit
+    code (module doc): 2 bad input or an unusable study folder or store, 1 a study in
+    the wrong state or a cluster that did not start. A closed stdout
+    (``BrokenPipeError``) is left to the caller, which exits quietly."""
 
     def run(args: argparse.Namespace) -> int:
         try:
             return fn(args)
-        except UsageError as exc:
-            print(f"pericem study {name}: error: {exc}", file=sys.stderr)
-            return 2
-        except StudyBusyError as exc:
-            print(f"pericem study {name}: error: {exc}", file=sys.stderr)
-            return 1
-        except ModelUnavailableError as exc:
-            print(f"pericem study {name}: error: {exc}", file=sys.stderr)
-            return 1
+        except BrokenPipeError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - classified below, re-raised if unknown
+            code, message = _classify(exc, args)
+            if code is None:
+                raise
+            print(f"pericem study {name}: error: {_one_line(message)}", file=sys.stderr)
+            return code
 
     return run
+
+
+def _classify(exc: Exception, args: argparse.Namespace) -> tuple[int | None, str]:
+    """(exit code, message) of an error a study command expects; (None, "") for one
+    it does not (a bug: its traceback is the report)."""
+    from .execution import ClusterStartError
+
+    if isinstance(exc, (UsageError, StoreDamagedError)):
+        return 2, str(exc)
+    if isinstance(exc, (StudyBusyError, ModelUnavailableError, ClusterStartError)):
+        return 1, str(exc)
+    if isinstance(exc, StudyError):
+        return 2, str(exc)
+    if isinstance(exc, sqlite3.OperationalError):
+        return 2, f"{_store_of(args)}: {exc}"
+    if isinstance(exc, sqlite3.DatabaseError):
+        hint = f"; rebuild it with `pericem study restore {args.dir}`" if hasattr(args, "dir") else ""
+        return 2, f"{_store_of(args)}: damaged ({exc}){hint}"
+    if isinstance(exc, OSError):
+        where = exc.filename if exc.filename is not None else getattr(args, "dir", "")
+        return 2, f"{where}: {exc.strerror or exc}"
+    return None, ""
+
+
+def _store_of(args: argparse.Namespace) -> str:
+    """The results store a command's DIR names (or "the results store")."""
+    d = getattr(args, "dir", None)
+    return os.path.join(d, "results.sqlite") if d else "the results store"
+
+
+def _one_line(message: str) -> str:
+    return " ".join(message.split())
 
 
 def build_parser(prog: str = "pericem study") -> argparse.ArgumentParser:
@@ -359,9 +455,15 @@ def build_parser(prog: str = "pericem study") -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Parse ``argv`` (without the leading ``pericem study``) and run; returns exit code."""
+    """Parse ``argv`` (without the leading ``pericem study``) and run; returns exit code
+    (141, quietly, when stdout's reader went away)."""
     args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    try:
+        code = int(args.func(args))
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return exit_on_closed_stdout()
+    return code
 
 
 if __name__ == "__main__":

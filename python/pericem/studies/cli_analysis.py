@@ -1,6 +1,8 @@
 """``pericem study`` commands that read a study's results: analyze, convergence,
 failure, fit, compare, surrogate (S4), export and plot.  They never run the model and never
-write the store; the commands that create and run studies are in ``cli.py``."""
+write the store; the commands that create and run studies are in ``cli.py``. Each
+``--json`` output is strict JSON (``json_output.strict_json``: null for a missing or
+undefined number), and errors are one line each (``cli._guarded``)."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from ..json_output import strict_json
 from .cli_common import UsageError
 from .cli_common import check_int as _check_int
 from .cli_common import open_study as _open
@@ -110,7 +113,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         print(f"pericem study analyze: {exc}", file=sys.stderr)
         return 1
     if args.json:
-        print(json.dumps(res, indent=1, default=_json_default))
+        print(strict_json(res, indent=1))
     else:
         _print_analysis(res)
     return 0
@@ -177,7 +180,7 @@ def cmd_failure(args: argparse.Namespace) -> int:
         print(f"pericem study failure: {exc}", file=sys.stderr)
         return 1
     if args.json:
-        print(json.dumps(to_json(res), indent=1, default=_json_default))
+        print(strict_json(to_json(res), indent=1))
         return 0
     print(f"{study.path}: {res['n_runs']} runs, t_max = {res['t_max']}, "
           f"{100 * res['conf_level']:g} % intervals ({res['interval']})")
@@ -216,7 +219,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
         print(f"pericem study fit: {exc}", file=sys.stderr)
         return 1
     if args.json:
-        print(json.dumps(r, indent=1, default=_json_default))
+        print(strict_json(r, indent=1))
         return 0
     print(f"{study.path}: {r['qoi']} = {r['prefactor']:.4g} {r['input']}^{r['exponent']:.4f} "
           f"(exponent {100 * r['conf_level']:g} % [{r['exponent_lo']:.4f}, {r['exponent_hi']:.4f}], "
@@ -270,6 +273,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     a, b = _open(args.a), _open(args.b)
     if args.n is not None:
         _check_int("--n", args.n, 1, 10**9)
+    if args.plot:
+        _check_out(args.plot, args.overwrite, flag="--plot")
     try:
         frames = aligned_frames(a, b, args.n)
         r = paired_comparison(a, b, qois=args.qoi, frames=frames)
@@ -295,12 +300,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
             return 1
         r["sobol_differences"] = sobol
     if args.plot:
+        from ..provenance import figure_subject, study_output_record
         from .figures import paired
         from .paired import paired_panels
 
-        out = paired(paired_panels(a, b, qois=args.qoi, frames=frames), args.plot)
+        with figure_subject({"studies": {"A": study_output_record(a), "B": study_output_record(b)}}):
+            out = paired(paired_panels(a, b, qois=args.qoi, frames=frames), args.plot)
     if args.json:
-        print(json.dumps(r, indent=1, default=_json_default))
+        print(strict_json(r, indent=1))
     else:
         _print_comparison(r)
         for e in sobol:
@@ -348,9 +355,9 @@ def cmd_convergence(args: argparse.Namespace) -> int:
     if args.input:
         t = t[t["input"].isin(args.input)]
     if args.json:
-        print(json.dumps({"study": str(study.path), "n": n, "resamples": args.resamples,
-                          "bootstrap_seed": int(d.seed or 0) + 1,
-                          "rows": t.to_dict(orient="records")}, indent=1, default=_json_default))
+        print(strict_json({"study": str(study.path), "n": n, "resamples": args.resamples,
+                           "bootstrap_seed": int(d.seed or 0) + 1,
+                           "rows": t.to_dict(orient="records")}, indent=1))
         return 0
     print(f"{study.path}: Sobol' indices on the prefixes N = {args.n_min} ... {n} of one "
           f"design ({'log ' if args.log else ''}QoIs; 95 % bootstrap half-widths, "
@@ -420,7 +427,7 @@ def cmd_surrogate(args: argparse.Namespace) -> int:
         out = {"study": str(study.path), "qoi": label, "n": n, "reference_runs": sobol_rows(n, len(study.inputs)),
                "holdout": args.holdout, "q": qs, "resamples": args.resamples,
                "seconds": time.perf_counter() - t0, **r.to_json()}
-        print(json.dumps(out, indent=1, default=_json_default))
+        print(strict_json(out, indent=1))
         return 0
     ref_runs = sobol_rows(n, len(study.inputs))
     print(f"{study.path}: PCE of {label} against the Monte-Carlo indices of N = {n} "
@@ -456,9 +463,8 @@ def _surrogate_split(study: Study, args: argparse.Namespace, n: int, qs: list[fl
         return 1
     summary["seconds"] = time.perf_counter() - t0
     if args.json:
-        print(json.dumps({"study": str(study.path), **summary,
-                          "by_input": frame.to_dict(orient="records")},
-                         indent=1, default=_json_default))
+        print(strict_json({"study": str(study.path), **summary,
+                           "by_input": frame.to_dict(orient="records")}, indent=1))
         return 0
     print(f"{study.path}: Jansen S_T of {summary['qoi']} on the {summary['runs']} runs of "
           f"N = {n}, split against a PCE of {args.split} runs (degree {summary['degree']}, "
@@ -479,28 +485,31 @@ def _surrogate_split(study: Study, args: argparse.Namespace, n: int, qs: list[fl
     return 0
 
 
-def _json_default(obj: Any) -> Any:
-    import numpy as np
-
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
-
-
-def _check_out(out: str) -> Path:
+def _check_out(out: str, overwrite: bool, flag: str = "--out", sidecar: bool = False) -> Path:
+    """The file a command writes, checked before any work: not a folder, in a folder
+    that exists, and not an existing file (nor, with `sidecar`, its provenance
+    sidecar) unless `--overwrite` is given: pericem never replaces a file unasked."""
     p = Path(out)
     if p.is_dir():
-        raise UsageError("--out", f"{out} is a directory; give a file name")
+        raise UsageError(flag, f"{out} is a directory; give a file name")
     if not p.parent.exists() and str(p.parent) != "":
-        raise UsageError("--out", f"directory {p.parent} does not exist")
+        raise UsageError(flag, f"directory {p.parent} does not exist")
+    if not overwrite:
+        from ..provenance import sidecar_path
+
+        for f in (p, sidecar_path(p)) if sidecar else (p,):
+            if f.exists() or f.is_symlink():
+                raise UsageError(flag, f"{f} exists; pericem replaces a file only with --overwrite")
     return p
 
 
 def cmd_export(args: argparse.Namespace) -> int:
     study = _open(args.dir)
-    out = _check_out(args.out)
+    out = _check_out(args.out, args.overwrite, sidecar=True)
+    from ..provenance import study_output_record
+
     with study.store_readonly() as st:
-        st.export(out, args.format)
+        st.export(out, args.format, provenance=study_output_record(study))
     print(f"wrote {out}")
     return 0
 
@@ -510,7 +519,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from .figures import FIGURE_KINDS, LOG_AXES_KINDS, plot_study
 
     study = _open(args.dir)
-    out = _check_out(args.out)
+    out = _check_out(args.out, args.overwrite)
     need = FIGURE_KINDS[args.kind][0]
     need = need if isinstance(need, tuple) else (need,)
     sampler = study.definition.sampler
@@ -598,6 +607,7 @@ def add_analysis_subparsers(add: Callable[[str, Callable[[argparse.Namespace], i
     p.add_argument("--plot", metavar="FILE", default=None,
                    help="also write a PNG: B against A, and the change against the input "
                         "it depends on most, per QoI")
+    p.add_argument("--overwrite", action="store_true", help="with --plot: replace an existing FILE")
     p.add_argument("--json", action="store_true")
 
     p = add("surrogate", cmd_surrogate,
@@ -630,12 +640,14 @@ def add_analysis_subparsers(add: Callable[[str, Callable[[argparse.Namespace], i
     p.add_argument("dir", metavar="DIR")
     p.add_argument("--format", choices=EXPORT_FORMATS, required=True)
     p.add_argument("--out", required=True, metavar="FILE")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing FILE (and its provenance sidecar)")
 
     p = add("plot", cmd_plot, "write a figure of the study as PNG")
     p.add_argument("dir", metavar="DIR")
     p.add_argument("kind", metavar="KIND", choices=list(FIGURE_KINDS),
                    help="one of: " + ", ".join(FIGURE_KINDS))
     p.add_argument("--out", required=True, metavar="FILE")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing FILE")
     p.add_argument("--n", type=int, default=None,
                    help="Sobol' figures: base-size prefix (default: the largest finished)")
     p.add_argument("--log", action="store_true", help="Sobol' figures: indices of log(QoI); joint, histograms: log axes")

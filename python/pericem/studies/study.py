@@ -32,6 +32,14 @@ Decisions
   one), and a definition without a hash needs the file.
 * A study may be run by one coordinator at a time (``flock`` on ``.lock``, released by
   the kernel even on ``kill -9``).
+* Opening a study checks its store (``check_store``): SQLite's quick_check, the schema,
+  the input names, one row per sample of the definition, and three stored rows against
+  ``samples.npy`` where it exists. An empty, truncated, corrupted or foreign store is
+  ``StoreDamagedError``, whose message names the command that rebuilds it (``pericem
+  study restore DIR``: the damaged file is kept beside the new store). The matrix's
+  SHA-256 is checked where the whole matrix is read (``samples``), not on every open:
+  S2's is 34 MB. The check costs about 0.3 s on S2's 393,216-row store in the page
+  cache (store.py).
 """
 
 from __future__ import annotations
@@ -43,8 +51,6 @@ import json
 import os
 import platform
 import shutil
-import subprocess
-import tempfile
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -53,7 +59,7 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
-from ..file_modes import as_if_created
+from .. import output_directory
 from .inputs import InputTable
 from .models import ModelSpec, get_model
 from .samplers import (
@@ -62,7 +68,7 @@ from .samplers import (
     sobol_base_size,
     sobol_rows,
 )
-from .store import ResultStore, StoreCounts
+from .store import ResultStore, StoreCounts, StoreError
 
 __all__ = [
     "DEFINITION_FILE",
@@ -72,6 +78,7 @@ __all__ = [
     "Study",
     "StudyError",
     "StudyBusyError",
+    "StoreDamagedError",
     "code_version",
 ]
 
@@ -90,6 +97,16 @@ class StudyBusyError(StudyError):
     """Another coordinator is running this study."""
 
 
+class StoreDamagedError(StudyError):
+    """The study's results store (or its sample matrix) is empty, truncated, corrupted
+    or another study's; the message names the file and the command that rebuilds it,
+    ``problem`` says only what is wrong."""
+
+    def __init__(self, message: str, problem: str | None = None) -> None:
+        super().__init__(message)
+        self.problem = problem or message
+
+
 def _version_of(dist: str) -> str | None:
     try:
         return importlib.metadata.version(dist)
@@ -97,36 +114,14 @@ def _version_of(dist: str) -> str | None:
         return None
 
 
-def _git_commit() -> str | None:
-    """HEAD of the source tree this package was imported from, if it is a git checkout.
-
-    Only ``git rev-parse`` (read-only; unlike ``git status`` it never rewrites the index).
-    """
-    here = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    if out.returncode != 0:
-        return None
-    return out.stdout.strip() or None
-
-
 def code_version() -> dict[str, Any]:
-    """Versions that determine the results: pericem (+ git commit) and the libraries."""
-    pericem_version = _version_of("pericem")
-    if pericem_version is None:
-        try:
-            import pericem  # noqa: PLC0415
+    """Versions that determine the results: pericem's code identity (version, git commit,
+    git_dirty, build id of the compiled core: `pericem.provenance.code_identity`) and
+    the libraries."""
+    from ..provenance import code_identity
 
-            pericem_version = getattr(pericem, "__version__", None)
-        except ImportError:
-            pericem_version = None
     return {
-        "pericem": pericem_version or "unknown",
-        "git_commit": _git_commit(),
+        **code_identity(),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "scipy": _version_of("scipy"),
@@ -151,6 +146,10 @@ class StudyDefinition:
     created: float = 0.0
     history: tuple[dict[str, Any], ...] = ()
     samples_sha256: str | None = None
+    #: what ``options`` make of the run, for the record only (never read back into a
+    #: run): the code, every effective option, coefficients, lattice and units
+    #: (`pericem.provenance.study_record`); empty for a study made before it existed
+    provenance: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         out = {
@@ -168,6 +167,8 @@ class StudyDefinition:
         }
         if self.samples_sha256 is not None:
             out["samples_sha256"] = self.samples_sha256
+        if self.provenance:
+            out["provenance"] = self.provenance
         return out
 
     @classmethod
@@ -186,6 +187,7 @@ class StudyDefinition:
             created=float(data.get("created", 0.0)),
             history=tuple(data.get("history", ())),
             samples_sha256=data.get("samples_sha256"),
+            provenance=dict(data.get("provenance", {})),
         )
 
     @property
@@ -198,6 +200,13 @@ class StudyDefinition:
         spec = self.model_spec.option("t_max")
         default = spec.default if spec is not None else 10.0
         return float(self.options.get("t_max", default))
+
+
+def _provenance(model: str, options: Mapping[str, Any]) -> dict[str, Any]:
+    """The definition's provenance block (`pericem.provenance.study_record`)."""
+    from ..provenance import study_record
+
+    return study_record(model, options)
 
 
 def _write_json_atomic(path: Path, data: Mapping[str, Any]) -> None:
@@ -224,6 +233,28 @@ def samples_sha256(matrix: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(matrix, dtype=np.float64).tobytes()).hexdigest()
 
 
+def _read_definition(path: Path) -> StudyDefinition:
+    """The definition in ``path/study.json``; ``StudyError`` naming the file when it is
+    missing, not JSON (or not text), or not a study definition."""
+    deffile = path / DEFINITION_FILE
+    if not deffile.is_file():
+        what = "a folder" if path.is_dir() else ("a file" if path.exists() else "missing")
+        raise StudyError(f"{path} is not a study directory ({what}, no {DEFINITION_FILE})")
+    try:
+        with open(deffile, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise StudyError(f"{deffile} is not valid JSON ({exc}): damaged; restore it from "
+                         f"where the study came from (git, a copy)") from None
+    try:
+        return StudyDefinition.from_json(data)
+    except StudyError as exc:
+        raise StudyError(f"{deffile}: {exc}") from None
+    except (AttributeError, KeyError, TypeError, ValueError) as exc:
+        raise StudyError(f"{deffile} is not a study definition ({type(exc).__name__}: "
+                         f"{exc}); restore it from where the study came from") from None
+
+
 @dataclass
 class Study:
     """Handle on a study directory (cheap to open; the store is opened on demand)."""
@@ -246,7 +277,10 @@ class Study:
         """Validate, build the full sample matrix, and write the study atomically.
 
         Raises ``ValueError`` (bad argument, message names the field) or ``StudyError``
-        (directory exists) before anything is written.
+        (directory exists) before anything is written. The study is written into a
+        hidden sibling ``.NAME.creating-<pid>-*`` (marked as pericem's until it is
+        complete) and renamed into place; such siblings left by a killed ``create``
+        whose process is gone are removed first (``output_directory.remove_stale``).
         """
         path = Path(path)
         if path.exists():
@@ -266,15 +300,18 @@ class Study:
             code=code_version(),
             created=time.time(),
             samples_sha256=samples_sha256(design.matrix),
+            provenance=_provenance(model, opts),
         )
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmpdir = Path(tempfile.mkdtemp(prefix=f".{path.name}.creating-", dir=path.parent))
+        creating = f".{path.name}.creating-"
+        output_directory.remove_stale(path.parent, creating)
+        tmpdir = output_directory.make_temporary(path.parent, creating, "pericem study create")
         try:
-            as_if_created(tmpdir, directory=True)
             _write_npy_atomic(tmpdir / SAMPLES_FILE, design.matrix)
             with ResultStore.create(tmpdir / RESULTS_FILE, table.names, design.matrix):
                 pass
             _write_json_atomic(tmpdir / DEFINITION_FILE, definition.to_json())
+            (tmpdir / output_directory.MARKER).unlink()  # it marks the unfinished study only
             os.rename(tmpdir, path)
         except BaseException:
             shutil.rmtree(tmpdir, ignore_errors=True)
@@ -282,14 +319,78 @@ class Study:
         return cls(path, definition)
 
     @classmethod
-    def open(cls, path: str | os.PathLike[str]) -> "Study":
+    def open(cls, path: str | os.PathLike[str], *, check_store: bool = True) -> "Study":
+        """The study at ``path``: its definition read and, when ``results.sqlite`` exists
+        and ``check_store``, the store checked against it (``check_store``; a study
+        without a store yet, e.g. a fresh clone before ``restore``, opens unchecked).
+        ``StudyError`` names the file for a missing or unreadable definition."""
         path = Path(path)
-        deffile = path / DEFINITION_FILE
-        if not deffile.is_file():
-            raise StudyError(f"{path} is not a study directory (no {DEFINITION_FILE})")
-        with open(deffile) as fh:
-            definition = StudyDefinition.from_json(json.load(fh))
-        return cls(path, definition)
+        study = cls(path, _read_definition(path))
+        if check_store and study.results_path.exists():
+            study.check_store()
+        return study
+
+    def check_store(self) -> None:
+        """``StoreDamagedError`` unless ``results.sqlite`` is a sound store of this
+        study: SQLite's quick_check, the schema, the input names, one row per sample of
+        the definition (``ResultStore.check``), and, where ``samples.npy`` exists, its
+        shape and the inputs of three stored rows against it. The file's SHA-256 against
+        the definition is checked where the whole matrix is read (``samples``), so an
+        open never hashes or regenerates a large design."""
+        d = self.definition
+        rows = [d.n_rows]
+        if d.sampler == "sobol":  # an interrupted extend leaves the next size's rows
+            rows.append(sobol_rows(2 * d.n, len(self.inputs)))
+        try:
+            ResultStore.check_file(self.results_path, self.inputs.names, rows)
+        except StoreError as exc:
+            raise StoreDamagedError(f"{self.results_path}: {exc}; {self.rebuild_hint()}",
+                                    str(exc)) from None
+        self._spot_check_samples()
+
+    def rebuild_hint(self) -> str:
+        """How to rebuild a damaged store: ``restore`` keeps the damaged file beside the
+        new one and fills the new one from the archive, if there is one."""
+        from .archive import ARCHIVE_DIR  # archive imports this module
+
+        cmd = f"`pericem study restore {self.path}`"
+        if (self.path / ARCHIVE_DIR).is_dir():
+            return (f"rebuild it from the archive ({ARCHIVE_DIR}/) with {cmd} (it keeps the "
+                    f"damaged file as {RESULTS_FILE}.damaged-*)")
+        return (f"{cmd} makes a new store with every sample pending (there is no "
+                f"{ARCHIVE_DIR}/ to fill it from, so `study run` reruns them; the damaged "
+                f"file is kept as {RESULTS_FILE}.damaged-*)")
+
+    def _spot_check_samples(self) -> None:
+        """The first, middle and last stored rows' inputs against ``samples.npy``
+        (memory-mapped: a few pages read), so a store of another design is caught on
+        open; nothing when the file is absent. A matrix that cannot be read, has the
+        wrong shape or (on a mismatch) fails its hash is the matrix's fault
+        (``StudyError``: delete it to regenerate it); otherwise the store's
+        (``StoreDamagedError``)."""
+        f = self.path / SAMPLES_FILE
+        if not f.is_file():
+            return
+        d = self.definition
+        regenerate = f"delete it to regenerate it from {DEFINITION_FILE}"
+        try:
+            m = np.load(f, mmap_mode="r")
+        except (OSError, ValueError) as exc:
+            raise StudyError(f"{f}: unreadable ({exc}); {regenerate}") from None
+        if m.ndim != 2 or m.shape[0] < d.n_rows or m.shape[1] != len(self.inputs):
+            raise StudyError(f"{f} has shape {m.shape}, the definition needs "
+                             f"({d.n_rows}, {len(self.inputs)}); {regenerate}")
+        picks = sorted({0, d.n_rows // 2, d.n_rows - 1})
+        with self.store_readonly() as st:
+            stored = st.inputs_of(picks)
+        for i in picks:
+            row = stored.get(i, {})
+            if [row.get(n) for n in self.inputs.names] != [float(v) for v in m[i]]:
+                self.samples()  # the matrix's own hash: StudyError if it is the wrong one
+                problem = (f"the inputs of sample {i} differ from the study's design "
+                           f"(a store of another study or design)")
+                raise StoreDamagedError(f"{self.results_path}: {problem}; "
+                                        f"{self.rebuild_hint()}", problem)
 
     # -- parts ---------------------------------------------------------------------------
     @property
@@ -442,6 +543,7 @@ class Study:
                 history=d.history + ({"extended": time.time(), "from_n": d.n, "to_n": n_new,
                                       "code": code_version()},),
                 samples_sha256=samples_sha256(new),
+                provenance=d.provenance,
             )
             _write_json_atomic(self.path / DEFINITION_FILE, new_def.to_json())
         self.definition = new_def
