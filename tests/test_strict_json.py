@@ -121,3 +121,25 @@ def test_run_column_json_is_strict(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     out = _json_of(capsys, ["run", "column", "--set", "t_max=0.05", "--json"])
     assert out["censored"] is True and out["t_F"] is None
+
+
+def test_calibrate_prints_strict_json_even_with_an_uncalibrated_nan(capsys, tmp_path, monkeypatch):
+    # a step whose achieved value is undefined (NaN) is printed as null, not as NaN
+    from pericem import calibrate
+
+    def steps(spacing, neighbours, rec):
+        ok = lambda name: lambda: {"value": 1.0, "calibrated": True, "target": 1.0, "achieved": 1.0, "residual": 0.0}  # noqa: E731
+        bad = lambda: {"value": 1.5, "calibrated": False, "achieved": math.nan, "why_uncalibrated": "test"}  # noqa: E731
+        return (("c_k", ok("c_k")), ("c_t", bad), ("c_c", ok("c_c")), ("c_d", ok("c_d")))
+
+    monkeypatch.setattr(calibrate, "_steps", steps)
+    out = _json_of(capsys, ["calibrate", "--file", tmp_path / "c.toml", "--allow-uncalibrated"])
+    assert out["c_t"]["achieved"] is None and out["c_t"]["calibrated"] is False
+
+
+def test_run_deck_prints_strict_json(capsys, tmp_path):
+    deck = tmp_path / "t.toml"
+    deck.write_text('scenario = "tension"\n[output]\nvtu = false\n')
+    out = _json_of(capsys, ["run", deck, "--out", tmp_path / "o"])
+    assert math.isfinite(out["E_interior"]) and "uncalibrated_coefficients" in out
+    strict_loads((tmp_path / "o" / "summary.json").read_text())
