@@ -10,7 +10,8 @@
 //!
 //! Decisions:
 //! - A solve is skipped when it provably changes nothing: no point reacted since the
-//!   last solve (so no property changed), the load factor is the same, and no bond broke
+//!   last solve (so no property changed; whether a point reacts is the reaction law's
+//!   own trigger, `ReactionLaw::reacting`), the load factor is the same, and no bond broke
 //!   or point was newly held. The equilibrium is then the previous one.
 //! - t_f is the time of the first solve that ends with a broken bond; t_F the time of the
 //!   first solve with no force-controlled equilibrium: Newton failure after the full
@@ -371,14 +372,8 @@ impl Coupled {
             if let Err(e) = self.transport.advance(h, 1) {
                 return Err(self.unstable_step(e, h));
             }
-            let w = self.transport.w();
-            let c = &self.model.c;
-            for p in 0..c.len() {
-                if self.reaction.reacts(p) && w[p] >= 0.5 && c[p] > 0.0 {
-                    reacted = true;
-                    break;
-                }
-            }
+            // the law's trigger, on the state the step starts from
+            reacted = reacted || self.reaction.any_reacting(self.transport.w(), &self.model.c);
             self.reaction.advance(h, self.transport.w(), &mut self.model.c)?;
             self.time += h;
         }

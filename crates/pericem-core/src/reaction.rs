@@ -30,6 +30,16 @@ use crate::properties::{Linear, Material};
 /// `dc/dt = -r(c, w) c`.
 pub trait ReactionLaw {
     fn rate(&self, c: f64, w: f64) -> f64;
+
+    /// Whether a point in state (c, w) reacts now: the coupled driver asks this to
+    /// decide whether a half cycle changed the solid, and so whether the next
+    /// equilibrium solve may be skipped. The default is a positive rate on solid that
+    /// is left; a law with a trigger of its own says so here, so the driver never
+    /// skips a solve the law needs.
+    #[inline]
+    fn reacting(&self, c: f64, w: f64) -> bool {
+        c > 0.0 && self.rate(c, w) > 0.0
+    }
 }
 
 impl<T: ReactionLaw + ?Sized> ReactionLaw for Box<T> {
@@ -37,12 +47,22 @@ impl<T: ReactionLaw + ?Sized> ReactionLaw for Box<T> {
     fn rate(&self, c: f64, w: f64) -> f64 {
         (**self).rate(c, w)
     }
+
+    #[inline]
+    fn reacting(&self, c: f64, w: f64) -> bool {
+        (**self).reacting(c, w)
+    }
 }
 
 impl<T: ReactionLaw + ?Sized> ReactionLaw for &T {
     #[inline]
     fn rate(&self, c: f64, w: f64) -> f64 {
         (**self).rate(c, w)
+    }
+
+    #[inline]
+    fn reacting(&self, c: f64, w: f64) -> bool {
+        (**self).reacting(c, w)
     }
 }
 
@@ -73,6 +93,14 @@ impl ReactionLaw for StepTrigger {
         } else {
             0.0
         }
+    }
+
+    /// Wet (w at or above the trigger) solid that is left reacts, whatever K(c): the
+    /// trigger of (P11) decides, so a zero rate still counts as reacting (the driver
+    /// then solves, as it must where K(c) becomes positive later in a study's range).
+    #[inline]
+    fn reacting(&self, c: f64, w: f64) -> bool {
+        w >= self.threshold && c > 0.0
     }
 }
 
@@ -108,6 +136,12 @@ impl<L: ReactionLaw> Reaction<L> {
 
     pub fn reacts(&self, p: usize) -> bool {
         self.reacts[p]
+    }
+
+    /// Whether any reacting point reacts in the state (`w`, `c`), by the law's own
+    /// trigger ([`ReactionLaw::reacting`]).
+    pub fn any_reacting(&self, w: &[f64], c: &[f64]) -> bool {
+        self.reacts.iter().zip(w).zip(c).any(|((&on, &wi), &ci)| on && self.law.reacting(ci, wi))
     }
 
     /// Advances (P11) by `dt` at every reacting point with the rate frozen at the step
@@ -168,6 +202,30 @@ pub fn exposed_points(intact: &[u32], initial: &[u32]) -> Result<Vec<u32>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A law with another trigger: reacts only from w = 0.8 on, at a constant rate.
+    struct LateTrigger;
+
+    impl ReactionLaw for LateTrigger {
+        fn rate(&self, _c: f64, w: f64) -> f64 {
+            if w >= 0.8 { 3.0 } else { 0.0 }
+        }
+    }
+
+    #[test]
+    fn the_driver_asks_the_law_whether_a_point_reacts() {
+        // the step trigger of (P11): wet solid reacts, even where K(c) = 0
+        let step = Reaction::new(StepTrigger::new(Linear { pristine: 0.0, change: 0.0 }), 3);
+        assert!(step.any_reacting(&[0.0, 0.5, 0.0], &[1.0, 1.0, 1.0]));
+        assert!(!step.any_reacting(&[0.0, 0.49, 1.0], &[1.0, 1.0, 0.0]));
+        // another law's trigger: w = 0.6 does not react, w = 0.8 does (the default rule)
+        let mut late = Reaction::new(LateTrigger, 2);
+        assert!(!late.any_reacting(&[0.6, 0.6], &[1.0, 1.0]));
+        assert!(late.any_reacting(&[0.6, 0.8], &[1.0, 1.0]));
+        assert!(!late.any_reacting(&[0.6, 0.8], &[1.0, 0.0])); // no solid left
+        late.set_non_reacting(1).unwrap();
+        assert!(!late.any_reacting(&[0.6, 0.8], &[1.0, 1.0])); // a non-reacting point never does
+    }
 
     #[test]
     fn step_trigger_reacts_from_one_half_on() {
