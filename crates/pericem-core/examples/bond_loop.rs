@@ -262,7 +262,12 @@ fn register_unchecked(d: &Data, grad: &mut [f64], w: f64) -> f64 {
         let ui = d.u[i];
         let mut g0 = grad[di];
         let mut g1 = grad[di + 1];
-        let per = d.j[b0..b1].iter().zip(&d.xi0[b0..b1]).zip(&d.intact[b0..b1]).zip(&d.k[b0..b1]).zip(&d.rest[b0..b1]);
+        let per = d.j[b0..b1]
+            .iter()
+            .zip(&d.xi0[b0..b1])
+            .zip(&d.intact[b0..b1])
+            .zip(&d.k[b0..b1])
+            .zip(&d.rest[b0..b1]);
         for ((((&j, xi0), &intact), &k), &l) in per {
             if !intact {
                 continue;
@@ -302,7 +307,12 @@ fn register_slices(d: &Data, grad: &mut [f64], w: f64) -> f64 {
         let ui = d.u[i];
         let mut g0 = grad[di];
         let mut g1 = grad[di + 1];
-        let per = d.j[b0..b1].iter().zip(&d.xi0[b0..b1]).zip(&d.intact[b0..b1]).zip(&d.k[b0..b1]).zip(&d.rest[b0..b1]);
+        let per = d.j[b0..b1]
+            .iter()
+            .zip(&d.xi0[b0..b1])
+            .zip(&d.intact[b0..b1])
+            .zip(&d.k[b0..b1])
+            .zip(&d.rest[b0..b1]);
         for ((((&j, xi0), &intact), &k), &l) in per {
             if !intact {
                 continue;
@@ -342,7 +352,13 @@ unsafe fn unchecked_chunk4(d: &Data, grad: &mut [f64], w: f64) -> f64 {
         let ui = d.u[p];
         let mut g0 = grad[di];
         let mut g1 = grad[di + 1];
-        let (js, xs0, ins, ks, ls) = (&d.j[b0..b1], &d.xi0[b0..b1], &d.intact[b0..b1], &d.k[b0..b1], &d.rest[b0..b1]);
+        let (js, xs0, ins, ks, ls) = (
+            &d.j[b0..b1],
+            &d.xi0[b0..b1],
+            &d.intact[b0..b1],
+            &d.k[b0..b1],
+            &d.rest[b0..b1],
+        );
         let m = b1 - b0;
         let mut q0 = 0;
         while q0 < m {
@@ -405,7 +421,13 @@ unsafe fn unchecked_chunk4_set(d: &Data, grad: &mut [f64], w: f64) -> f64 {
         let ui = d.u[p];
         let mut g0 = grad[di];
         let mut g1 = grad[di + 1];
-        let (js, xs0, ins, ks, ls) = (&d.j[b0..b1], &d.xi0[b0..b1], &d.intact[b0..b1], &d.k[b0..b1], &d.rest[b0..b1]);
+        let (js, xs0, ins, ks, ls) = (
+            &d.j[b0..b1],
+            &d.xi0[b0..b1],
+            &d.intact[b0..b1],
+            &d.k[b0..b1],
+            &d.rest[b0..b1],
+        );
         let m = b1 - b0;
         let mut q0 = 0;
         while q0 < m {
@@ -415,7 +437,11 @@ unsafe fn unchecked_chunk4_set(d: &Data, grad: &mut [f64], w: f64) -> f64 {
                     let j = *js.get_unchecked(q0 + q) as usize;
                     let uj = d.u.get_unchecked(j);
                     let xi0 = xs0.get_unchecked(q0 + q);
-                    (xi0[0] + uj[0] - ui[0], xi0[1] + uj[1] - ui[1], *ls.get_unchecked(q0 + q))
+                    (
+                        xi0[0] + uj[0] - ui[0],
+                        xi0[1] + uj[1] - ui[1],
+                        *ls.get_unchecked(q0 + q),
+                    )
                 } else {
                     (1.0, 0.0, 1.0)
                 }
@@ -496,7 +522,10 @@ fn sum_only(d: &Data, _grad: &mut [f64], _w: f64) -> f64 {
 }
 
 fn main() {
-    let calls: usize = std::env::args().nth(1).map(|s| s.parse().expect("CALLS")).unwrap_or(2000);
+    let calls: usize = std::env::args()
+        .nth(1)
+        .map(|s| s.parse().expect("CALLS"))
+        .unwrap_or(2000);
     let spec: BodySpec = serde_json::from_str(r#"{"shape": {"kind": "rectangle", "min": [0, 0], "max": [4.0, 24.0]}, "spacing": 0.5, "neighbours": 20, "slits": []}"#).unwrap();
     let body = Body::build(&spec).unwrap();
     let n = body.n_points();
@@ -508,7 +537,9 @@ fn main() {
     for p in 0..n {
         run[p + 1] += run[p];
     }
-    let u: Vec<P2> = (0..n).map(|p| [1e-3 * ((p * 7 + 1) as f64).sin(), 1e-3 * ((p * 3 + 2) as f64).cos()]).collect();
+    let u: Vec<P2> = (0..n)
+        .map(|p| [1e-3 * ((p * 7 + 1) as f64).sin(), 1e-3 * ((p * 3 + 2) as f64).cos()])
+        .collect();
     let d = Data {
         i: body.bonds.i.clone(),
         j: body.bonds.j.clone(),
@@ -521,7 +552,20 @@ fn main() {
         run,
     };
     println!("{n} points, {nb} bonds");
-    let names = ["plain", "no sqrt/div (diagnostic)", "i in registers", "4 lengths per vector", "no scatter", "scatter only", "sum of k", "registers + 4 per vector", "registers, unchecked", "registers, slices", "unchecked + 4 per vector", "unchecked + 4 per vector, set"];
+    let names = [
+        "plain",
+        "no sqrt/div (diagnostic)",
+        "i in registers",
+        "4 lengths per vector",
+        "no scatter",
+        "scatter only",
+        "sum of k",
+        "registers + 4 per vector",
+        "registers, unchecked",
+        "registers, slices",
+        "unchecked + 4 per vector",
+        "unchecked + 4 per vector, set",
+    ];
     let mut t: Vec<Vec<f64>> = vec![Vec::with_capacity(calls); names.len()];
     let mut out: Vec<(Vec<f64>, f64)> = vec![(vec![0.0; 2 * n], 0.0); names.len()];
     for _ in 0..calls {
@@ -549,7 +593,19 @@ fn main() {
     let base = median(t[0].clone());
     for k in 0..names.len() {
         let m = median(t[k].clone());
-        let same = out[k].0.iter().zip(out[0].0.iter()).all(|(a, b)| a.to_bits() == b.to_bits()) && out[k].1.to_bits() == out[0].1.to_bits();
-        println!("{:28} {:8.1} us  {:5.1} ns/bond  plain/this {:.2}  same bits {}", names[k], m * 1e6, m * 1e9 / nb as f64, base / m, same);
+        let same = out[k]
+            .0
+            .iter()
+            .zip(out[0].0.iter())
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+            && out[k].1.to_bits() == out[0].1.to_bits();
+        println!(
+            "{:28} {:8.1} us  {:5.1} ns/bond  plain/this {:.2}  same bits {}",
+            names[k],
+            m * 1e6,
+            m * 1e9 / nb as f64,
+            base / m,
+            same
+        );
     }
 }

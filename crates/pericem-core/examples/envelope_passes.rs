@@ -21,7 +21,10 @@ fn median(mut t: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    let calls: usize = std::env::args().nth(1).map(|s| s.parse().expect("CALLS: a positive integer")).unwrap_or(2000);
+    let calls: usize = std::env::args()
+        .nth(1)
+        .map(|s| s.parse().expect("CALLS: a positive integer"))
+        .unwrap_or(2000);
     let (nx, ny) = (9, 91);
     let (p, v) = grid_system(nx, ny, 2, 7);
     let n = p.n();
@@ -30,7 +33,13 @@ fn main() {
     pc.factorize(&v).expect("SPD by construction");
     let x0: Vec<f64> = (0..2 * n).map(|i| ((i * 7 + 3) as f64).sin()).collect();
     let mut x = x0.clone();
-    let names = ["forward, plain", "forward, pipelined", "forward, 2 columns", "backward, plain", "backward, pipelined"];
+    let names = [
+        "forward, plain",
+        "forward, pipelined",
+        "forward, 2 columns",
+        "backward, plain",
+        "backward, pipelined",
+    ];
     let mut t: Vec<Vec<f64>> = vec![Vec::with_capacity(calls); names.len()];
     let mut out: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
     for _ in 0..calls {
@@ -52,11 +61,18 @@ fn main() {
     let same_fwd = bits(&out[0], &out[1]) && bits(&out[0], &out[2]);
     let same_bwd = bits(&out[3], &out[4]);
     let m: Vec<f64> = t.into_iter().map(median).collect();
-    println!("envelope passes: {n} unknowns, {} stored entries, {calls} alternated calls each", pc.nnz());
+    println!(
+        "envelope passes: {n} unknowns, {} stored entries, {calls} alternated calls each",
+        pc.nnz()
+    );
     for (name, mk) in names.iter().zip(&m) {
         println!("  {name:<22} median {mk:7.1} us");
     }
-    println!("  forward: plain / pipelined = {:.2}; two columns per call / one pipelined column = {:.2}", m[0] / m[1], m[2] / m[1]);
+    println!(
+        "  forward: plain / pipelined = {:.2}; two columns per call / one pipelined column = {:.2}",
+        m[0] / m[1],
+        m[2] / m[1]
+    );
     println!("  backward: plain / pipelined = {:.2}", m[3] / m[4]);
     println!("  same bits: forward {same_fwd}, backward {same_bwd}");
     if !(same_fwd && same_bwd) {

@@ -49,7 +49,10 @@ impl BodySpec {
     /// not admissible (the admissible counts are listed).
     pub fn horizon(&self) -> Result<f64> {
         let h_over_s = horizon_over_s(self.neighbours).map_err(|e| match e {
-            PericemError::Input { message, .. } => PericemError::Input { field: "body.neighbours".into(), message },
+            PericemError::Input { message, .. } => PericemError::Input {
+                field: "body.neighbours".into(),
+                message,
+            },
             other => other,
         })?;
         Ok(h_over_s * self.spacing)
@@ -71,7 +74,10 @@ impl BodySpec {
     /// `body.anchor`) and the allowed range.
     pub fn validate(&self) -> Result<()> {
         if !(self.spacing.is_finite() && self.spacing > 0.0) {
-            return input_err("body.spacing", format!("must be a finite length > 0 cm, got {}", self.spacing));
+            return input_err(
+                "body.spacing",
+                format!("must be a finite length > 0 cm, got {}", self.spacing),
+            );
         }
         self.horizon()?;
         self.shape.validate("body.shape")?;
@@ -172,7 +178,15 @@ impl Body {
         let bonds = find_bonds(&points, h, &spec.slits, spec.neighbours)?;
         let adjacency = adjacency(points.len(), &bonds)?;
         let dv = spec.spacing * spec.spacing / 2.0;
-        Ok(Body { points, spacing: spec.spacing, dv, horizon: h, vh: std::f64::consts::PI * h * h, bonds, adjacency })
+        Ok(Body {
+            points,
+            spacing: spec.spacing,
+            dv,
+            horizon: h,
+            vh: std::f64::consts::PI * h * h,
+            bonds,
+            adjacency,
+        })
     }
 
     pub fn n_points(&self) -> usize {
@@ -182,7 +196,9 @@ impl Body {
     /// Indices of the points inside `shape` (e.g. a support half-disk).
     pub fn select(&self, shape: &Shape) -> Vec<u32> {
         let tol = 1e-9 * self.spacing;
-        (0..self.points.len() as u32).filter(|&p| shape.contains(self.points[p as usize], tol)).collect()
+        (0..self.points.len() as u32)
+            .filter(|&p| shape.contains(self.points[p as usize], tol))
+            .collect()
     }
 }
 
@@ -208,7 +224,11 @@ pub fn find_bonds(points: &[P2], h: f64, slits: &[Slit], neighbours: usize) -> R
         )
     };
     // counting sort of points into cells
-    let mut start = memory::filled("the neighbour-search cells", memory::checked_len("the neighbour-search cells", nx, ny)? + 1, 0u32)?;
+    let mut start = memory::filled(
+        "the neighbour-search cells",
+        memory::checked_len("the neighbour-search cells", nx, ny)? + 1,
+        0u32,
+    )?;
     for p in points {
         let (cx, cy) = cell_of(p);
         start[cy * nx + cx + 1] += 1;
@@ -277,7 +297,14 @@ pub fn find_bonds(points: &[P2], h: f64, slits: &[Slit], neighbours: usize) -> R
 /// `u32::MAX / 2` bonds, which [`MAX_BONDS`] keeps far below.
 pub fn adjacency(n: usize, bonds: &Bonds) -> Result<Adjacency> {
     if bonds.len() > u32::MAX as usize / 2 {
-        return input_err("body", format!("has {} bonds; the adjacency holds at most {}", bonds.len(), u32::MAX / 2));
+        return input_err(
+            "body",
+            format!(
+                "has {} bonds; the adjacency holds at most {}",
+                bonds.len(),
+                u32::MAX / 2
+            ),
+        );
     }
     let what = "the point-to-bond adjacency";
     let mut start = memory::filled(what, n + 1, 0u32)?;
@@ -319,7 +346,10 @@ mod tests {
     #[test]
     fn cell_list_matches_brute_force_and_interior_points_have_n_bonds() {
         let spec = BodySpec {
-            shape: Shape::Rectangle { min: [0.0, 0.0], max: [6.0, 4.0] },
+            shape: Shape::Rectangle {
+                min: [0.0, 0.0],
+                max: [6.0, 4.0],
+            },
             spacing: 0.5,
             neighbours: 20,
             slits: vec![],
@@ -342,7 +372,16 @@ mod tests {
         // the default local-mechanism limit: counted here as the bonds of an interior
         // point plus itself, independently of the V_h / dV identity it is computed from
         for n in [4usize, 8, 20, 36, 44, 80, 120] {
-            let spec = BodySpec { shape: Shape::Rectangle { min: [0.0, 0.0], max: [8.0, 8.0] }, spacing: 0.5, neighbours: n, slits: vec![], anchor: None };
+            let spec = BodySpec {
+                shape: Shape::Rectangle {
+                    min: [0.0, 0.0],
+                    max: [8.0, 8.0],
+                },
+                spacing: 0.5,
+                neighbours: n,
+                slits: vec![],
+                anchor: None,
+            };
             let b = Body::build(&spec).unwrap();
             let centre = (0..b.n_points())
                 .min_by(|&p, &q| {
@@ -350,16 +389,33 @@ mod tests {
                     d(p).partial_cmp(&d(q)).unwrap()
                 })
                 .unwrap();
-            assert_eq!(b.family_points(), (b.adjacency.bonds(centre).len() + 1) as f64, "N = {n}");
+            assert_eq!(
+                b.family_points(),
+                (b.adjacency.bonds(centre).len() + 1) as f64,
+                "N = {n}"
+            );
             assert_eq!(b.family_points(), (n + 1) as f64);
         }
     }
 
     #[test]
     fn slit_cuts_bonds_across_it_only() {
-        let shape = Shape::Rectangle { min: [0.0, 0.0], max: [6.0, 4.0] };
-        let slit = Slit { a: [3.0, -1.0], b: [3.0, 1.0], width: 0.05 };
-        let spec = BodySpec { shape, spacing: 0.5, neighbours: 20, slits: vec![slit.clone()], anchor: None };
+        let shape = Shape::Rectangle {
+            min: [0.0, 0.0],
+            max: [6.0, 4.0],
+        };
+        let slit = Slit {
+            a: [3.0, -1.0],
+            b: [3.0, 1.0],
+            width: 0.05,
+        };
+        let spec = BodySpec {
+            shape,
+            spacing: 0.5,
+            neighbours: 20,
+            slits: vec![slit.clone()],
+            anchor: None,
+        };
         let b = Body::build(&spec).unwrap();
         for k in 0..b.bonds.len() {
             let p = b.points[b.bonds.i[k] as usize];
@@ -371,7 +427,16 @@ mod tests {
     }
 
     fn spec(spacing: f64, neighbours: usize) -> BodySpec {
-        BodySpec { shape: Shape::Rectangle { min: [0.0, 0.0], max: [8.0, 3.0] }, spacing, neighbours, slits: vec![], anchor: None }
+        BodySpec {
+            shape: Shape::Rectangle {
+                min: [0.0, 0.0],
+                max: [8.0, 3.0],
+            },
+            spacing,
+            neighbours,
+            slits: vec![],
+            anchor: None,
+        }
     }
 
     fn message(s: &BodySpec) -> String {
@@ -382,41 +447,67 @@ mod tests {
     fn a_nan_zero_negative_or_infinite_spacing_is_refused_by_name() {
         for v in [f64::NAN, 0.0, -0.5, f64::INFINITY] {
             let m = message(&spec(v, 20));
-            assert!(m.starts_with("invalid input: body.spacing: must be a finite length > 0 cm"), "{m}");
+            assert!(
+                m.starts_with("invalid input: body.spacing: must be a finite length > 0 cm"),
+                "{m}"
+            );
         }
     }
 
     #[test]
     fn an_absurd_neighbour_count_is_refused_at_once() {
         let m = message(&spec(0.5, 1_000_000_000));
-        assert!(m.starts_with("invalid input: body.neighbours: 1000000000 admits no horizon; allowed: 4, 8, 20"), "{m}");
+        assert!(
+            m.starts_with("invalid input: body.neighbours: 1000000000 admits no horizon; allowed: 4, 8, 20"),
+            "{m}"
+        );
     }
 
     #[test]
     fn a_body_beyond_the_point_or_bond_cap_is_refused_before_any_point_is_made() {
         // 8 x 3 cm at s = 1e-4 cm: 4.8e9 points
         let m = message(&spec(1e-4, 20));
-        assert!(m.starts_with("invalid input: body.spacing: s = 0.0001 cm gives about 4.800e9 lattice points"), "{m}");
+        assert!(
+            m.starts_with("invalid input: body.spacing: s = 0.0001 cm gives about 4.800e9 lattice points"),
+            "{m}"
+        );
         assert!(m.contains("the limit is 5e7"), "{m}");
         // 1.2e7 points are allowed by the point cap, but at N = 884 they carry 5.3e9 bonds
         let m = message(&spec(0.002, 884));
-        assert!(m.starts_with("invalid input: body.neighbours: N = 884 on about 1.20"), "{m}");
+        assert!(
+            m.starts_with("invalid input: body.neighbours: N = 884 on about 1.20"),
+            "{m}"
+        );
         assert!(m.contains("the limit is 1e9"), "{m}");
         let mut big = spec(0.5, 20);
-        big.shape = Shape::Rectangle { min: [0.0, 0.0], max: [1e30, 1.0] };
+        big.shape = Shape::Rectangle {
+            min: [0.0, 0.0],
+            max: [1e30, 1.0],
+        };
         assert!(message(&big).starts_with("invalid input: body.spacing: s = 0.5 cm gives about"));
     }
 
     #[test]
     fn non_finite_shape_slit_and_anchor_numbers_are_refused_by_name() {
         let mut s = spec(0.5, 20);
-        s.shape = Shape::Rectangle { min: [0.0, f64::NAN], max: [8.0, 3.0] };
+        s.shape = Shape::Rectangle {
+            min: [0.0, f64::NAN],
+            max: [8.0, 3.0],
+        };
         assert!(message(&s).starts_with("invalid input: body.shape.min: must be a finite point"));
         let mut s = spec(0.5, 20);
-        s.slits = vec![Slit { a: [4.0, -1.0], b: [4.0, f64::INFINITY], width: 0.0 }];
+        s.slits = vec![Slit {
+            a: [4.0, -1.0],
+            b: [4.0, f64::INFINITY],
+            width: 0.0,
+        }];
         assert!(message(&s).starts_with("invalid input: body.slits[0].b: must be a finite point"));
         let mut s = spec(0.5, 20);
-        s.slits = vec![Slit { a: [4.0, -1.0], b: [4.0, 1.0], width: f64::NAN }];
+        s.slits = vec![Slit {
+            a: [4.0, -1.0],
+            b: [4.0, 1.0],
+            width: f64::NAN,
+        }];
         assert!(message(&s).starts_with("invalid input: body.slits[0].width: must be in [0, s = 0.5) cm"));
         let mut s = spec(0.5, 20);
         s.anchor = Some([f64::NAN, 0.0]);

@@ -77,7 +77,16 @@ impl LinearBrittle {
         tension_limit: bool,
         compression_limit: bool,
     ) -> Self {
-        Self::try_with_limits(material, coefficients, bonds, horizon, c, tension_limit, compression_limit).expect("bond parameter allocation")
+        Self::try_with_limits(
+            material,
+            coefficients,
+            bonds,
+            horizon,
+            c,
+            tension_limit,
+            compression_limit,
+        )
+        .expect("bond parameter allocation")
     }
 
     /// [`LinearBrittle::with_limits`] with the per-bond parameters allocated fallibly
@@ -122,8 +131,16 @@ impl BondLaw for LinearBrittle {
                 k,
                 rest,
                 k_over_rest: k / rest,
-                lam_max: if self.tension_limit { cf.c_t * m.toughness.at(cb) / (e * sh) } else { f64::INFINITY },
-                lam_min: if self.compression_limit { -cf.c_c * m.compressive_strength.at(cb) / e } else { f64::NEG_INFINITY },
+                lam_max: if self.tension_limit {
+                    cf.c_t * m.toughness.at(cb) / (e * sh)
+                } else {
+                    f64::INFINITY
+                },
+                lam_min: if self.compression_limit {
+                    -cf.c_c * m.compressive_strength.at(cb) / e
+                } else {
+                    f64::NEG_INFINITY
+                },
             };
         }
     }

@@ -57,7 +57,17 @@ pub struct BreakageSchedule {
 
 impl Default for BreakageSchedule {
     fn default() -> Self {
-        BreakageSchedule { initial_inflation: 1.5, stages: 4, batch_ratio: 0.95, max_rounds: 20000, linear_prediction: true, tie_tolerance: 1e-6, converged_prediction: false, max_prediction_steps: 8, prediction_tolerance: 1.0 }
+        BreakageSchedule {
+            initial_inflation: 1.5,
+            stages: 4,
+            batch_ratio: 0.95,
+            max_rounds: 20000,
+            linear_prediction: true,
+            tie_tolerance: 1e-6,
+            converged_prediction: false,
+            max_prediction_steps: 8,
+            prediction_tolerance: 1.0,
+        }
     }
 }
 
@@ -68,25 +78,43 @@ impl BreakageSchedule {
     /// Checks every field's range (fields `breakage.<name>`); NaN fails every range.
     pub fn validate(&self) -> Result<()> {
         if !(self.initial_inflation >= 1.0 && self.initial_inflation <= 100.0) {
-            return input_err("breakage.initial_inflation", format!("must be in [1, 100], got {}", self.initial_inflation));
+            return input_err(
+                "breakage.initial_inflation",
+                format!("must be in [1, 100], got {}", self.initial_inflation),
+            );
         }
         if !(1..=50).contains(&self.stages) {
             return input_err("breakage.stages", format!("must be in [1, 50], got {}", self.stages));
         }
         if !(self.batch_ratio > 0.0 && self.batch_ratio <= 1.0) {
-            return input_err("breakage.batch_ratio", format!("must be in (0, 1], got {}", self.batch_ratio));
+            return input_err(
+                "breakage.batch_ratio",
+                format!("must be in (0, 1], got {}", self.batch_ratio),
+            );
         }
         if self.max_rounds > MAX_ROUNDS {
-            return input_err("breakage.max_rounds", format!("must be in [0, {MAX_ROUNDS}], got {}", self.max_rounds));
+            return input_err(
+                "breakage.max_rounds",
+                format!("must be in [0, {MAX_ROUNDS}], got {}", self.max_rounds),
+            );
         }
         if !(self.tie_tolerance >= 0.0 && self.tie_tolerance <= 1e-3) {
-            return input_err("breakage.tie_tolerance", format!("must be in [0, 1e-3], got {}", self.tie_tolerance));
+            return input_err(
+                "breakage.tie_tolerance",
+                format!("must be in [0, 1e-3], got {}", self.tie_tolerance),
+            );
         }
         if !(1..=100).contains(&self.max_prediction_steps) {
-            return input_err("breakage.max_prediction_steps", format!("must be in [1, 100], got {}", self.max_prediction_steps));
+            return input_err(
+                "breakage.max_prediction_steps",
+                format!("must be in [1, 100], got {}", self.max_prediction_steps),
+            );
         }
         if !(self.prediction_tolerance > 0.0 && self.prediction_tolerance <= 1.0) {
-            return input_err("breakage.prediction_tolerance", format!("must be in (0, 1], got {}", self.prediction_tolerance));
+            return input_err(
+                "breakage.prediction_tolerance",
+                format!("must be in (0, 1], got {}", self.prediction_tolerance),
+            );
         }
         Ok(())
     }
@@ -95,7 +123,8 @@ impl BreakageSchedule {
         if self.stages <= 1 {
             return 1.0;
         }
-        self.initial_inflation.powf((self.stages - 1 - k) as f64 / (self.stages - 1) as f64)
+        self.initial_inflation
+            .powf((self.stages - 1 - k) as f64 / (self.stages - 1) as f64)
     }
 }
 
@@ -143,7 +172,10 @@ pub fn solve_with_breakage<L: BondLaw>(
     schedule: &BreakageSchedule,
     work: &mut Vec<(f64, u32)>,
 ) -> EquilibriumReport {
-    let mut rep = EquilibriumReport { broken_per_stage: vec![0; schedule.stages.max(1)], ..Default::default() };
+    let mut rep = EquilibriumReport {
+        broken_per_stage: vec![0; schedule.stages.max(1)],
+        ..Default::default()
+    };
     let stages = schedule.stages.max(1);
     // the state is in equilibrium (and unchanged) after a converged solve with no
     // breakage since: a new stage then only needs the overstrain check, not a solve
@@ -228,7 +260,13 @@ pub fn solve_with_breakage<L: BondLaw>(
 /// when the state is now a prediction; false when the caller must make a full solve.
 fn predict<L: BondLaw>(mech: &mut Mechanics<L>, body: &Body, lambda: f64, schedule: &BreakageSchedule) -> bool {
     if schedule.converged_prediction {
-        mech.predict_to_equilibrium(body, lambda, schedule.max_prediction_steps, schedule.prediction_tolerance).is_ok()
+        mech.predict_to_equilibrium(
+            body,
+            lambda,
+            schedule.max_prediction_steps,
+            schedule.prediction_tolerance,
+        )
+        .is_ok()
     } else {
         mech.predict(body, lambda).is_ok()
     }

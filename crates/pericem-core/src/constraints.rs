@@ -16,11 +16,22 @@ use crate::geometry::{check_point, Shape, P2};
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ConstraintKind {
     /// u = lambda * value (both components).
-    Fixed { #[serde(default)] value: P2 },
+    Fixed {
+        #[serde(default)]
+        value: P2,
+    },
     /// (u - lambda * value n) . n = 0 along the unit normal n.
-    Roller { normal: P2, #[serde(default)] value: f64 },
+    Roller {
+        normal: P2,
+        #[serde(default)]
+        value: f64,
+    },
     /// |x - x_bar| = |X - X_bar|, x_bar = centre + lambda * displacement: rotation free.
-    Pin { centre: P2, #[serde(default)] displacement: P2 },
+    Pin {
+        centre: P2,
+        #[serde(default)]
+        displacement: P2,
+    },
     /// A pin whose centre slides along `direction` under the force `force` [GPa cm],
     /// positive along `direction`. Its position along the slider is an unknown.
     SliderPin { centre: P2, direction: P2, force: f64 },
@@ -53,7 +64,11 @@ impl ConstraintSpec {
                 check_point(&f("centre"), *centre)?;
                 check_point(&f("displacement"), *displacement)
             }
-            ConstraintKind::SliderPin { centre, direction, force } => {
+            ConstraintKind::SliderPin {
+                centre,
+                direction,
+                force,
+            } => {
                 check_point(&f("centre"), *centre)?;
                 check_direction(&f("direction"), *direction)?;
                 check_finite(&f("force"), *force)
@@ -75,7 +90,10 @@ fn check_finite(field: &str, v: f64) -> Result<()> {
 fn check_direction(field: &str, v: P2) -> Result<()> {
     let l = (v[0] * v[0] + v[1] * v[1]).sqrt();
     if !(v[0].is_finite() && v[1].is_finite() && l > 0.0 && l.is_finite()) {
-        return input_err(field, format!("must be a finite vector of non-zero length, got [{}, {}]", v[0], v[1]));
+        return input_err(
+            field,
+            format!("must be a finite vector of non-zero length, got [{}, {}]", v[0], v[1]),
+        );
     }
     Ok(())
 }
@@ -104,9 +122,10 @@ impl Constraint {
     /// Centre of a pin at load factor `lambda` and slider position `s`.
     pub fn centre(&self, lambda: f64, s: f64) -> Option<P2> {
         match &self.kind {
-            ConstraintKind::Pin { centre, displacement } => {
-                Some([centre[0] + lambda * displacement[0], centre[1] + lambda * displacement[1]])
-            }
+            ConstraintKind::Pin { centre, displacement } => Some([
+                centre[0] + lambda * displacement[0],
+                centre[1] + lambda * displacement[1],
+            ]),
             ConstraintKind::SliderPin { centre, direction, .. } => {
                 Some([centre[0] + s * direction[0], centre[1] + s * direction[1]])
             }
@@ -179,7 +198,11 @@ impl Constraint {
                         hess[i][j] = w * (n[i] * n[j] + a * (d - n[i] * n[j]));
                     }
                 }
-                PointTerm { energy: 0.5 * w * g * g, grad: [w * g * n[0], w * g * n[1]], hess }
+                PointTerm {
+                    energy: 0.5 * w * g * g,
+                    grad: [w * g * n[0], w * g * n[1]],
+                    hess,
+                }
             }
         }
     }
@@ -232,12 +255,28 @@ mod tests {
     fn penalty_gradients_and_hessians_match_finite_differences() {
         let kinds = vec![
             ConstraintKind::Fixed { value: [0.1, -0.2] },
-            ConstraintKind::Roller { normal: [0.6, 0.8], value: 0.05 },
-            ConstraintKind::Pin { centre: [0.0, 0.0], displacement: [0.0, -0.1] },
-            ConstraintKind::SliderPin { centre: [0.0, 0.0], direction: [0.0, -1.0], force: 1.0 },
+            ConstraintKind::Roller {
+                normal: [0.6, 0.8],
+                value: 0.05,
+            },
+            ConstraintKind::Pin {
+                centre: [0.0, 0.0],
+                displacement: [0.0, -0.1],
+            },
+            ConstraintKind::SliderPin {
+                centre: [0.0, 0.0],
+                direction: [0.0, -1.0],
+                force: 1.0,
+            },
         ];
         for kind in kinds {
-            let c = Constraint { name: "c".into(), kind, points: vec![0], ref_dist: vec![0.5], slider: Some(0) };
+            let c = Constraint {
+                name: "c".into(),
+                kind,
+                points: vec![0],
+                ref_dist: vec![0.5],
+                slider: Some(0),
+            };
             fd_check(&c, [0.3, 0.4], [0.33, 0.37]); // pins: g > 0 here (exact Hessian)
         }
     }

@@ -122,7 +122,10 @@ impl TransportOptions {
             return input_err("transport.dt", format!("must be > 0 yr, got {}", self.dt));
         }
         if self.half_steps as f64 > MAX_HALF_STEPS {
-            return input_err("transport.half_steps", format!("must be in [0, {MAX_HALF_STEPS:e}], got {}", self.half_steps));
+            return input_err(
+                "transport.half_steps",
+                format!("must be in [0, {MAX_HALF_STEPS:e}], got {}", self.half_steps),
+            );
         }
         for (k, r) in self.sources.iter().enumerate() {
             r.validate(&format!("transport.sources[{k}]"))?;
@@ -142,20 +145,35 @@ impl RunOptions {
         if !(self.t_max.is_finite() && self.t_max >= 0.0) {
             return input_err("run.t_max", format!("must be >= 0 yr, got {}", self.t_max));
         }
-        for (name, v) in [("run.load_start", self.load_start), ("run.load_increment", self.load_increment)] {
+        for (name, v) in [
+            ("run.load_start", self.load_start),
+            ("run.load_increment", self.load_increment),
+        ] {
             if !v.is_finite() {
                 return input_err(name, format!("must be finite, got {v}"));
             }
         }
         if !(self.slider_bound.is_finite() && self.slider_bound > 0.0) {
-            return input_err("run.slider_bound", format!("must be finite and > 0 cm, got {}", self.slider_bound));
+            return input_err(
+                "run.slider_bound",
+                format!("must be finite and > 0 cm, got {}", self.slider_bound),
+            );
         }
         if self.snapshot_times.len() > MAX_SNAPSHOT_TIMES {
-            return input_err("run.snapshot_times", format!("lists {} times; at most {MAX_SNAPSHOT_TIMES}", self.snapshot_times.len()));
+            return input_err(
+                "run.snapshot_times",
+                format!(
+                    "lists {} times; at most {MAX_SNAPSHOT_TIMES}",
+                    self.snapshot_times.len()
+                ),
+            );
         }
         for (k, &t) in self.snapshot_times.iter().enumerate() {
             if !(t.is_finite() && t >= 0.0) {
-                return input_err(&format!("run.snapshot_times[{k}]"), format!("must be finite and >= 0 yr, got {t}"));
+                return input_err(
+                    &format!("run.snapshot_times[{k}]"),
+                    format!("must be finite and >= 0 yr, got {t}"),
+                );
             }
         }
         Ok(())
@@ -176,7 +194,12 @@ impl CoupledSpec {
             (true, Some(m)) => (r.t_max / cycle_len).ceil().min(m as f64),
             (true, None) => (r.t_max / cycle_len).ceil(),
             (false, Some(m)) => m as f64,
-            (false, None) => return input_err("run.max_cycles", "required when transport.half_steps = 0 (pure mechanics)"),
+            (false, None) => {
+                return input_err(
+                    "run.max_cycles",
+                    "required when transport.half_steps = 0 (pure mechanics)",
+                )
+            }
         };
         if cycles > MAX_CYCLES {
             return input_err(
@@ -336,7 +359,17 @@ impl Coupled {
             }
         }
         let n = body.n_points();
-        Ok(Coupled { model, transport, reaction, time: 0.0, opts: t.clone(), initial_bonds, intact_buf: vec![0; n], work: Vec::new(), reaction_pending: false })
+        Ok(Coupled {
+            model,
+            transport,
+            reaction,
+            time: 0.0,
+            opts: t.clone(),
+            initial_bonds,
+            intact_buf: vec![0; n],
+            work: Vec::new(),
+            reaction_pending: false,
+        })
     }
 
     /// The transport's refusal of a half step, restated in the coupled spec's own terms:
@@ -386,7 +419,14 @@ impl Coupled {
         crate::bond_law::BondLaw::update(&mut m.mechanics.law, &m.body.bonds, m.body.horizon, &m.c);
         self.transport.update_properties(&m.body, &m.c)?;
         let before = m.mechanics.broken_count();
-        let rep = equilibrium(&mut m.mechanics, &m.body, lambda, m.fracture, &m.spec_breakage, &mut self.work);
+        let rep = equilibrium(
+            &mut m.mechanics,
+            &m.body,
+            lambda,
+            m.fracture,
+            &m.spec_breakage,
+            &mut self.work,
+        );
         if self.opts.infiltration && m.mechanics.broken_count() > before {
             self.intact_buf.iter_mut().for_each(|v| *v = 0);
             let b = &m.body.bonds;
@@ -457,14 +497,22 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
     if out.preload_broken > 0 {
         out.t_f = Some(0.0);
         if keep_fields {
-            memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot("first_breakage")?)?;
+            memory::push(
+                &mut out.snapshots,
+                "the field snapshots",
+                sim.snapshot("first_breakage")?,
+            )?;
         }
     }
     if let Some(f) = rep.failure {
         out.t_failure = Some(0.0);
         out.criterion = Some(f.into());
     }
-    let mut last_good = if keep_fields { Some(sim.snapshot("last_equilibrium")?) } else { None };
+    let mut last_good = if keep_fields {
+        Some(sim.snapshot("last_equilibrium")?)
+    } else {
+        None
+    };
     let mut cycle = 0usize;
     while out.criterion.is_none() || !ro.stop_at_failure {
         if let Some(mc) = ro.max_cycles {
@@ -476,7 +524,10 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
             break;
         }
         if cycle_len == 0.0 && ro.max_cycles.is_none() {
-            return input_err("run.max_cycles", "required when transport.half_steps = 0 (pure mechanics)");
+            return input_err(
+                "run.max_cycles",
+                "required when transport.half_steps = 0 (pure mechanics)",
+            );
         }
         cycle += 1;
         let tt = std::time::Instant::now();
@@ -502,11 +553,19 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
             if broken > 0 && out.t_f.is_none() {
                 out.t_f = Some(sim.time);
                 if keep_fields {
-                    memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot("first_breakage")?)?;
+                    memory::push(
+                        &mut out.snapshots,
+                        "the field snapshots",
+                        sim.snapshot("first_breakage")?,
+                    )?;
                 }
             }
             let runaway = sim.model.mechanics.sliders.iter().any(|s| s.abs() > ro.slider_bound);
-            let failure = rep.failure.map(FailureCriterion::from).or(if runaway { Some(FailureCriterion::SliderRunaway) } else { None });
+            let failure = rep.failure.map(FailureCriterion::from).or(if runaway {
+                Some(FailureCriterion::SliderRunaway)
+            } else {
+                None
+            });
             if let Some(f) = failure {
                 if out.criterion.is_none() {
                     out.t_failure = Some(sim.time);
@@ -546,11 +605,19 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
         }
         if let Some(k) = ro.snapshot_every_cycles {
             if k > 0 && cycle % k == 0 {
-                memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot(&format!("cycle={cycle}"))?)?;
+                memory::push(
+                    &mut out.snapshots,
+                    "the field snapshots",
+                    sim.snapshot(&format!("cycle={cycle}"))?,
+                )?;
             }
         }
         while next_snap < snaps.len() && sim.time + 1e-12 >= snaps[next_snap] {
-            memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot(&format!("t={}", snaps[next_snap]))?)?;
+            memory::push(
+                &mut out.snapshots,
+                "the field snapshots",
+                sim.snapshot(&format!("t={}", snaps[next_snap]))?,
+            )?;
             next_snap += 1;
         }
     }

@@ -28,7 +28,10 @@ pub enum PericemError {
 pub type Result<T> = std::result::Result<T, PericemError>;
 
 pub(crate) fn input_err<T>(field: &str, message: impl Into<String>) -> Result<T> {
-    Err(PericemError::Input { field: field.to_string(), message: message.into() })
+    Err(PericemError::Input {
+        field: field.to_string(),
+        message: message.into(),
+    })
 }
 
 /// `bytes` for a message: exact below 1 KiB, else in KiB, MiB, GiB or TiB with three
@@ -57,9 +60,15 @@ mod tests {
 
     #[test]
     fn out_of_memory_names_the_array_and_its_size() {
-        let e = PericemError::OutOfMemory { what: "the bond list".into(), bytes: 3 << 30 };
+        let e = PericemError::OutOfMemory {
+            what: "the bond list".into(),
+            bytes: 3 << 30,
+        };
         let m = e.to_string();
-        assert!(m.starts_with("out of memory: could not allocate 3.000 GiB (3221225472 bytes) for the bond list"), "{m}");
+        assert!(
+            m.starts_with("out of memory: could not allocate 3.000 GiB (3221225472 bytes) for the bond list"),
+            "{m}"
+        );
         assert_eq!(format_bytes(12), "12 bytes");
         assert_eq!(format_bytes(0), "the memory");
         assert_eq!(format_bytes(1536), "1.500 KiB (1536 bytes)");

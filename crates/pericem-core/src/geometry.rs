@@ -15,7 +15,10 @@ pub type P2 = [f64; 2];
 /// Checks that both coordinates of `p` (named `field`) are finite.
 pub(crate) fn check_point(field: &str, p: P2) -> Result<()> {
     if !(p[0].is_finite() && p[1].is_finite()) {
-        return input_err(field, format!("must be a finite point [x, y] in cm, got [{}, {}]", p[0], p[1]));
+        return input_err(
+            field,
+            format!("must be a finite point [x, y] in cm, got [{}, {}]", p[0], p[1]),
+        );
     }
     Ok(())
 }
@@ -58,16 +61,23 @@ impl Shape {
                 check_length(&format!("{field}.inner"), *inner)?;
                 check_length(&format!("{field}.outer"), *outer)?;
                 if inner > outer {
-                    return input_err(&format!("{field}.inner"), format!("must be <= outer = {outer} cm, got {inner}"));
+                    return input_err(
+                        &format!("{field}.inner"),
+                        format!("must be <= outer = {outer} cm, got {inner}"),
+                    );
                 }
                 Ok(())
             }
-            Shape::Union { parts } => {
-                parts.iter().enumerate().try_for_each(|(k, p)| p.validate(&format!("{field}.parts[{k}]")))
-            }
+            Shape::Union { parts } => parts
+                .iter()
+                .enumerate()
+                .try_for_each(|(k, p)| p.validate(&format!("{field}.parts[{k}]"))),
             Shape::Difference { base, minus } => {
                 base.validate(&format!("{field}.base"))?;
-                minus.iter().enumerate().try_for_each(|(k, p)| p.validate(&format!("{field}.minus[{k}]")))
+                minus
+                    .iter()
+                    .enumerate()
+                    .try_for_each(|(k, p)| p.validate(&format!("{field}.minus[{k}]")))
             }
         }
     }
@@ -85,9 +95,7 @@ impl Shape {
             }
             Shape::Union { parts } => parts.iter().any(|s| s.contains(p, tol)),
             // the removed parts are open sets: their boundary stays in the body
-            Shape::Difference { base, minus } => {
-                base.contains(p, tol) && !minus.iter().any(|s| s.contains(p, -tol))
-            }
+            Shape::Difference { base, minus } => base.contains(p, tol) && !minus.iter().any(|s| s.contains(p, -tol)),
         }
     }
 
@@ -95,7 +103,10 @@ impl Shape {
     pub fn bbox(&self) -> (P2, P2) {
         match self {
             Shape::Rectangle { min, max } => (*min, *max),
-            Shape::Disk { centre, radius } | Shape::Annulus { centre, outer: radius, .. } => (
+            Shape::Disk { centre, radius }
+            | Shape::Annulus {
+                centre, outer: radius, ..
+            } => (
                 [centre[0] - radius, centre[1] - radius],
                 [centre[0] + radius, centre[1] + radius],
             ),
@@ -140,7 +151,10 @@ impl Slit {
         check_point(&format!("{field}.a"), self.a)?;
         check_point(&format!("{field}.b"), self.b)?;
         if !(self.width >= 0.0 && self.width < spacing) {
-            return input_err(&format!("{field}.width"), format!("must be in [0, s = {spacing}) cm, got {}", self.width));
+            return input_err(
+                &format!("{field}.width"),
+                format!("must be in [0, s = {spacing}) cm, got {}", self.width),
+            );
         }
         Ok(())
     }
@@ -195,20 +209,37 @@ mod tests {
 
     #[test]
     fn rectangle_difference_and_annulus() {
-        let r = Shape::Rectangle { min: [0.0, 0.0], max: [2.0, 1.0] };
+        let r = Shape::Rectangle {
+            min: [0.0, 0.0],
+            max: [2.0, 1.0],
+        };
         assert!(r.contains([0.0, 0.0], 1e-12));
         assert!(!r.contains([2.1, 0.5], 1e-12));
-        let d = Shape::Difference { base: Box::new(r), minus: vec![Shape::Disk { centre: [1.0, 0.5], radius: 0.2 }] };
+        let d = Shape::Difference {
+            base: Box::new(r),
+            minus: vec![Shape::Disk {
+                centre: [1.0, 0.5],
+                radius: 0.2,
+            }],
+        };
         assert!(!d.contains([1.0, 0.5], 1e-12));
         assert!(d.contains([1.2, 0.5], 1e-9)); // on the hole's boundary: kept
-        let a = Shape::Annulus { centre: [0.0, 0.0], inner: 1.0, outer: 2.0 };
+        let a = Shape::Annulus {
+            centre: [0.0, 0.0],
+            inner: 1.0,
+            outer: 2.0,
+        };
         assert!(a.contains([1.5, 0.0], 0.0));
         assert!(!a.contains([0.5, 0.0], 0.0));
     }
 
     #[test]
     fn slit_cuts_crossing_bonds_symmetrically() {
-        let s = Slit { a: [0.0, -1.0], b: [0.0, 1.0], width: 0.0 };
+        let s = Slit {
+            a: [0.0, -1.0],
+            b: [0.0, 1.0],
+            width: 0.0,
+        };
         assert!(s.cuts([-0.5, 0.0], [0.5, 0.0]));
         assert!(s.cuts([-0.5, 0.5], [0.5, 1.5])); // through the tip
         assert!(s.cuts([0.5, 0.5], [-0.5, 1.5])); // its mirror image
@@ -221,20 +252,69 @@ mod tests {
     fn validation_names_the_bad_number_of_a_nested_shape() {
         let msg = |s: &Shape| s.validate("body.shape").unwrap_err().to_string();
         let bad = Shape::Difference {
-            base: Box::new(Shape::Rectangle { min: [0.0, 0.0], max: [8.0, 3.0] }),
-            minus: vec![Shape::Disk { centre: [1.0, 1.0], radius: 0.2 }, Shape::Disk { centre: [f64::NAN, 1.0], radius: 0.2 }],
+            base: Box::new(Shape::Rectangle {
+                min: [0.0, 0.0],
+                max: [8.0, 3.0],
+            }),
+            minus: vec![
+                Shape::Disk {
+                    centre: [1.0, 1.0],
+                    radius: 0.2,
+                },
+                Shape::Disk {
+                    centre: [f64::NAN, 1.0],
+                    radius: 0.2,
+                },
+            ],
         };
-        assert!(msg(&bad).starts_with("invalid input: body.shape.minus[1].centre: must be a finite point"), "{}", msg(&bad));
-        let r = Shape::Disk { centre: [0.0, 0.0], radius: -1.0 };
+        assert!(
+            msg(&bad).starts_with("invalid input: body.shape.minus[1].centre: must be a finite point"),
+            "{}",
+            msg(&bad)
+        );
+        let r = Shape::Disk {
+            centre: [0.0, 0.0],
+            radius: -1.0,
+        };
         assert!(msg(&r).starts_with("invalid input: body.shape.radius: must be a finite length >= 0 cm, got -1"));
-        let a = Shape::Annulus { centre: [0.0, 0.0], inner: 2.0, outer: 1.0 };
+        let a = Shape::Annulus {
+            centre: [0.0, 0.0],
+            inner: 2.0,
+            outer: 1.0,
+        };
         assert!(msg(&a).starts_with("invalid input: body.shape.inner: must be <= outer"));
-        let u = Shape::Union { parts: vec![Shape::Rectangle { min: [0.0, f64::INFINITY], max: [1.0, 1.0] }] };
+        let u = Shape::Union {
+            parts: vec![Shape::Rectangle {
+                min: [0.0, f64::INFINITY],
+                max: [1.0, 1.0],
+            }],
+        };
         assert!(msg(&u).starts_with("invalid input: body.shape.parts[0].min"));
-        assert!(Shape::Rectangle { min: [0.0, 0.0], max: [8.0, 3.0] }.validate("x").is_ok());
-        let s = Slit { a: [0.0, 0.0], b: [0.0, f64::NAN], width: 0.0 };
-        assert!(s.validate("body.slits[0]", 0.5).unwrap_err().to_string().contains("body.slits[0].b"));
-        let s = Slit { a: [0.0, 0.0], b: [0.0, 1.0], width: 0.5 };
-        assert!(s.validate("body.slits[0]", 0.5).unwrap_err().to_string().contains("body.slits[0].width: must be in [0, s = 0.5)"));
+        assert!(Shape::Rectangle {
+            min: [0.0, 0.0],
+            max: [8.0, 3.0]
+        }
+        .validate("x")
+        .is_ok());
+        let s = Slit {
+            a: [0.0, 0.0],
+            b: [0.0, f64::NAN],
+            width: 0.0,
+        };
+        assert!(s
+            .validate("body.slits[0]", 0.5)
+            .unwrap_err()
+            .to_string()
+            .contains("body.slits[0].b"));
+        let s = Slit {
+            a: [0.0, 0.0],
+            b: [0.0, 1.0],
+            width: 0.5,
+        };
+        assert!(s
+            .validate("body.slits[0]", 0.5)
+            .unwrap_err()
+            .to_string()
+            .contains("body.slits[0].width: must be in [0, s = 0.5)"));
     }
 }

@@ -67,7 +67,11 @@ pub fn shells(max_radius_over_s: f64) -> Result<Vec<Shell>> {
             j += 1;
         }
         cum += j - i;
-        out.push(Shell { radius_over_s: (k as f64 / 4.0).sqrt(), count: j - i, cumulative: cum });
+        out.push(Shell {
+            radius_over_s: (k as f64 / 4.0).sqrt(),
+            count: j - i,
+            cumulative: cum,
+        });
         i = j;
     }
     Ok(out)
@@ -114,7 +118,10 @@ pub fn horizon_over_s(neighbours: usize) -> Result<f64> {
 /// must be finite and in `(0, MAX_H_OVER_S]` (at 0 the error is 0/0).
 pub fn quadrature_error(h_over_s: f64) -> Result<f64> {
     if !(h_over_s.is_finite() && h_over_s > 0.0 && h_over_s <= MAX_H_OVER_S) {
-        return input_err("h_over_s", format!("must be a finite ratio in (0, {MAX_H_OVER_S}], got {h_over_s}"));
+        return input_err(
+            "h_over_s",
+            format!("must be a finite ratio in (0, {MAX_H_OVER_S}], got {h_over_s}"),
+        );
     }
     let sh = shells(h_over_s + 1.0)?;
     let n = sh
@@ -187,7 +194,10 @@ mod tests {
     #[test]
     fn an_absurd_neighbour_count_names_the_admissible_range() {
         let m = field_of(horizon_over_s(1_000_000_000).unwrap_err());
-        assert!(m.starts_with("neighbours: 1000000000 admits no horizon; allowed: 4, 8, 20"), "{m}");
+        assert!(
+            m.starts_with("neighbours: 1000000000 admits no horizon; allowed: 4, 8, 20"),
+            "{m}"
+        );
         assert!(m.contains("up to 884"), "{m}");
     }
 }

@@ -37,7 +37,11 @@ pub fn lattice_points(shape: &Shape, spacing: f64, anchor: Option<P2>, slits: &[
                 continue;
             }
             let p = [anchor[0] + a as f64 * half, anchor[1] + b as f64 * half];
-            if shape.contains(p, tol) && slits.iter().all(|s| s.distance(p) >= s.width / 2.0 - tol || s.width == 0.0) {
+            if shape.contains(p, tol)
+                && slits
+                    .iter()
+                    .all(|s| s.distance(p) >= s.width / 2.0 - tol || s.width == 0.0)
+            {
                 memory::push(&mut pts, "the lattice points", p)?;
             }
         }
@@ -50,26 +54,40 @@ mod tests {
     use super::*;
 
     fn contains(pts: &[P2], p: P2) -> bool {
-        pts.iter().any(|q| (q[0] - p[0]).abs() < 1e-9 && (q[1] - p[1]).abs() < 1e-9)
+        pts.iter()
+            .any(|q| (q[0] - p[0]).abs() < 1e-9 && (q[1] - p[1]).abs() < 1e-9)
     }
 
     #[test]
     fn rectangle_point_set_is_mirror_symmetric() {
-        let r = Shape::Rectangle { min: [0.0, 0.0], max: [8.0, 3.0] };
+        let r = Shape::Rectangle {
+            min: [0.0, 0.0],
+            max: [8.0, 3.0],
+        };
         let pts = lattice_points(&r, 0.5, None, &[]).unwrap();
         for p in &pts {
             assert!(contains(&pts, [8.0 - p[0], p[1]]));
             assert!(contains(&pts, [p[0], 3.0 - p[1]]));
         }
         // density: one point per s^2/2 in the interior
-        let interior = pts.iter().filter(|p| p[0] > 1.0 && p[0] <= 7.0 && p[1] > 0.5 && p[1] <= 2.5).count();
+        let interior = pts
+            .iter()
+            .filter(|p| p[0] > 1.0 && p[0] <= 7.0 && p[1] > 0.5 && p[1] <= 2.5)
+            .count();
         assert_eq!(interior, (6.0 * 2.0 / 0.125) as usize);
     }
 
     #[test]
     fn slit_removes_points_within_its_width() {
-        let r = Shape::Rectangle { min: [0.0, 0.0], max: [8.0, 3.0] };
-        let s = Slit { a: [4.0, -1.0], b: [4.0, 1.0], width: 0.1 };
+        let r = Shape::Rectangle {
+            min: [0.0, 0.0],
+            max: [8.0, 3.0],
+        };
+        let s = Slit {
+            a: [4.0, -1.0],
+            b: [4.0, 1.0],
+            width: 0.1,
+        };
         let pts = lattice_points(&r, 0.5, None, &[s]).unwrap();
         assert!(!contains(&pts, [4.0, 0.5]));
         assert!(contains(&pts, [4.0, 1.5]));

@@ -4,27 +4,27 @@
 //! every simulation owns its data, so simulations in one process never interact.
 
 pub mod body;
-pub mod breakage;
 pub mod bond_law;
+pub mod breakage;
 pub mod constraints;
+pub mod coupling;
 pub mod error;
 pub mod geometry;
 pub mod horizon;
 pub mod lattice;
 pub mod linear_solver;
 pub mod low_rank;
-pub mod profile_cholesky;
-pub mod properties;
 pub mod measures;
 pub mod mechanics;
+pub mod memory;
 pub mod model;
+pub mod profile_cholesky;
+pub mod properties;
+pub mod reaction;
 pub mod stability;
+pub mod static_driver;
 pub mod supernodal_factor;
 pub mod supernodal_solve;
 #[doc(hidden)]
 pub mod test_systems;
-pub mod static_driver;
-pub mod reaction;
 pub mod transport;
-pub mod coupling;
-pub mod memory;

@@ -5,13 +5,13 @@
 //! only recomputes the numeric factor, in preallocated storage. Decision: the
 //! supernodal structure is forced (faer would pick the simplicial one for these small,
 //! very sparse systems; the benchmark measures both). The numeric factorization and
-//! the triangular passes on that structure are pericem's own since session 6
+//! the triangular passes on that structure are pericem's own
 //! (`supernodal_factor.rs`, `supernodal_solve.rs`; faer's fixed cost per call
 //! dominated at the column's size, `benchmarks/bench_linear_kernels.py`); faer's
 //! routines stay as the reference (`use_faer_factorization`, `use_faer_solves`) and
 //! for a simplicial structure. When a custom ordering (the band orderings of a
 //! slender body) has an envelope smaller than the supernodal factor, the envelope
-//! factorization of `profile_cholesky.rs` is used instead (session 7: the column's
+//! factorization of `profile_cholesky.rs` is used instead (the column's
 //! factorizations 2.1x and its solves 1.7x faster than the supernodal kernels, run
 //! for run); `use_profile(false)` returns to the supernodal path. A non-positive pivot is reported as
 //! `NotPositiveDefinite`, which the mechanics classifies as a loss of stability.
@@ -69,7 +69,12 @@ impl Pattern {
         for c in 0..n {
             col_ptr[c + 1] += col_ptr[c];
         }
-        let mut p = Pattern { n, col_ptr, row_idx, paired: memory::filled(what, n, false)? };
+        let mut p = Pattern {
+            n,
+            col_ptr,
+            row_idx,
+            paired: memory::filled(what, n, false)?,
+        };
         let mut c = 0;
         while c + 1 < n {
             if p.twin_columns(c) {
@@ -98,7 +103,11 @@ impl Pattern {
     fn twin_columns(&self, c: usize) -> bool {
         let a = &self.row_idx[self.col_ptr[c]..self.col_ptr[c + 1]];
         let b = &self.row_idx[self.col_ptr[c + 1]..self.col_ptr[c + 2]];
-        a.last() == Some(&c) && b.len() == a.len() + 1 && b[b.len() - 2] == c && b[b.len() - 1] == c + 1 && a[..a.len() - 1] == b[..b.len() - 2]
+        a.last() == Some(&c)
+            && b.len() == a.len() + 1
+            && b[b.len() - 2] == c
+            && b[b.len() - 1] == c + 1
+            && a[..a.len() - 1] == b[..b.len() - 2]
     }
 
     /// Position of (r, c), r <= c, in the value array.
@@ -133,7 +142,10 @@ impl Pattern {
     /// tail, then column c + 1's), so the bits are those of one column at a time.
     pub fn sym_matvec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
         let n = self.n;
-        assert!(x.len() == n && y.len() == n && values.len() >= self.row_idx.len(), "sym_matvec: sizes");
+        assert!(
+            x.len() == n && y.len() == n && values.len() >= self.row_idx.len(),
+            "sym_matvec: sizes"
+        );
         y.iter_mut().for_each(|v| *v = 0.0);
         let mut c = 0;
         while c < n {
@@ -199,7 +211,10 @@ impl Pattern {
     #[cfg(test)]
     pub(crate) fn sym_matvec_by_columns(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
         let n = self.n;
-        assert!(x.len() == n && y.len() == n && values.len() >= self.row_idx.len(), "sym_matvec: sizes");
+        assert!(
+            x.len() == n && y.len() == n && values.len() >= self.row_idx.len(),
+            "sym_matvec: sizes"
+        );
         y.iter_mut().for_each(|v| *v = 0.0);
         for c in 0..n {
             let (lo, mut hi) = (self.col_ptr[c], self.col_ptr[c + 1]);
@@ -226,16 +241,20 @@ impl Pattern {
 /// failed, else a linear-algebra failure.
 fn symbolic_error(e: faer::sparse::FaerError) -> PericemError {
     match e {
-        faer::sparse::FaerError::OutOfMemory => {
-            PericemError::OutOfMemory { what: "the symbolic analysis (ordering and factor structure)".into(), bytes: 0 }
-        }
+        faer::sparse::FaerError::OutOfMemory => PericemError::OutOfMemory {
+            what: "the symbolic analysis (ordering and factor structure)".into(),
+            bytes: 0,
+        },
         other => PericemError::LinearAlgebra(format!("symbolic analysis: {other:?}")),
     }
 }
 
 /// faer's work space of `req`, allocated fallibly.
 fn scratch(what: &str, req: StackReq) -> Result<MemBuffer> {
-    MemBuffer::try_new(req).map_err(|_| PericemError::OutOfMemory { what: what.into(), bytes: req.size_bytes() })
+    MemBuffer::try_new(req).map_err(|_| PericemError::OutOfMemory {
+        what: what.into(),
+        bytes: req.size_bytes(),
+    })
 }
 
 /// Candidate fill-reducing orderings: AMD, plus any caller-supplied permutations (for
@@ -288,7 +307,11 @@ impl SparseCholesky {
 
     /// As `new`, trying AMD and each custom ordering; the smallest factor wins (ties:
     /// AMD). Each try is one symbolic analysis, done once per pattern.
-    pub fn with_orderings(pattern: Pattern, force_supernodal: bool, candidates: &OrderingCandidates) -> Result<SparseCholesky> {
+    pub fn with_orderings(
+        pattern: Pattern,
+        force_supernodal: bool,
+        candidates: &OrderingCandidates,
+    ) -> Result<SparseCholesky> {
         let params = CholeskySymbolicParams {
             supernodal_flop_ratio_threshold: if force_supernodal {
                 SupernodalThreshold::FORCE_SUPERNODAL
@@ -297,23 +320,30 @@ impl SparseCholesky {
             },
             ..Default::default()
         };
-        let mut symbolic =
-            factorize_symbolic_cholesky(pattern.symbolic(), Side::Upper, SymmetricOrdering::Amd, params).map_err(symbolic_error)?;
+        let mut symbolic = factorize_symbolic_cholesky(pattern.symbolic(), Side::Upper, SymmetricOrdering::Amd, params)
+            .map_err(symbolic_error)?;
         for fwd in &candidates.custom {
             let n = pattern.n;
             if fwd.len() != n {
-                return Err(PericemError::LinearAlgebra(format!("ordering of length {} for {} unknowns", fwd.len(), n)));
+                return Err(PericemError::LinearAlgebra(format!(
+                    "ordering of length {} for {} unknowns",
+                    fwd.len(),
+                    n
+                )));
             }
             let mut inv = memory::filled("the ordering's inverse", n, usize::MAX)?;
             for (k, &i) in fwd.iter().enumerate() {
                 if i >= n || inv[i] != usize::MAX {
-                    return Err(PericemError::LinearAlgebra("custom ordering is not a permutation".into()));
+                    return Err(PericemError::LinearAlgebra(
+                        "custom ordering is not a permutation".into(),
+                    ));
                 }
                 inv[i] = k;
             }
             let perm = faer::perm::PermRef::new_checked(fwd, &inv, n);
-            let s = factorize_symbolic_cholesky(pattern.symbolic(), Side::Upper, SymmetricOrdering::Custom(perm), params)
-                .map_err(symbolic_error)?;
+            let s =
+                factorize_symbolic_cholesky(pattern.symbolic(), Side::Upper, SymmetricOrdering::Custom(perm), params)
+                    .map_err(symbolic_error)?;
             if s.len_val() < symbolic.len_val() {
                 symbolic = s;
             }
@@ -328,18 +358,44 @@ impl SparseCholesky {
             }
         }
         let profile = match best {
-            Some((e, fwd)) if force_supernodal && e <= symbolic.len_val() => Some(ProfileCholesky::try_new(&pattern, fwd, MAX_RHS)?),
+            Some((e, fwd)) if force_supernodal && e <= symbolic.len_val() => {
+                Some(ProfileCholesky::try_new(&pattern, fwd, MAX_RHS)?)
+            }
             _ => None,
         };
         let l_values = memory::filled("the factor", symbolic.len_val(), 0.0)?;
-        let factor_mem = scratch("the factorization's work space", symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()))?;
-        let solve_mem = scratch("the solve's work space", StackReq::any_of(&[symbolic.solve_in_place_scratch::<f64>(MAX_RHS, Par::Seq)]))?;
+        let factor_mem = scratch(
+            "the factorization's work space",
+            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+        )?;
+        let solve_mem = scratch(
+            "the solve's work space",
+            StackReq::any_of(&[symbolic.solve_in_place_scratch::<f64>(MAX_RHS, Par::Seq)]),
+        )?;
         let own_solve = SupernodalSolve::try_from_symbolic(&symbolic, MAX_RHS)?;
         let own_factor = match own_solve.as_ref() {
             Some(st) => Some(SupernodalFactor::try_new(&pattern, st)?),
             None => None,
         };
-        Ok(SparseCholesky { pattern, symbolic, l_values, factor_mem, solve_mem, factorized: false, own_solve, faer_solves: false, own_factor, faer_factorization: false, profile, profile_on: true, n_factorizations: 0, factor_s: 0.0, n_solves: 0, n_solve_columns: 0, solve_s: 0.0 })
+        Ok(SparseCholesky {
+            pattern,
+            symbolic,
+            l_values,
+            factor_mem,
+            solve_mem,
+            factorized: false,
+            own_solve,
+            faer_solves: false,
+            own_factor,
+            faer_factorization: false,
+            profile,
+            profile_on: true,
+            n_factorizations: 0,
+            factor_s: 0.0,
+            n_solves: 0,
+            n_solve_columns: 0,
+            solve_s: 0.0,
+        })
     }
 
     /// Whole solves (`solve_in_place`, `solve_columns_in_place`) by faer's routine
@@ -399,7 +455,9 @@ impl SparseCholesky {
     }
 
     fn split(&self) -> &SupernodalSolve {
-        self.own_solve.as_ref().expect("split passes need a supernodal or an envelope factor")
+        self.own_solve
+            .as_ref()
+            .expect("split passes need a supernodal or an envelope factor")
     }
 
     /// Position of original unknown `i` in the factor's order.
@@ -443,7 +501,10 @@ impl SparseCholesky {
         if self.profile_active() {
             self.profile.as_ref().unwrap().forward(x, k, start);
         } else {
-            self.own_solve.as_mut().expect("split passes need a supernodal factor").forward(&self.l_values, x, k, start);
+            self.own_solve
+                .as_mut()
+                .expect("split passes need a supernodal factor")
+                .forward(&self.l_values, x, k, start);
         }
         self.n_solves += 1;
         self.n_solve_columns += k;
@@ -457,7 +518,10 @@ impl SparseCholesky {
         if self.profile_active() {
             self.profile.as_ref().unwrap().backward(x, k);
         } else {
-            self.own_solve.as_mut().expect("split passes need a supernodal factor").backward(&self.l_values, x, k);
+            self.own_solve
+                .as_mut()
+                .expect("split passes need a supernodal factor")
+                .backward(&self.l_values, x, k);
         }
         self.solve_s += t0.elapsed().as_secs_f64();
     }
@@ -490,14 +554,23 @@ impl SparseCholesky {
         self.factorized = false;
         if self.profile_active() {
             let n = self.pattern.n;
-            self.profile.as_mut().unwrap().factorize(values).map_err(|c| PericemError::NotPositiveDefinite(format!("pivot {c} of {n} is not positive")))?;
+            self.profile
+                .as_mut()
+                .unwrap()
+                .factorize(values)
+                .map_err(|c| PericemError::NotPositiveDefinite(format!("pivot {c} of {n} is not positive")))?;
             self.factorized = true;
             self.n_factorizations += 1;
             return Ok(());
         }
-        if let (Some(f), Some(st), false) = (self.own_factor.as_mut(), self.own_solve.as_ref(), self.faer_factorization) {
-            f.factorize(st, values, &mut self.l_values)
-                .map_err(|c| PericemError::NotPositiveDefinite(format!("pivot {c} of {} is not positive", self.pattern.n)))?;
+        if let (Some(f), Some(st), false) = (
+            self.own_factor.as_mut(),
+            self.own_solve.as_ref(),
+            self.faer_factorization,
+        ) {
+            f.factorize(st, values, &mut self.l_values).map_err(|c| {
+                PericemError::NotPositiveDefinite(format!("pivot {c} of {} is not positive", self.pattern.n))
+            })?;
         } else {
             self.factorize_faer(values)?;
         }
@@ -539,7 +612,12 @@ impl SparseCholesky {
         } else {
             let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
             let stack = MemStack::new(&mut self.solve_mem);
-            llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(rhs, n, 1), Par::Seq, stack);
+            llt.solve_in_place_with_conj(
+                Conj::No,
+                MatMut::from_column_major_slice_mut(rhs, n, 1),
+                Par::Seq,
+                stack,
+            );
         }
         self.n_solves += 1;
         self.n_solve_columns += 1;
@@ -563,7 +641,12 @@ impl SparseCholesky {
             } else {
                 let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
                 let stack = MemStack::new(&mut self.solve_mem);
-                llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(chunk, n, k), Par::Seq, stack);
+                llt.solve_in_place_with_conj(
+                    Conj::No,
+                    MatMut::from_column_major_slice_mut(chunk, n, k),
+                    Par::Seq,
+                    stack,
+                );
             }
             self.n_solves += 1;
             self.n_solve_columns += k;
@@ -687,7 +770,11 @@ mod tests {
         p.sym_matvec(&v, &x, &mut y);
         for i in 0..n {
             let want: f64 = (0..n).map(|j| dense[i][j] * x[j]).sum();
-            assert!((y[i] - want).abs() <= 1e-14 * (1.0 + want.abs()), "row {i}: {} against {want}", y[i]);
+            assert!(
+                (y[i] - want).abs() <= 1e-14 * (1.0 + want.abs()),
+                "row {i}: {} against {want}",
+                y[i]
+            );
         }
     }
 }

@@ -14,7 +14,7 @@
 //! them and one r x r solve. A column of V costs one forward pass only, and only from
 //! the supernode of its first nonzero: every row before it stays exactly zero
 //! (`SupernodalSolve::supernode_start`), so the dots and axpys start there too. (The form
-//! Z = K^-1 U used before session 6 paid a forward and a backward pass over the whole
+//! Z = K^-1 U would pay a forward and a backward pass over the whole
 //! factor per column: with the column's band ordering along its length, about four
 //! times the work.) Newton uses it as the PCG preconditioner between factorizations:
 //! it is exact for the bonds broken since the factorization (at their state when
@@ -65,7 +65,11 @@ impl LowRankUpdate {
     /// allocated fallibly (`memory.rs`); the rank-sized arrays are small.
     pub fn try_new(n: usize, max_rank: usize) -> crate::error::Result<LowRankUpdate> {
         let what = "the Woodbury columns V";
-        let v = crate::memory::filled(what, crate::memory::checked_len(what, n, max_rank.saturating_add(1))?, 0.0)?;
+        let v = crate::memory::filled(
+            what,
+            crate::memory::checked_len(what, n, max_rank.saturating_add(1))?,
+            0.0,
+        )?;
         Ok(LowRankUpdate {
             n,
             max_rank,
@@ -118,7 +122,12 @@ impl LowRankUpdate {
     /// As `push_many`; with `rhs`, also b <- (K + U D U^T)^-1 b with every column,
     /// the new ones included, its forward pass shared with theirs. On false, `rhs` is
     /// untouched.
-    pub fn push_many_solving(&mut self, solver: &mut SparseCholesky, new: &[([(usize, f64); 4], usize, f64)], rhs: Option<&mut [f64]>) -> bool {
+    pub fn push_many_solving(
+        &mut self,
+        solver: &mut SparseCholesky,
+        new: &[([(usize, f64); 4], usize, f64)],
+        rhs: Option<&mut [f64]>,
+    ) -> bool {
         let m = new.iter().filter(|c| c.2 != 0.0 && c.1 > 0).count();
         if self.rank + m > self.max_rank || (m > 0 && !solver.has_split_passes()) {
             self.exhausted = true;
@@ -156,7 +165,11 @@ impl LowRankUpdate {
             self.start[k0 + m] = 0;
         }
         let cols = m + with_rhs as usize;
-        solver.forward_permuted(&mut self.v[k0 * n..(k0 + cols) * n], cols, Some(&self.start[k0..k0 + cols]));
+        solver.forward_permuted(
+            &mut self.v[k0 * n..(k0 + cols) * n],
+            cols,
+            Some(&self.start[k0..k0 + cols]),
+        );
         self.fill_s(k0, m);
         self.rank += m;
         if let Some(b) = rhs {
@@ -334,7 +347,10 @@ impl LowRankUpdate {
     /// The pivots' reference scale: the largest |S_ii|.
     fn s_scale(&self) -> f64 {
         let m = self.max_rank;
-        (0..self.rank).map(|i| self.s[i * m + i].abs()).fold(0.0f64, f64::max).max(1e-300)
+        (0..self.rank)
+            .map(|i| self.s[i * m + i].abs())
+            .fold(0.0f64, f64::max)
+            .max(1e-300)
     }
 
     /// Elimination step k of the leading r x r block (pivot search over rows k..r, the
@@ -462,7 +478,10 @@ impl LowRankUpdate {
 #[inline(always)]
 fn dots<const P: usize, const Q: usize>(a: [&[f64]; P], b: [&[f64]; Q]) -> [[f64; Q]; P] {
     let n = b[0].len();
-    assert!(a.iter().all(|x| x.len() == n) && b.iter().all(|x| x.len() == n), "dots: slices of unequal length");
+    assert!(
+        a.iter().all(|x| x.len() == n) && b.iter().all(|x| x.len() == n),
+        "dots: slices of unequal length"
+    );
     let full = n - n % 4;
     let mut acc = [[[0.0f64; 4]; Q]; P];
     let mut c = 0;
@@ -547,7 +566,11 @@ mod tests {
         let col = |b: usize| ([(b, 1.0), (b + 1, -1.0), (0, 0.0), (0, 0.0)], 2usize, -k(b));
         assert!(lr2.push_many(&mut base, &[col(5)]));
         let mut c = rhs.clone();
-        assert!(lr2.push_many_solving(&mut base, &[col(6), col(30), ([(17, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, 0.5)], Some(&mut c)));
+        assert!(lr2.push_many_solving(
+            &mut base,
+            &[col(6), col(30), ([(17, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, 0.5)],
+            Some(&mut c)
+        ));
         for i in 0..n {
             assert!((c[i] - b[i]).abs() < 1e-10 * scale, "{i}: {} vs {}", c[i], b[i]);
         }
@@ -568,7 +591,10 @@ mod tests {
     /// changed matrix.
     #[test]
     fn v_columns_started_at_their_first_supernode_equal_a_fresh_factorization() {
-        v_columns_started_late_equal_a_fresh_factorization(&|p: &Pattern| SparseCholesky::new(p.clone(), true).unwrap(), false);
+        v_columns_started_late_equal_a_fresh_factorization(
+            &|p: &Pattern| SparseCholesky::new(p.clone(), true).unwrap(),
+            false,
+        );
     }
 
     /// The same with the envelope factorization (`profile_cholesky.rs`), each V column
@@ -577,7 +603,9 @@ mod tests {
     #[test]
     fn v_columns_started_at_their_first_row_block_equal_a_fresh_factorization() {
         let band = |p: &Pattern| {
-            let c = crate::linear_solver::OrderingCandidates { custom: vec![(0..p.n).collect()] };
+            let c = crate::linear_solver::OrderingCandidates {
+                custom: vec![(0..p.n).collect()],
+            };
             SparseCholesky::with_orderings(p.clone(), true, &c).unwrap()
         };
         v_columns_started_late_equal_a_fresh_factorization(&band, true);
@@ -586,7 +614,9 @@ mod tests {
     /// The 9 x 40 grid system factorized in its band (natural) order: (unknowns, factor).
     fn band_factorized_grid() -> (usize, SparseCholesky) {
         let (p, v) = crate::test_systems::grid_system(9, 40, 2, 5);
-        let band = crate::linear_solver::OrderingCandidates { custom: vec![(0..p.n).collect()] };
+        let band = crate::linear_solver::OrderingCandidates {
+            custom: vec![(0..p.n).collect()],
+        };
         let mut base = SparseCholesky::with_orderings(p.clone(), true, &band).unwrap();
         base.factorize(&v).unwrap();
         (p.n, base)
@@ -604,16 +634,37 @@ mod tests {
             let a = 2 * ((q * 389) % (n / 2 - 20));
             let (c, s) = ((0.7 * q as f64).cos(), (0.7 * q as f64).sin());
             [
-                ([(a, -c), (a + 1, -s), (a + 18, c), (a + 19, s)], 4usize, -0.3 - 0.01 * q as f64),
-                ([(a, s), (a + 1, -c), (a + 18, -s), (a + 19, c)], 4usize, 0.05 + 0.001 * q as f64),
+                (
+                    [(a, -c), (a + 1, -s), (a + 18, c), (a + 19, s)],
+                    4usize,
+                    -0.3 - 0.01 * q as f64,
+                ),
+                (
+                    [(a, s), (a + 1, -c), (a + 18, -s), (a + 19, c)],
+                    4usize,
+                    0.05 + 0.001 * q as f64,
+                ),
             ]
         };
-        let point = |d: usize| [([(d, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1usize, 1e-3), ([(d + 1, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1usize, 1e-3)];
+        let point = |d: usize| {
+            [
+                ([(d, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1usize, 1e-3),
+                ([(d + 1, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1usize, 1e-3),
+            ]
+        };
         let mut pushes: Vec<Vec<([(usize, f64); 4], usize, f64)>> = Vec::new();
         pushes.push(bond(1).to_vec());
         pushes.push([point(7 * 18 + 5).to_vec(), bond(2).to_vec()].concat());
         pushes.push([bond(3).to_vec(), bond(4).to_vec(), vec![point(301)[0]]].concat());
-        pushes.push([vec![point(301)[1]], bond(5).to_vec(), bond(6).to_vec(), point(17).to_vec()].concat());
+        pushes.push(
+            [
+                vec![point(301)[1]],
+                bond(5).to_vec(),
+                bond(6).to_vec(),
+                point(17).to_vec(),
+            ]
+            .concat(),
+        );
         for cols in &pushes {
             assert!(lr.push_many(&mut base, cols));
         }
@@ -675,8 +726,16 @@ mod tests {
             let a = 2 * ((q * 211 + 7) % (n / 2 - 20));
             let (c, sn) = ((1.3 * q as f64).cos(), (1.3 * q as f64).sin());
             let mut cols = vec![
-                ([(a, -c), (a + 1, -sn), (a + 18, c), (a + 19, sn)], 4usize, -0.4 + 0.02 * q as f64),
-                ([(a, sn), (a + 1, -c), (a + 18, -sn), (a + 19, c)], 4usize, 0.03 * (q as f64 - 5.5)),
+                (
+                    [(a, -c), (a + 1, -sn), (a + 18, c), (a + 19, sn)],
+                    4usize,
+                    -0.4 + 0.02 * q as f64,
+                ),
+                (
+                    [(a, sn), (a + 1, -c), (a + 18, -sn), (a + 19, c)],
+                    4usize,
+                    0.03 * (q as f64 - 5.5),
+                ),
             ];
             if q % 4 == 3 {
                 cols.push(([(a + 40, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, 1e-3));
@@ -695,7 +754,11 @@ mod tests {
                     assert_eq!(ext.piv[..r], full.piv[..r]);
                     for i in 0..r {
                         for j in 0..r {
-                            assert_eq!(ext.lu[i * m + j].to_bits(), full.lu[i * m + j].to_bits(), "LU[{i}][{j}] at rank {r}");
+                            assert_eq!(
+                                ext.lu[i * m + j].to_bits(),
+                                full.lu[i * m + j].to_bits(),
+                                "LU[{i}][{j}] at rank {r}"
+                            );
                         }
                     }
                 }
@@ -755,7 +818,11 @@ mod tests {
         for i in 0..r {
             for j in 0..=i {
                 // later rows smaller, so that they do not win the old steps' pivots
-                let v = if i == j { 0.05 * x(i, i) } else { x(i, j) * 0.01f64.powi((i / 3) as i32) };
+                let v = if i == j {
+                    0.05 * x(i, i)
+                } else {
+                    x(i, j) * 0.01f64.powi((i / 3) as i32)
+                };
                 lr.s[i * m + j] = v;
                 lr.s[j * m + i] = v;
             }
@@ -774,7 +841,10 @@ mod tests {
             if ext.extend_lu(r0) {
                 extended += 1;
                 assert_eq!(ext.piv[..r1], fresh.piv[..r1]);
-                assert!((0..r1).all(|i| (0..r1).all(|j| ext.lu[i * m + j].to_bits() == fresh.lu[i * m + j].to_bits())), "{r0} -> {r1}");
+                assert!(
+                    (0..r1).all(|i| (0..r1).all(|j| ext.lu[i * m + j].to_bits() == fresh.lu[i * m + j].to_bits())),
+                    "{r0} -> {r1}"
+                );
             }
         }
         assert!(swaps >= 2 && extended >= 2, "swaps {swaps}, extended {extended}");
@@ -789,12 +859,17 @@ mod tests {
         assert_eq!(base.profile_active(), profile);
         // "bonds" between unknown a and the same component of the node above (a + 2 nx),
         // stiffness -0.3 (removed) or +0.2 (added), spread over the whole matrix
-        let pairs: Vec<(usize, usize, f64)> = (0..12).map(|q| {
-            let a = (q * 997) % (n - 18);
-            (a, a + 18, if q % 3 == 0 { 0.2 } else { -0.3 })
-        }).collect();
+        let pairs: Vec<(usize, usize, f64)> = (0..12)
+            .map(|q| {
+                let a = (q * 997) % (n - 18);
+                (a, a + 18, if q % 3 == 0 { 0.2 } else { -0.3 })
+            })
+            .collect();
         let mut lr = LowRankUpdate::new(n, 32);
-        let cols: Vec<([(usize, f64); 4], usize, f64)> = pairs.iter().map(|&(a, b, sg)| ([(a, 1.0), (b, -1.0), (0, 0.0), (0, 0.0)], 2, sg)).collect();
+        let cols: Vec<([(usize, f64); 4], usize, f64)> = pairs
+            .iter()
+            .map(|&(a, b, sg)| ([(a, 1.0), (b, -1.0), (0, 0.0), (0, 0.0)], 2, sg))
+            .collect();
         let rhs: Vec<f64> = (0..n).map(|i| (0.37 * i as f64).sin()).collect();
         assert!(lr.push_many(&mut base, &cols[..5]));
         let mut x_mid = rhs.clone();

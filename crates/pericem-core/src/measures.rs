@@ -2,9 +2,9 @@
 //! homogeneous stiffness tensor of the lattice (SCENARIOS.md A2).
 
 use crate::body::Body;
+use crate::error::{input_err, Result};
 use crate::geometry::P2;
 use crate::horizon::horizon_over_s;
-use crate::error::{input_err, Result};
 
 /// F_I = [sum_J (x_J - x_I) (x) Xi dV] [sum_J Xi (x) Xi dV]^-1 over all bonds of the
 /// body's bond list (intact or broken). Row-major 2x2 per point.
@@ -64,7 +64,15 @@ pub fn damage(body: &Body, mech_bond: &[bool], intact: &[bool]) -> Vec<f64> {
             now[j] += 1;
         }
     }
-    (0..n).map(|p| if init[p] == 0 { 0.0 } else { 1.0 - now[p] as f64 / init[p] as f64 }).collect()
+    (0..n)
+        .map(|p| {
+            if init[p] == 0 {
+                0.0
+            } else {
+                1.0 - now[p] as f64 / init[p] as f64
+            }
+        })
+        .collect()
 }
 
 /// Independent components of C_ijkl = (k dV / (2 V_h)) sum_J |Xi_J| n_i n_j n_k n_l for
@@ -111,7 +119,10 @@ mod tests {
     #[test]
     fn deformation_gradient_is_exact_for_affine_motion() {
         let b = Body::build(&BodySpec {
-            shape: Shape::Rectangle { min: [0.0, 0.0], max: [4.0, 3.0] },
+            shape: Shape::Rectangle {
+                min: [0.0, 0.0],
+                max: [4.0, 3.0],
+            },
             spacing: 0.5,
             neighbours: 20,
             slits: vec![],
@@ -122,7 +133,12 @@ mod tests {
         let u: Vec<P2> = b
             .points
             .iter()
-            .map(|x| [(g[0][0] - 1.0) * x[0] + g[0][1] * x[1], g[1][0] * x[0] + (g[1][1] - 1.0) * x[1]])
+            .map(|x| {
+                [
+                    (g[0][0] - 1.0) * x[0] + g[0][1] * x[1],
+                    g[1][0] * x[0] + (g[1][1] - 1.0) * x[1],
+                ]
+            })
             .collect();
         for f in deformation_gradient(&b, &u) {
             for r in 0..2 {
@@ -146,9 +162,15 @@ mod tests {
     fn lattice_stiffness_refuses_a_zero_nan_or_negative_spacing_and_absurd_neighbours() {
         for s in [0.0, -0.5, f64::NAN, f64::INFINITY] {
             let e = lattice_stiffness(20, s).unwrap_err().to_string();
-            assert!(e.starts_with("invalid input: spacing: must be a finite length > 0 cm"), "{e}");
+            assert!(
+                e.starts_with("invalid input: spacing: must be a finite length > 0 cm"),
+                "{e}"
+            );
         }
         let e = lattice_stiffness(1_000_000_000, 0.5).unwrap_err().to_string();
-        assert!(e.starts_with("invalid input: neighbours: 1000000000 admits no horizon"), "{e}");
+        assert!(
+            e.starts_with("invalid input: neighbours: 1000000000 admits no horizon"),
+            "{e}"
+        );
     }
 }

@@ -66,7 +66,7 @@ pub struct SolverOptions {
     /// is the bonds' initial stress: Newton's steps then swing it by a large fraction
     /// of the horizon for a residual below 1e-8, and the solve stalls in line-search
     /// cut-backs at a state that the tolerance does not determine (BENCHMARKS.md,
-    /// session 5). 0 disables.
+    /// "Solver settings"). 0 disables.
     pub weak_point_bonds: usize,
     /// Reuse the last factorization as a preconditioner (PCG) while it still works;
     /// refactorize when PCG needs more than `pcg_max_iterations` or meets a direction
@@ -129,7 +129,7 @@ pub struct SolverOptions {
     /// the work changes. A tangent costs about two gradients (the scatter into the
     /// matrix), so this pays only where the trial is unlikely to converge: 1e5 (the
     /// residual above 1e-3 of the force scale) measured best on the nominal column
-    /// (BENCHMARKS.md, session 11). 0 never assembles at the trial.
+    /// (BENCHMARKS.md, "Solver settings: time and QoIs"). 0 never assembles at the trial.
     pub speculative_tangent_ratio: f64,
 }
 
@@ -172,7 +172,8 @@ impl SolverOptions {
     /// no converging solve approaches, and the Woodbury rank below [`MAX_LOW_RANK`].
     pub fn validate(&self) -> Result<()> {
         fn range(field: &str, v: f64, lo: f64, hi: f64, open_lo: bool, open_hi: bool) -> Result<()> {
-            let ok = v.is_finite() && (if open_lo { v > lo } else { v >= lo }) && (if open_hi { v < hi } else { v <= hi });
+            let ok =
+                v.is_finite() && (if open_lo { v > lo } else { v >= lo }) && (if open_hi { v < hi } else { v <= hi });
             if !ok {
                 let (l, r) = (if open_lo { "(" } else { "[" }, if open_hi { ")" } else { "]" });
                 return crate::error::input_err(field, format!("must be in {l}{lo}, {hi}{r}, got {v}"));
@@ -186,47 +187,83 @@ impl SolverOptions {
             Ok(())
         }
         if !(self.penalty_beta.is_finite() && self.penalty_beta > 0.0) {
-            return crate::error::input_err("solver.penalty_beta", format!("must be finite and > 0, got {}", self.penalty_beta));
+            return crate::error::input_err(
+                "solver.penalty_beta",
+                format!("must be finite and > 0, got {}", self.penalty_beta),
+            );
         }
         range("solver.rtol", self.rtol, 0.0, 1.0, true, false)?;
         range("solver.utol", self.utol, 0.0, 1.0, false, false)?;
         count("solver.max_iterations", self.max_iterations, 10_000, "")?;
         count("solver.max_cutbacks", self.max_cutbacks, 100, "")?;
         if !(self.stabilization.is_finite() && self.stabilization >= 0.0) {
-            return crate::error::input_err("solver.stabilization", format!("must be finite and >= 0, got {}", self.stabilization));
+            return crate::error::input_err(
+                "solver.stabilization",
+                format!("must be finite and >= 0, got {}", self.stabilization),
+            );
         }
         if !(self.detached_spring.is_finite() && self.detached_spring >= 0.0) {
-            return crate::error::input_err("solver.detached_spring", format!("must be finite and >= 0, got {}", self.detached_spring));
+            return crate::error::input_err(
+                "solver.detached_spring",
+                format!("must be finite and >= 0, got {}", self.detached_spring),
+            );
         }
         count("solver.pcg_max_iterations", self.pcg_max_iterations, 10_000, "")?;
         range("solver.pcg_rtol", self.pcg_rtol, 0.0, 1.0, false, true)?;
         if let Some(v) = self.local_mode_points {
             if !(v.is_finite() && v >= 0.0) {
-                return crate::error::input_err("solver.local_mode_points", format!("must be finite and >= 0 (0 disables), got {v}"));
+                return crate::error::input_err(
+                    "solver.local_mode_points",
+                    format!("must be finite and >= 0 (0 disables), got {v}"),
+                );
             }
         }
         count("solver.max_local_modes", self.max_local_modes, 1_000_000, "")?;
         count("solver.low_rank_max", self.low_rank_max, MAX_LOW_RANK, " (0 disables)")?;
         if !(self.prediction_step_cap > 0.0 && self.prediction_step_cap <= 1.0) {
-            return crate::error::input_err("solver.prediction_step_cap", format!("must be in (0, 1], got {}", self.prediction_step_cap));
+            return crate::error::input_err(
+                "solver.prediction_step_cap",
+                format!("must be in (0, 1], got {}", self.prediction_step_cap),
+            );
         }
         if self.weak_point_bonds > 8 {
-            return crate::error::input_err("solver.weak_point_bonds", format!("must be in [0, 8] (0 disables), got {}", self.weak_point_bonds));
+            return crate::error::input_err(
+                "solver.weak_point_bonds",
+                format!("must be in [0, 8] (0 disables), got {}", self.weak_point_bonds),
+            );
         }
         if self.stagnation_window > 32 {
-            return crate::error::input_err("solver.stagnation_window", format!("must be in [0, 32] (0 disables), got {}", self.stagnation_window));
+            return crate::error::input_err(
+                "solver.stagnation_window",
+                format!("must be in [0, 32] (0 disables), got {}", self.stagnation_window),
+            );
         }
         if !(self.pcg_pace_slack >= 0.0 && self.pcg_pace_slack.is_finite()) {
-            return crate::error::input_err("solver.pcg_pace_slack", format!("must be >= 0 (0 disables), got {}", self.pcg_pace_slack));
+            return crate::error::input_err(
+                "solver.pcg_pace_slack",
+                format!("must be >= 0 (0 disables), got {}", self.pcg_pace_slack),
+            );
         }
         if !(0.0..=0.1).contains(&self.pcg_target_fraction) {
-            return crate::error::input_err("solver.pcg_target_fraction", format!("must be in [0, 0.1] (0 disables), got {}", self.pcg_target_fraction));
+            return crate::error::input_err(
+                "solver.pcg_target_fraction",
+                format!("must be in [0, 0.1] (0 disables), got {}", self.pcg_target_fraction),
+            );
         }
         if !(self.speculative_tangent_ratio >= 0.0 && self.speculative_tangent_ratio.is_finite()) {
-            return crate::error::input_err("solver.speculative_tangent_ratio", format!("must be >= 0 and finite (0 disables), got {}", self.speculative_tangent_ratio));
+            return crate::error::input_err(
+                "solver.speculative_tangent_ratio",
+                format!(
+                    "must be >= 0 and finite (0 disables), got {}",
+                    self.speculative_tangent_ratio
+                ),
+            );
         }
         if !(self.stagnation_ratio > 0.0 && self.stagnation_ratio < 1.0) {
-            return crate::error::input_err("solver.stagnation_ratio", format!("must be in (0, 1), got {}", self.stagnation_ratio));
+            return crate::error::input_err(
+                "solver.stagnation_ratio",
+                format!("must be in (0, 1), got {}", self.stagnation_ratio),
+            );
         }
         Ok(())
     }
@@ -377,7 +414,14 @@ impl<L: BondLaw> Mechanics<L> {
     /// The mechanical system on `body`. The arrays that grow with the body (per point,
     /// per bond, per pattern entry) and the factor are allocated fallibly
     /// (`memory.rs`): a system too large for the machine is `OutOfMemory`, not an abort.
-    pub fn new(body: &Body, law: L, mut constraints: Vec<Constraint>, mech: Vec<bool>, unbreakable: Vec<bool>, options: SolverOptions) -> Result<Self> {
+    pub fn new(
+        body: &Body,
+        law: L,
+        mut constraints: Vec<Constraint>,
+        mech: Vec<bool>,
+        unbreakable: Vec<bool>,
+        options: SolverOptions,
+    ) -> Result<Self> {
         options.validate()?;
         let n = body.n_points();
         let nb = body.bonds.len();
@@ -410,14 +454,21 @@ impl<L: BondLaw> Mechanics<L> {
                     Some(cc) => {
                         let x = body.points[p as usize];
                         let d = ((x[0] - cc[0]).powi(2) + (x[1] - cc[1]).powi(2)).sqrt();
-                        if d < 1e-9 * body.spacing { 0.0 } else { d }
+                        if d < 1e-9 * body.spacing {
+                            0.0
+                        } else {
+                            d
+                        }
                     }
                     None => 0.0,
                 })
                 .collect();
         }
         let n_total = n_dof + n_slider;
-        let mech_bond: Vec<bool> = memory::collect("the mechanical-bond flags", (0..nb).map(|b| mech[body.bonds.i[b] as usize] && mech[body.bonds.j[b] as usize]))?;
+        let mech_bond: Vec<bool> = memory::collect(
+            "the mechanical-bond flags",
+            (0..nb).map(|b| mech[body.bonds.i[b] as usize] && mech[body.bonds.j[b] as usize]),
+        )?;
         let mut intact_count = memory::filled("the intact-bond counts", n, 0u32)?;
         for b in 0..nb {
             if mech_bond[b] {
@@ -429,7 +480,11 @@ impl<L: BondLaw> Mechanics<L> {
         // exactly the entries pushed below: 3 per point, 4 per bond, 1 + 2 per slider point
         let n_entries = 3 * (n_dof / 2)
             + 4 * mech_bond.iter().filter(|&&m| m).count()
-            + constraints.iter().filter(|c| c.slider.is_some()).map(|c| 1 + 2 * c.points.len()).sum::<usize>();
+            + constraints
+                .iter()
+                .filter(|c| c.slider.is_some())
+                .map(|c| 1 + 2 * c.points.len())
+                .sum::<usize>();
         let mut entries: Vec<(usize, usize)> = memory::with_capacity("the tangent's pattern entries", n_entries)?;
         for p in 0..n {
             if dof[p] != NONE {
@@ -463,7 +518,11 @@ impl<L: BondLaw> Mechanics<L> {
                     [0; 3]
                 } else {
                     let d = dof[p] as usize;
-                    [pattern.position(d, d), pattern.position(d, d + 1), pattern.position(d + 1, d + 1)]
+                    [
+                        pattern.position(d, d),
+                        pattern.position(d, d + 1),
+                        pattern.position(d + 1, d + 1),
+                    ]
                 }
             }),
         )?;
@@ -485,9 +544,13 @@ impl<L: BondLaw> Mechanics<L> {
                 let dj = dof[j] as usize;
                 let c = diag_pos[j];
                 [
-                    c[0], c[1], c[2],
-                    pattern.position(di, dj), pattern.position(di, dj + 1),
-                    pattern.position(di + 1, dj), pattern.position(di + 1, dj + 1),
+                    c[0],
+                    c[1],
+                    c[2],
+                    pattern.position(di, dj),
+                    pattern.position(di, dj + 1),
+                    pattern.position(di + 1, dj),
+                    pattern.position(di + 1, dj + 1),
                 ]
                 .map(|x| x as u32)
             }),
@@ -509,7 +572,8 @@ impl<L: BondLaw> Mechanics<L> {
                 );
             }
         }
-        let diag_all: Vec<usize> = memory::collect("the diagonal positions", (0..n_total).map(|d| pattern.position(d, d)))?;
+        let diag_all: Vec<usize> =
+            memory::collect("the diagonal positions", (0..n_total).map(|d| pattern.position(d, d)))?;
         let mut constrained = memory::filled("the constrained flags", n, false)?;
         for c in &constraints {
             for &p in &c.points {
@@ -519,14 +583,21 @@ impl<L: BondLaw> Mechanics<L> {
         let k = law.stiffness_scale();
         let h = body.horizon;
         let eps = options.penalty_beta * k / h;
-        let solver = SparseCholesky::with_orderings(pattern.try_clone()?, options.force_supernodal, &band_orderings(body, &dof, n_dof, n_total)?)?;
+        let solver = SparseCholesky::with_orderings(
+            pattern.try_clone()?,
+            options.force_supernodal,
+            &band_orderings(body, &dof, n_dof, n_total)?,
+        )?;
         let nnz = pattern.nnz();
         let options_low_rank_max = options.low_rank_max;
         let (adj_ptr, adj) = point_bonds(body)?;
         let mut first_bond = memory::filled("the first-bond offsets", n + 1, 0u32)?;
         for b in 0..nb {
             let i = body.bonds.i[b] as usize;
-            assert!(b == 0 || body.bonds.i[b - 1] as usize <= i, "bonds must be sorted by their first end");
+            assert!(
+                b == 0 || body.bonds.i[b - 1] as usize <= i,
+                "bonds must be sorted by their first end"
+            );
             first_bond[i + 1] += 1;
         }
         for p in 0..n {
@@ -540,8 +611,16 @@ impl<L: BondLaw> Mechanics<L> {
             }),
         )?;
         // the bond loops' unchecked indices (with n_dof = 0 they skip every bond)
-        assert!(bond_end.iter().all(|e| (e[0] as usize) < n && (n_dof == 0 || e[1] as usize + 1 < n_dof)), "bond ends out of range");
-        assert!(nnz == 0 || bond_pos.iter().all(|p| p.iter().all(|&x| (x as usize) < nnz)), "tangent positions out of range");
+        assert!(
+            bond_end
+                .iter()
+                .all(|e| (e[0] as usize) < n && (n_dof == 0 || e[1] as usize + 1 < n_dof)),
+            "bond ends out of range"
+        );
+        assert!(
+            nnz == 0 || bond_pos.iter().all(|p| p.iter().all(|&x| (x as usize) < nnz)),
+            "tangent positions out of range"
+        );
         let mut m = Mechanics {
             law,
             options,
@@ -626,7 +705,12 @@ impl<L: BondLaw> Mechanics<L> {
 
     /// (seconds in factorizations, triangular solve pairs, seconds in them, factor entries)
     pub fn solver_profile(&self) -> (f64, usize, f64, usize) {
-        (self.solver.factor_s, self.solver.n_solves, self.solver.solve_s, self.solver.factor_nnz())
+        (
+            self.solver.factor_s,
+            self.solver.n_solves,
+            self.solver.solve_s,
+            self.solver.factor_nnz(),
+        )
     }
 
     /// Right-hand-side columns solved so far (every column of a multi-column pass).
@@ -748,7 +832,6 @@ impl<L: BondLaw> Mechanics<L> {
         let p = self.dof.iter().position(|&d| d as usize == k - k % 2).unwrap();
         self.u[p][k % 2]
     }
-
 }
 
 /// Banded orderings along each axis: unknowns sorted by the point's coordinate along
@@ -864,7 +947,13 @@ impl<L: BondLaw> Mechanics<L> {
     pub fn unknowns_to_points(&self, v: &[f64]) -> Vec<P2> {
         self.dof
             .iter()
-            .map(|&d| if d == NONE { [0.0; 2] } else { [v[d as usize], v[d as usize + 1]] })
+            .map(|&d| {
+                if d == NONE {
+                    [0.0; 2]
+                } else {
+                    [v[d as usize], v[d as usize + 1]]
+                }
+            })
             .collect()
     }
 }
@@ -884,12 +973,24 @@ mod tests {
     #[test]
     fn run_accumulation_gives_the_bits_of_per_bond_accumulation() {
         let mut sp = ProblemSpec {
-            body: BodySpec { shape: Shape::Rectangle { min: [0.0, 0.0], max: [2.0, 3.0] }, spacing: 0.5, neighbours: 20, slits: vec![], anchor: None },
+            body: BodySpec {
+                shape: Shape::Rectangle {
+                    min: [0.0, 0.0],
+                    max: [2.0, 3.0],
+                },
+                spacing: 0.5,
+                neighbours: 20,
+                slits: vec![],
+                anchor: None,
+            },
             material: Material::nominal(),
             coefficients: Coefficients::continuum(),
             constraints: vec![],
             state: vec![],
-            non_mechanical: vec![Shape::Disk { centre: [2.0, 1.5], radius: 0.3 }],
+            non_mechanical: vec![Shape::Disk {
+                centre: [2.0, 1.5],
+                radius: 0.3,
+            }],
             no_fail: vec![],
             tension_limit: false,
             compression_limit: false,
@@ -901,7 +1002,10 @@ mod tests {
         sp.solver.detached_spring = 0.0;
         let mut m = Model::build(&sp).unwrap();
         let mech = &mut m.mechanics;
-        assert!(mech.dof.iter().any(|&d| d == super::NONE), "the test needs a non-mechanical point");
+        assert!(
+            mech.dof.iter().any(|&d| d == super::NONE),
+            "the test needs a non-mechanical point"
+        );
         for k in 0..mech.n_unknowns() {
             mech.set_unknown(k, 2e-2 * ((k as f64) * 1.3).sin());
         }
@@ -932,16 +1036,34 @@ mod tests {
             g[dj] += f[0];
             g[dj + 1] += f[1];
             let a = w * dt;
-            let c = if t < 0.0 && (mech.options.drop_compressive_geometric_stiffness || mech.stabilized[i] || mech.stabilized[j]) { 0.0 } else { w * t / r };
+            let c = if t < 0.0
+                && (mech.options.drop_compressive_geometric_stiffness || mech.stabilized[i] || mech.stabilized[j])
+            {
+                0.0
+            } else {
+                w * t / r
+            };
             let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
             let kxy = (a - c) * e[0] * e[1];
             let kyy = a * e[1] * e[1] + c * (1.0 - e[1] * e[1]);
             let (pi, pj) = (mech.diag_pos[i], mech.diag_pos[j]);
             let pat = mech.solver.pattern();
-            for (pos, val) in [(pi[0], kxx), (pi[1], kxy), (pi[2], kyy), (pj[0], kxx), (pj[1], kxy), (pj[2], kyy)] {
+            for (pos, val) in [
+                (pi[0], kxx),
+                (pi[1], kxy),
+                (pi[2], kyy),
+                (pj[0], kxx),
+                (pj[1], kxy),
+                (pj[2], kyy),
+            ] {
                 v[pos] += val;
             }
-            for (pos, val) in [(pat.position(di, dj), kxx), (pat.position(di, dj + 1), kxy), (pat.position(di + 1, dj), kxy), (pat.position(di + 1, dj + 1), kyy)] {
+            for (pos, val) in [
+                (pat.position(di, dj), kxx),
+                (pat.position(di, dj + 1), kxy),
+                (pat.position(di + 1, dj), kxy),
+                (pat.position(di + 1, dj + 1), kyy),
+            ] {
                 v[pos] -= val;
             }
         }

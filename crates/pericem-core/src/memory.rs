@@ -17,7 +17,10 @@ use crate::error::{PericemError, Result};
 /// reported as `usize::MAX` bytes).
 #[cold]
 fn out_of_memory<T>(what: &str, len: usize) -> PericemError {
-    PericemError::OutOfMemory { what: what.to_string(), bytes: len.saturating_mul(std::mem::size_of::<T>()) }
+    PericemError::OutOfMemory {
+        what: what.to_string(),
+        bytes: len.saturating_mul(std::mem::size_of::<T>()),
+    }
 }
 
 /// An empty vector with room for exactly `cap` elements.
@@ -49,7 +52,8 @@ pub fn reserve<T>(v: &mut Vec<T>, what: &str, extra: usize) -> Result<()> {
         return Ok(());
     }
     let want = extra.max(v.len()).max(16);
-    v.try_reserve_exact(want).map_err(|_| out_of_memory::<T>(what, v.len().saturating_add(want)))
+    v.try_reserve_exact(want)
+        .map_err(|_| out_of_memory::<T>(what, v.len().saturating_add(want)))
 }
 
 /// `v.push(x)` with fallible growth.
@@ -64,7 +68,10 @@ pub fn push<T>(v: &mut Vec<T>, what: &str, x: T) -> Result<()> {
 
 /// `n * m` for a size computation, or `OutOfMemory` for `what` when it overflows.
 pub fn checked_len(what: &str, n: usize, m: usize) -> Result<usize> {
-    n.checked_mul(m).ok_or_else(|| PericemError::OutOfMemory { what: what.to_string(), bytes: usize::MAX })
+    n.checked_mul(m).ok_or_else(|| PericemError::OutOfMemory {
+        what: what.to_string(),
+        bytes: usize::MAX,
+    })
 }
 
 #[cfg(test)]
@@ -90,7 +97,10 @@ mod tests {
     #[test]
     fn the_fallible_helpers_build_the_same_vectors() {
         assert_eq!(filled("a", 5, 1.5).unwrap(), vec![1.5; 5]);
-        assert_eq!(collect("b", (0..7).map(|i| i * i)).unwrap(), (0..7).map(|i| i * i).collect::<Vec<_>>());
+        assert_eq!(
+            collect("b", (0..7).map(|i| i * i)).unwrap(),
+            (0..7).map(|i| i * i).collect::<Vec<_>>()
+        );
         let mut v: Vec<u32> = Vec::new();
         for i in 0..1000 {
             push(&mut v, "c", i).unwrap();

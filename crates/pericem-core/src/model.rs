@@ -7,9 +7,9 @@ use crate::body::{Body, BodySpec};
 use crate::bond_law::LinearBrittle;
 use crate::constraints::{Constraint, ConstraintSpec};
 use crate::error::{input_err, Result};
-use crate::memory;
 use crate::geometry::Shape;
 use crate::mechanics::{Mechanics, SolverOptions};
+use crate::memory;
 use crate::properties::{Coefficients, Material};
 
 /// Sets the solid state c on the points of a region (later entries win).
@@ -109,7 +109,13 @@ impl Model {
             spec.compression_limit,
         )?;
         let mechanics = Mechanics::new(&body, law, constraints, mech, unbreakable, spec.solver.clone())?;
-        Ok(Model { fracture: spec.tension_limit || spec.compression_limit, spec_breakage: spec.breakage.clone(), body, c, mechanics })
+        Ok(Model {
+            fracture: spec.tension_limit || spec.compression_limit,
+            spec_breakage: spec.breakage.clone(),
+            body,
+            c,
+            mechanics,
+        })
     }
 }
 

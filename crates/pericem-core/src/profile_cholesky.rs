@@ -9,7 +9,7 @@
 //! with no index lists, no gathers and no per-supernode set-up. On the column, faer's
 //! supernodal structure of the same ordering has 100 supernodes and 27 % more stored
 //! entries (110,517 against 87,252: explicit zeros of relaxed supernodes), and its
-//! passes are latency-bound by the per-supernode work (BENCHMARKS.md, session 7).
+//! passes are latency-bound by the per-supernode work (BENCHMARKS.md, "Linear kernels on the column's tangent").
 //!
 //! Rows are taken in blocks of `ROWS` (4) that share one first column: the smallest of
 //! the block's, rounded down to a multiple of 4 (the few entries this adds are explicit
@@ -28,7 +28,7 @@
 //! backward pass updates the four rows the next triangle needs first), and the forward
 //! pass takes two columns per sweep. Each keeps every entry's operations and their
 //! order, so the bits are those of the plain passes (tested). On a system of the
-//! column's size this took a pass from ~32 to ~19-21 us (BENCHMARKS.md, session 9).
+//! column's size this took a pass from ~32 to ~19-21 us (BENCHMARKS.md, "Envelope passes").
 //!
 //! Factorization (row-oriented, left-looking): for row i and j < i,
 //!     L_ij = (A_ij - sum_{k < j} L_ik L_jk) / L_jj,   L_ii = sqrt(A_ii - sum_{k < i} L_ik^2),
@@ -431,7 +431,11 @@ impl ProfileCholesky {
             acc
         };
         let mut i0 = s0;
-        let mut acc = if i0 < full_end { partial(i0, x) } else { [_mm256_setzero_pd(); 4] };
+        let mut acc = if i0 < full_end {
+            partial(i0, x)
+        } else {
+            [_mm256_setzero_pd(); 4]
+        };
         // the previous block's four results, kept in a register for the next block's
         // last group (the same values as the ones stored to x)
         let mut prev = _mm256_setzero_pd();
@@ -439,7 +443,11 @@ impl ProfileCholesky {
             let (fb, _, last) = range(i0);
             assert!(i0 + ROWS <= n && ptr[i0 + ROWS] <= l.len());
             if last < i0 {
-                let y = if i0 > s0 { prev } else { _mm256_loadu_pd(x.as_ptr().add(last)) };
+                let y = if i0 > s0 {
+                    prev
+                } else {
+                    _mm256_loadu_pd(x.as_ptr().add(last))
+                };
                 for r in 0..4 {
                     acc[r] = _mm256_fmadd_pd(_mm256_loadu_pd(l.as_ptr().add(ptr[i0 + r] - fb + last)), y, acc[r]);
                 }
@@ -495,7 +503,11 @@ impl ProfileCholesky {
             self.backward_block(x, full_nb);
         }
         let lane = |v: __m256d, k: usize| {
-            let h = if k < 2 { _mm256_castpd256_pd128(v) } else { _mm256_extractf128_pd(v, 1) };
+            let h = if k < 2 {
+                _mm256_castpd256_pd128(v)
+            } else {
+                _mm256_extractf128_pd(v, 1)
+            };
             _mm_cvtsd_f64(if k % 2 == 0 { h } else { _mm_unpackhi_pd(h, h) })
         };
         // the four values of the next block's rows after their last update, when this
@@ -525,12 +537,20 @@ impl ProfileCholesky {
                 prev = None;
                 continue;
             }
-            let c = [_mm256_set1_pd(x0), _mm256_set1_pd(x1), _mm256_set1_pd(x2), _mm256_set1_pd(x3)];
+            let c = [
+                _mm256_set1_pd(x0),
+                _mm256_set1_pd(x1),
+                _mm256_set1_pd(x2),
+                _mm256_set1_pd(x3),
+            ];
             let rows = [ptr[i0] - fb, ptr[i0 + 1] - fb, ptr[i0 + 2] - fb, ptr[i0 + 3] - fb];
             // y[t..t + 4] -= (r0 c0 + r1 c1) + (r2 c2 + r3 c3), as in `backward_block`
             let update = |x: &mut [f64], t: usize| {
                 let r = |k: usize| _mm256_mul_pd(_mm256_loadu_pd(l.as_ptr().add(rows[k] + t)), c[k]);
-                let y = _mm256_sub_pd(_mm256_loadu_pd(x.as_ptr().add(t)), _mm256_add_pd(_mm256_add_pd(r(0), r(1)), _mm256_add_pd(r(2), r(3))));
+                let y = _mm256_sub_pd(
+                    _mm256_loadu_pd(x.as_ptr().add(t)),
+                    _mm256_add_pd(_mm256_add_pd(r(0), r(1)), _mm256_add_pd(r(2), r(3))),
+                );
                 _mm256_storeu_pd(x.as_mut_ptr().add(t), y);
                 y
             };
@@ -596,7 +616,12 @@ impl ProfileCholesky {
         let (ptr, l) = (&self.ptr, &self.l);
         let w = ptr[i0 + 1] - ptr[i0];
         let base = ptr[i0];
-        [&l[base + a..base + b], &l[base + w + a..base + w + b], &l[base + 2 * w + 1 + a..base + 2 * w + 1 + b], &l[base + 3 * w + 3 + a..base + 3 * w + 3 + b]]
+        [
+            &l[base + a..base + b],
+            &l[base + w + a..base + w + b],
+            &l[base + 2 * w + 1 + a..base + 2 * w + 1 + b],
+            &l[base + 3 * w + 3 + a..base + 3 * w + 3 + b],
+        ]
     }
 
     /// The forward passes of two columns, zero before s0 and s1, in one sweep. Until
@@ -638,13 +663,24 @@ impl ProfileCholesky {
             (aa, ab)
         };
         let mut i0 = sb;
-        let (mut aa, mut ab) = if i0 < full_end { partial(i0, xa, xb) } else { ([_mm256_setzero_pd(); 4], [_mm256_setzero_pd(); 4]) };
+        let (mut aa, mut ab) = if i0 < full_end {
+            partial(i0, xa, xb)
+        } else {
+            ([_mm256_setzero_pd(); 4], [_mm256_setzero_pd(); 4])
+        };
         let (mut pa, mut pb) = (_mm256_setzero_pd(), _mm256_setzero_pd());
         while i0 < full_end {
             let (fb, _, last) = range(i0);
             assert!(ptr[i0 + ROWS] <= l.len());
             if last < i0 {
-                let (ya, yb) = if i0 > sb { (pa, pb) } else { (_mm256_loadu_pd(xa.as_ptr().add(last)), _mm256_loadu_pd(xb.as_ptr().add(last))) };
+                let (ya, yb) = if i0 > sb {
+                    (pa, pb)
+                } else {
+                    (
+                        _mm256_loadu_pd(xa.as_ptr().add(last)),
+                        _mm256_loadu_pd(xb.as_ptr().add(last)),
+                    )
+                };
                 for r in 0..4 {
                     let lr = _mm256_loadu_pd(l.as_ptr().add(ptr[i0 + r] - fb + last));
                     aa[r] = _mm256_fmadd_pd(lr, ya, aa[r]);
@@ -721,7 +757,12 @@ impl ProfileCholesky {
                 let w = ptr[i0 + 1] - ptr[i0];
                 let base = ptr[i0];
                 let m = b - a;
-                let rows = [&l[base..base + m], &l[base + w..base + w + m], &l[base + 2 * w + 1..base + 2 * w + 1 + m], &l[base + 3 * w + 3..base + 3 * w + 3 + m]];
+                let rows = [
+                    &l[base..base + m],
+                    &l[base + w..base + w + m],
+                    &l[base + 2 * w + 1..base + 2 * w + 1 + m],
+                    &l[base + 3 * w + 3..base + 3 * w + 3 + m],
+                ];
                 let c = [x[i0], x[i0 + 1], x[i0 + 2], x[i0 + 3]];
                 let y = &mut x[a..b];
                 for t in 0..m {
@@ -751,7 +792,7 @@ impl ProfileCholesky {
 #[target_feature(enable = "avx2,fma")]
 #[inline]
 // The dot kernel is written out here and in `block_dots_avx2_fma` on purpose: shared
-// through a helper returning the sums (session 7 review), the factorization was 13 %
+// through a helper returning the sums, the factorization is 13 %
 // slower (the sums went through memory).
 unsafe fn offdiagonal_block_avx2_fma(l: &mut [f64], rows: [usize; 4], cols: [usize; 4], m: usize, inv_d: &[f64]) {
     use std::arch::x86_64::*;
@@ -759,7 +800,10 @@ unsafe fn offdiagonal_block_avx2_fma(l: &mut [f64], rows: [usize; 4], cols: [usi
     let r: [*const f64; 4] = std::array::from_fn(|k| base.add(rows[k]) as *const f64);
     let mut scol = [_mm256_setzero_pd(); 4];
     for half in 0..2 {
-        let (c0, c1) = (base.add(cols[2 * half]) as *const f64, base.add(cols[2 * half + 1]) as *const f64);
+        let (c0, c1) = (
+            base.add(cols[2 * half]) as *const f64,
+            base.add(cols[2 * half + 1]) as *const f64,
+        );
         let mut acc = [[_mm256_setzero_pd(); 2]; 4];
         let mut t = 0;
         while t < m {
@@ -781,15 +825,27 @@ unsafe fn offdiagonal_block_avx2_fma(l: &mut [f64], rows: [usize; 4], cols: [usi
     }
     // A's (partly updated) entries at columns j0..j0 + 4, as columns
     let out: [*mut f64; 4] = std::array::from_fn(|k| base.add(rows[k] + m));
-    let a = transpose4([_mm256_loadu_pd(out[0]), _mm256_loadu_pd(out[1]), _mm256_loadu_pd(out[2]), _mm256_loadu_pd(out[3])]);
+    let a = transpose4([
+        _mm256_loadu_pd(out[0]),
+        _mm256_loadu_pd(out[1]),
+        _mm256_loadu_pd(out[2]),
+        _mm256_loadu_pd(out[3]),
+    ]);
     // the earlier block's triangle: t[c][c2] = L[j0 + c, j0 + c2]
     let t = |c: usize, c2: usize| _mm256_broadcast_sd(&*base.add(cols[c] + m + c2));
     let d = |c: usize| _mm256_broadcast_sd(&inv_d[c]);
     let o0 = _mm256_mul_pd(_mm256_sub_pd(a[0], scol[0]), d(0));
     let o1 = _mm256_mul_pd(_mm256_fnmadd_pd(o0, t(1, 0), _mm256_sub_pd(a[1], scol[1])), d(1));
-    let o2 = _mm256_mul_pd(_mm256_fnmadd_pd(o1, t(2, 1), _mm256_fnmadd_pd(o0, t(2, 0), _mm256_sub_pd(a[2], scol[2]))), d(2));
+    let o2 = _mm256_mul_pd(
+        _mm256_fnmadd_pd(o1, t(2, 1), _mm256_fnmadd_pd(o0, t(2, 0), _mm256_sub_pd(a[2], scol[2]))),
+        d(2),
+    );
     let o3 = _mm256_mul_pd(
-        _mm256_fnmadd_pd(o2, t(3, 2), _mm256_fnmadd_pd(o1, t(3, 1), _mm256_fnmadd_pd(o0, t(3, 0), _mm256_sub_pd(a[3], scol[3])))),
+        _mm256_fnmadd_pd(
+            o2,
+            t(3, 2),
+            _mm256_fnmadd_pd(o1, t(3, 1), _mm256_fnmadd_pd(o0, t(3, 0), _mm256_sub_pd(a[3], scol[3]))),
+        ),
         d(3),
     );
     let w = transpose4([o0, o1, o2, o3]);
@@ -890,7 +946,13 @@ fn dot4<const SIMD: bool>(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
     let mut acc = [[0.0f64; 4]; 4];
     let cb = b.chunks_exact(4);
     let tail = cb.remainder();
-    for ((((x0, x1), x2), x3), y) in a0.chunks_exact(4).zip(a1.chunks_exact(4)).zip(a2.chunks_exact(4)).zip(a3.chunks_exact(4)).zip(cb) {
+    for ((((x0, x1), x2), x3), y) in a0
+        .chunks_exact(4)
+        .zip(a1.chunks_exact(4))
+        .zip(a2.chunks_exact(4))
+        .zip(a3.chunks_exact(4))
+        .zip(cb)
+    {
         for u in 0..4 {
             acc[0][u] += x0[u] * y[u];
             acc[1][u] += x1[u] * y[u];
@@ -921,7 +983,12 @@ unsafe fn dot4_avx2_fma(a0: &[f64], a1: &[f64], a2: &[f64], a3: &[f64], b: &[f64
     debug_assert!(a0.len() >= m && a1.len() >= m && a2.len() >= m && a3.len() >= m);
     let full = m - m % 4;
     let (p0, p1, p2, p3, pb) = (a0.as_ptr(), a1.as_ptr(), a2.as_ptr(), a3.as_ptr(), b.as_ptr());
-    let (mut s0, mut s1, mut s2, mut s3) = (_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd());
+    let (mut s0, mut s1, mut s2, mut s3) = (
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+    );
     let mut t = 0;
     while t < full {
         let y = _mm256_loadu_pd(pb.add(t));
@@ -964,7 +1031,9 @@ mod tests {
 
     /// A band ordering of the grid: nodes row by row (y, then x), 2 unknowns each.
     fn band_order(nx: usize, ny: usize) -> Vec<usize> {
-        (0..ny).flat_map(|y| (0..nx).flat_map(move |x| [2 * (y * nx + x), 2 * (y * nx + x) + 1])).collect()
+        (0..ny)
+            .flat_map(|y| (0..nx).flat_map(move |x| [2 * (y * nx + x), 2 * (y * nx + x) + 1]))
+            .collect()
     }
 
     #[test]
@@ -1070,7 +1139,11 @@ mod tests {
                     assert_eq!(bits(&together[c * n..(c + 1) * n]), bits(&alone), "k = {k}, column {c}");
                     let mut full = x[c * n..(c + 1) * n].to_vec();
                     pc.forward(&mut full, 1, None);
-                    assert_eq!(bits(&full), bits(&alone), "column {c}: started pass against the full one");
+                    assert_eq!(
+                        bits(&full),
+                        bits(&alone),
+                        "column {c}: started pass against the full one"
+                    );
                 }
             }
         }
@@ -1089,7 +1162,9 @@ mod tests {
             pc.factorize(&v).unwrap();
             for r in [0, 3, n / 2, n - 1] {
                 let s0 = pc.pass_start(r);
-                let x: Vec<f64> = (0..n).map(|i| if i < r { 0.0 } else { ((3 * i + 1) as f64).cos() }).collect();
+                let x: Vec<f64> = (0..n)
+                    .map(|i| if i < r { 0.0 } else { ((3 * i + 1) as f64).cos() })
+                    .collect();
                 let (mut a, mut b) = (x.clone(), x.clone());
                 // SAFETY: the CPU has AVX2 and FMA (checked above)
                 unsafe {

@@ -22,7 +22,10 @@ impl Linear {
         self.pristine + self.change * (1.0 - c)
     }
     pub const fn constant(v: f64) -> Linear {
-        Linear { pristine: v, change: 0.0 }
+        Linear {
+            pristine: v,
+            change: 0.0,
+        }
     }
 }
 
@@ -49,11 +52,26 @@ impl Material {
     /// Nominal properties of MODEL.md section 3 (pristine nominal, mid-range changes).
     pub fn nominal() -> Material {
         Material {
-            youngs_modulus: Linear { pristine: 30.0, change: -19.0 },
-            toughness: Linear { pristine: 2.8e-3, change: -0.75e-3 },
-            compressive_strength: Linear { pristine: 35.0e-3, change: -8.5e-3 },
-            diffusivity: Linear { pristine: 1.4, change: 15.3 },
-            reaction_rate: Linear { pristine: 22.0, change: 31.0 },
+            youngs_modulus: Linear {
+                pristine: 30.0,
+                change: -19.0,
+            },
+            toughness: Linear {
+                pristine: 2.8e-3,
+                change: -0.75e-3,
+            },
+            compressive_strength: Linear {
+                pristine: 35.0e-3,
+                change: -8.5e-3,
+            },
+            diffusivity: Linear {
+                pristine: 1.4,
+                change: 15.3,
+            },
+            reaction_rate: Linear {
+                pristine: 22.0,
+                change: 31.0,
+            },
             shrinkage: 0.002,
         }
     }
@@ -75,16 +93,32 @@ impl Material {
             ("material.compressive_strength", self.compressive_strength),
         ] {
             if !(p.pristine.is_finite() && p.change.is_finite() && p.pristine > 0.0 && p.at(0.0) > 0.0) {
-                return input_err(name, format!("must be finite and stay > 0 for c in [0, 1]; got pristine {} and degraded {}", p.pristine, p.at(0.0)));
+                return input_err(
+                    name,
+                    format!(
+                        "must be finite and stay > 0 for c in [0, 1]; got pristine {} and degraded {}",
+                        p.pristine,
+                        p.at(0.0)
+                    ),
+                );
             }
         }
-        for (name, p) in [("material.diffusivity", self.diffusivity), ("material.reaction_rate", self.reaction_rate)] {
+        for (name, p) in [
+            ("material.diffusivity", self.diffusivity),
+            ("material.reaction_rate", self.reaction_rate),
+        ] {
             if !(p.pristine.is_finite() && p.change.is_finite()) {
-                return input_err(name, format!("must be finite; got pristine {} and change {}", p.pristine, p.change));
+                return input_err(
+                    name,
+                    format!("must be finite; got pristine {} and change {}", p.pristine, p.change),
+                );
             }
         }
         if !(self.shrinkage > -0.5 && self.shrinkage < 0.5) {
-            return input_err("material.shrinkage", format!("must be in (-0.5, 0.5), got {}", self.shrinkage));
+            return input_err(
+                "material.shrinkage",
+                format!("must be in (-0.5, 0.5), got {}", self.shrinkage),
+            );
         }
         Ok(())
     }
@@ -108,12 +142,22 @@ impl Coefficients {
     /// Continuum starting points before lattice corrections (MODEL.md sections 4, 6):
     /// C_k = 6 * 1.6 (plane-strain bulk match), C_d = 6, C_t = C_c = 1.
     pub fn continuum() -> Coefficients {
-        Coefficients { c_k: 9.6, c_t: 1.0, c_c: 1.0, c_d: 6.0 }
+        Coefficients {
+            c_k: 9.6,
+            c_t: 1.0,
+            c_c: 1.0,
+            c_d: 6.0,
+        }
     }
 
     /// Checks that every coefficient is finite and > 0 (fields `coefficients.c_*`).
     pub fn validate(&self) -> Result<()> {
-        for (name, v) in [("coefficients.c_k", self.c_k), ("coefficients.c_t", self.c_t), ("coefficients.c_c", self.c_c), ("coefficients.c_d", self.c_d)] {
+        for (name, v) in [
+            ("coefficients.c_k", self.c_k),
+            ("coefficients.c_t", self.c_t),
+            ("coefficients.c_c", self.c_c),
+            ("coefficients.c_d", self.c_d),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return input_err(name, format!("must be finite and > 0, got {v}"));
             }
@@ -140,7 +184,9 @@ mod tests {
     fn non_finite_or_non_positive_properties_are_refused_by_name() {
         let mut m = Material::nominal();
         m.youngs_modulus.pristine = f64::INFINITY;
-        assert!(message(m.validate()).starts_with("invalid input: material.youngs_modulus: must be finite and stay > 0"));
+        assert!(
+            message(m.validate()).starts_with("invalid input: material.youngs_modulus: must be finite and stay > 0")
+        );
         let mut m = Material::nominal();
         m.toughness.change = -1.0; // degraded K_Ic < 0
         assert!(message(m.validate()).starts_with("invalid input: material.toughness: must be finite and stay > 0"));
@@ -157,7 +203,10 @@ mod tests {
         m.shrinkage = f64::NAN;
         assert!(message(m.validate()).starts_with("invalid input: material.shrinkage: must be in (-0.5, 0.5)"));
         for v in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-            let c = Coefficients { c_t: v, ..Coefficients::continuum() };
+            let c = Coefficients {
+                c_t: v,
+                ..Coefficients::continuum()
+            };
             assert!(message(c.validate()).starts_with("invalid input: coefficients.c_t: must be finite and > 0"));
         }
     }

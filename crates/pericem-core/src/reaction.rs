@@ -114,7 +114,10 @@ pub struct Reaction<L: ReactionLaw = StepTrigger> {
 impl<L: ReactionLaw> Reaction<L> {
     /// Every one of the `n_points` points reacts.
     pub fn new(law: L, n_points: usize) -> Reaction<L> {
-        Reaction { law, reacts: vec![true; n_points] }
+        Reaction {
+            law,
+            reacts: vec![true; n_points],
+        }
     }
 
     pub fn law(&self) -> &L {
@@ -128,7 +131,10 @@ impl<L: ReactionLaw> Reaction<L> {
     /// Point `p` never reacts (e.g. the column's flaw).
     pub fn set_non_reacting(&mut self, p: usize) -> Result<()> {
         if p >= self.reacts.len() {
-            return input_err("point", format!("{p} is not a point of the body ({} points)", self.reacts.len()));
+            return input_err(
+                "point",
+                format!("{p} is not a point of the body ({} points)", self.reacts.len()),
+            );
         }
         self.reacts[p] = false;
         Ok(())
@@ -141,7 +147,11 @@ impl<L: ReactionLaw> Reaction<L> {
     /// Whether any reacting point reacts in the state (`w`, `c`), by the law's own
     /// trigger ([`ReactionLaw::reacting`]).
     pub fn any_reacting(&self, w: &[f64], c: &[f64]) -> bool {
-        self.reacts.iter().zip(w).zip(c).any(|((&on, &wi), &ci)| on && self.law.reacting(ci, wi))
+        self.reacts
+            .iter()
+            .zip(w)
+            .zip(c)
+            .any(|((&on, &wi), &ci)| on && self.law.reacting(ci, wi))
     }
 
     /// Advances (P11) by `dt` at every reacting point with the rate frozen at the step
@@ -153,7 +163,10 @@ impl<L: ReactionLaw> Reaction<L> {
         }
         let n = self.reacts.len();
         if w.len() != n || c.len() != n {
-            return input_err("c", format!("w has {} and c {} values for {} points", w.len(), c.len(), n));
+            return input_err(
+                "c",
+                format!("w has {} and c {} values for {} points", w.len(), c.len(), n),
+            );
         }
         // validate first so that a bad rate leaves c untouched
         let mut ok = true;
@@ -185,7 +198,10 @@ impl<L: ReactionLaw> Reaction<L> {
 /// lost nothing. Holding a point twice is harmless, so the caller may pass every point.
 pub fn exposed_points(intact: &[u32], initial: &[u32]) -> Result<Vec<u32>> {
     if intact.len() != initial.len() {
-        return input_err("intact", format!("has {} values, initial has {}", intact.len(), initial.len()));
+        return input_err(
+            "intact",
+            format!("has {} values, initial has {}", intact.len(), initial.len()),
+        );
     }
     if intact.iter().zip(initial).any(|(a, b)| a > b) {
         return input_err("intact", "exceeds the initial bond count at some point");
@@ -208,14 +224,24 @@ mod tests {
 
     impl ReactionLaw for LateTrigger {
         fn rate(&self, _c: f64, w: f64) -> f64 {
-            if w >= 0.8 { 3.0 } else { 0.0 }
+            if w >= 0.8 {
+                3.0
+            } else {
+                0.0
+            }
         }
     }
 
     #[test]
     fn the_driver_asks_the_law_whether_a_point_reacts() {
         // the step trigger of (P11): wet solid reacts, even where K(c) = 0
-        let step = Reaction::new(StepTrigger::new(Linear { pristine: 0.0, change: 0.0 }), 3);
+        let step = Reaction::new(
+            StepTrigger::new(Linear {
+                pristine: 0.0,
+                change: 0.0,
+            }),
+            3,
+        );
         assert!(step.any_reacting(&[0.0, 0.5, 0.0], &[1.0, 1.0, 1.0]));
         assert!(!step.any_reacting(&[0.0, 0.49, 1.0], &[1.0, 1.0, 0.0]));
         // another law's trigger: w = 0.6 does not react, w = 0.8 does (the default rule)
@@ -229,7 +255,10 @@ mod tests {
 
     #[test]
     fn step_trigger_reacts_from_one_half_on() {
-        let law = StepTrigger::new(Linear { pristine: 22.0, change: 31.0 });
+        let law = StepTrigger::new(Linear {
+            pristine: 22.0,
+            change: 31.0,
+        });
         assert_eq!(law.rate(1.0, 0.5), 22.0);
         assert_eq!(law.rate(1.0, 0.5 - 1e-12), 0.0);
         assert_eq!(law.rate(0.0, 1.0), 53.0);

@@ -84,7 +84,12 @@ pub fn equilibrium<L: BondLaw>(
             solve_with_breakage(mech, body, lambda, schedule, work)
         } else {
             let nr = mech.solve(body, lambda);
-            EquilibriumReport { newton_iterations: nr.iterations, solves: 1, failure: nr.failure, ..Default::default() }
+            EquilibriumReport {
+                newton_iterations: nr.iterations,
+                solves: 1,
+                failure: nr.failure,
+                ..Default::default()
+            }
         };
         total.absorb(&rep);
         let failure = match rep.failure {
@@ -163,7 +168,9 @@ pub fn lowest_mode<L: BondLaw>(mech: &mut Mechanics<L>, body: &Body, skip_detach
     }
     // deterministic, non-symmetric start vector (a symmetric one could miss an
     // antisymmetric mode)
-    let mut v: Vec<f64> = (0..n).map(|i| 1.0 + 0.5 * ((i as f64) * 0.754_877_666).fract()).collect();
+    let mut v: Vec<f64> = (0..n)
+        .map(|i| 1.0 + 0.5 * ((i as f64) * 0.754_877_666).fract())
+        .collect();
     if skip_detached {
         mech.zero_detached(&mut v);
     }
@@ -186,7 +193,12 @@ pub fn lowest_mode<L: BondLaw>(mech: &mut Mechanics<L>, body: &Body, skip_detach
             mech.solve_values_in_place(&mut kv);
             mech.zero_detached(&mut kv);
             let mu = dot(&v, &kv);
-            let res = kv.iter().zip(v.iter()).map(|(a, b)| (a - mu * b).powi(2)).sum::<f64>().sqrt();
+            let res = kv
+                .iter()
+                .zip(v.iter())
+                .map(|(a, b)| (a - mu * b).powi(2))
+                .sum::<f64>()
+                .sqrt();
             lambda = 1.0 / mu - sigma;
             v.copy_from_slice(&kv);
             normalize(&mut v);
@@ -196,7 +208,12 @@ pub fn lowest_mode<L: BondLaw>(mech: &mut Mechanics<L>, body: &Body, skip_detach
             normalize(&mut v);
             mech.tangent_matvec(&k_values, &v, &mut kv);
             lambda = dot(&v, &kv);
-            let res = kv.iter().zip(v.iter()).map(|(a, b)| (a - lambda * b).powi(2)).sum::<f64>().sqrt();
+            let res = kv
+                .iter()
+                .zip(v.iter())
+                .map(|(a, b)| (a - lambda * b).powi(2))
+                .sum::<f64>()
+                .sqrt();
             res <= floor.max(1e-6 * lambda.abs())
         };
         if res_ok {
@@ -241,7 +258,11 @@ pub fn lowest_mode<L: BondLaw>(mech: &mut Mechanics<L>, body: &Body, skip_detach
     Some(SoftMode {
         eigenvalue: lambda / scale,
         participation: if sum2 > 0.0 { sum * sum / sum2 } else { 0.0 },
-        centre: if sum > 0.0 { [centre[0] / sum, centre[1] / sum] } else { [f64::NAN; 2] },
+        centre: if sum > 0.0 {
+            [centre[0] / sum, centre[1] / sum]
+        } else {
+            [f64::NAN; 2]
+        },
         peak_point: peak.1,
         slider_share,
         iterations,

@@ -6,9 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::breakage::{BreakageSchedule, EquilibriumReport};
 use crate::error::{input_err, Result};
-use crate::stability::equilibrium;
 use crate::geometry::P2;
 use crate::model::Model;
+use crate::stability::equilibrium;
 
 #[derive(Clone, Debug, Serialize)]
 pub struct StepRecord {
@@ -36,13 +36,25 @@ impl StopRule {
     /// `stop_rule.<name>`; an out-of-range index would otherwise panic mid-run).
     pub fn validate(&self, n_constraints: usize) -> Result<()> {
         if self.constraint >= n_constraints {
-            return input_err("stop_rule.constraint", format!("must be a constraint index in [0, {n_constraints}), got {}", self.constraint));
+            return input_err(
+                "stop_rule.constraint",
+                format!(
+                    "must be a constraint index in [0, {n_constraints}), got {}",
+                    self.constraint
+                ),
+            );
         }
         if self.component > 1 {
-            return input_err("stop_rule.component", format!("must be 0 (x) or 1 (y), got {}", self.component));
+            return input_err(
+                "stop_rule.component",
+                format!("must be 0 (x) or 1 (y), got {}", self.component),
+            );
         }
         if !(self.fraction >= 0.0 && self.fraction <= 1.0) {
-            return input_err("stop_rule.fraction", format!("must be in [0, 1], got {}", self.fraction));
+            return input_err(
+                "stop_rule.fraction",
+                format!("must be in [0, 1], got {}", self.fraction),
+            );
         }
         Ok(())
     }
@@ -51,7 +63,10 @@ impl StopRule {
 /// Checks that every load factor is finite (`load_factors[k]`).
 pub fn validate_load_factors(load_factors: &[f64]) -> Result<()> {
     match load_factors.iter().position(|v| !v.is_finite()) {
-        Some(k) => input_err(&format!("load_factors[{k}]"), format!("must be finite, got {}", load_factors[k])),
+        Some(k) => input_err(
+            &format!("load_factors[{k}]"),
+            format!("must be finite, got {}", load_factors[k]),
+        ),
         None => Ok(()),
     }
 }
@@ -60,7 +75,12 @@ pub fn validate_load_factors(load_factors: &[f64]) -> Result<()> {
 /// Stops at the first failed solve (the failure is in its record) or by the stop rule.
 /// The load factors and the rule are checked first ([`validate_load_factors`],
 /// [`StopRule::validate`]); the schedule was checked with the model's specification.
-pub fn run_static(model: &mut Model, load_factors: &[f64], schedule: &BreakageSchedule, stop: Option<&StopRule>) -> Result<Vec<StepRecord>> {
+pub fn run_static(
+    model: &mut Model,
+    load_factors: &[f64],
+    schedule: &BreakageSchedule,
+    stop: Option<&StopRule>,
+) -> Result<Vec<StepRecord>> {
     validate_load_factors(load_factors)?;
     if let Some(s) = stop {
         s.validate(model.mechanics.constraints.len())?;

@@ -81,7 +81,10 @@ impl SupernodalFactor {
                 debug_assert!(r >= b0);
                 r - b0
             } else {
-                (b1 - b0) + pat.binary_search(&(r as u32)).expect("row not in the supernode's pattern")
+                (b1 - b0)
+                    + pat
+                        .binary_search(&(r as u32))
+                        .expect("row not in the supernode's pattern")
             }
         };
         let mut a_to_l = memory::with_capacity("the supernodal factor's index map", pattern.nnz())?;
@@ -117,12 +120,23 @@ impl SupernodalFactor {
                 for &r in &pat[b..] {
                     rel.push(local_row(t, r as usize) as u32);
                 }
-                groups.push(UpdateGroup { target: t as u32, first: b as u32, last: e as u32, rel_start });
+                groups.push(UpdateGroup {
+                    target: t as u32,
+                    first: b as u32,
+                    last: e as u32,
+                    rel_start,
+                });
                 b = e;
             }
         }
         group_ptr.push(groups.len() as u32);
-        Ok(SupernodalFactor { a_to_l, group_ptr, groups, rel, work: vec![0.0; max_rows] })
+        Ok(SupernodalFactor {
+            a_to_l,
+            group_ptr,
+            groups,
+            rel,
+            work: vec![0.0; max_rows],
+        })
     }
 
     /// Factorizes the matrix with upper-triangle `values` (in `pattern`'s order) into
@@ -139,12 +153,22 @@ impl SupernodalFactor {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn factorize_avx2_fma(&mut self, st: &SupernodalSolve, values: &[f64], l: &mut [f64]) -> std::result::Result<(), usize> {
+    unsafe fn factorize_avx2_fma(
+        &mut self,
+        st: &SupernodalSolve,
+        values: &[f64],
+        l: &mut [f64],
+    ) -> std::result::Result<(), usize> {
         self.factorize_generic(st, values, l)
     }
 
     #[inline(always)]
-    fn factorize_generic(&mut self, st: &SupernodalSolve, values: &[f64], l: &mut [f64]) -> std::result::Result<(), usize> {
+    fn factorize_generic(
+        &mut self,
+        st: &SupernodalSolve,
+        values: &[f64],
+        l: &mut [f64],
+    ) -> std::result::Result<(), usize> {
         assert_eq!(values.len(), self.a_to_l.len());
         l.iter_mut().for_each(|v| *v = 0.0);
         for (&p, &v) in self.a_to_l.iter().zip(values.iter()) {
@@ -264,8 +288,13 @@ mod tests {
             }
             assert!(lower.iter().filter(|&&x| x).count() > a.len() / 2);
             let scale = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            let diff = (0..a.len()).filter(|&k| lower[k]).fold(0.0f64, |m, k| m.max((a[k] - b[k]).abs()));
-            assert!(diff <= 1e-13 * scale, "{nx}x{ny}: factors differ by {diff} (scale {scale})");
+            let diff = (0..a.len())
+                .filter(|&k| lower[k])
+                .fold(0.0f64, |m, k| m.max((a[k] - b[k]).abs()));
+            assert!(
+                diff <= 1e-13 * scale,
+                "{nx}x{ny}: factors differ by {diff} (scale {scale})"
+            );
             // an indefinite matrix: the same refusal as faer's
             let mut bad = v.clone();
             let d = p.position(p.n / 2, p.n / 2);
@@ -275,4 +304,3 @@ mod tests {
         }
     }
 }
-

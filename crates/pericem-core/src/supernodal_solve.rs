@@ -4,9 +4,9 @@
 //! faer's supernodal solve calls a dense triangular solve and a matrix product per
 //! supernode, through its runtime SIMD dispatch and temporary-matrix machinery. At the
 //! column's size (1,639 unknowns, ~110k factor entries in a few hundred supernodes of
-//! a few columns each) that fixed cost per call dominates: one solve took ~0.33 ms,
-//! about five times the time to stream the factor twice from cache (BENCHMARKS.md,
-//! session 6). The passes here do the same arithmetic (the same factor, the same
+//! a few columns each) that fixed cost per call dominates: faer's solve is about five
+//! times the time to stream the factor twice from cache (BENCHMARKS.md, "Linear kernels
+//! on the column's tangent"). The passes here do the same arithmetic (the same factor, the same
 //! elimination order) with one contiguous axpy (forward) or dot product (backward) per
 //! factor column, over the supernode's rows gathered into a small dense vector.
 //!
@@ -58,7 +58,10 @@ impl SupernodalSolve {
 
     /// [`SupernodalSolve::from_symbolic`] with the per-row arrays, the row indices and
     /// the work space allocated fallibly (`memory.rs`).
-    pub fn try_from_symbolic(symbolic: &SymbolicCholesky<usize>, max_rhs: usize) -> crate::error::Result<Option<SupernodalSolve>> {
+    pub fn try_from_symbolic(
+        symbolic: &SymbolicCholesky<usize>,
+        max_rhs: usize,
+    ) -> crate::error::Result<Option<SupernodalSolve>> {
         let s = match symbolic.raw() {
             SymbolicCholeskyRaw::Supernodal(s) => s,
             SymbolicCholeskyRaw::Simplicial(_) => return Ok(None),
@@ -68,7 +71,10 @@ impl SupernodalSolve {
         let (fwd, inv): (Vec<u32>, Vec<u32>) = match symbolic.perm() {
             Some(p) => {
                 let (f, i) = p.arrays();
-                (memory::collect(what, f.iter().map(|&v| v as u32))?, memory::collect(what, i.iter().map(|&v| v as u32))?)
+                (
+                    memory::collect(what, f.iter().map(|&v| v as u32))?,
+                    memory::collect(what, i.iter().map(|&v| v as u32))?,
+                )
             }
             None => (memory::collect(what, 0..n as u32)?, memory::collect(what, 0..n as u32)?),
         };
@@ -93,11 +99,30 @@ impl SupernodalSolve {
         val_ptr.push(s.col_ptr_for_val()[ns]);
         let mut sn_of = memory::filled("the supernode of each row", n, 0u32)?;
         for k in 0..ns {
-            sn_of[begin[k] as usize..begin[k + 1] as usize].iter_mut().for_each(|v| *v = k as u32);
+            sn_of[begin[k] as usize..begin[k + 1] as usize]
+                .iter_mut()
+                .for_each(|v| *v = k as u32);
         }
-        let x = memory::filled("the supernodal solve's work space", memory::checked_len("the supernodal solve's work space", n, max_rhs.max(1))?, 0.0)?;
+        let x = memory::filled(
+            "the supernodal solve's work space",
+            memory::checked_len("the supernodal solve's work space", n, max_rhs.max(1))?,
+            0.0,
+        )?;
         let inv_diag = memory::filled("the factor's diagonal", n, 0.0)?;
-        Ok(Some(SupernodalSolve { n, fwd, inv, begin, pat_ptr, row_idx, val_ptr, sn_of, x, y: vec![0.0; max_rows], inv_diag, avx2_fma: cpu_has_avx2_fma() }))
+        Ok(Some(SupernodalSolve {
+            n,
+            fwd,
+            inv,
+            begin,
+            pat_ptr,
+            row_idx,
+            val_ptr,
+            sn_of,
+            x,
+            y: vec![0.0; max_rows],
+            inv_diag,
+            avx2_fma: cpu_has_avx2_fma(),
+        }))
     }
 
     pub fn n_supernodes(&self) -> usize {
@@ -205,7 +230,9 @@ impl SupernodalSolve {
     #[inline(always)]
     fn forward_pass(&mut self, l: &[f64], xs: &mut [f64], k: usize, start: Option<&[usize]>) {
         let n = self.n;
-        let s0 = start.and_then(|f| f.iter().copied().min()).map_or(0, |r| self.sn_of[r] as usize);
+        let s0 = start
+            .and_then(|f| f.iter().copied().min())
+            .map_or(0, |r| self.sn_of[r] as usize);
         for s in s0..self.n_supernodes() {
             let (b0, b1, pat, block) = supernode(&self.begin, &self.pat_ptr, &self.row_idx, &self.val_ptr, l, s);
             let (nc, m) = (b1 - b0, b1 - b0 + pat.len());
@@ -309,7 +336,14 @@ impl SupernodalSolve {
 /// Supernode s: its columns [b0, b1), its pattern rows, and its block of factor values
 /// (column-major, (b1 - b0) + |pattern| rows).
 #[inline(always)]
-fn supernode<'a>(begin: &[u32], pat_ptr: &[u32], row_idx: &'a [u32], val_ptr: &[usize], l: &'a [f64], s: usize) -> (usize, usize, &'a [u32], &'a [f64]) {
+fn supernode<'a>(
+    begin: &[u32],
+    pat_ptr: &[u32],
+    row_idx: &'a [u32],
+    val_ptr: &[usize],
+    l: &'a [f64],
+    s: usize,
+) -> (usize, usize, &'a [u32], &'a [f64]) {
     let (b0, b1) = (begin[s] as usize, begin[s + 1] as usize);
     let pat = &row_idx[pat_ptr[s] as usize..pat_ptr[s + 1] as usize];
     let m = (b1 - b0) + pat.len();
@@ -394,7 +428,11 @@ pub(crate) mod tests {
             own.solve_columns_in_place(&mut b_own, k);
             reference.solve_columns_in_place(&mut b_ref, k);
             let scale = x_true.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            assert!(max_abs_diff(&b_own, &b_ref) <= 1e-12 * scale, "own vs faer: {}", max_abs_diff(&b_own, &b_ref));
+            assert!(
+                max_abs_diff(&b_own, &b_ref) <= 1e-12 * scale,
+                "own vs faer: {}",
+                max_abs_diff(&b_own, &b_ref)
+            );
             assert!(max_abs_diff(&b_own, &x_true) <= 1e-10 * scale);
             let mut one = b[..n].to_vec();
             own.solve_in_place(&mut one);
@@ -408,7 +446,11 @@ pub(crate) mod tests {
         let (p, _) = grid_system(9, 40, 2, 1);
         let c = SparseCholesky::new(p, true).unwrap();
         let s = c.own_solve_structure().unwrap();
-        assert!(s.n_supernodes() < s.n / 2, "{} supernodes for {} unknowns", s.n_supernodes(), s.n);
+        assert!(
+            s.n_supernodes() < s.n / 2,
+            "{} supernodes for {} unknowns",
+            s.n_supernodes(),
+            s.n
+        );
     }
 }
-

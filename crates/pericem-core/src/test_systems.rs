@@ -34,7 +34,9 @@ pub fn grid_system(nx: usize, ny: usize, reach: i64, seed: u64) -> (Pattern, Vec
     let p = Pattern::from_entries(n, &mut e);
     let mut state = seed;
     let mut rnd = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((state >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
     };
     let mut v = vec![0.0; p.nnz()];

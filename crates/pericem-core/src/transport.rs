@@ -190,7 +190,10 @@ impl Transport {
         };
         let k = c_d * diffusivity.at(1.0) / body.horizon;
         if k.is_nan() || k < 0.0 {
-            return input_err("material.diffusivity", format!("D(c = 1) must be >= 0, got {}", diffusivity.at(1.0)));
+            return input_err(
+                "material.diffusivity",
+                format!("D(c = 1) must be >= 0, got {}", diffusivity.at(1.0)),
+            );
         }
         t.kappa.iter_mut().for_each(|x| *x = k);
         t.refresh_weights();
@@ -215,7 +218,14 @@ impl Transport {
         let s = self.scale;
         let diag = &mut self.diag[..];
         diag.iter_mut().for_each(|d| *d = 0.0);
-        for ((((g, &k), &il), &i), &j) in self.g.iter_mut().zip(&self.kappa).zip(&self.inv_len).zip(&self.bi).zip(&self.bj) {
+        for ((((g, &k), &il), &i), &j) in self
+            .g
+            .iter_mut()
+            .zip(&self.kappa)
+            .zip(&self.inv_len)
+            .zip(&self.bi)
+            .zip(&self.bj)
+        {
             let v = s * k * il;
             *g = v;
             // SAFETY: i, j < n = diag.len() (checked in `new`, private, never modified)
@@ -238,20 +248,31 @@ impl Transport {
             return input_err("c", format!("has {} values for {} points", c.len(), self.n));
         }
         let d = self.diffusivity;
-        let (lo, hi) = c.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
+        let (lo, hi) = c
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
         let finite = c.iter().all(|x| x.is_finite());
         if !(finite && d.at(lo) >= 0.0 && d.at(hi) >= 0.0) {
             return input_err(
                 "c",
-                format!("must be finite with D(c) >= 0 (c in [{lo}, {hi}] gives D from {} to {})", d.at(lo), d.at(hi)),
+                format!(
+                    "must be finite with D(c) >= 0 (c in [{lo}, {hi}] gives D from {} to {})",
+                    d.at(lo),
+                    d.at(hi)
+                ),
             );
         }
         let f = self.c_d / self.horizon;
         let s = self.scale;
         let diag = &mut self.diag[..];
         diag.iter_mut().for_each(|x| *x = 0.0);
-        for ((((k, g), &il), &i), &j) in
-            self.kappa.iter_mut().zip(self.g.iter_mut()).zip(&self.inv_len).zip(&self.bi).zip(&self.bj)
+        for ((((k, g), &il), &i), &j) in self
+            .kappa
+            .iter_mut()
+            .zip(self.g.iter_mut())
+            .zip(&self.inv_len)
+            .zip(&self.bi)
+            .zip(&self.bj)
         {
             let (i, j) = (i as usize, j as usize);
             // SAFETY: i, j < n (checked in `new`; `bi`, `bj` private and never modified);
@@ -401,7 +422,11 @@ impl Transport {
     }
 
     fn compute_stable(&self) -> f64 {
-        let m = self.diag.iter().zip(&self.free).fold(0.0f64, |m, (&d, &f)| if f != 0.0 { m.max(d) } else { m });
+        let m = self
+            .diag
+            .iter()
+            .zip(&self.free)
+            .fold(0.0f64, |m, (&d, &f)| if f != 0.0 { m.max(d) } else { m });
         if m > 0.0 {
             1.0 / m
         } else {
@@ -480,14 +505,21 @@ impl Transport {
             }
         };
         if steps as f64 * sub as f64 > MAX_EULER_STEPS {
-            return input_err("dt", format!("{steps} steps of {sub} substeps exceed the limit of {MAX_EULER_STEPS:e} Euler steps per call"));
+            return input_err(
+                "dt",
+                format!("{steps} steps of {sub} substeps exceed the limit of {MAX_EULER_STEPS:e} Euler steps per call"),
+            );
         }
         let h = dt / sub as f64;
         let before = self.inflow;
         for _ in 0..steps * sub {
             self.euler_step(h);
         }
-        Ok(AdvanceReport { substeps_per_step: sub, substep: h, inflow: self.inflow - before })
+        Ok(AdvanceReport {
+            substeps_per_step: sub,
+            substep: h,
+            inflow: self.inflow - before,
+        })
     }
 
     /// One forward-Euler step of length `dt` (no stability check).
@@ -568,7 +600,10 @@ mod tests {
 
     fn rect(w: f64, h: f64) -> Body {
         Body::build(&BodySpec {
-            shape: Shape::Rectangle { min: [0.0, 0.0], max: [w, h] },
+            shape: Shape::Rectangle {
+                min: [0.0, 0.0],
+                max: [w, h],
+            },
             spacing: 0.5,
             neighbours: 20,
             slits: vec![],
@@ -594,7 +629,10 @@ mod tests {
     #[test]
     fn kappa_follows_p10_at_the_bond_mean_state() {
         let b = rect(3.0, 2.0);
-        let d = Linear { pristine: 1.4, change: 15.3 };
+        let d = Linear {
+            pristine: 1.4,
+            change: 15.3,
+        };
         let mut t = Transport::new(&b, d, 6.0).unwrap();
         let c: Vec<f64> = (0..b.n_points()).map(|p| (p % 7) as f64 / 6.0).collect();
         t.update_properties(&b, &c).unwrap();
@@ -613,7 +651,11 @@ mod tests {
         // interior: (dV/V_h) kappa sum 1/|Xi| = kappa / (20 s) * (4 sqrt2 + 4 + 4/sqrt2 + 8*2/sqrt10)
         let s1 = 4.0 * 2f64.sqrt() + 4.0 + 4.0 / 2f64.sqrt() + 16.0 / 10f64.sqrt();
         let want = kappa * s1 / (20.0 * 0.5);
-        let centre = b.points.iter().position(|p| (p[0] - 2.0).abs() < 1e-9 && (p[1] - 2.0).abs() < 1e-9).unwrap();
+        let centre = b
+            .points
+            .iter()
+            .position(|p| (p[0] - 2.0).abs() < 1e-9 && (p[1] - 2.0).abs() < 1e-9)
+            .unwrap();
         assert!((t.row_sums()[centre] - want).abs() < 1e-12 * want);
         // surface points have fewer bonds, so the interior row sum is the maximum
         assert!((t.stable_dt() - 1.0 / want).abs() < 1e-12 / want);
@@ -623,7 +665,15 @@ mod tests {
     fn invalid_diffusivity_is_refused_and_changes_nothing() {
         let b = rect(2.0, 2.0);
         // D(c) = 1 - 2 (1 - c) < 0 for c < 1/2
-        let mut t = Transport::new(&b, Linear { pristine: 1.0, change: -2.0 }, 6.0).unwrap();
+        let mut t = Transport::new(
+            &b,
+            Linear {
+                pristine: 1.0,
+                change: -2.0,
+            },
+            6.0,
+        )
+        .unwrap();
         let k0 = t.kappa().to_vec();
         let mut c = vec![0.9; b.n_points()];
         c[3] = 0.2;
@@ -685,7 +735,10 @@ mod tests {
         // two free points joined by one bond: d(w1 - w0)/dt = -2 g (w1 - w0), Euler
         // multiplies the difference by (1 - 2 g dt) per step, and conserves the sum
         let b = Body::build(&BodySpec {
-            shape: Shape::Rectangle { min: [0.0, 0.0], max: [0.5, 0.0] },
+            shape: Shape::Rectangle {
+                min: [0.0, 0.0],
+                max: [0.5, 0.0],
+            },
             spacing: 0.5,
             neighbours: 20,
             slits: vec![],

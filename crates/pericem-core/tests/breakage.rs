@@ -21,14 +21,35 @@ fn strip(linear_prediction: bool) -> Model {
         rect(w, h),
         0.125,
         vec![
-            cs("bottom", Shape::Rectangle { min: [-1.0, -1.0], max: [w + 1.0, layer] }, ConstraintKind::Fixed { value: [0.0, 0.0] }),
-            cs("top", Shape::Rectangle { min: [-1.0, h - layer], max: [w + 1.0, h + 1.0] }, ConstraintKind::Fixed { value: [0.0, 1.0] }),
+            cs(
+                "bottom",
+                Shape::Rectangle {
+                    min: [-1.0, -1.0],
+                    max: [w + 1.0, layer],
+                },
+                ConstraintKind::Fixed { value: [0.0, 0.0] },
+            ),
+            cs(
+                "top",
+                Shape::Rectangle {
+                    min: [-1.0, h - layer],
+                    max: [w + 1.0, h + 1.0],
+                },
+                ConstraintKind::Fixed { value: [0.0, 1.0] },
+            ),
         ],
     );
-    sp.body.slits = vec![pericem_core::geometry::Slit { a: [0.0, 1.0], b: [1.0, 1.0], width: 0.0125 }];
+    sp.body.slits = vec![pericem_core::geometry::Slit {
+        a: [0.0, 1.0],
+        b: [1.0, 1.0],
+        width: 0.0125,
+    }];
     sp.tension_limit = true;
     sp.compression_limit = true;
-    sp.breakage = BreakageSchedule { linear_prediction, ..Default::default() };
+    sp.breakage = BreakageSchedule {
+        linear_prediction,
+        ..Default::default()
+    };
     Model::build(&sp).unwrap()
 }
 
@@ -51,14 +72,21 @@ fn every_solve_ends_in_equilibrium_with_no_overstrained_bond() {
             }
             // no intact breakable bond beyond its (uninflated) limit
             m.mechanics.overstrained(&m.body, 1.0 + 1e-9, &mut work);
-            assert!(work.is_empty(), "lp {lp}, step {step}: {} bonds beyond the limit", work.len());
+            assert!(
+                work.is_empty(),
+                "lp {lp}, step {step}: {} bonds beyond the limit",
+                work.len()
+            );
             // a converged equilibrium: the residual is at Newton's tolerance
             let r = m.mechanics.residual(&m.body, lambda);
             let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
             let f = m.mechanics.constraint_forces(&m.body, lambda);
             let reaction = f.iter().map(|p| p[1].abs()).sum::<f64>();
             peak = peak.max(reaction);
-            assert!(rn <= 1e-6 * peak, "lp {lp}, step {step}: residual {rn} against the peak reaction {peak}");
+            assert!(
+                rn <= 1e-6 * peak,
+                "lp {lp}, step {step}: residual {rn} against the peak reaction {peak}"
+            );
             let broken = m.mechanics.broken_count();
             assert!(broken >= broken_before, "breakage is irreversible");
             broken_before = broken;
@@ -70,11 +98,16 @@ fn every_solve_ends_in_equilibrium_with_no_overstrained_bond() {
     }
 }
 
-/// The schedule as it was written before its two shortcuts (session 8): a new overstrain
+/// The schedule without its two shortcuts, as a reference: a new overstrain
 /// scan for every stage (written out here), and every evaluation computing its bond
 /// forces afresh. The shortcuts (one scan per unchanged state; a prediction reading
 /// the forces its scan computed) must give the same bits.
-fn reference_solve(m: &mut Model, lambda: f64, schedule: &BreakageSchedule, work: &mut Vec<(f64, u32)>) -> (usize, usize, usize, usize, bool) {
+fn reference_solve(
+    m: &mut Model,
+    lambda: f64,
+    schedule: &BreakageSchedule,
+    work: &mut Vec<(f64, u32)>,
+) -> (usize, usize, usize, usize, bool) {
     let (mech, body) = (&mut m.mechanics, &m.body);
     let (mut rounds, mut predictions, mut newton, mut broken) = (0, 0, 0, 0);
     let (mut equilibrated, mut predicted, mut confirm) = (false, false, false);
@@ -103,8 +136,13 @@ fn reference_solve(m: &mut Model, lambda: f64, schedule: &BreakageSchedule, work
                 }
                 let (i, j) = (body.bonds.i[b] as usize, body.bonds.j[b] as usize);
                 let xi0 = body.bonds.xi0[b];
-                let xi = [xi0[0] + mech.u[j][0] - mech.u[i][0], xi0[1] + mech.u[j][1] - mech.u[i][1]];
-                let o = mech.law.overstrain(&mech.law.bonds()[b], (xi[0] * xi[0] + xi[1] * xi[1]).sqrt());
+                let xi = [
+                    xi0[0] + mech.u[j][0] - mech.u[i][0],
+                    xi0[1] + mech.u[j][1] - mech.u[i][1],
+                ];
+                let o = mech
+                    .law
+                    .overstrain(&mech.law.bonds()[b], (xi[0] * xi[0] + xi[1] * xi[1]).sqrt());
                 if o > g {
                     work.push((o, b as u32));
                 }
@@ -145,9 +183,25 @@ fn shared_scans_and_kept_forces_give_the_same_bits_as_the_plain_schedule() {
         let lambda = 2.5e-4 * step as f64;
         let rep = pericem_core::breakage::solve_with_breakage(&mut fast.mechanics, &fast.body, lambda, &sched, &mut w1);
         let (rounds, predictions, newton, broken, failed) = reference_solve(&mut plain, lambda, &sched, &mut w2);
-        assert_eq!((rep.rounds, rep.predictions, rep.newton_iterations, rep.broken, rep.failure.is_some()), (rounds, predictions, newton, broken, failed), "step {step}");
-        assert!(fast.mechanics.intact == plain.mechanics.intact, "step {step}: broken bonds differ");
-        assert!(fast.mechanics.u == plain.mechanics.u, "step {step}: displacements differ (bitwise)");
+        assert_eq!(
+            (
+                rep.rounds,
+                rep.predictions,
+                rep.newton_iterations,
+                rep.broken,
+                rep.failure.is_some()
+            ),
+            (rounds, predictions, newton, broken, failed),
+            "step {step}"
+        );
+        assert!(
+            fast.mechanics.intact == plain.mechanics.intact,
+            "step {step}: broken bonds differ"
+        );
+        assert!(
+            fast.mechanics.u == plain.mechanics.u,
+            "step {step}: displacements differ (bitwise)"
+        );
         // a second prediction in one solve follows a scan of a predicted state: the
         // path that reads the scan's forces
         cascades += (rep.predictions >= 2) as usize;
@@ -175,7 +229,11 @@ fn a_converged_prediction_is_an_equilibrium_of_the_newton_test() {
     assert!(m.mechanics.solve(&m.body, lambda).failure.is_none());
     m.mechanics.overstrained(&m.body, 0.5, &mut work);
     work.sort_by(|a, b| b.0.total_cmp(&a.0));
-    assert!(work.len() >= 3, "the strip is strained at this load: {} bonds", work.len());
+    assert!(
+        work.len() >= 3,
+        "the strip is strained at this load: {} bonds",
+        work.len()
+    );
     let mut newton = strip_converged();
     newton.mechanics.u.clone_from(&m.mechanics.u);
     for mech in [&mut m.mechanics, &mut newton.mechanics] {
@@ -184,16 +242,31 @@ fn a_converged_prediction_is_an_equilibrium_of_the_newton_test() {
         }
     }
     assert!(newton.mechanics.solve(&newton.body, lambda).failure.is_none());
-    let steps = m.mechanics.predict_to_equilibrium(&m.body, lambda, 8, 1.0).expect("the chord iteration converges");
+    let steps = m
+        .mechanics
+        .predict_to_equilibrium(&m.body, lambda, 8, 1.0)
+        .expect("the chord iteration converges");
     assert!(steps >= 2, "one linear step is not an equilibrium: {steps}");
     let r = m.mechanics.residual(&m.body, lambda);
     let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
     let f = m.mechanics.constraint_forces(&m.body, lambda);
     let reaction = f.iter().map(|p| p[1].abs()).sum::<f64>();
     assert!(rn <= 1e-6 * reaction, "residual {rn} against the reaction {reaction}");
-    let umax = newton.mechanics.u.iter().fold(0.0f64, |a, p| a.max(p[0].abs()).max(p[1].abs()));
-    let dmax = m.mechanics.u.iter().zip(&newton.mechanics.u).fold(0.0f64, |a, (p, q)| a.max((p[0] - q[0]).abs()).max((p[1] - q[1]).abs()));
-    assert!(dmax <= 1e-6 * umax, "the two equilibria differ by {dmax} (displacements up to {umax})");
+    let umax = newton
+        .mechanics
+        .u
+        .iter()
+        .fold(0.0f64, |a, p| a.max(p[0].abs()).max(p[1].abs()));
+    let dmax = m
+        .mechanics
+        .u
+        .iter()
+        .zip(&newton.mechanics.u)
+        .fold(0.0f64, |a, (p, q)| a.max((p[0] - q[0]).abs()).max((p[1] - q[1]).abs()));
+    assert!(
+        dmax <= 1e-6 * umax,
+        "the two equilibria differ by {dmax} (displacements up to {umax})"
+    );
 }
 
 #[test]
@@ -212,8 +285,15 @@ fn the_converged_prediction_takes_the_exact_paths_break_decisions() {
         let lambda = 2.5e-4 * step as f64;
         let a = equilibrium(&mut fast.mechanics, &fast.body, lambda, true, &s_fast, &mut w1);
         let b = equilibrium(&mut exact.mechanics, &exact.body, lambda, true, &s_exact, &mut w2);
-        assert_eq!((a.rounds, a.broken, a.failure.is_some()), (b.rounds, b.broken, b.failure.is_some()), "step {step}");
-        assert!(fast.mechanics.intact == exact.mechanics.intact, "step {step}: broken bonds differ");
+        assert_eq!(
+            (a.rounds, a.broken, a.failure.is_some()),
+            (b.rounds, b.broken, b.failure.is_some()),
+            "step {step}"
+        );
+        assert!(
+            fast.mechanics.intact == exact.mechanics.intact,
+            "step {step}: broken bonds differ"
+        );
         predictions += a.predictions;
         solves_fast += a.solves;
         solves_exact += b.solves;
@@ -222,5 +302,8 @@ fn the_converged_prediction_takes_the_exact_paths_break_decisions() {
         }
     }
     assert!(exact.mechanics.broken_count() > 20, "the crack grew");
-    assert!(predictions > 0 && solves_fast < solves_exact, "predictions {predictions}, solves {solves_fast} against {solves_exact}");
+    assert!(
+        predictions > 0 && solves_fast < solves_exact,
+        "predictions {predictions}, solves {solves_fast} against {solves_exact}"
+    );
 }

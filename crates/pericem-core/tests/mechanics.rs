@@ -16,12 +16,49 @@ fn tangent_matches_finite_difference_of_residual() {
         rect(2.0, 1.5),
         0.5,
         vec![
-            cs("pin", Shape::Disk { centre: [0.0, 0.0], radius: 0.6 }, ConstraintKind::Pin { centre: [0.0, 0.0], displacement: [0.01, 0.0] }),
-            cs("slide", Shape::Disk { centre: [2.0, 1.5], radius: 0.6 }, ConstraintKind::SliderPin { centre: [2.0, 1.5], direction: [0.0, -1.0], force: 1e-3 }),
-            cs("roll", Shape::Disk { centre: [2.0, 0.0], radius: 0.3 }, ConstraintKind::Roller { normal: [0.0, 1.0], value: 0.0 }),
+            cs(
+                "pin",
+                Shape::Disk {
+                    centre: [0.0, 0.0],
+                    radius: 0.6,
+                },
+                ConstraintKind::Pin {
+                    centre: [0.0, 0.0],
+                    displacement: [0.01, 0.0],
+                },
+            ),
+            cs(
+                "slide",
+                Shape::Disk {
+                    centre: [2.0, 1.5],
+                    radius: 0.6,
+                },
+                ConstraintKind::SliderPin {
+                    centre: [2.0, 1.5],
+                    direction: [0.0, -1.0],
+                    force: 1e-3,
+                },
+            ),
+            cs(
+                "roll",
+                Shape::Disk {
+                    centre: [2.0, 0.0],
+                    radius: 0.3,
+                },
+                ConstraintKind::Roller {
+                    normal: [0.0, 1.0],
+                    value: 0.0,
+                },
+            ),
         ],
     );
-    sp.state = vec![StateRegion { region: Shape::Disk { centre: [1.0, 0.75], radius: 0.6 }, c: 0.3 }];
+    sp.state = vec![StateRegion {
+        region: Shape::Disk {
+            centre: [1.0, 0.75],
+            radius: 0.6,
+        },
+        c: 0.3,
+    }];
     let mut m = Model::build(&sp).unwrap();
     let n = m.mechanics.n_unknowns();
     // a generic, non-symmetric state
@@ -70,7 +107,10 @@ fn rigid_motions_produce_no_bond_force() {
     let (cth, sth) = (th.cos(), th.sin());
     for p in 0..m.body.n_points() {
         let x = m.body.points[p];
-        m.mechanics.u[p] = [cth * x[0] - sth * x[1] + 0.7 - x[0], sth * x[0] + cth * x[1] - 0.2 - x[1]];
+        m.mechanics.u[p] = [
+            cth * x[0] - sth * x[1] + 0.7 - x[0],
+            sth * x[0] + cth * x[1] - 0.2 - x[1],
+        ];
     }
     // free body: switch off the (tiny, documented) stabilization and hold springs
     m.mechanics.options.stabilization = 0.0;
@@ -92,9 +132,39 @@ fn tension(beta: f64, spacing: f64) -> (f64, f64) {
         rect(w, hgt),
         spacing,
         vec![
-            cs("bottom", Shape::Rectangle { min: [-1.0, -1.0], max: [w + 1.0, layer] }, ConstraintKind::Roller { normal: [0.0, 1.0], value: 0.0 }),
-            cs("top", Shape::Rectangle { min: [-1.0, hgt - layer], max: [w + 1.0, hgt + 1.0] }, ConstraintKind::Roller { normal: [0.0, 1.0], value: strain * hgt }),
-            cs("fix_x", Shape::Disk { centre: [w / 2.0, 0.0], radius: 0.3 }, ConstraintKind::Roller { normal: [1.0, 0.0], value: 0.0 }),
+            cs(
+                "bottom",
+                Shape::Rectangle {
+                    min: [-1.0, -1.0],
+                    max: [w + 1.0, layer],
+                },
+                ConstraintKind::Roller {
+                    normal: [0.0, 1.0],
+                    value: 0.0,
+                },
+            ),
+            cs(
+                "top",
+                Shape::Rectangle {
+                    min: [-1.0, hgt - layer],
+                    max: [w + 1.0, hgt + 1.0],
+                },
+                ConstraintKind::Roller {
+                    normal: [0.0, 1.0],
+                    value: strain * hgt,
+                },
+            ),
+            cs(
+                "fix_x",
+                Shape::Disk {
+                    centre: [w / 2.0, 0.0],
+                    radius: 0.3,
+                },
+                ConstraintKind::Roller {
+                    normal: [1.0, 0.0],
+                    value: 0.0,
+                },
+            ),
         ],
     );
     sp.solver.penalty_beta = beta;
@@ -126,7 +196,10 @@ fn tension_interior_poisson_ratio_matches_lattice_tensor() {
     let c = lattice_stiffness(20, 0.5).unwrap();
     let nu_lattice = c[1] / c[2];
     let (_, nu) = tension(1e3, 0.5);
-    assert!((nu - nu_lattice).abs() / nu_lattice < 0.01, "nu {nu} lattice {nu_lattice}");
+    assert!(
+        (nu - nu_lattice).abs() / nu_lattice < 0.01,
+        "nu {nu} lattice {nu_lattice}"
+    );
 }
 
 #[test]
@@ -142,7 +215,19 @@ fn tension_is_insensitive_to_penalty_factor() {
 /// in scattered batches and along two lines that finally cut a corner fragment off.
 #[test]
 fn connectivity_shortcut_equals_the_full_update() {
-    let pin = |x: f64| cs("pin", Shape::Disk { centre: [x, 0.0], radius: 0.3 }, ConstraintKind::Pin { centre: [x, 0.0], displacement: [0.0, 0.0] });
+    let pin = |x: f64| {
+        cs(
+            "pin",
+            Shape::Disk {
+                centre: [x, 0.0],
+                radius: 0.3,
+            },
+            ConstraintKind::Pin {
+                centre: [x, 0.0],
+                displacement: [0.0, 0.0],
+            },
+        )
+    };
     let sp = spec(rect(4.0, 3.0), 0.25, vec![pin(0.5)]);
     let mut fast = Model::build(&sp).unwrap();
     let mut full = Model::build(&sp).unwrap();
@@ -151,12 +236,16 @@ fn connectivity_shortcut_equals_the_full_update() {
     // a bond crosses the cut when its ends lie on both sides of x = 3 (above y = 2) or of
     // y = 2 (right of x = 3): the corner [3, 4] x [2, 3] comes off once all are broken
     let side = |p: [f64; 2]| p[0] > 3.0 && p[1] > 2.0;
-    let crossing: Vec<usize> = (0..nb).filter(|&b| side(body.points[body.bonds.i[b] as usize]) != side(body.points[body.bonds.j[b] as usize])).collect();
+    let crossing: Vec<usize> = (0..nb)
+        .filter(|&b| side(body.points[body.bonds.i[b] as usize]) != side(body.points[body.bonds.j[b] as usize]))
+        .collect();
     let mut order: Vec<usize> = Vec::new();
     let mut state = 12345u64;
     let mut scattered = Vec::new();
     for _ in 0..200 {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         scattered.push((state >> 33) as usize % nb);
     }
     // interleave: scattered breaks, then the cut in batches of 7
@@ -179,13 +268,17 @@ fn connectivity_shortcut_equals_the_full_update() {
     // the corner did come off (and maybe single points cut by the scattered breaks)
     let corner = (0..fast.body.n_points()).filter(|&p| side(fast.body.points[p])).count();
     assert!(corner > 10);
-    assert!((0..fast.body.n_points()).filter(|&p| side(fast.body.points[p])).all(|p| fast.mechanics.detached[p]));
+    assert!((0..fast.body.n_points())
+        .filter(|&p| side(fast.body.points[p]))
+        .all(|p| fast.mechanics.detached[p]));
     assert!(rounds_with_change >= 1);
 }
 
 /// Breaks every bond of point `p` but `keep`, in index order.
 fn strip_point(m: &mut Model, p: usize, keep: usize) -> Vec<bool> {
-    let bonds: Vec<usize> = (0..m.body.bonds.len()).filter(|&b| m.body.bonds.i[b] as usize == p || m.body.bonds.j[b] as usize == p).collect();
+    let bonds: Vec<usize> = (0..m.body.bonds.len())
+        .filter(|&b| m.body.bonds.i[b] as usize == p || m.body.bonds.j[b] as usize == p)
+        .collect();
     assert!(bonds.len() > keep + 2);
     let mut held_after = Vec::new();
     for &b in &bonds[..bonds.len() - keep] {
@@ -197,14 +290,28 @@ fn strip_point(m: &mut Model, p: usize, keep: usize) -> Vec<bool> {
 
 #[test]
 fn a_point_left_with_two_bonds_is_held_by_the_detached_spring() {
-    let pin = |x: f64, ux: f64| cs("pin", Shape::Disk { centre: [x, 0.0], radius: 0.3 }, ConstraintKind::Pin { centre: [x, 0.0], displacement: [ux, 0.0] });
+    let pin = |x: f64, ux: f64| {
+        cs(
+            "pin",
+            Shape::Disk {
+                centre: [x, 0.0],
+                radius: 0.3,
+            },
+            ConstraintKind::Pin {
+                centre: [x, 0.0],
+                displacement: [ux, 0.0],
+            },
+        )
+    };
     // the right pin pulled by 5e-3 cm: the plate is stretched
     let sp = spec(rect(4.0, 3.0), 0.25, vec![pin(0.5, 0.0), pin(3.5, 5e-3)]);
     let mut m = Model::build(&sp).unwrap();
-    let p = (0..m.body.n_points()).min_by(|&a, &b| {
-        let d = |q: usize| (m.body.points[q][0] - 2.0).powi(2) + (m.body.points[q][1] - 1.5).powi(2);
-        d(a).partial_cmp(&d(b)).unwrap()
-    }).unwrap();
+    let p = (0..m.body.n_points())
+        .min_by(|&a, &b| {
+            let d = |q: usize| (m.body.points[q][0] - 2.0).powi(2) + (m.body.points[q][1] - 1.5).powi(2);
+            d(a).partial_cmp(&d(b)).unwrap()
+        })
+        .unwrap();
     // held exactly when the third-last bond breaks (two left), not before
     let held = strip_point(&mut m, p, 2);
     assert!(held[..held.len() - 1].iter().all(|h| !h) && held[held.len() - 1]);
@@ -235,13 +342,28 @@ fn a_point_left_with_two_bonds_is_held_by_the_detached_spring() {
     // the plate moves by at most 20 * 1e-6 * 0.5 = 1e-5 of the largest displacement.
     // The point itself moves by less than 1e-3 of its own: its two bonds are a tenth
     // of a full family's stiffness.
-    let umax = m0.mechanics.u.iter().fold(0.0f64, |a, v| a.max(v[0].abs()).max(v[1].abs()));
+    let umax = m0
+        .mechanics
+        .u
+        .iter()
+        .fold(0.0f64, |a, v| a.max(v[0].abs()).max(v[1].abs()));
     assert!(umax > 1e-3);
-    let diff = |q: usize| (m.mechanics.u[q][0] - m0.mechanics.u[q][0]).hypot(m.mechanics.u[q][1] - m0.mechanics.u[q][1]);
-    let rest = (0..m.body.n_points()).filter(|&q| q != p).map(diff).fold(0.0f64, f64::max);
-    assert!(rest <= 1e-5 * umax, "the held point moves the rest of the plate by {rest} (u max {umax})");
+    let diff =
+        |q: usize| (m.mechanics.u[q][0] - m0.mechanics.u[q][0]).hypot(m.mechanics.u[q][1] - m0.mechanics.u[q][1]);
+    let rest = (0..m.body.n_points())
+        .filter(|&q| q != p)
+        .map(diff)
+        .fold(0.0f64, f64::max);
+    assert!(
+        rest <= 1e-5 * umax,
+        "the held point moves the rest of the plate by {rest} (u max {umax})"
+    );
     let up = m0.mechanics.u[p][0].hypot(m0.mechanics.u[p][1]);
-    assert!(up > 1e-4 && diff(p) <= 1e-3 * up, "the held point moves by {} of its {up}", diff(p));
+    assert!(
+        up > 1e-4 && diff(p) <= 1e-3 * up,
+        "the held point moves by {} of its {up}",
+        diff(p)
+    );
     // a point stripped of every bond is detached by connectivity, not counted as weak
     let mut m1 = Model::build(&sp).unwrap();
     let held = strip_point(&mut m1, p, 0);

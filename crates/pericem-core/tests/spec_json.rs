@@ -2,7 +2,7 @@
 //! exactly"): serde_json's `float_roundtrip` parser is on, so the shortest round-trip text
 //! of a double (what Python's `json.dumps` and Rust's `{}` both write) parses back to the
 //! same bits. Without the feature about a tenth of such values in [0.01, 0.1) came back
-//! one ulp off (session 15), so this test fails on a build without it.
+//! one ulp off, so this test fails on a build without it.
 
 use pericem_core::properties::Linear;
 

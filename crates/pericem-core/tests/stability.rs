@@ -16,13 +16,31 @@ const S: f64 = 0.125;
 /// A W x L column, pinned at the bottom, pinned on a vertical slider at the top under a
 /// compressive force `p` (a dead load, not scaled by the load factor).
 fn column(p: f64, l: f64) -> Model {
-    let pin = |y: f64| Shape::Disk { centre: [W / 2.0, y], radius: 0.3 };
+    let pin = |y: f64| Shape::Disk {
+        centre: [W / 2.0, y],
+        radius: 0.3,
+    };
     let sp = spec(
         rect(W, l),
         S,
         vec![
-            cs("bottom", pin(0.0), ConstraintKind::Pin { centre: [W / 2.0, 0.0], displacement: [0.0, 0.0] }),
-            cs("top", pin(l), ConstraintKind::SliderPin { centre: [W / 2.0, l], direction: [0.0, -1.0], force: p }),
+            cs(
+                "bottom",
+                pin(0.0),
+                ConstraintKind::Pin {
+                    centre: [W / 2.0, 0.0],
+                    displacement: [0.0, 0.0],
+                },
+            ),
+            cs(
+                "top",
+                pin(l),
+                ConstraintKind::SliderPin {
+                    centre: [W / 2.0, l],
+                    direction: [0.0, -1.0],
+                    force: p,
+                },
+            ),
         ],
     );
     Model::build(&sp).unwrap()
@@ -61,7 +79,12 @@ fn buckling_ratio(l: f64) -> (f64, pericem_core::stability::SoftMode, f64) {
     let a = mode_at(l1 * pe, l);
     let b = mode_at(l2 * pe, l);
     assert!(a.converged && b.converged);
-    assert!(a.eigenvalue > b.eigenvalue && b.eigenvalue > 0.0, "{} {}", a.eigenvalue, b.eigenvalue);
+    assert!(
+        a.eigenvalue > b.eigenvalue && b.eigenvalue > 0.0,
+        "{} {}",
+        a.eigenvalue,
+        b.eigenvalue
+    );
     let n = column(pe, l).body.n_points() as f64;
     (l1 + (l2 - l1) * a.eigenvalue / (a.eigenvalue - b.eigenvalue), b, n)
 }
@@ -74,9 +97,16 @@ fn lowest_eigenvalue_vanishes_at_the_euler_load() {
     let (r32, _, _) = buckling_ratio(32.0);
     assert!(r16 > r32 && r32 > 1.0, "end effect shrinks with length: {r16} {r32}");
     let r_inf = 2.0 * r32 - r16;
-    assert!((r_inf - 1.0).abs() < 0.02, "extrapolated buckling load / Euler = {r_inf} ({r16}, {r32})");
+    assert!(
+        (r_inf - 1.0).abs() < 0.02,
+        "extrapolated buckling load / Euler = {r_inf} ({r16}, {r32})"
+    );
     // the mode is the column's: it spreads over most points, centred at mid-height
-    assert!(m16.participation > 0.3 * n16, "participation {} of {n16}", m16.participation);
+    assert!(
+        m16.participation > 0.3 * n16,
+        "participation {} of {n16}",
+        m16.participation
+    );
     assert!((m16.centre[1] - 8.0).abs() < 0.8, "centre {:?}", m16.centre);
 }
 
@@ -97,6 +127,9 @@ fn beyond_the_euler_load_the_failure_is_structural_not_stabilized() {
     assert_eq!(rep.local_modes, 0, "a column mode is not a local mechanism");
     let mode = rep.soft_mode.expect("the soft mode is reported");
     assert!(mode.eigenvalue < 0.0);
-    assert!(mode.participation > 0.3 * m.body.n_points() as f64, "{}", mode.participation);
+    assert!(
+        mode.participation > 0.3 * m.body.n_points() as f64,
+        "{}",
+        mode.participation
+    );
 }
-

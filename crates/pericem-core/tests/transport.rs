@@ -13,7 +13,10 @@ const S: f64 = 0.5;
 
 fn rect(w: f64, h: f64) -> Body {
     Body::build(&BodySpec {
-        shape: Shape::Rectangle { min: [0.0, 0.0], max: [w, h] },
+        shape: Shape::Rectangle {
+            min: [0.0, 0.0],
+            max: [w, h],
+        },
         spacing: S,
         neighbours: 20,
         slits: vec![],
@@ -26,13 +29,18 @@ fn rect(w: f64, h: f64) -> Body {
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 
 fn find(body: &Body, x: [f64; 2]) -> Option<usize> {
-    body.points.iter().position(|p| (p[0] - x[0]).abs() < 1e-9 && (p[1] - x[1]).abs() < 1e-9)
+    body.points
+        .iter()
+        .position(|p| (p[0] - x[0]).abs() < 1e-9 && (p[1] - x[1]).abs() < 1e-9)
 }
 
 /// erfc by the continued fraction / series pair (relative accuracy ~1e-12 on [0, 6]),
@@ -65,8 +73,19 @@ fn erfc(x: f64) -> f64 {
 /// The reference erfc against tabulated values (and the front constant erfc^-1(1/2)).
 #[test]
 fn reference_erfc_is_accurate() {
-    for (x, v) in [(0.0, 1.0), (0.476_936_276_204_469_9, 0.5), (1.0, 0.157_299_207_050_285_13), (1.999, 0.004_698_443_348_629_488), (2.0, 0.004_677_734_981_047_266), (3.0, 2.209_049_699_858_544e-5)] {
-        assert!((erfc(x) - v).abs() < 1e-13 * v.max(1e-3), "erfc({x}) = {} vs {v}", erfc(x));
+    for (x, v) in [
+        (0.0, 1.0),
+        (0.476_936_276_204_469_9, 0.5),
+        (1.0, 0.157_299_207_050_285_13),
+        (1.999, 0.004_698_443_348_629_488),
+        (2.0, 0.004_677_734_981_047_266),
+        (3.0, 2.209_049_699_858_544e-5),
+    ] {
+        assert!(
+            (erfc(x) - v).abs() < 1e-13 * v.max(1e-3),
+            "erfc({x}) = {} vs {v}",
+            erfc(x)
+        );
     }
 }
 
@@ -76,7 +95,15 @@ fn reference_erfc_is_accurate() {
 fn closed_body_conserves_water_and_relaxes_to_the_mean() {
     let b = rect(6.0, 4.0);
     let n = b.n_points();
-    let mut t = Transport::new(&b, Linear { pristine: 1.4, change: 15.3 }, 6.0).unwrap();
+    let mut t = Transport::new(
+        &b,
+        Linear {
+            pristine: 1.4,
+            change: 15.3,
+        },
+        6.0,
+    )
+    .unwrap();
     let mut rng = Lcg(7);
     let c: Vec<f64> = (0..n).map(|_| rng.next()).collect();
     t.update_properties(&b, &c).unwrap();
@@ -103,8 +130,20 @@ fn closed_body_conserves_water_and_relaxes_to_the_mean() {
 #[test]
 fn change_of_water_equals_integrated_inflow() {
     let b = rect(6.0, 3.0);
-    let mut t = Transport::new(&b, Linear { pristine: 1.4, change: 15.3 }, 6.0).unwrap();
-    let c: Vec<f64> = b.points.iter().map(|p| 0.5 + 0.5 * (p[0] / 6.0) * (p[1] / 3.0)).collect();
+    let mut t = Transport::new(
+        &b,
+        Linear {
+            pristine: 1.4,
+            change: 15.3,
+        },
+        6.0,
+    )
+    .unwrap();
+    let c: Vec<f64> = b
+        .points
+        .iter()
+        .map(|p| 0.5 + 0.5 * (p[0] / 6.0) * (p[1] / 3.0))
+        .collect();
     t.update_properties(&b, &c).unwrap();
     let mut sources = vec![];
     let mut sinks = vec![];
@@ -122,7 +161,11 @@ fn change_of_water_equals_integrated_inflow() {
     for _ in 0..50 {
         t.advance(dt, 7).unwrap();
         let change = t.total_water() - m0;
-        assert!((change - t.inflow()).abs() < 1e-12 * m0.max(t.inflow().abs()), "{change} vs {}", t.inflow());
+        assert!(
+            (change - t.inflow()).abs() < 1e-12 * m0.max(t.inflow().abs()),
+            "{change} vs {}",
+            t.inflow()
+        );
     }
     assert!(t.inflow() > 0.0);
     // w stays within the held values (maximum principle at dt = stable_dt)
@@ -146,12 +189,26 @@ fn reaction_matches_the_exact_logistic_solution_at_first_order() {
     };
     let mut errors = vec![];
     for &dt in &[1e-3, 5e-4] {
-        let mut tr = Transport::new(&b, Linear { pristine: 1.4, change: 15.3 }, 6.0).unwrap();
+        let mut tr = Transport::new(
+            &b,
+            Linear {
+                pristine: 1.4,
+                change: 15.3,
+            },
+            6.0,
+        )
+        .unwrap();
         let wet: Vec<bool> = b.points.iter().map(|p| p[0] <= 2.0 + 1e-9).collect();
         for (p, &is_wet) in wet.iter().enumerate() {
             tr.hold_value(p, if is_wet { 1.0 } else { 0.0 }).unwrap();
         }
-        let re = Reaction::new(StepTrigger::new(Linear { pristine: k1, change: dk }), n);
+        let re = Reaction::new(
+            StepTrigger::new(Linear {
+                pristine: k1,
+                change: dk,
+            }),
+            n,
+        );
         let mut c = vec![1.0; n];
         let steps = (t_end / dt).round() as usize;
         for _ in 0..steps {
@@ -173,7 +230,11 @@ fn reaction_matches_the_exact_logistic_solution_at_first_order() {
     }
     let ratio = errors[0] / errors[1];
     eprintln!("reaction: exact c(0.05) = {exact}, errors {errors:?}, ratio {ratio}");
-    assert!(errors[0] < 0.02 * exact, "error {} at dt = 1e-3 (exact {exact})", errors[0]);
+    assert!(
+        errors[0] < 0.02 * exact,
+        "error {} at dt = 1e-3 (exact {exact})",
+        errors[0]
+    );
     assert!((ratio - 2.0).abs() < 0.1, "error ratio {ratio} (errors {errors:?})");
 }
 
@@ -184,7 +245,15 @@ fn reaction_matches_the_exact_logistic_solution_at_first_order() {
 fn stability_bound_refuse_and_subcycle() {
     let b = rect(5.0, 3.0);
     let n = b.n_points();
-    let mut t = Transport::new(&b, Linear { pristine: 1.4, change: 15.3 }, 6.0).unwrap();
+    let mut t = Transport::new(
+        &b,
+        Linear {
+            pristine: 1.4,
+            change: 15.3,
+        },
+        6.0,
+    )
+    .unwrap();
     let mut rng = Lcg(11);
     let c: Vec<f64> = (0..n).map(|_| rng.next()).collect();
     t.update_properties(&b, &c).unwrap();
@@ -338,7 +407,9 @@ fn bar_solution(x: f64, l: f64, dt_prod: f64) -> f64 {
 
 fn cross_section_mean(b: &Body, kappa: f64) -> f64 {
     // one x-period (width s) of points in the middle of the bar
-    let pts: Vec<usize> = (0..b.n_points()).filter(|&p| b.points[p][0] > 8.0 + 1e-9 && b.points[p][0] <= 8.5 + 1e-9).collect();
+    let pts: Vec<usize> = (0..b.n_points())
+        .filter(|&p| b.points[p][0] > 8.0 + 1e-9 && b.points[p][0] <= 8.5 + 1e-9)
+        .collect();
     let mut total = 0.0;
     for &p in &pts {
         for &k in b.adjacency.bonds(p) {
@@ -365,7 +436,10 @@ fn front_in_a_narrow_bar_follows_erfc_with_the_bar_diffusivity() {
     assert!(profile < 0.05, "profile error {profile}");
     let (x10, x40) = (front[2].1, front[4].1);
     let d_slope = ((x40 - x10) / (40f64.sqrt() - 10f64.sqrt()) / (2.0 * 0.476_936_276_204_469_9)).powi(2);
-    assert!((d_slope / d_bar - 1.0).abs() < 0.02, "D from the front speed {d_slope} vs D_bar {d_bar}");
+    assert!(
+        (d_slope / d_bar - 1.0).abs() < 0.02,
+        "D from the front speed {d_slope} vs D_bar {d_bar}"
+    );
     // the narrow bar conducts 0.833 of the bulk
     let ratio = d_bar / (6.0 * 1.4 * lattice_diffusivity_factor(20).unwrap());
     assert!((ratio - 0.833).abs() < 0.005, "{ratio}");
@@ -391,8 +465,20 @@ fn symmetric_problem_keeps_mirror_symmetry() {
     let n = b.n_points();
     let mirror_x: Vec<usize> = b.points.iter().map(|p| find(&b, [lx - p[0], p[1]]).unwrap()).collect();
     let mirror_y: Vec<usize> = b.points.iter().map(|p| find(&b, [p[0], ly - p[1]]).unwrap()).collect();
-    let mut t = Transport::new(&b, Linear { pristine: 1.4, change: 15.3 }, 6.0).unwrap();
-    let c: Vec<f64> = b.points.iter().map(|p| 1.0 - 0.8 * ((p[0] - 4.0).abs() / 4.0) * ((p[1] - 2.0).abs() / 2.0)).collect();
+    let mut t = Transport::new(
+        &b,
+        Linear {
+            pristine: 1.4,
+            change: 15.3,
+        },
+        6.0,
+    )
+    .unwrap();
+    let c: Vec<f64> = b
+        .points
+        .iter()
+        .map(|p| 1.0 - 0.8 * ((p[0] - 4.0).abs() / 4.0) * ((p[1] - 2.0).abs() / 2.0))
+        .collect();
     t.update_properties(&b, &c).unwrap();
     let mut held = 0;
     for (k, p) in b.points.iter().enumerate() {

@@ -64,10 +64,16 @@ const MAX_REPEATS: usize = 100_000;
 /// `MAX_REPEATS`).
 fn check_timing_args(load_factor: f64, repeats: usize) -> Result<(), PericemError> {
     if !load_factor.is_finite() {
-        return Err(PericemError::Input { field: "load_factor".into(), message: format!("must be finite, got {load_factor}") });
+        return Err(PericemError::Input {
+            field: "load_factor".into(),
+            message: format!("must be finite, got {load_factor}"),
+        });
     }
     if repeats > MAX_REPEATS {
-        return Err(PericemError::Input { field: "repeats".into(), message: format!("must be in [0, {MAX_REPEATS}], got {repeats}") });
+        return Err(PericemError::Input {
+            field: "repeats".into(),
+            message: format!("must be in [0, {MAX_REPEATS}], got {repeats}"),
+        });
     }
     Ok(())
 }
@@ -83,14 +89,18 @@ fn horizon_table(py: Python<'_>, max_h_over_s: f64) -> PyResult<Vec<(usize, f64)
 /// `ValueError` naming the first bad one otherwise). Runs without the GIL.
 #[pyfunction]
 fn quadrature_error(py: Python<'_>, h_over_s: Vec<f64>) -> PyResult<Vec<f64>> {
-    guarded(py, move || h_over_s.into_iter().map(horizon::quadrature_error).collect())
+    guarded(py, move || {
+        h_over_s.into_iter().map(horizon::quadrature_error).collect()
+    })
 }
 
 /// [C1111, C1122, C2222, C1112, C1222] per unit bond stiffness k; `spacing` finite and
 /// > 0, `neighbours` admissible (a `ValueError` otherwise). Runs without the GIL.
 #[pyfunction]
 fn lattice_stiffness(py: Python<'_>, neighbours: usize, spacing: f64) -> PyResult<Vec<f64>> {
-    guarded(py, move || measures::lattice_stiffness(neighbours, spacing).map(|c| c.to_vec()))
+    guarded(py, move || {
+        measures::lattice_stiffness(neighbours, spacing).map(|c| c.to_vec())
+    })
 }
 
 /// Builds a body from a BodySpec JSON: points, bonds and lattice constants.
@@ -104,7 +114,8 @@ fn build_body<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyDi
     let d = PyDict::new(py);
     d.set_item("points", PyArray1::from_vec(py, flat2(&b.points)?))?;
     let what = "the output bond pairs";
-    let mut pairs: Vec<u32> = memory::with_capacity(what, memory::checked_len(what, b.bonds.len(), 2).map_err(to_py)?).map_err(to_py)?;
+    let mut pairs: Vec<u32> =
+        memory::with_capacity(what, memory::checked_len(what, b.bonds.len(), 2).map_err(to_py)?).map_err(to_py)?;
     pairs.extend(b.bonds.i.iter().zip(b.bonds.j.iter()).flat_map(|(i, j)| [*i, *j]));
     d.set_item("bonds", PyArray1::from_vec(py, pairs))?;
     d.set_item("dv", b.dv)?;
@@ -116,12 +127,20 @@ fn build_body<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyDi
 /// Solves a quasi-static problem (ProblemSpec JSON) at each load factor.
 #[pyfunction]
 #[pyo3(signature = (problem_json, load_factors, stop_rule_json=None))]
-fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>, stop_rule_json: Option<&str>) -> PyResult<Bound<'py, PyDict>> {
+fn solve_static<'py>(
+    py: Python<'py>,
+    problem_json: &str,
+    load_factors: Vec<f64>,
+    stop_rule_json: Option<&str>,
+) -> PyResult<Bound<'py, PyDict>> {
     let spec: String = problem_json.to_string();
     let stop: Option<String> = stop_rule_json.map(|s| s.to_string());
     let (m, recs, wall) = guarded(py, move || {
         let s: model::ProblemSpec = parse(&spec)?;
-        let stop: Option<static_driver::StopRule> = match stop { Some(j) => Some(parse(&j)?), None => None };
+        let stop: Option<static_driver::StopRule> = match stop {
+            Some(j) => Some(parse(&j)?),
+            None => None,
+        };
         let t0 = std::time::Instant::now();
         let mut m = model::Model::build(&s)?;
         let recs = static_driver::run_static(&mut m, &load_factors, &s.breakage, stop.as_ref())?;
@@ -133,26 +152,92 @@ fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>
     d.set_item("points", PyArray1::from_vec(py, flat2(&body.points)?))?;
     d.set_item("u", PyArray1::from_vec(py, flat2(&mech.u)?))?;
     let f = measures::deformation_gradient(body, &mech.u);
-    d.set_item("F", PyArray1::from_vec(py, f.iter().flat_map(|x| [x[0][0], x[0][1], x[1][0], x[1][1]]).collect::<Vec<f64>>()))?;
-    d.set_item("damage", PyArray1::from_vec(py, measures::damage(body, &mech.mech_bond, &mech.intact)))?;
-    d.set_item("intact", PyArray1::from_vec(py, mech.intact.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
+    d.set_item(
+        "F",
+        PyArray1::from_vec(
+            py,
+            f.iter()
+                .flat_map(|x| [x[0][0], x[0][1], x[1][0], x[1][1]])
+                .collect::<Vec<f64>>(),
+        ),
+    )?;
+    d.set_item(
+        "damage",
+        PyArray1::from_vec(py, measures::damage(body, &mech.mech_bond, &mech.intact)),
+    )?;
+    d.set_item(
+        "intact",
+        PyArray1::from_vec(py, mech.intact.iter().map(|&b| b as u8).collect::<Vec<u8>>()),
+    )?;
     d.set_item("c", PyArray1::from_vec(py, m.c.clone()))?;
-    d.set_item("mechanical", PyArray1::from_vec(py, mech.mech.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
-    d.set_item("detached", PyArray1::from_vec(py, mech.detached.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
-    d.set_item("load_factor", PyArray1::from_vec(py, recs.iter().map(|r| r.load_factor).collect::<Vec<f64>>()))?;
-    d.set_item("reactions", PyArray1::from_vec(py, recs.iter().flat_map(|r| r.reactions.iter().flat_map(|p| p.iter().copied())).collect::<Vec<f64>>()))?;
-    d.set_item("sliders", PyArray1::from_vec(py, recs.iter().flat_map(|r| r.sliders.clone()).collect::<Vec<f64>>()))?;
-    d.set_item("iterations", PyArray1::from_vec(py, recs.iter().map(|r| r.report.newton_iterations as u32).collect::<Vec<u32>>()))?;
-    d.set_item("solves", PyArray1::from_vec(py, recs.iter().map(|r| r.report.solves as u32).collect::<Vec<u32>>()))?;
-    d.set_item("broken", PyArray1::from_vec(py, recs.iter().map(|r| r.broken_total as u32).collect::<Vec<u32>>()))?;
-    d.set_item("local_modes", PyArray1::from_vec(py, recs.iter().map(|r| r.report.local_modes as u32).collect::<Vec<u32>>()))?;
-    d.set_item("stages_broken", recs.iter().map(|r| r.report.broken_per_stage.clone()).collect::<Vec<Vec<usize>>>())?;
+    d.set_item(
+        "mechanical",
+        PyArray1::from_vec(py, mech.mech.iter().map(|&b| b as u8).collect::<Vec<u8>>()),
+    )?;
+    d.set_item(
+        "detached",
+        PyArray1::from_vec(py, mech.detached.iter().map(|&b| b as u8).collect::<Vec<u8>>()),
+    )?;
+    d.set_item(
+        "load_factor",
+        PyArray1::from_vec(py, recs.iter().map(|r| r.load_factor).collect::<Vec<f64>>()),
+    )?;
+    d.set_item(
+        "reactions",
+        PyArray1::from_vec(
+            py,
+            recs.iter()
+                .flat_map(|r| r.reactions.iter().flat_map(|p| p.iter().copied()))
+                .collect::<Vec<f64>>(),
+        ),
+    )?;
+    d.set_item(
+        "sliders",
+        PyArray1::from_vec(py, recs.iter().flat_map(|r| r.sliders.clone()).collect::<Vec<f64>>()),
+    )?;
+    d.set_item(
+        "iterations",
+        PyArray1::from_vec(
+            py,
+            recs.iter()
+                .map(|r| r.report.newton_iterations as u32)
+                .collect::<Vec<u32>>(),
+        ),
+    )?;
+    d.set_item(
+        "solves",
+        PyArray1::from_vec(py, recs.iter().map(|r| r.report.solves as u32).collect::<Vec<u32>>()),
+    )?;
+    d.set_item(
+        "broken",
+        PyArray1::from_vec(py, recs.iter().map(|r| r.broken_total as u32).collect::<Vec<u32>>()),
+    )?;
+    d.set_item(
+        "local_modes",
+        PyArray1::from_vec(
+            py,
+            recs.iter().map(|r| r.report.local_modes as u32).collect::<Vec<u32>>(),
+        ),
+    )?;
+    d.set_item(
+        "stages_broken",
+        recs.iter()
+            .map(|r| r.report.broken_per_stage.clone())
+            .collect::<Vec<Vec<usize>>>(),
+    )?;
     let failures: Vec<Option<String>> = recs
         .iter()
-        .map(|r| r.report.failure.map(|f| serde_json::to_value(f).unwrap().as_str().unwrap().to_string()))
+        .map(|r| {
+            r.report
+                .failure
+                .map(|f| serde_json::to_value(f).unwrap().as_str().unwrap().to_string())
+        })
         .collect();
     d.set_item("failures", failures)?;
-    d.set_item("constraint_names", mech.constraints.iter().map(|c| c.name.clone()).collect::<Vec<String>>())?;
+    d.set_item(
+        "constraint_names",
+        mech.constraints.iter().map(|c| c.name.clone()).collect::<Vec<String>>(),
+    )?;
     d.set_item("n_unknowns", mech.n_unknowns())?;
     d.set_item("pattern_nnz", mech.pattern_nnz())?;
     d.set_item("factor_nnz", mech.factor_nnz())?;
@@ -168,7 +253,12 @@ fn solve_static<'py>(py: Python<'py>, problem_json: &str, load_factors: Vec<f64>
 /// `repeats` times each, at the initial state of the problem; returns the times and
 /// the assembled matrix (upper CSC) and residual for a baseline on the same matrix.
 #[pyfunction]
-fn newton_iteration_timings<'py>(py: Python<'py>, problem_json: &str, load_factor: f64, repeats: usize) -> PyResult<Bound<'py, PyDict>> {
+fn newton_iteration_timings<'py>(
+    py: Python<'py>,
+    problem_json: &str,
+    load_factor: f64,
+    repeats: usize,
+) -> PyResult<Bound<'py, PyDict>> {
     let spec: String = problem_json.to_string();
     let (m, ta, tf, ts, step) = guarded(py, move || {
         check_timing_args(load_factor, repeats)?;
@@ -194,8 +284,14 @@ fn newton_iteration_timings<'py>(py: Python<'py>, problem_json: &str, load_facto
     d.set_item("assembly_s", ta)?;
     d.set_item("factorization_s", tf)?;
     d.set_item("solve_s", ts)?;
-    d.set_item("col_ptr", PyArray1::from_vec(py, cp.iter().map(|&x| x as i64).collect::<Vec<i64>>()))?;
-    d.set_item("row_idx", PyArray1::from_vec(py, ri.iter().map(|&x| x as i64).collect::<Vec<i64>>()))?;
+    d.set_item(
+        "col_ptr",
+        PyArray1::from_vec(py, cp.iter().map(|&x| x as i64).collect::<Vec<i64>>()),
+    )?;
+    d.set_item(
+        "row_idx",
+        PyArray1::from_vec(py, ri.iter().map(|&x| x as i64).collect::<Vec<i64>>()),
+    )?;
     d.set_item("values", PyArray1::from_vec(py, v.to_vec()))?;
     d.set_item("residual", PyArray1::from_vec(py, g.to_vec()))?;
     d.set_item("step", PyArray1::from_vec(py, step))?;
@@ -209,7 +305,12 @@ fn newton_iteration_timings<'py>(py: Python<'py>, problem_json: &str, load_facto
 /// kernel by kernel (`repeats` each): seconds per call, and the largest difference of
 /// the two solutions relative to the largest entry (rounding only).
 #[pyfunction]
-fn linear_kernel_timings<'py>(py: Python<'py>, problem_json: &str, load_factor: f64, repeats: usize) -> PyResult<Bound<'py, PyDict>> {
+fn linear_kernel_timings<'py>(
+    py: Python<'py>,
+    problem_json: &str,
+    load_factor: f64,
+    repeats: usize,
+) -> PyResult<Bound<'py, PyDict>> {
     let spec: String = problem_json.to_string();
     // kernels: 0 the envelope factorization (profile_cholesky.rs), 1 the own
     // supernodal one (supernodal_factor.rs, supernodal_solve.rs), 2 faer's (reference)
@@ -247,7 +348,12 @@ fn linear_kernel_timings<'py>(py: Python<'py>, problem_json: &str, load_factor: 
         solver.use_faer_factorization(false);
         solver.use_faer_solves(false);
         let scale = x[2].iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let diff = |k: usize| x[k].iter().zip(x[2].iter()).fold(0.0f64, |a, (p, q)| a.max((p - q).abs())) / scale;
+        let diff = |k: usize| {
+            x[k].iter()
+                .zip(x[2].iter())
+                .fold(0.0f64, |a, (p, q)| a.max((p - q).abs()))
+                / scale
+        };
         let diffs = [diff(0), diff(1)];
         let ns = solver.own_solve_structure().map(|st| st.n_supernodes()).unwrap_or(0);
         Ok((times, diffs, nnz, solver.pattern().n(), ns))
@@ -278,13 +384,21 @@ fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyD
         let s: coupling::CoupledSpec = parse(&spec)?;
         let out = coupling::run_coupled(&s)?;
         // points are needed only with snapshots: rebuild the body cheaply then
-        let points = if out.snapshots.is_empty() { vec![] } else { body::Body::build(&s.problem.body)?.points };
+        let points = if out.snapshots.is_empty() {
+            vec![]
+        } else {
+            body::Body::build(&s.problem.body)?.points
+        };
         Ok((out, points))
     })?;
     let d = PyDict::new(py);
     d.set_item("t_f", out.t_f)?;
     d.set_item("t_F", out.t_failure)?;
-    d.set_item("criterion", out.criterion.map(|c| serde_json::to_value(c).unwrap().as_str().unwrap().to_string()))?;
+    d.set_item(
+        "criterion",
+        out.criterion
+            .map(|c| serde_json::to_value(c).unwrap().as_str().unwrap().to_string()),
+    )?;
     d.set_item("censored", out.censored)?;
     d.set_item("preload_broken", out.preload_broken)?;
     let st = &out.stats;
@@ -327,15 +441,60 @@ fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyD
         d.set_item("failure_mode", e)?;
     }
     if !out.cycles.is_empty() {
-        d.set_item("cycle_time", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.time).collect::<Vec<f64>>()))?;
-        d.set_item("cycle_load", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.load_factor).collect::<Vec<f64>>()))?;
-        d.set_item("cycle_reactions", PyArray1::from_vec(py, out.cycles.iter().flat_map(|c| c.reactions.iter().flat_map(|p| p.iter().copied())).collect::<Vec<f64>>()))?;
-        d.set_item("cycle_sliders", PyArray1::from_vec(py, out.cycles.iter().flat_map(|c| c.sliders.clone()).collect::<Vec<f64>>()))?;
-        d.set_item("cycle_broken", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.broken as u32).collect::<Vec<u32>>()))?;
-        d.set_item("cycle_rounds", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.rounds as u32).collect::<Vec<u32>>()))?;
-        d.set_item("cycle_predictions", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.predictions as u32).collect::<Vec<u32>>()))?;
-        d.set_item("cycle_solves", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.solves as u32).collect::<Vec<u32>>()))?;
-        d.set_item("cycle_newton_iterations", PyArray1::from_vec(py, out.cycles.iter().map(|c| c.newton_iterations as u32).collect::<Vec<u32>>()))?;
+        d.set_item(
+            "cycle_time",
+            PyArray1::from_vec(py, out.cycles.iter().map(|c| c.time).collect::<Vec<f64>>()),
+        )?;
+        d.set_item(
+            "cycle_load",
+            PyArray1::from_vec(py, out.cycles.iter().map(|c| c.load_factor).collect::<Vec<f64>>()),
+        )?;
+        d.set_item(
+            "cycle_reactions",
+            PyArray1::from_vec(
+                py,
+                out.cycles
+                    .iter()
+                    .flat_map(|c| c.reactions.iter().flat_map(|p| p.iter().copied()))
+                    .collect::<Vec<f64>>(),
+            ),
+        )?;
+        d.set_item(
+            "cycle_sliders",
+            PyArray1::from_vec(
+                py,
+                out.cycles.iter().flat_map(|c| c.sliders.clone()).collect::<Vec<f64>>(),
+            ),
+        )?;
+        d.set_item(
+            "cycle_broken",
+            PyArray1::from_vec(py, out.cycles.iter().map(|c| c.broken as u32).collect::<Vec<u32>>()),
+        )?;
+        d.set_item(
+            "cycle_rounds",
+            PyArray1::from_vec(py, out.cycles.iter().map(|c| c.rounds as u32).collect::<Vec<u32>>()),
+        )?;
+        d.set_item(
+            "cycle_predictions",
+            PyArray1::from_vec(
+                py,
+                out.cycles.iter().map(|c| c.predictions as u32).collect::<Vec<u32>>(),
+            ),
+        )?;
+        d.set_item(
+            "cycle_solves",
+            PyArray1::from_vec(py, out.cycles.iter().map(|c| c.solves as u32).collect::<Vec<u32>>()),
+        )?;
+        d.set_item(
+            "cycle_newton_iterations",
+            PyArray1::from_vec(
+                py,
+                out.cycles
+                    .iter()
+                    .map(|c| c.newton_iterations as u32)
+                    .collect::<Vec<u32>>(),
+            ),
+        )?;
     }
     if !out.snapshots.is_empty() {
         d.set_item("points", PyArray1::from_vec(py, flat2(&points)?))?;
@@ -347,7 +506,10 @@ fn run_coupled<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyD
             e.set_item("u", PyArray1::from_vec(py, flat2(&s.u)?))?;
             e.set_item("w", PyArray1::from_vec(py, s.w.clone()))?;
             e.set_item("c", PyArray1::from_vec(py, s.c.clone()))?;
-            e.set_item("intact", PyArray1::from_vec(py, s.intact.iter().map(|&b| b as u8).collect::<Vec<u8>>()))?;
+            e.set_item(
+                "intact",
+                PyArray1::from_vec(py, s.intact.iter().map(|&b| b as u8).collect::<Vec<u8>>()),
+            )?;
             snaps.append(e)?;
         }
         d.set_item("snapshots", snaps)?;

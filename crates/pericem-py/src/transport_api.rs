@@ -46,8 +46,8 @@ use serde::Deserialize;
 
 use pericem_core::body::{Body, BodySpec};
 use pericem_core::error::PericemError;
-use pericem_core::memory;
 use pericem_core::geometry::Shape;
+use pericem_core::memory;
 use pericem_core::properties::{Coefficients, Material};
 use pericem_core::reaction::{Reaction, StepTrigger};
 use pericem_core::transport::{SteppingPolicy, Transport};
@@ -141,7 +141,10 @@ pub struct TransportOut {
 }
 
 fn err<T>(field: &str, message: String) -> Result<T, PericemError> {
-    Err(PericemError::Input { field: field.to_string(), message })
+    Err(PericemError::Input {
+        field: field.to_string(),
+        message,
+    })
 }
 
 /// Sets the values of `c` below the smallest normal double (2.2e-308) to 0. Reason:
@@ -203,18 +206,31 @@ impl TransportSpec {
             return err("times", "must list at least one output time".into());
         }
         if self.times.len() > MAX_TIMES {
-            return err("times", format!("lists {} times; at most {MAX_TIMES}", self.times.len()));
+            return err(
+                "times",
+                format!("lists {} times; at most {MAX_TIMES}", self.times.len()),
+            );
         }
         let mut prev = 0.0;
         for (k, &t) in self.times.iter().enumerate() {
             if !(t.is_finite() && t >= prev) {
-                return err(&format!("times[{k}]"), format!("must be finite, >= 0 and non-decreasing, got {t} after {prev}"));
+                return err(
+                    &format!("times[{k}]"),
+                    format!("must be finite, >= 0 and non-decreasing, got {t} after {prev}"),
+                );
             }
             prev = t;
         }
         let last = *self.times.last().unwrap();
         if last / self.dt > MAX_STEPS {
-            return err("dt", format!("{} yr needs {:.3e} steps to reach {last} yr; the limit is {MAX_STEPS:e}", self.dt, last / self.dt));
+            return err(
+                "dt",
+                format!(
+                    "{} yr needs {:.3e} steps to reach {last} yr; the limit is {MAX_STEPS:e}",
+                    self.dt,
+                    last / self.dt
+                ),
+            );
         }
         if !(self.initial_w.is_finite()) {
             return err("initial_w", format!("must be finite, got {}", self.initial_w));
@@ -233,17 +249,29 @@ impl TransportSpec {
         }
         for (k, s) in self.sources.iter().enumerate() {
             if !s.value.is_finite() {
-                return err(&format!("sources[{k}].value"), format!("must be finite, got {}", s.value));
+                return err(
+                    &format!("sources[{k}].value"),
+                    format!("must be finite, got {}", s.value),
+                );
             }
             s.region.validate(&format!("sources[{k}].region"))?;
         }
-        for (name, p) in [("material.diffusivity", self.material.diffusivity), ("material.reaction_rate", self.material.reaction_rate)] {
+        for (name, p) in [
+            ("material.diffusivity", self.material.diffusivity),
+            ("material.reaction_rate", self.material.reaction_rate),
+        ] {
             if !(p.pristine.is_finite() && p.change.is_finite()) {
-                return err(name, format!("must be finite; got pristine {} and change {}", p.pristine, p.change));
+                return err(
+                    name,
+                    format!("must be finite; got pristine {} and change {}", p.pristine, p.change),
+                );
             }
         }
         if !(self.coefficients.c_d.is_finite() && self.coefficients.c_d > 0.0) {
-            return err("coefficients.c_d", format!("must be finite and > 0, got {}", self.coefficients.c_d));
+            return err(
+                "coefficients.c_d",
+                format!("must be finite and > 0, got {}", self.coefficients.c_d),
+            );
         }
         self.body.validate()
     }
@@ -300,7 +328,11 @@ pub fn run(spec: &TransportSpec) -> Result<TransportOut, PericemError> {
         Policy::Subcycle => t.set_policy(SteppingPolicy::Subcycle { safety: 1.0 })?,
     }
 
-    let reaction = if spec.reaction { Some(Reaction::new(StepTrigger::from_material(&spec.material), n)) } else { None };
+    let reaction = if spec.reaction {
+        Some(Reaction::new(StepTrigger::from_material(&spec.material), n))
+    } else {
+        None
+    };
     let d_depends_on_c = spec.material.diffusivity.change != 0.0;
 
     let nt = spec.times.len();

@@ -42,7 +42,7 @@ Decisions (documented, measured at s = 0.5, N = 20):
   residual reported is that minimal maximum error. The record says `calibrated = false`
   when the minimum sits on the bracket's edge or misses the 0.02 tolerance.
 
-Other lattices (`pericem calibrate --neighbours N --spacing s`, session 15):
+Other lattices (`pericem calibrate --neighbours N --spacing s`):
 
 - Held edges: R_I + 0.25 and R_O - 0.25 cm (`HELD_EDGE`), i.e. s/2 of the spec's lattice,
   kept in cm. With s/2 of the lattice in use the held disk shrinks with s, and at N = 44,

@@ -26,9 +26,18 @@ impl<L: BondLaw> Mechanics<L> {
 
     /// The bond loop, specialised at compile time on whether the tangent is assembled
     /// and whether the bond forces come from the last scan (`scan_forces`).
-    pub(super) fn evaluate_untimed<const HESSIAN: bool, const CACHED: bool>(&mut self, body: &Body, use_trial: bool, lambda: f64) -> f64 {
+    pub(super) fn evaluate_untimed<const HESSIAN: bool, const CACHED: bool>(
+        &mut self,
+        body: &Body,
+        use_trial: bool,
+        lambda: f64,
+    ) -> f64 {
         self.check_loop_lengths(body, if use_trial { self.u_trial.len() } else { self.u.len() });
-        let (u, s) = if use_trial { (&self.u_trial, &self.s_trial) } else { (&self.u, &self.sliders) };
+        let (u, s) = if use_trial {
+            (&self.u_trial, &self.s_trial)
+        } else {
+            (&self.u, &self.sliders)
+        };
         let grad = &mut self.grad;
         let values = &mut self.values;
         grad.iter_mut().for_each(|g| *g = 0.0);
@@ -56,7 +65,11 @@ impl<L: BondLaw> Mechanics<L> {
             let stab_i = self.stabilized[i];
             let mut gi = [grad[di], grad[di + 1]];
             let dpi = self.diag_pos[i];
-            let mut kii = if HESSIAN { [values[dpi[0]], values[dpi[1]], values[dpi[2]]] } else { [0.0; 3] };
+            let mut kii = if HESSIAN {
+                [values[dpi[0]], values[dpi[1]], values[dpi[2]]]
+            } else {
+                [0.0; 3]
+            };
             let run = bonds.xi0[b0..b1]
                 .iter()
                 .zip(&self.bond_end[b0..b1])
@@ -90,7 +103,11 @@ impl<L: BondLaw> Mechanics<L> {
                 // (CACHED is gradient-only: `evaluate` never combines it with HESSIAN)
                 if HESSIAN && !CACHED {
                     let a = w * dt;
-                    let c = if t < 0.0 && (drop_geo || stab_i || unsafe { *self.stabilized.get_unchecked(j) }) { 0.0 } else { w * t / r };
+                    let c = if t < 0.0 && (drop_geo || stab_i || unsafe { *self.stabilized.get_unchecked(j) }) {
+                        0.0
+                    } else {
+                        w * t / r
+                    };
                     let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
                     let kxy = (a - c) * e[0] * e[1];
                     let kyy = a * e[1] * e[1] + c * (1.0 - e[1] * e[1]);
@@ -165,7 +182,10 @@ impl<L: BondLaw> Mechanics<L> {
                 if let Some(dv) = dir {
                     // centre = c0 + s d: d(grad_x)/ds = -H d, d(potential)/ds = -grad_x . d
                     gs -= t.grad[0] * dv[0] + t.grad[1] * dv[1];
-                    let hd = [t.hess[0][0] * dv[0] + t.hess[0][1] * dv[1], t.hess[1][0] * dv[0] + t.hess[1][1] * dv[1]];
+                    let hd = [
+                        t.hess[0][0] * dv[0] + t.hess[0][1] * dv[1],
+                        t.hess[1][0] * dv[0] + t.hess[1][1] * dv[1],
+                    ];
                     hss += dv[0] * hd[0] + dv[1] * hd[1];
                     if HESSIAN {
                         let sp = self.slider_pos[c.slider.unwrap()][k];
@@ -194,7 +214,11 @@ impl<L: BondLaw> Mechanics<L> {
         let n = self.first_bond.len() - 1;
         let nb = self.bond_end.len();
         assert!(
-            n_u == n && self.stabilized.len() == n && body.bonds.len() == nb && self.intact.len() == nb && self.law.bonds().len() == nb,
+            n_u == n
+                && self.stabilized.len() == n
+                && body.bonds.len() == nb
+                && self.intact.len() == nb
+                && self.law.bonds().len() == nb,
             "mechanics state does not match its body"
         );
     }

@@ -59,7 +59,13 @@ impl<L: BondLaw> Mechanics<L> {
     /// falling by at least half per step, or `max_steps` are spent: the state is then
     /// the last iterate taken (or unchanged, if the first prediction was refused) and
     /// the caller makes a full solve from it.
-    pub fn predict_to_equilibrium(&mut self, body: &Body, lambda: f64, max_steps: usize, tolerance: f64) -> std::result::Result<usize, SolveFailure> {
+    pub fn predict_to_equilibrium(
+        &mut self,
+        body: &Body,
+        lambda: f64,
+        max_steps: usize,
+        tolerance: f64,
+    ) -> std::result::Result<usize, SolveFailure> {
         self.predict(body, lambda)?;
         let floor = 1e-13 * self.point_scale * body.horizon;
         let mut last = f64::INFINITY;
@@ -240,7 +246,11 @@ impl<L: BondLaw> Mechanics<L> {
             let (r, e) = bond_length_direction(&bonds.xi0[b], &self.u[i], &self.u[j]);
             let (t, dt) = self.law.force(&self.law.bonds()[b], r);
             let a = w * dt;
-            let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) { 0.0 } else { w * t / r };
+            let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) {
+                0.0
+            } else {
+                w * t / r
+            };
             let (di, dj) = (self.dof[i] as usize, self.dof[j] as usize);
             let n = [-e[1], e[0]];
             cols.push(([(di, -e[0]), (di + 1, -e[1]), (dj, e[0]), (dj + 1, e[1])], 4, -a));
@@ -278,7 +288,13 @@ impl<L: BondLaw> Mechanics<L> {
 
     /// The overstrain scan, by runs of bonds with the same first end (as the bond loop of
     /// `evaluate_untimed`), keeping the bond forces in `kept` if `KEEP`.
-    pub(super) fn scan<const KEEP: bool>(&self, body: &Body, inflation: f64, out: &mut Vec<(f64, u32)>, kept: &mut [[f64; 2]]) {
+    pub(super) fn scan<const KEEP: bool>(
+        &self,
+        body: &Body,
+        inflation: f64,
+        out: &mut Vec<(f64, u32)>,
+        kept: &mut [[f64; 2]],
+    ) {
         out.clear();
         self.check_loop_lengths(body, self.u.len());
         let bonds = &body.bonds;
@@ -294,7 +310,12 @@ impl<L: BondLaw> Mechanics<L> {
                 continue;
             }
             let ui = u[i];
-            let run = bonds.xi0[b0..b1].iter().zip(&self.bond_end[b0..b1]).zip(&self.intact[b0..b1]).zip(&self.unbreakable[b0..b1]).zip(&params[b0..b1]);
+            let run = bonds.xi0[b0..b1]
+                .iter()
+                .zip(&self.bond_end[b0..b1])
+                .zip(&self.intact[b0..b1])
+                .zip(&self.unbreakable[b0..b1])
+                .zip(&params[b0..b1]);
             for (k, ((((xi0, end), &intact), &unbreakable), prm)) in run.enumerate() {
                 if !intact || (!KEEP && unbreakable) {
                     continue;
@@ -323,6 +344,10 @@ impl<L: BondLaw> Mechanics<L> {
     }
 
     pub fn broken_count(&self) -> usize {
-        self.mech_bond.iter().zip(self.intact.iter()).filter(|(m, i)| **m && !**i).count()
+        self.mech_bond
+            .iter()
+            .zip(self.intact.iter())
+            .filter(|(m, i)| **m && !**i)
+            .count()
     }
 }

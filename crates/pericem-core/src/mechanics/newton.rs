@@ -64,7 +64,11 @@ impl<L: BondLaw> Mechanics<L> {
                     self.pcg[1] = z;
                     ok
                 }
-                && self.pcg_step(opts.pcg_max_iterations, opts.pcg_rtol.max(opts.pcg_target_fraction * (opts.rtol * scale).max(floor) / rn));
+                && self.pcg_step(
+                    opts.pcg_max_iterations,
+                    opts.pcg_rtol
+                        .max(opts.pcg_target_fraction * (opts.rtol * scale).max(floor) / rn),
+                );
             if !reused {
                 self.low_rank.clear();
                 self.pending_bonds.clear();
@@ -84,7 +88,8 @@ impl<L: BondLaw> Mechanics<L> {
             let mut accepted = false;
             let mut converged = false;
             // the tangent at the first trial when the step is unlikely to converge
-            let spec = opts.speculative_tangent_ratio > 0.0 && rn > opts.speculative_tangent_ratio * (opts.rtol * scale).max(floor);
+            let spec = opts.speculative_tangent_ratio > 0.0
+                && rn > opts.speculative_tangent_ratio * (opts.rtol * scale).max(floor);
             let mut trial_tangent = false;
             let mut trial_scale = 0.0;
             for c in 0..=opts.max_cutbacks {
@@ -212,7 +217,10 @@ impl<L: BondLaw> Mechanics<L> {
                 continue;
             }
             let d = self.dof[p] as usize;
-            self.u_trial[p] = [self.u[p][0] + alpha * self.step[d], self.u[p][1] + alpha * self.step[d + 1]];
+            self.u_trial[p] = [
+                self.u[p][0] + alpha * self.step[d],
+                self.u[p][1] + alpha * self.step[d + 1],
+            ];
         }
         for k in 0..self.sliders.len() {
             self.s_trial[k] = self.sliders[k] + alpha * self.step[self.n_dof + k];

@@ -10,7 +10,13 @@ use pericem_core::properties::{Coefficients, Material};
 /// Nominal material, continuum coefficients, 20 neighbours, no limits, no slits.
 pub fn spec(shape: Shape, spacing: f64, constraints: Vec<ConstraintSpec>) -> ProblemSpec {
     ProblemSpec {
-        body: BodySpec { shape, spacing, neighbours: 20, slits: vec![], anchor: None },
+        body: BodySpec {
+            shape,
+            spacing,
+            neighbours: 20,
+            slits: vec![],
+            anchor: None,
+        },
         material: Material::nominal(),
         coefficients: Coefficients::continuum(),
         constraints,
@@ -25,9 +31,16 @@ pub fn spec(shape: Shape, spacing: f64, constraints: Vec<ConstraintSpec>) -> Pro
 }
 
 pub fn cs(name: &str, region: Shape, kind: ConstraintKind) -> ConstraintSpec {
-    ConstraintSpec { name: name.into(), region, kind }
+    ConstraintSpec {
+        name: name.into(),
+        region,
+        kind,
+    }
 }
 
 pub fn rect(w: f64, h: f64) -> Shape {
-    Shape::Rectangle { min: [0.0, 0.0], max: [w, h] }
+    Shape::Rectangle {
+        min: [0.0, 0.0],
+        max: [w, h],
+    }
 }
