@@ -604,7 +604,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
             });
         }
         if let Some(k) = ro.snapshot_every_cycles {
-            if k > 0 && cycle % k == 0 {
+            if k > 0 && cycle.is_multiple_of(k) {
                 memory::push(
                     &mut out.snapshots,
                     "the field snapshots",

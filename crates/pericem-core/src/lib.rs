@@ -3,6 +3,9 @@
 //! reactive diffusion. See MODEL.md of the specification. There is no global state:
 //! every simulation owns its data, so simulations in one process never interact.
 
+// `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod body;
 pub mod bond_law;
 pub mod breakage;

@@ -224,10 +224,9 @@ impl Pattern {
                 hi -= 1;
             }
             let mut acc = 0.0;
-            for k in lo..hi {
-                let r = self.row_idx[k];
-                y[r] += values[k] * xc;
-                acc += values[k] * x[r];
+            for (&r, &v) in self.row_idx[lo..hi].iter().zip(&values[lo..hi]) {
+                y[r] += v * xc;
+                acc += v * x[r];
             }
             if diag {
                 y[c] += values[hi] * xc;
@@ -758,11 +757,10 @@ mod tests {
         let p = Pattern::from_entries(n, &mut e);
         let v: Vec<f64> = (0..p.nnz()).map(|k| 1.0 + 0.37 * (k as f64).cos()).collect();
         let mut dense = vec![vec![0.0; n]; n];
-        for c in 0..n {
-            for k in p.col_ptr[c]..p.col_ptr[c + 1] {
-                let r = p.row_idx[k];
-                dense[r][c] = v[k];
-                dense[c][r] = v[k];
+        for (c, col) in p.col_ptr.windows(2).enumerate() {
+            for (&r, &vk) in p.row_idx[col[0]..col[1]].iter().zip(&v[col[0]..col[1]]) {
+                dense[r][c] = vk;
+                dense[c][r] = vk;
             }
         }
         let x: Vec<f64> = (0..n).map(|i| (1.3 * i as f64).sin()).collect();

@@ -27,6 +27,10 @@
 use crate::linear_solver::SparseCholesky;
 use crate::supernodal_solve::dot;
 
+/// One column of U with its sigma, as `push_many` takes it: up to four (row, value)
+/// entries, how many of them are used, and sigma.
+pub type UpdateColumn = ([(usize, f64); 4], usize, f64);
+
 #[derive(Clone)]
 pub struct LowRankUpdate {
     n: usize,
@@ -115,7 +119,7 @@ impl LowRankUpdate {
     /// Adds several columns (entries, number of entries used, sigma) at once: their
     /// V columns come from one multi-column forward pass. Columns with sigma = 0 are
     /// skipped. Returns false (and adds nothing) when they exceed the budget.
-    pub fn push_many(&mut self, solver: &mut SparseCholesky, new: &[([(usize, f64); 4], usize, f64)]) -> bool {
+    pub fn push_many(&mut self, solver: &mut SparseCholesky, new: &[UpdateColumn]) -> bool {
         self.push_many_solving(solver, new, None)
     }
 
@@ -125,7 +129,7 @@ impl LowRankUpdate {
     pub fn push_many_solving(
         &mut self,
         solver: &mut SparseCholesky,
-        new: &[([(usize, f64); 4], usize, f64)],
+        new: &[UpdateColumn],
         rhs: Option<&mut [f64]>,
     ) -> bool {
         let m = new.iter().filter(|c| c.2 != 0.0 && c.1 > 0).count();
@@ -407,8 +411,8 @@ impl LowRankUpdate {
             let (lu, s, piv, perm) = (&mut self.lu, &self.s, &self.piv, &mut self.perm);
             perm.clear();
             perm.extend(0..r0);
-            for k in 0..r0 {
-                perm.swap(k, piv[k]);
+            for (k, &pk) in piv[..r0].iter().enumerate() {
+                perm.swap(k, pk);
             }
             for i in 0..r0 {
                 let src = perm[i];
@@ -456,15 +460,15 @@ impl LowRankUpdate {
         }
         for i in 0..r {
             let mut v = t[i];
-            for j in 0..i {
-                v -= self.lu[i * m + j] * t[j];
+            for (&l, &tj) in self.lu[i * m..i * m + i].iter().zip(&t[..i]) {
+                v -= l * tj;
             }
             t[i] = v;
         }
         for i in (0..r).rev() {
             let mut v = t[i];
-            for j in i + 1..r {
-                v -= self.lu[i * m + j] * t[j];
+            for (&l, &tj) in self.lu[i * m + i + 1..i * m + r].iter().zip(&t[i + 1..r]) {
+                v -= l * tj;
             }
             t[i] = v / self.lu[i * m + i];
         }
@@ -488,10 +492,10 @@ fn dots<const P: usize, const Q: usize>(a: [&[f64]; P], b: [&[f64]; Q]) -> [[f64
     while c < full {
         for p in 0..P {
             for q in 0..Q {
-                for l in 0..4 {
+                for (l, s) in acc[p][q].iter_mut().enumerate() {
                     // SAFETY: c + l < full <= n, the length of every slice (checked above)
                     unsafe {
-                        acc[p][q][l] += a[p].get_unchecked(c + l) * b[q].get_unchecked(c + l);
+                        *s += a[p].get_unchecked(c + l) * b[q].get_unchecked(c + l);
                     }
                 }
             }
@@ -652,11 +656,10 @@ mod tests {
                 ([(d + 1, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1usize, 1e-3),
             ]
         };
-        let mut pushes: Vec<Vec<([(usize, f64); 4], usize, f64)>> = Vec::new();
-        pushes.push(bond(1).to_vec());
-        pushes.push([point(7 * 18 + 5).to_vec(), bond(2).to_vec()].concat());
-        pushes.push([bond(3).to_vec(), bond(4).to_vec(), vec![point(301)[0]]].concat());
-        pushes.push(
+        let pushes: Vec<Vec<UpdateColumn>> = vec![
+            bond(1).to_vec(),
+            [point(7 * 18 + 5).to_vec(), bond(2).to_vec()].concat(),
+            [bond(3).to_vec(), bond(4).to_vec(), vec![point(301)[0]]].concat(),
             [
                 vec![point(301)[1]],
                 bond(5).to_vec(),
@@ -664,7 +667,7 @@ mod tests {
                 point(17).to_vec(),
             ]
             .concat(),
-        );
+        ];
         for cols in &pushes {
             assert!(lr.push_many(&mut base, cols));
         }
@@ -779,10 +782,8 @@ mod tests {
         // S = [[1, 0, 5], [0, 2, 0], [5, 0, 1]]: after the leading 2 x 2 block, row 2's
         // entry 5 in column 0 beats the old pivot 1
         let full = [[1.0, 0.0, 5.0], [0.0, 2.0, 0.0], [5.0, 0.0, 1.0]];
-        for i in 0..3 {
-            for j in 0..3 {
-                lr.s[i * m + j] = full[i][j];
-            }
+        for (i, row) in full.iter().enumerate() {
+            lr.s[i * m..i * m + 3].copy_from_slice(row);
         }
         lr.rank = 2;
         assert!(lr.factor_s());
@@ -866,7 +867,7 @@ mod tests {
             })
             .collect();
         let mut lr = LowRankUpdate::new(n, 32);
-        let cols: Vec<([(usize, f64); 4], usize, f64)> = pairs
+        let cols: Vec<UpdateColumn> = pairs
             .iter()
             .map(|&(a, b, sg)| ([(a, 1.0), (b, -1.0), (0, 0.0), (0, 0.0)], 2, sg))
             .collect();

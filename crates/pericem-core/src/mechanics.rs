@@ -1,5 +1,5 @@
 //! Quasi-static bond-based mechanics: the total potential (bond energy + penalty energy
-//! - slider work), its gradient (the residual of (P1) in nodal units) and its Hessian
+//! minus slider work), its gradient (the residual of (P1) in nodal units) and its Hessian
 //! (the consistent tangent (P7) plus penalty terms), assembled into a fixed sparse
 //! pattern, and Newton's method with step cut-back on it.
 //!
@@ -34,7 +34,7 @@ use crate::constraints::Constraint;
 use crate::error::{PericemError, Result};
 use crate::geometry::P2;
 use crate::linear_solver::{OrderingCandidates, Pattern, SparseCholesky};
-use crate::low_rank::LowRankUpdate;
+use crate::low_rank::{LowRankUpdate, UpdateColumn};
 use crate::memory;
 
 mod assembly;
@@ -390,7 +390,7 @@ pub struct Mechanics<L: BondLaw> {
     pub n_hessian_evaluations: usize,
     pub assembly_s: f64,
     /// Scratch: low-rank columns of the pending breaks (no allocation per flush).
-    lr_cols: Vec<([(usize, f64); 4], usize, f64)>,
+    lr_cols: Vec<UpdateColumn>,
     /// Scratch of `update_detached` (union-find parents, anchored roots).
     uf_parent: Vec<u32>,
     uf_anchored: Vec<bool>,
@@ -486,9 +486,9 @@ impl<L: BondLaw> Mechanics<L> {
                 .map(|c| 1 + 2 * c.points.len())
                 .sum::<usize>();
         let mut entries: Vec<(usize, usize)> = memory::with_capacity("the tangent's pattern entries", n_entries)?;
-        for p in 0..n {
-            if dof[p] != NONE {
-                let d = dof[p] as usize;
+        for &dp in dof.iter() {
+            if dp != NONE {
+                let d = dp as usize;
                 entries.extend_from_slice(&[(d, d), (d, d + 1), (d + 1, d + 1)]);
             }
         }
@@ -804,11 +804,10 @@ impl<L: BondLaw> Mechanics<L> {
         let n = self.grad.len();
         let mut a = vec![vec![0.0; n]; n];
         let p = self.solver.pattern();
-        for c in 0..n {
-            for q in p.col_ptr[c]..p.col_ptr[c + 1] {
-                let r = p.row_idx[q];
-                a[r][c] = self.values[q];
-                a[c][r] = self.values[q];
+        for (c, col) in p.col_ptr.windows(2).enumerate() {
+            for (&r, &v) in p.row_idx[col[0]..col[1]].iter().zip(&self.values[col[0]..col[1]]) {
+                a[r][c] = v;
+                a[c][r] = v;
             }
         }
         a
@@ -1002,10 +1001,7 @@ mod tests {
         sp.solver.detached_spring = 0.0;
         let mut m = Model::build(&sp).unwrap();
         let mech = &mut m.mechanics;
-        assert!(
-            mech.dof.iter().any(|&d| d == super::NONE),
-            "the test needs a non-mechanical point"
-        );
+        assert!(mech.dof.contains(&super::NONE), "the test needs a non-mechanical point");
         for k in 0..mech.n_unknowns() {
             mech.set_unknown(k, 2e-2 * ((k as f64) * 1.3).sin());
         }

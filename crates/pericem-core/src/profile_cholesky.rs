@@ -243,8 +243,8 @@ impl ProfileCholesky {
                     let rj = ptr[j] + j0 - fj;
                     if diagonal {
                         let mut v = l[rj + c] - s[c][c];
-                        for c2 in 0..c {
-                            v -= out[c][c2] * out[c][c2];
+                        for &o in &out[c][..c] {
+                            v -= o * o;
                         }
                         if !(v > 0.0 && v.is_finite()) {
                             return Err(j);
@@ -405,14 +405,14 @@ impl ProfileCholesky {
     unsafe fn forward_pipelined_blocks(&self, x: &mut [f64], s0: usize, end: usize) {
         use std::arch::x86_64::*;
         let n = self.n;
-        assert!(x.len() == n && end <= n - n % ROWS && end % ROWS == 0);
+        assert!(x.len() == n && end <= n - n % ROWS && end.is_multiple_of(ROWS));
         let full_end = end;
         let (ptr, l) = (&self.ptr, &self.l);
         // the dots' range of block i0, and where its last group starts (= i0 when the
         // range is empty)
         let range = |i0: usize| {
             let (fb, lo) = self.dot_range(i0, s0);
-            debug_assert!((i0 - lo) % 4 == 0);
+            debug_assert!((i0 - lo).is_multiple_of(4));
             (fb, lo, if lo < i0 { i0 - 4 } else { i0 })
         };
         // partial sums of block i0 over lo..last, the same loop as `dot4_avx2_fma`'s
@@ -508,7 +508,7 @@ impl ProfileCholesky {
             } else {
                 _mm256_extractf128_pd(v, 1)
             };
-            _mm_cvtsd_f64(if k % 2 == 0 { h } else { _mm_unpackhi_pd(h, h) })
+            _mm_cvtsd_f64(if k.is_multiple_of(2) { h } else { _mm_unpackhi_pd(h, h) })
         };
         // the four values of the next block's rows after their last update, when this
         // pass made it (else they are read from x)
@@ -1071,9 +1071,9 @@ mod tests {
         }
         assert!(worst < 1e-13, "factor differs by {worst:e}");
         // and the dense factor's fill lies inside the envelope (the theorem the storage relies on)
-        for i in 0..n {
-            for j in 0..pc.first[i] as usize {
-                assert_eq!(a[i][j], 0.0, "fill outside the envelope at ({i}, {j})");
+        for (i, row) in a.iter().enumerate() {
+            for (j, &aij) in row[..pc.first[i] as usize].iter().enumerate() {
+                assert_eq!(aij, 0.0, "fill outside the envelope at ({i}, {j})");
             }
         }
     }

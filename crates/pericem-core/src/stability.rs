@@ -55,9 +55,9 @@ pub struct SoftMode {
 ///
 /// When Newton fails (a non-positive pivot, or no convergence) the lowest mode of the
 /// last Newton matrix is computed. If it spreads over at most
-/// `options.local_mode_points` points (default: one family, `Body::family_points`), those points (amplitude share
-/// >= 1 % of the largest) form a local mechanism: a few points next to a crack held only
-/// by collinear or compressed bonds. The remedy, in order:
+/// `options.local_mode_points` points (default: one family, `Body::family_points`), those
+/// points (amplitude share >= 1 % of the largest) form a local mechanism: a few points
+/// next to a crack held only by collinear or compressed bonds. The remedy, in order:
 /// 1. a non-positive pivot: mark the points `stabilized`, which drops the initial-stress
 ///    term of their compressed bonds from the Newton matrix (the residual, hence the
 ///    equilibrium, is unchanged);

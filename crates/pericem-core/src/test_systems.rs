@@ -41,13 +41,12 @@ pub fn grid_system(nx: usize, ny: usize, reach: i64, seed: u64) -> (Pattern, Vec
     };
     let mut v = vec![0.0; p.nnz()];
     let mut rowsum = vec![0.0f64; n];
-    for c in 0..n {
-        for k in p.col_ptr[c]..p.col_ptr[c + 1] {
-            let r = p.row_idx[k];
+    for (c, col) in p.col_ptr.windows(2).enumerate() {
+        for (&r, vk) in p.row_idx[col[0]..col[1]].iter().zip(&mut v[col[0]..col[1]]) {
             if r != c {
-                v[k] = rnd();
-                rowsum[r] += v[k].abs();
-                rowsum[c] += v[k].abs();
+                *vk = rnd();
+                rowsum[r] += vk.abs();
+                rowsum[c] += vk.abs();
             }
         }
     }

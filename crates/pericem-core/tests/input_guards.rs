@@ -136,9 +136,12 @@ fn state_and_region_numbers_are_refused_by_name() {
     );
 }
 
+/// A change to a valid spec that should make it invalid.
+type SpecEdit = Box<dyn Fn(&mut ProblemSpec)>;
+
 #[test]
 fn solver_options_out_of_range_are_refused_by_name() {
-    let cases: Vec<(Box<dyn Fn(&mut ProblemSpec)>, &str)> = vec![
+    let cases: Vec<(SpecEdit, &str)> = vec![
         (
             Box::new(|s| s.solver.penalty_beta = f64::INFINITY),
             "solver.penalty_beta: must be finite and > 0",

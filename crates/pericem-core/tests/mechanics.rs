@@ -91,9 +91,9 @@ fn tangent_matches_finite_difference_of_residual() {
         m.mechanics.set_unknown(k, v0 - h);
         let rm = m.mechanics.residual(&m.body, lf);
         m.mechanics.set_unknown(k, v0);
-        for r in 0..n {
-            let fd = (rp[r] - rm[r]) / (2.0 * h);
-            worst = worst.max((fd - a[r][k]).abs());
+        for ((&p, &q), row) in rp.iter().zip(&rm).zip(&a) {
+            let fd = (p - q) / (2.0 * h);
+            worst = worst.max((fd - row[k]).abs());
         }
     }
     assert!(worst < 1e-6 * scale, "worst {worst} scale {scale}");
@@ -176,11 +176,10 @@ fn tension(beta: f64, spacing: f64) -> (f64, f64) {
     let mut e11 = 0.0;
     let mut e22 = 0.0;
     let mut cnt = 0.0;
-    for p in 0..m.body.n_points() {
-        let x = m.body.points[p];
+    for (x, fp) in m.body.points.iter().zip(&f) {
         if (x[0] - w / 2.0).abs() < 0.6 && (x[1] - hgt / 2.0).abs() < 1.0 {
-            e11 += f[p][0][0] - 1.0;
-            e22 += f[p][1][1] - 1.0;
+            e11 += fp[0][0] - 1.0;
+            e22 += fp[1][1] - 1.0;
             cnt += 1.0;
         }
     }
