@@ -75,9 +75,21 @@ def lower_bound(st: dict, flops: float, bw: float) -> dict:
     return {"factorization_s": fact, "solves_s": solve, "bond_loop_s": bonds, "total_s": fact + solve + bonds}
 
 
-PHASE_KEYS = ("wall_s", "mechanics_s", "assembly_s", "factorization_s", "solve_s", "cycles",
-              "newton_iterations", "breakage_rounds", "factorizations", "triangular_solves",
-              "evaluations", "hessian_evaluations", "bonds_broken")
+PHASE_KEYS = (
+    "wall_s",
+    "mechanics_s",
+    "assembly_s",
+    "factorization_s",
+    "solve_s",
+    "cycles",
+    "newton_iterations",
+    "breakage_rounds",
+    "factorizations",
+    "triangular_solves",
+    "evaluations",
+    "hessian_evaluations",
+    "bonds_broken",
+)
 
 
 def phase_split(t_f: float, t_F: float, full: list[dict], repeats: int) -> dict:
@@ -93,8 +105,11 @@ def phase_split(t_f: float, t_F: float, full: list[dict], repeats: int) -> dict:
         return float(np.median([r[k] for r in runs]))
 
     out = {}
-    for name, hi, lo in (("before_t_f", before_f, None), ("t_f_to_failure_cycle", before_F, before_f),
-                         ("failure_cycle", full, before_F)):
+    for name, hi, lo in (
+        ("before_t_f", before_f, None),
+        ("t_f_to_failure_cycle", before_F, before_f),
+        ("failure_cycle", full, before_F),
+    ):
         out[name] = {k: med(hi, k) - (med(lo, k) if lo is not None else 0.0) for k in PHASE_KEYS}
     total = med(full, "wall_s")
     for v in out.values():
@@ -126,13 +141,18 @@ def main() -> None:
     }
     res = {
         "case": "nominal column 4 x 24, s = 0.5, dt = 0.001 yr, m = 2",
-        "t_f": med.t_f, "t_F": med.t_F, "criterion": med.criterion,
+        "t_f": med.t_f,
+        "t_F": med.t_F,
+        "criterion": med.criterion,
         "median_wall_s": median,
         "all_wall_s": wall,
         "split_of_median_run": split,
         "stats": st,
-        "phases": (phase_split(med.t_f, med.t_F, [r.stats for r in runs], a.repeats)
-                   if med.t_f is not None and med.t_F is not None else None),
+        "phases": (
+            phase_split(med.t_f, med.t_F, [r.stats for r in runs], a.repeats)
+            if med.t_f is not None and med.t_F is not None
+            else None
+        ),
         "measured_dgemm_gflops": flops / 1e9,
         "measured_cache_copy_gbs": bw / 1e9,
         "lower_bound": lb,
@@ -144,17 +164,21 @@ def main() -> None:
         "date": time.strftime("%Y-%m-%d"),
     }
     print(json.dumps(res, indent=1))
-    print(f"\nmedian {median:.3f} s (target 0.3 s, ratio {res['ratio_to_target']:.2f}); "
-          + ", ".join(f"{k[:-2]} {v:.3f} s" for k, v in split.items())
-          + f"\nlower bound {lb['total_s']:.3f} s (factorization {lb['factorization_s']:.3f}, solves {lb['solves_s']:.3f}, "
-          f"bond loop {lb['bond_loop_s']:.3f}) at {flops / 1e9:.1f} GFLOP/s and {bw / 1e9:.1f} GB/s: measured / bound = "
-          f"{res['ratio_to_lower_bound']:.1f}"
-          + "".join(f"\n  {name}: {v['share_of_wall']:.0%} of the wall ({v['wall_s']:.3f} s), {v['cycles']:.0f} cycles, "
-                    f"{v['newton_iterations']:.0f} Newton iterations, {v['breakage_rounds']:.0f} breakage rounds, "
-                    f"{v['factorizations']:.0f} factorizations, {v['triangular_solves']:.0f} solve passes, "
-                    f"{v['bonds_broken']:.0f} bonds broken"
-                    for name, v in (res["phases"] or {}).items())
-          + f"\n240k-run study ~{res['projected_240k_study_h']:.1f} h on {cores} cores")
+    print(
+        f"\nmedian {median:.3f} s (target 0.3 s, ratio {res['ratio_to_target']:.2f}); "
+        + ", ".join(f"{k[:-2]} {v:.3f} s" for k, v in split.items())
+        + f"\nlower bound {lb['total_s']:.3f} s (factorization {lb['factorization_s']:.3f}, solves {lb['solves_s']:.3f}, "
+        f"bond loop {lb['bond_loop_s']:.3f}) at {flops / 1e9:.1f} GFLOP/s and {bw / 1e9:.1f} GB/s: measured / bound = "
+        f"{res['ratio_to_lower_bound']:.1f}"
+        + "".join(
+            f"\n  {name}: {v['share_of_wall']:.0%} of the wall ({v['wall_s']:.3f} s), {v['cycles']:.0f} cycles, "
+            f"{v['newton_iterations']:.0f} Newton iterations, {v['breakage_rounds']:.0f} breakage rounds, "
+            f"{v['factorizations']:.0f} factorizations, {v['triangular_solves']:.0f} solve passes, "
+            f"{v['bonds_broken']:.0f} bonds broken"
+            for name, v in (res["phases"] or {}).items()
+        )
+        + f"\n240k-run study ~{res['projected_240k_study_h']:.1f} h on {cores} cores"
+    )
 
 
 if __name__ == "__main__":

@@ -43,22 +43,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--study", default="studies/s2_sobol", help="column study whose design rows are run")
     ap.add_argument("--rows", type=int, default=48)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="column option of setting B (repeatable)")
+    ap.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="column option of setting B (repeatable)"
+    )
     a = ap.parse_args(argv)
     if a.rows < 1 or a.repeats < 1:
         raise SystemExit("--rows and --repeats: must be >= 1")
     try:
         options_b = get_model("column").validate_options(parse_set(a.set))
     except (UsageError, ValueError) as exc:
-        raise SystemExit(f"--set: {exc}")
+        raise SystemExit(f"--set: {exc}") from None
     if not options_b:
         raise SystemExit("--set: give at least one option for setting B")
     study = Study.open(a.study)
     if study.definition.model != "column":
         raise SystemExit(f"--study: {a.study} is a {study.definition.model!r} study, not column")
     names = study.inputs.names
-    rows = [dict(zip(names, map(float, x))) for x in study.samples()[:a.rows]]
+    rows = [dict(zip(names, map(float, x))) for x in study.samples()[: a.rows]]
     times_a, times_b = [], []
     for _ in range(a.repeats):
         ta, fa = _total(rows, {})
@@ -67,16 +68,31 @@ def main(argv: list[str] | None = None) -> int:
         times_b.append(tb)
     ma, mb = statistics.median(times_a), statistics.median(times_b)
     changed = sum(1 for x, y in zip(fa, fb) if not (x == y or (x != x and y != y)))
-    print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
-          f"{a.rows} rows of {a.study}, {a.repeats} repeats, interleaved")
+    print(
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
+        f"{a.rows} rows of {a.study}, {a.repeats} repeats, interleaved"
+    )
     print(f"  A (defaults):     median {ma:.2f} s, {ma / a.rows:.3f} s per run")
     print(f"  B {json.dumps(options_b)}: median {mb:.2f} s, {mb / a.rows:.3f} s per run")
-    print(f"  ratio B / A: {mb / ma:.2f} (per repeat: "
-          + ", ".join(f"{y / x:.2f}" for x, y in zip(times_a, times_b)) + ")")
+    print(
+        f"  ratio B / A: {mb / ma:.2f} (per repeat: "
+        + ", ".join(f"{y / x:.2f}" for x, y in zip(times_a, times_b))
+        + ")"
+    )
     print(f"  t_F differs in {changed} of {a.rows} rows")
-    print(json.dumps({"rows": a.rows, "repeats": a.repeats, "options_b": options_b,
-                      "median_a_s": ma, "median_b_s": mb, "ratio": mb / ma,
-                      "t_F_changed": changed}))
+    print(
+        json.dumps(
+            {
+                "rows": a.rows,
+                "repeats": a.repeats,
+                "options_b": options_b,
+                "median_a_s": ma,
+                "median_b_s": mb,
+                "ratio": mb / ma,
+                "t_F_changed": changed,
+            }
+        )
+    )
     return 0
 
 

@@ -85,7 +85,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--growth-repeats", type=int, default=1)
-    ap.add_argument("--finest", type=float, default=0.5, help="finest spacing of the growth series (0.3333 adds s = 1/3)")
+    ap.add_argument(
+        "--finest", type=float, default=0.5, help="finest spacing of the growth series (0.3333 adds s = 1/3)"
+    )
     a = ap.parse_args()
 
     runs = [timed_run(0.5, 2) for _ in range(a.repeats)]
@@ -120,17 +122,28 @@ def main() -> None:
     b = baseline_per_iteration(0.5)
     iters = int(single[0]["run"]["newton_iterations"])
     wall1 = curve["single_pass_median_wall_s"]
-    curve["baseline"] = dict(b, newton_iterations_single_pass=iters, projected_single_pass_s=iters * b["baseline_iteration_s"],
-                             ratio_projected_baseline_over_core=iters * b["baseline_iteration_s"] / wall1,
-                             ratio_per_iteration=b["baseline_iteration_s"] / b["core_iteration_s"])
+    curve["baseline"] = dict(
+        b,
+        newton_iterations_single_pass=iters,
+        projected_single_pass_s=iters * b["baseline_iteration_s"],
+        ratio_projected_baseline_over_core=iters * b["baseline_iteration_s"] / wall1,
+        ratio_per_iteration=b["baseline_iteration_s"] / b["core_iteration_s"],
+    )
 
     spacings = [s for s in (1.0, 0.5, 1.0 / 3.0, 0.25) if s >= a.finest - 1e-9]
     growth = []
     for s in spacings:
         rs = runs if abs(s - 0.5) < 1e-12 else [timed_run(s, 2) for _ in range(a.growth_repeats)]
-        growth.append({"spacing": s, "n_points": rs[0]["run"]["n_points"], "median_wall_s": statistics.median(x["wall_s"] for x in rs),
-                       "median_cpu_s": statistics.median(x["cpu_s"] for x in rs), "K_I": rs[0]["run"]["K_I"],
-                       "published_cpu_s": PUBLISHED_CPU_MIN[min(PUBLISHED_CPU_MIN, key=lambda k: abs(k - s))] * 60.0})
+        growth.append(
+            {
+                "spacing": s,
+                "n_points": rs[0]["run"]["n_points"],
+                "median_wall_s": statistics.median(x["wall_s"] for x in rs),
+                "median_cpu_s": statistics.median(x["cpu_s"] for x in rs),
+                "K_I": rs[0]["run"]["K_I"],
+                "published_cpu_s": PUBLISHED_CPU_MIN[min(PUBLISHED_CPU_MIN, key=lambda k: abs(k - s))] * 60.0,
+            }
+        )
     n = [g["n_points"] for g in growth]
     out = {
         "benchmark": "bench_fracture_curve",
@@ -140,23 +153,35 @@ def main() -> None:
         "curve_s_0.5": curve,
         "growth": growth,
         "exponent_wall_vs_points": fit_exponent(n, [g["median_wall_s"] for g in growth]) if len(growth) > 1 else None,
-        "exponent_published_vs_points": fit_exponent(n, [g["published_cpu_s"] for g in growth]) if len(growth) > 1 else None,
+        "exponent_published_vs_points": fit_exponent(n, [g["published_cpu_s"] for g in growth])
+        if len(growth) > 1
+        else None,
     }
     print(json.dumps(out, indent=1))
     print()
-    print(f"A4 curve, s = 0.5 ({curve['n_points']} points, {curve['passes']} passes, peak to {curve['peak_resolution']:.0e} cm): "
-          f"median {curve['median_wall_s']:.1f} s wall, {curve['median_cpu_s']:.1f} s CPU over {a.repeats} runs; "
-          f"published 29 CPU-min -> {curve['speedup_vs_published']:.0f}x faster; one pass {curve['single_pass_median_wall_s']:.1f} s")
+    print(
+        f"A4 curve, s = 0.5 ({curve['n_points']} points, {curve['passes']} passes, peak to {curve['peak_resolution']:.0e} cm): "
+        f"median {curve['median_wall_s']:.1f} s wall, {curve['median_cpu_s']:.1f} s CPU over {a.repeats} runs; "
+        f"published 29 CPU-min -> {curve['speedup_vs_published']:.0f}x faster; one pass {curve['single_pass_median_wall_s']:.1f} s"
+    )
     bl = curve["baseline"]
-    print(f"NumPy/SciPy baseline: {bl['baseline_iteration_s'] * 1e3:.0f} ms per Newton iteration against the core's "
-          f"{bl['core_iteration_s'] * 1e3:.1f} ms (x{bl['ratio_per_iteration']:.0f}); the single-pass curve's "
-          f"{bl['newton_iterations_single_pass']} iterations would take it {bl['projected_single_pass_s']:.0f} s, "
-          f"x{bl['ratio_projected_baseline_over_core']:.0f} the core's single pass")
-    print(f"{'s [cm]':>8} {'points':>8} {'wall [s]':>10} {'CPU [s]':>10} {'published [s]':>14} {'K_I [MPa cm^1/2]':>17}")
+    print(
+        f"NumPy/SciPy baseline: {bl['baseline_iteration_s'] * 1e3:.0f} ms per Newton iteration against the core's "
+        f"{bl['core_iteration_s'] * 1e3:.1f} ms (x{bl['ratio_per_iteration']:.0f}); the single-pass curve's "
+        f"{bl['newton_iterations_single_pass']} iterations would take it {bl['projected_single_pass_s']:.0f} s, "
+        f"x{bl['ratio_projected_baseline_over_core']:.0f} the core's single pass"
+    )
+    print(
+        f"{'s [cm]':>8} {'points':>8} {'wall [s]':>10} {'CPU [s]':>10} {'published [s]':>14} {'K_I [MPa cm^1/2]':>17}"
+    )
     for g in growth:
-        print(f"{g['spacing']:8.3g} {g['n_points']:8d} {g['median_wall_s']:10.1f} {g['median_cpu_s']:10.1f} {g['published_cpu_s']:14.0f} {g['K_I'] * 1e3:17.3f}")
+        print(
+            f"{g['spacing']:8.3g} {g['n_points']:8d} {g['median_wall_s']:10.1f} {g['median_cpu_s']:10.1f} {g['published_cpu_s']:14.0f} {g['K_I'] * 1e3:17.3f}"
+        )
     if out["exponent_wall_vs_points"] is not None:
-        print(f"fitted exponent: wall ~ n^{out['exponent_wall_vs_points']:.2f} (published: n^{out['exponent_published_vs_points']:.2f})")
+        print(
+            f"fitted exponent: wall ~ n^{out['exponent_wall_vs_points']:.2f} (published: n^{out['exponent_published_vs_points']:.2f})"
+        )
 
 
 if __name__ == "__main__":

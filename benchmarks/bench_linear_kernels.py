@@ -27,10 +27,9 @@ import json
 import platform
 import statistics
 
+from bench_column import dgemm_rate
 from pericem import _core
 from pericem.scenarios import column
-
-from bench_column import dgemm_rate
 
 
 def main() -> None:
@@ -50,12 +49,17 @@ def main() -> None:
         "supernodes": d["supernodes"],
         "median_s": med,
         "ratio_faer_over": {
-            f"{p}_{k}": med[f"{p}_faer_s"] / med[f"{p}_{k}_s"] for p in ("factorization", "solve") for k in ("profile", "own")
+            f"{p}_{k}": med[f"{p}_faer_s"] / med[f"{p}_{k}_s"]
+            for p in ("factorization", "solve")
+            for k in ("profile", "own")
         },
         "factorization_flop_bound_s": bound,
         "factorization_over_bound": {k: med[f"factorization_{k}_s"] / bound[k] for k in bound},
         "measured_dgemm_gflops": flops / 1e9,
-        "solution_difference_relative": {"envelope": d["solution_difference_profile"], "supernodal": d["solution_difference"]},
+        "solution_difference_relative": {
+            "envelope": d["solution_difference_profile"],
+            "supernodal": d["solution_difference"],
+        },
         "repeats": a.repeats,
         "machine": f"{platform.machine()} {platform.system()}, {os.cpu_count()} cores",
         "date": datetime.date.today().isoformat(),
@@ -63,12 +67,19 @@ def main() -> None:
     print(json.dumps(out, indent=1))
     names = {"profile": "envelope", "own": "supernodal", "faer": "faer"}
     for p, unit in (("factorization", 1e3), ("solve", 1e3)):
-        print(f"\n{p}: " + ", ".join(f"{names[k]} {unit * med[f'{p}_{k}_s']:.3f} ms" for k in kinds)
-              + "; faer / envelope = " + f"{out['ratio_faer_over'][p + '_profile']:.2f}"
-              + ", faer / supernodal = " + f"{out['ratio_faer_over'][p + '_own']:.2f}")
-    print(f"flop bound of the envelope factorization {1e3 * bound['profile']:.3f} ms (measured / bound "
-          f"{out['factorization_over_bound']['profile']:.1f}); solutions differ from faer's by "
-          f"{d['solution_difference_profile']:.1e} (envelope), {d['solution_difference']:.1e} (supernodal)")
+        print(
+            f"\n{p}: "
+            + ", ".join(f"{names[k]} {unit * med[f'{p}_{k}_s']:.3f} ms" for k in kinds)
+            + "; faer / envelope = "
+            + f"{out['ratio_faer_over'][p + '_profile']:.2f}"
+            + ", faer / supernodal = "
+            + f"{out['ratio_faer_over'][p + '_own']:.2f}"
+        )
+    print(
+        f"flop bound of the envelope factorization {1e3 * bound['profile']:.3f} ms (measured / bound "
+        f"{out['factorization_over_bound']['profile']:.1f}); solutions differ from faer's by "
+        f"{d['solution_difference_profile']:.1e} (envelope), {d['solution_difference']:.1e} (supernodal)"
+    )
 
 
 if __name__ == "__main__":

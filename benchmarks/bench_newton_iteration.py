@@ -36,9 +36,11 @@ def numpy_bond_assembly(X, bonds, u, k, dv, vh):
     t = k * (r / L - 1.0)
     a = w * k / L
     c = w * t / r
-    K = a[:, None, None] * e[:, :, None] * e[:, None, :] + c[:, None, None] * (np.eye(2)[None] - e[:, :, None] * e[:, None, :])
+    K = a[:, None, None] * e[:, :, None] * e[:, None, :] + c[:, None, None] * (
+        np.eye(2)[None] - e[:, :, None] * e[:, None, :]
+    )
     rows, cols, vals = [], [], []
-    for (p, q, sgn) in ((i, i, 1.0), (j, j, 1.0), (i, j, -1.0), (j, i, -1.0)):
+    for p, q, sgn in ((i, i, 1.0), (j, j, 1.0), (i, j, -1.0), (j, i, -1.0)):
         for a_ in range(2):
             for b_ in range(2):
                 rows.append(2 * p + a_)
@@ -75,7 +77,10 @@ def main() -> None:
         x = lu.solve(rhs)
         t_sol.append(time.perf_counter() - t)
     agree = float(np.abs(x - d["step"]).max() / np.abs(x).max())
-    med = lambda v: float(np.median(v))
+
+    def med(v):
+        return float(np.median(v))
+
     res = {
         "case": f"un-notched beam 80x10, s={a.spacing}, one Newton iteration",
         "unknowns": n,
@@ -83,7 +88,11 @@ def main() -> None:
         "pattern_nnz_upper": int(len(d["values"])),
         "factor_nnz": int(d["factor_nnz"]),
         "repeats": a.repeats,
-        "core": {"assembly_s": med(d["assembly_s"]), "factorization_s": med(d["factorization_s"]), "solve_s": med(d["solve_s"])},
+        "core": {
+            "assembly_s": med(d["assembly_s"]),
+            "factorization_s": med(d["factorization_s"]),
+            "solve_s": med(d["solve_s"]),
+        },
         "baseline": {"assembly_s": med(t_asm), "factorization_s": med(t_lu), "solve_s": med(t_sol)},
         "solutions_agree_rel": agree,
         "machine": f"{platform.machine()} {platform.processor() or ''} {platform.system()}".strip(),
@@ -93,7 +102,9 @@ def main() -> None:
     print(json.dumps(res, indent=1))
     print(f"\n{'part':<16}{'core [ms]':>12}{'numpy/scipy [ms]':>18}{'ratio':>8}")
     for k_ in ("assembly_s", "factorization_s", "solve_s"):
-        print(f"{k_[:-2]:<16}{1e3 * res['core'][k_]:>12.3f}{1e3 * res['baseline'][k_]:>18.3f}{res['ratio_baseline_over_core'][k_]:>8.1f}")
+        print(
+            f"{k_[:-2]:<16}{1e3 * res['core'][k_]:>12.3f}{1e3 * res['baseline'][k_]:>18.3f}{res['ratio_baseline_over_core'][k_]:>8.1f}"
+        )
 
 
 if __name__ == "__main__":

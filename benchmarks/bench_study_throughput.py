@@ -47,12 +47,20 @@ def main(argv=None) -> int:
     from pericem.studies import Study, run_study
 
     with tempfile.TemporaryDirectory(prefix="pericem-bench-") as tmp:
-        study = Study.create(Path(tmp) / "study", model="linear", sampler="lhs", n=a.n,
-                             seed=0, options={"sleep": a.single_run_s})
+        study = Study.create(
+            Path(tmp) / "study", model="linear", sampler="lhs", n=a.n, seed=0, options={"sleep": a.single_run_s}
+        )
         t0 = time.perf_counter()
-        with LocalCluster(n_workers=a.workers, threads_per_worker=1, processes=True,
-                          dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
-                Client(cluster) as client:
+        with (
+            LocalCluster(
+                n_workers=a.workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+                silence_logs=logging.ERROR,
+            ) as cluster,
+            Client(cluster) as client,
+        ):
             startup = time.perf_counter() - t0
             t1 = time.perf_counter()
             summary = run_study(study, client=client, batch_size=a.batch, progress=False)
@@ -62,8 +70,11 @@ def main(argv=None) -> int:
     measured = a.n / wall
     ideal = a.workers / a.single_run_s if a.single_run_s > 0 else float("inf")
     result = {
-        "n": a.n, "workers": a.workers, "single_run_s": a.single_run_s,
-        "batch": a.batch or "adaptive", "wall_s": round(wall, 4),
+        "n": a.n,
+        "workers": a.workers,
+        "single_run_s": a.single_run_s,
+        "batch": a.batch or "adaptive",
+        "wall_s": round(wall, 4),
         "cluster_startup_s": round(startup, 3),
         "runs_per_s": round(measured, 3),
         "ideal_runs_per_s": round(ideal, 3) if ideal != float("inf") else None,
@@ -71,12 +82,17 @@ def main(argv=None) -> int:
         "model_time_s": round(model_s, 3),
     }
     if not a.json_only:
-        rows = [("runs", a.n), ("workers", a.workers), ("single-run time [s]", a.single_run_s),
-                ("batch", result["batch"]), ("wall time [s]", result["wall_s"]),
-                ("cluster start-up [s] (excluded)", result["cluster_startup_s"]),
-                ("measured runs/s", result["runs_per_s"]),
-                ("ideal runs/s", result["ideal_runs_per_s"]),
-                ("overhead %", result["overhead_pct"])]
+        rows = [
+            ("runs", a.n),
+            ("workers", a.workers),
+            ("single-run time [s]", a.single_run_s),
+            ("batch", result["batch"]),
+            ("wall time [s]", result["wall_s"]),
+            ("cluster start-up [s] (excluded)", result["cluster_startup_s"]),
+            ("measured runs/s", result["runs_per_s"]),
+            ("ideal runs/s", result["ideal_runs_per_s"]),
+            ("overhead %", result["overhead_pct"]),
+        ]
         width = max(len(k) for k, _ in rows)
         for k, v in rows:
             print(f"{k:<{width}}  {v}")

@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from pericem.problem import rectangle
-from pericem.transport import body, run_transport, spec, stable_dt, source
+from pericem.transport import body, run_transport, source, spec, stable_dt
 
 BYTES_PER_BOND = 72
 
@@ -58,13 +58,23 @@ def main() -> None:
     ns_per_bond = t / (steps * nb) * 1e9
     bw = bandwidth_gbs()
     achieved = BYTES_PER_BOND * nb * steps / t / 1e9
-    res = {"points": int(r.points.shape[0]), "bonds": nb, "steps": steps, "median_wall_s": t,
-           "ns_per_bond_step": ns_per_bond, "copy_bandwidth_GBs": bw, "implied_traffic_GBs": achieved,
-           "fraction_of_bandwidth_bound": achieved / bw, "machine": f"{platform.machine()} {platform.system()}",
-           "date": time.strftime("%Y-%m-%d")}
+    res = {
+        "points": int(r.points.shape[0]),
+        "bonds": nb,
+        "steps": steps,
+        "median_wall_s": t,
+        "ns_per_bond_step": ns_per_bond,
+        "copy_bandwidth_GBs": bw,
+        "implied_traffic_GBs": achieved,
+        "fraction_of_bandwidth_bound": achieved / bw,
+        "machine": f"{platform.machine()} {platform.system()}",
+        "date": time.strftime("%Y-%m-%d"),
+    }
     print(json.dumps(res, indent=1))
-    print(f"\n{ns_per_bond:.2f} ns per bond-step; {achieved:.1f} GB/s implied vs {bw:.1f} GB/s copy bandwidth "
-          f"({100 * achieved / bw:.0f} % of the bound)")
+    print(
+        f"\n{ns_per_bond:.2f} ns per bond-step; {achieved:.1f} GB/s implied vs {bw:.1f} GB/s copy bandwidth "
+        f"({100 * achieved / bw:.0f} % of the bound)"
+    )
 
 
 if __name__ == "__main__":

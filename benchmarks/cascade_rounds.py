@@ -45,21 +45,42 @@ def main() -> None:
         final = int(r.stats["breakage_rounds"] - rounds.sum()) if not r.censored else None
         surviving.extend(rounds[rounds > 0].tolist())
         top = sorted(rounds.tolist())[-3:]
-        rows.append({"input": i, "t_F": r.t_F, "criterion": r.criterion, "wall_s": wall,
-                     "longest_surviving": top, "failure_cycle_rounds": final})
-        print(f"{i:3d} t_F {r.t_F!s:>8.8} {r.criterion!s:22} wall {wall:5.2f} s  longest "
-              f"surviving cascades {top}  failure cycle {final}")
+        rows.append(
+            {
+                "input": i,
+                "t_F": r.t_F,
+                "criterion": r.criterion,
+                "wall_s": wall,
+                "longest_surviving": top,
+                "failure_cycle_rounds": final,
+            }
+        )
+        print(
+            f"{i:3d} t_F {r.t_F!s:>8.8} {r.criterion!s:22} wall {wall:5.2f} s  longest "
+            f"surviving cascades {top}  failure cycle {final}"
+        )
     q = np.percentile(surviving, [50, 90, 99, 100]) if surviving else []
     longest = max((max(r["longest_surviving"], default=0) for r in rows), default=0)
-    shortest_final = min((r["failure_cycle_rounds"] for r in rows
-                          if r["failure_cycle_rounds"] is not None), default=None)
-    print(f"surviving cycles with breakage: {len(surviving)}; rounds 50/90/99/100 %: "
-          f"{', '.join(f'{v:g}' for v in q)}; longest surviving cascade {longest}, "
-          f"shortest failure cycle {shortest_final}")
-    print(json.dumps({"n_inputs": len(mats), "date": time.strftime("%Y-%m-%d"),
-                      "surviving_round_quantiles": [float(v) for v in q],
-                      "longest_surviving": longest, "shortest_failure_cycle": shortest_final,
-                      "runs": rows}))
+    shortest_final = min(
+        (r["failure_cycle_rounds"] for r in rows if r["failure_cycle_rounds"] is not None), default=None
+    )
+    print(
+        f"surviving cycles with breakage: {len(surviving)}; rounds 50/90/99/100 %: "
+        f"{', '.join(f'{v:g}' for v in q)}; longest surviving cascade {longest}, "
+        f"shortest failure cycle {shortest_final}"
+    )
+    print(
+        json.dumps(
+            {
+                "n_inputs": len(mats),
+                "date": time.strftime("%Y-%m-%d"),
+                "surviving_round_quantiles": [float(v) for v in q],
+                "longest_surviving": longest,
+                "shortest_failure_cycle": shortest_final,
+                "runs": rows,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

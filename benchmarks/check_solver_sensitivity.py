@@ -84,8 +84,12 @@ def _run(material, solver: dict) -> dict:
         sp["problem"]["breakage"] = {**sp["problem"]["breakage"], **breakage}
     t = time.perf_counter()
     r = run_coupled(sp)
-    return {"t_f": math.nan if r.t_f is None else r.t_f, "t_F": math.nan if r.t_F is None else r.t_F,
-            "criterion": r.criterion, "wall_s": time.perf_counter() - t}
+    return {
+        "t_f": math.nan if r.t_f is None else r.t_f,
+        "t_F": math.nan if r.t_F is None else r.t_F,
+        "criterion": r.criterion,
+        "wall_s": time.perf_counter() - t,
+    }
 
 
 def main(argv=None) -> int:
@@ -95,11 +99,20 @@ def main(argv=None) -> int:
     p.add_argument("--from-study", metavar="DIR", help="take inputs from a column study")
     p.add_argument("--slowest", type=int, default=16, help="with --from-study: how many")
     p.add_argument("--first", type=int, help="with --from-study: its first FIRST samples instead")
-    p.add_argument("--base", default="{}", metavar="JSON",
-                   help="the setting the alternatives are compared with (default: the default solver); "
-                        "for example '{\"breakage\": {\"linear_prediction\": false}}', the exact path")
-    p.add_argument("--alt", action="append", default=[], metavar="JSON",
-                   help="solver options of an alternative setting (repeatable); a \"breakage\" entry goes to the breakage schedule")
+    p.add_argument(
+        "--base",
+        default="{}",
+        metavar="JSON",
+        help="the setting the alternatives are compared with (default: the default solver); "
+        'for example \'{"breakage": {"linear_prediction": false}}\', the exact path',
+    )
+    p.add_argument(
+        "--alt",
+        action="append",
+        default=[],
+        metavar="JSON",
+        help='solver options of an alternative setting (repeatable); a "breakage" entry goes to the breakage schedule',
+    )
     a = p.parse_args(argv)
     if a.n < 2 or a.slowest < 2:
         p.error("--n and --slowest must be >= 2")
@@ -116,9 +129,13 @@ def main(argv=None) -> int:
     report = {"n_inputs": len(mats), "date": time.strftime("%Y-%m-%d"), "alternatives": []}
     base = [r[0] for r in runs]
     t_base = sum(r["wall_s"] for r in base)
-    what = (f"the first {len(mats)} samples of {a.from_study}" if a.from_study and a.first
-            else f"the {len(mats)} slowest runs of {a.from_study}" if a.from_study
-            else f"{len(mats)} inputs (nominal + {a.n} LHS, seed {a.seed})")
+    what = (
+        f"the first {len(mats)} samples of {a.from_study}"
+        if a.from_study and a.first
+        else f"the {len(mats)} slowest runs of {a.from_study}"
+        if a.from_study
+        else f"{len(mats)} inputs (nominal + {a.n} LHS, seed {a.seed})"
+    )
     report["inputs"] = what
     report["base"] = base_setting
     print(f"{what}; base setting {json.dumps(base_setting)} {t_base:.1f} s")
@@ -142,11 +159,15 @@ def main(argv=None) -> int:
                 "ratio": var_num / var_par if var_par > 0 else math.nan,
             }
             e = entry["qois"][q]
-            print(f"  {json.dumps(s)} {q}: {e['changed']}/{len(mats)} changed, largest "
-                  f"{100 * e['max_rel_change']:.1f} %, numerical / parametric variance "
-                  f"{e['ratio']:.2e}")
-        print(f"  {json.dumps(s)}: {entry['criterion_changed']} criteria changed; time "
-              f"{entry['wall_s']:.1f} s ({entry['time_ratio']:.2f} of the base)")
+            print(
+                f"  {json.dumps(s)} {q}: {e['changed']}/{len(mats)} changed, largest "
+                f"{100 * e['max_rel_change']:.1f} %, numerical / parametric variance "
+                f"{e['ratio']:.2e}"
+            )
+        print(
+            f"  {json.dumps(s)}: {entry['criterion_changed']} criteria changed; time "
+            f"{entry['wall_s']:.1f} s ({entry['time_ratio']:.2f} of the base)"
+        )
         report["alternatives"].append(entry)
     report["runs"] = [[{k: r[k] for k in ("t_f", "t_F", "criterion", "wall_s")} for r in row] for row in runs]
     print(json.dumps(report))

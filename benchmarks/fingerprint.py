@@ -31,8 +31,15 @@ def fingerprint(study_dir: str | None, n_samples: int) -> dict:
             h.update(np.asarray(s[k] if isinstance(s, dict) else getattr(s, k)).tobytes())
     h.update(json.dumps(r.cycles, sort_keys=True, default=str).encode())
     counts = {k: v for k, v in r.stats.items() if not k.endswith("_s")}
-    out = {"nominal": {"t_f": r.t_f, "t_F": r.t_F, "criterion": r.criterion, "stats": counts,
-                       "fields_sha256": h.hexdigest()}}
+    out = {
+        "nominal": {
+            "t_f": r.t_f,
+            "t_F": r.t_F,
+            "criterion": r.criterion,
+            "stats": counts,
+            "fields_sha256": h.hexdigest(),
+        }
+    }
     if study_dir and n_samples > 0:
         study = Study.open(study_dir)
         names = study.inputs.names
@@ -52,8 +59,12 @@ def main() -> int:
     ap.add_argument("--samples", type=int, default=32)
     ap.add_argument("--out", help="write the fingerprint here")
     ap.add_argument("--compare", help="earlier fingerprint to compare with (==)")
-    ap.add_argument("--work-counts", default="", help="comma-separated solver counts that the change under test is meant to alter "
-                    "(for example evaluations,hessian_evaluations); they are printed, not compared")
+    ap.add_argument(
+        "--work-counts",
+        default="",
+        help="comma-separated solver counts that the change under test is meant to alter "
+        "(for example evaluations,hessian_evaluations); they are printed, not compared",
+    )
     a = ap.parse_args()
     fp = fingerprint(a.study, a.samples)
     if a.out:

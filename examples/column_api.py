@@ -12,12 +12,17 @@ from pericem.scenarios import column
 
 def main() -> None:
     rows = []
-    for label, material in (("nominal", NOMINAL), ("D x 1.5", NOMINAL.with_(D=1.5 * NOMINAL.D)),
-                            ("K_Ic x 1.5", NOMINAL.with_(K_Ic=1.5 * NOMINAL.K_Ic))):
+    for label, material in (
+        ("nominal", NOMINAL),
+        ("D x 1.5", NOMINAL.with_(D=1.5 * NOMINAL.D)),
+        ("K_Ic x 1.5", NOMINAL.with_(K_Ic=1.5 * NOMINAL.K_Ic)),
+    ):
         r = column.run(material)
         rows.append((label, r.t_f, r.t_F, r.criterion, r.stats["wall_s"]))
-        print(f"{label:>10}: t_f = {r.t_f:.3f} yr, t_F = {r.t_F:.3f} yr, warning {r.t_F - r.t_f:.3f} yr, "
-              f"{r.criterion}, {r.stats['wall_s']:.2f} s")
+        print(
+            f"{label:>10}: t_f = {r.t_f:.3f} yr, t_F = {r.t_F:.3f} yr, warning {r.t_F - r.t_f:.3f} yr, "
+            f"{r.criterion}, {r.stats['wall_s']:.2f} s"
+        )
     nominal, faster, tougher = rows
     # the physics the studies quantify: faster diffusion brings cracking and failure forward
     assert faster[1] < nominal[1] and faster[2] < nominal[2]

@@ -45,8 +45,10 @@ def main() -> None:
         ok1 = abs(si.S1[k] - S1_ref[k]) <= si.S1_conf[k]
         okT = abs(si.ST[k] - ST_ref[k]) <= si.ST_conf[k]
         inside += int(ok1) + int(okT)
-        print(f"{name}: S1 = {si.S1[k]:.3f} +- {si.S1_conf[k]:.3f} (exact {S1_ref[k]:.3f})   "
-              f"ST = {si.ST[k]:.3f} +- {si.ST_conf[k]:.3f} (exact {ST_ref[k]:.3f})")
+        print(
+            f"{name}: S1 = {si.S1[k]:.3f} +- {si.S1_conf[k]:.3f} (exact {S1_ref[k]:.3f})   "
+            f"ST = {si.ST[k]:.3f} +- {si.ST_conf[k]:.3f} (exact {ST_ref[k]:.3f})"
+        )
     print(f"{inside} of {2 * len(si.names)} exact indices inside the 95 % intervals")
 
 

@@ -15,7 +15,6 @@ from scipy import integrate, linalg, special
 
 from pericem import analytic as an
 
-
 # ---------------------------------------------------------------------------------------
 # elastic constants
 # ---------------------------------------------------------------------------------------
@@ -139,7 +138,7 @@ def test_shrinkage_satisfies_ode_piecewise() -> None:
     h = 1e-3
     for r in [np.linspace(0.2, R_I - 0.05, 20), np.linspace(R_I + 0.05, R_O - 0.05, 40)]:
         u = lambda x: an.shrinkage_cylinder_u(x, R_I, R_O, ALPHA, NU)  # noqa: E731
-        q = lambda x: ((x + h) * u(x + h) - (x - h) * u(x - h)) / (2 * h) / x  # noqa: E731
+        q = lambda x, u=u: ((x + h) * u(x + h) - (x - h) * u(x - h)) / (2 * h) / x  # noqa: E731
         res = (q(r + h) - q(r - h)) / (2 * h)  # d/dr (1/r d(r u)/dr)
         scale = abs(ALPHA) / R_I  # size of the individual terms
         assert np.max(np.abs(res)) < 1e-6 * scale
@@ -169,7 +168,8 @@ def test_shrinkage_equilibrium_interface_and_free_surface() -> None:
     assert abs(s_o[0]) < 1e-5 * s_scale
     # radial equilibrium sigma_rr' + (sigma_rr - sigma_tt)/r = 0 in the annulus and core
     for r, a in [(np.linspace(R_I + 0.1, R_O - 0.1, 15), 0.0), (np.linspace(0.3, R_I - 0.1, 8), ALPHA)]:
-        def srr(x: np.ndarray) -> np.ndarray:
+
+        def srr(x: np.ndarray, a: float = a) -> np.ndarray:
             e1, e2 = _fd_strains(x, h=1e-4)
             return _hooke(e1, e2, a)[0]
 

@@ -97,8 +97,8 @@ def test_fields_are_mirror_symmetric(fields) -> None:
 
 def test_bending_signs_and_beam_theory(fields) -> None:
     P, snaps = fields
-    tip = _at(P, 40.5, 1.5)      # bottom, just above the notch tip
-    top = _at(P, 40.0, 10.0)     # top fibre under the load
+    tip = _at(P, 40.5, 1.5)  # bottom, just above the notch tip
+    top = _at(P, 40.0, 10.0)  # top fibre under the load
     bot20, top20 = _at(P, 20.0, 0.0), _at(P, 20.0, 10.0)
     e, h = NOMINAL.E, bending.HEIGHT
     ratios = []

@@ -34,7 +34,7 @@ def test_a_file_records_its_neighbour_count_and_a_file_without_it_is_n20(tmp_pat
     assert coefficients.neighbours_of(p36) == 36
     assert coefficients.values(p36, neighbours=36)["c_k"] == 9.3
     old = tmp_path / "old.toml"  # the format before the field existed
-    old.write_text('format_version = 1\n[coefficients.c_k]\nvalue = 9.0\ncalibrated = true\n')
+    old.write_text("format_version = 1\n[coefficients.c_k]\nvalue = 9.0\ncalibrated = true\n")
     assert coefficients.neighbours_of(old) == 20
     assert coefficients.values(old, neighbours=20)["c_k"] == 9.0
     assert coefficients.neighbours_of(tmp_path / "missing.toml") is None
@@ -82,15 +82,22 @@ def test_calibrate_c_k_at_another_neighbour_count_meets_timoshenko():
     assert rec["value"] != pytest.approx(rec20["value"], rel=1e-3)  # the coefficient depends on N
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--neighbours", "21"], "argument --neighbours: 21 not allowed; allowed: 4, 8, 20, 36"),
-    (["--spacing", "5"], "argument --spacing: 5.0 out of range"),
-    (["--spacing", "x"], "argument --spacing: expected float, got 'x'"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--neighbours", "21"], "argument --neighbours: 21 not allowed; allowed: 4, 8, 20, 36"),
+        (["--spacing", "5"], "argument --spacing: 5.0 out of range"),
+        (["--spacing", "x"], "argument --spacing: expected float, got 'x'"),
+    ],
+)
 def test_calibrate_refuses_a_bad_lattice_by_name(args, needle, tmp_path):
     out = tmp_path / "c.toml"
-    p = subprocess.run([sys.executable, "-m", "pericem.cli", "calibrate", "--file", str(out), *args],
-                       capture_output=True, text=True, cwd=ROOT)
+    p = subprocess.run(
+        [sys.executable, "-m", "pericem.cli", "calibrate", "--file", str(out), *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert p.returncode == 2
     assert needle in p.stderr
     assert not out.exists()
@@ -101,14 +108,20 @@ def test_a_deck_on_a_lattice_without_coefficients_exits_2_with_nothing_written(t
     deck.write_text('scenario = "bending"\n[lattice]\nneighbours = 36\n')
     out = tmp_path / "out"
     env = {**os.environ, "PERICEM_COEFFICIENTS": str(tmp_path / "missing.toml")}
-    p = subprocess.run([sys.executable, "-m", "pericem.cli", "run", str(deck), "--out", str(out)],
-                       capture_output=True, text=True, cwd=ROOT, env=env)
+    p = subprocess.run(
+        [sys.executable, "-m", "pericem.cli", "run", str(deck), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+    )
     assert p.returncode == 2
     assert "neighbours: 36 has no coefficient file" in p.stderr
     assert not out.exists()
 
 
 # --- where coefficient files live, which one a run uses, and what calibrate writes ---
+
 
 def _calibrated(name: str, value: float) -> dict:
     return {"value": value, "calibrated": True, "scenario": f"fake {name}", "residual": 0.0}
@@ -122,9 +135,16 @@ def _fake_steps(failing: dict | None = None):
     def steps(spacing, neighbours, rec):
         def one(name):
             if name in failing:
-                return lambda: {"value": 1.5, "calibrated": False, "reachable": False, "why_uncalibrated": failing[name]}
+                return lambda: {
+                    "value": 1.5,
+                    "calibrated": False,
+                    "reachable": False,
+                    "why_uncalibrated": failing[name],
+                }
             return lambda: _calibrated(name, coefficients.CONTINUUM[name] + 0.01)
+
         return tuple((k, one(k)) for k in coefficients.CONTINUUM)
+
     return steps
 
 
@@ -182,7 +202,9 @@ def test_the_search_order_is_argument_env_user_folder_package(user_data, tmp_pat
 
 
 def test_a_missing_file_for_another_n_names_both_places_searched(user_data):
-    with pytest.raises(ValueError, match=r"neighbours: 36 has no coefficient file \(neither .*coefficients_n36.toml nor "):
+    with pytest.raises(
+        ValueError, match=r"neighbours: 36 has no coefficient file \(neither .*coefficients_n36.toml nor "
+    ):
         coefficients.values(neighbours=36)
 
 
@@ -220,7 +242,9 @@ def test_provenance_names_the_file_its_hash_and_the_uncalibrated(user_data):
     mine = coefficients.save(rec)
     q = coefficients.provenance(20)
     assert (q["path"], q["source"], q["packaged"], q["uncalibrated"]) == (str(mine), "user data folder", False, [])
-    assert coefficients.notes(q) == [f"coefficients from {mine} (via the per-user data folder), not the packaged calibration"]
+    assert coefficients.notes(q) == [
+        f"coefficients from {mine} (via the per-user data folder), not the packaged calibration"
+    ]
     assert coefficients.uncalibrated_line(q) is None
     missing = coefficients.provenance(20, path=user_data / "none.toml")
     assert missing["sha256"] is None and missing["uncalibrated"] == list(coefficients.CONTINUUM)
@@ -246,7 +270,9 @@ def test_calibrate_writes_the_user_folder_and_never_the_package(user_data, monke
 def test_a_coefficient_that_cannot_be_calibrated_exits_1_and_writes_nothing(user_data, tmp_path, monkeypatch, capsys):
     from pericem import cli
 
-    monkeypatch.setattr(calibrate, "_steps", _fake_steps({"c_c": "not reachable: fake cap", "c_d": "bracket edge: fake"}))
+    monkeypatch.setattr(
+        calibrate, "_steps", _fake_steps({"c_c": "not reachable: fake cap", "c_d": "bracket edge: fake"})
+    )
     assert cli.main(["calibrate"]) == 1
     out = capsys.readouterr()
     assert "c_c could not be calibrated: not reachable: fake cap" in out.err
@@ -275,7 +301,9 @@ def test_allow_uncalibrated_writes_them_marked_and_runs_say_so(user_data, monkey
     assert rec["c_t"]["calibrated"] is False and rec["c_t"]["why_uncalibrated"] == "K_I 3 % from K_Ic (fake)"
     assert rec["c_k"]["calibrated"] is True
     # a run's summary records the file and the uncalibrated coefficient
-    result = SimpleNamespace(failure_mode=None, t_f=1.0, t_F=2.0, criterion="test", censored=False, preload_broken=0, stats={})
+    result = SimpleNamespace(
+        failure_mode=None, t_f=1.0, t_F=2.0, criterion="test", censored=False, preload_broken=0, stats={}
+    )
     s = column_output.summary(NOMINAL, {}, result)["provenance"]["coefficients"]
     assert s["path"] == str(user_data / "coefficients.toml") and not s["packaged"]
     assert s["uncalibrated"] == ["c_t"] and s["why_uncalibrated"] == {"c_t": "K_I 3 % from K_Ic (fake)"}

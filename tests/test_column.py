@@ -116,7 +116,8 @@ def test_the_speculative_trial_tangent_gives_the_same_bits():
                 assert np.array_equal(np.asarray(a[k]), np.asarray(b[k]))
         work = {"evaluations", "hessian_evaluations"}
         assert {k: v for k, v in on.stats.items() if k not in work and not k.endswith("_s")} == {
-            k: v for k, v in off.stats.items() if k not in work and not k.endswith("_s")}
+            k: v for k, v in off.stats.items() if k not in work and not k.endswith("_s")
+        }
         assert on.stats["evaluations"] < off.stats["evaluations"]
         assert on.stats["hessian_evaluations"] > off.stats["hessian_evaluations"]
 
@@ -165,16 +166,24 @@ def test_cli_run_column_prints_json_qois_and_rejects_bad_sets(tmp_path):
     import subprocess
     import sys
 
-    r = subprocess.run([sys.executable, "-m", "pericem.cli", "run", "column", "--json", "--set", "t_max=0.2"],
-                       capture_output=True, text=True, cwd=tmp_path)
+    r = subprocess.run(
+        [sys.executable, "-m", "pericem.cli", "run", "column", "--json", "--set", "t_max=0.2"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert {"t_f", "t_F", "criterion", "censored", "wall_s", "cycles", "newton_iterations"} <= set(out)
     assert out["censored"] is True  # nothing can fail within 0.2 yr
     assert out["failure_mode"] is None  # no failure, no mode
     for bad, field in (("D=-1", "D"), ("bogus=1", "bogus"), ("spacing=abc", "spacing")):
-        r = subprocess.run([sys.executable, "-m", "pericem.cli", "run", "column", "--set", bad],
-                           capture_output=True, text=True, cwd=tmp_path)
+        r = subprocess.run(
+            [sys.executable, "-m", "pericem.cli", "run", "column", "--set", bad],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+        )
         assert r.returncode == 2 and field in r.stderr
 
 
@@ -183,10 +192,17 @@ def test_cli_run_column_prints_json_qois_and_rejects_bad_sets(tmp_path):
 # swings them through line-search cut-backs, and t_F depends on the tolerance
 # (0.367 yr at rtol 1e-8 against 0.337 yr at 1e-9; docs/STUDIES.md).
 SAMPLE_43 = {
-    "E": 29.809850071556866, "dE": -18.70397201180458, "K_Ic": 2.8863545921631157,
-    "dK_Ic": -0.7304270148277283, "sigma_c": 38.69779256731272, "dsigma_c": -8.154504056088626,
-    "D": 3.5163349907752126, "dD": 18.88788024727255, "K": 30.830627630464733,
-    "dK": 31.0178775601089, "d_alpha": 0.0021044024731963875,
+    "E": 29.809850071556866,
+    "dE": -18.70397201180458,
+    "K_Ic": 2.8863545921631157,
+    "dK_Ic": -0.7304270148277283,
+    "sigma_c": 38.69779256731272,
+    "dsigma_c": -8.154504056088626,
+    "D": 3.5163349907752126,
+    "dD": 18.88788024727255,
+    "K": 30.830627630464733,
+    "dK": 31.0178775601089,
+    "d_alpha": 0.0021044024731963875,
 }
 
 
@@ -221,7 +237,11 @@ def test_the_per_cycle_work_adds_up_to_the_run_totals():
     assert pre["cycles"] == 0 and pre["newton_iterations"] > 0
     r = column.run(t_max=0.46, record_cycles=True)
     assert r.censored and r.stats["bonds_broken"] > 0
-    c = {k: np.asarray(v, dtype=np.int64) for k, v in r.cycles.items() if k in ("rounds", "predictions", "solves", "newton_iterations", "broken")}
+    c = {
+        k: np.asarray(v, dtype=np.int64)
+        for k, v in r.cycles.items()
+        if k in ("rounds", "predictions", "solves", "newton_iterations", "broken")
+    }
     assert len(c["rounds"]) == r.stats["cycles"]
     assert c["rounds"].sum() == r.stats["breakage_rounds"]
     assert c["solves"].sum() + pre["solves"] == r.stats["solves"]
@@ -236,9 +256,12 @@ def test_the_per_cycle_work_adds_up_to_the_run_totals():
 def test_an_unstable_transport_step_is_refused_in_the_specs_terms():
     """The user sets transport.dt; the refused step is its half. The message names the
     field the user set, the bound, the time, and both ways out."""
-    with pytest.raises(ValueError, match=r"transport\.dt: 0\.05 yr gives transport half steps of "
-                                         r"0\.025 yr, above the stable explicit step .* at t = .*"
-                                         r"transport\.subcycle = true"):
+    with pytest.raises(
+        ValueError,
+        match=r"transport\.dt: 0\.05 yr gives transport half steps of "
+        r"0\.025 yr, above the stable explicit step .* at t = .*"
+        r"transport\.subcycle = true",
+    ):
         column.run(dt=0.05, t_max=2.0)
 
 
@@ -252,10 +275,10 @@ def test_subcycling_is_exact_below_the_bound_and_completes_above_it():
 
 
 def test_cli_reports_an_unstable_step_once_and_writes_nothing(tmp_path):
-    from pericem import cli
-
     import contextlib
     import io
+
+    from pericem import cli
 
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
@@ -276,20 +299,32 @@ def test_the_spec_flaw_holds_three_points_on_its_circle_at_s_half():
 
     sp = column.spec()
     b = sp["problem"]["body"]
-    tr = run_transport(transport_spec(body(b["shape"], b["spacing"], b["neighbours"]), dt=1e-3, times=(0.0,),
-                                      sources=[source(disk(4.0, 12.0, 0.5), 1.0)]))
+    tr = run_transport(
+        transport_spec(
+            body(b["shape"], b["spacing"], b["neighbours"]),
+            dt=1e-3,
+            times=(0.0,),
+            sources=[source(disk(4.0, 12.0, 0.5), 1.0)],
+        )
+    )
     held = {tuple(np.round(q, 9)) for q in tr.points[np.asarray(tr.held, bool)]}
     assert held == {(4.0, 12.0), (3.75, 11.75), (3.75, 12.25), (3.5, 12.0), (4.0, 11.5), (4.0, 12.5)}
-    area = len(held) * 0.5 ** 2 / 2
-    assert area == 0.75 and area / (np.pi * 0.5 ** 2 / 2) > 1.9
+    area = len(held) * 0.5**2 / 2
+    assert area == 0.75 and area / (np.pi * 0.5**2 / 2) > 1.9
 
 
 def _core_held_points(region: dict, spacing: float) -> set:
     """The points the core itself holds for a source region on the column's body."""
     from pericem.transport import body, run_transport, source, spec as transport_spec
 
-    tr = run_transport(transport_spec(body(column.rectangle(0, 0, 4, 24), spacing, 20), dt=1e-3 * spacing**2 / 0.25,
-                                      times=(0.0,), sources=[source(region, 1.0)]))
+    tr = run_transport(
+        transport_spec(
+            body(column.rectangle(0, 0, 4, 24), spacing, 20),
+            dt=1e-3 * spacing**2 / 0.25,
+            times=(0.0,),
+            sources=[source(region, 1.0)],
+        )
+    )
     return {tuple(np.round(q, 9)) for q in tr.points[np.asarray(tr.held, bool)]}
 
 

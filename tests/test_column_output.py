@@ -43,18 +43,21 @@ def test_the_deck_names_every_column_option():
     assert column.spec(exact.material, **exact.column_options())["problem"]["breakage"] == {"linear_prediction": False}
 
 
-@pytest.mark.parametrize("body,field", [
-    ('[column]\nflaw_radius = 5.0\n', "column.flaw_radius"),
-    ('[column]\nhalf_steps = 0\n', "column.half_steps"),
-    ('[column]\nwater_source = 1\n', "column.water_source"),
-    ('[column]\nflaw_selection = "nearest"\n', "column.flaw_selection"),
-    ('[column]\nlinear_prediction = "no"\n', "column.linear_prediction"),
-    ('[column]\nbogus = 1\n', "column.bogus"),
-    ('[column]\nt_max = 1.0\n[output]\nsnapshots = [0.5, 1.5]\n', "output.snapshots[1]"),
-    ('[output]\nsnapshots = 0.5\n', "output.snapshots"),
-    ('[solver]\nrtol = 1e-9\n', "solver"),
-    ('[output]\nvtu = false\nsnapshots = [0.3]\n', "output.snapshots"),
-])
+@pytest.mark.parametrize(
+    "body,field",
+    [
+        ("[column]\nflaw_radius = 5.0\n", "column.flaw_radius"),
+        ("[column]\nhalf_steps = 0\n", "column.half_steps"),
+        ("[column]\nwater_source = 1\n", "column.water_source"),
+        ('[column]\nflaw_selection = "nearest"\n', "column.flaw_selection"),
+        ('[column]\nlinear_prediction = "no"\n', "column.linear_prediction"),
+        ("[column]\nbogus = 1\n", "column.bogus"),
+        ("[column]\nt_max = 1.0\n[output]\nsnapshots = [0.5, 1.5]\n", "output.snapshots[1]"),
+        ("[output]\nsnapshots = 0.5\n", "output.snapshots"),
+        ("[solver]\nrtol = 1e-9\n", "solver"),
+        ("[output]\nvtu = false\nsnapshots = [0.3]\n", "output.snapshots"),
+    ],
+)
 def test_a_bad_column_deck_names_the_field_exits_2_and_writes_nothing(tmp_path, body, field):
     out = tmp_path / "out"
     deck = _deck(tmp_path, body + ("" if "[output]" in body else "[output]\n") + f'directory = "{out}"\n')
@@ -72,9 +75,11 @@ def test_column_only_keys_are_refused_for_other_scenarios():
 
 
 def test_set_values_are_range_checked_like_the_deck(tmp_path):
-    for bad, words in (("flaw_radius=5", ("flaw_radius", "allowed: [0.05, 2]")),
-                       ("neighbours=21", ("neighbours", "allowed")),
-                       ("half_steps=1.5", ("half_steps", "int"))):
+    for bad, words in (
+        ("flaw_radius=5", ("flaw_radius", "allowed: [0.05, 2]")),
+        ("neighbours=21", ("neighbours", "allowed")),
+        ("half_steps=1.5", ("half_steps", "int")),
+    ):
         r = _cli("run", "column", "--set", bad, cwd=tmp_path)
         assert r.returncode == 2 and all(w in r.stderr for w in words), r.stderr
     r = _cli("run", "column", "--snapshot", "0.3", cwd=tmp_path)
@@ -92,15 +97,23 @@ def _read_series(directory: Path) -> list[dict]:
 
 
 def test_a_column_deck_writes_qois_fields_and_cycles_and_damage_only_grows(tmp_path):
-    deck = _deck(tmp_path, '[material]\nD = 2.0\n[column]\nt_max = 2.0\n'
-                           '[output]\ndirectory = "out/col"\nsnapshots = [0.35]\ncycles = true\n')
+    deck = _deck(
+        tmp_path,
+        "[material]\nD = 2.0\n[column]\nt_max = 2.0\n"
+        '[output]\ndirectory = "out/col"\nsnapshots = [0.35]\ncycles = true\n',
+    )
     r = _cli("run", str(deck), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     out = tmp_path / "out" / "col"
     s = json.loads((out / "summary.json").read_text())
     assert s["material"]["D"] == 2.0 and s["options"]["t_max"] == 2.0
-    assert s["flaw"] == {"selection": "radius", "radius": 0.5, "points": 6, "area": 0.75,
-                         "nominal_area": math.pi * 0.5**2 / 2}  # DECISIONS.md, the discrete flaw
+    assert s["flaw"] == {
+        "selection": "radius",
+        "radius": 0.5,
+        "points": 6,
+        "area": 0.75,
+        "nominal_area": math.pi * 0.5**2 / 2,
+    }  # DECISIONS.md, the discrete flaw
     assert 0 < s["t_f"] < s["t_F"] < 2.0 and s["censored"] is False and s["criterion"]
 
     rows = _read_series(out)
@@ -136,19 +149,37 @@ def test_a_column_deck_writes_qois_fields_and_cycles_and_damage_only_grows(tmp_p
 
 def test_fields_on_request_leave_the_qois_of_the_study_run_unchanged(tmp_path):
     bare = column.run_qois(FAST, {"t_max": 2.0})
-    r = _cli("run", "column", "--json", "--set", "D=2.0", "--set", "t_max=2.0", "--out", str(tmp_path / "o"),
-             "--snapshot", "0.3", "--cycles", cwd=tmp_path)
+    r = _cli(
+        "run",
+        "column",
+        "--json",
+        "--set",
+        "D=2.0",
+        "--set",
+        "t_max=2.0",
+        "--out",
+        str(tmp_path / "o"),
+        "--snapshot",
+        "0.3",
+        "--cycles",
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
-    assert (s["t_f"], s["t_F"], s["criterion"], s["newton_iterations"]) == \
-        (bare["t_f"], bare["t_F"], bare["criterion"], bare["newton_iterations"])
+    assert (s["t_f"], s["t_F"], s["criterion"], s["newton_iterations"]) == (
+        bare["t_f"],
+        bare["t_F"],
+        bare["criterion"],
+        bare["newton_iterations"],
+    )
     assert (s["flaw_points"], s["flaw_area"]) == (6, 0.75)
     assert (tmp_path / "o" / "fields" / "column.pvd").is_file()
 
 
 def test_set_flaw_selection_area_reaches_the_run_and_its_report(tmp_path):
-    r = _cli("run", "column", "--json", "--set", "D=2.0", "--set", "t_max=2.0", "--set", "flaw_selection=area",
-             cwd=tmp_path)
+    r = _cli(
+        "run", "column", "--json", "--set", "D=2.0", "--set", "t_max=2.0", "--set", "flaw_selection=area", cwd=tmp_path
+    )
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert (s["flaw_points"], s["flaw_area"]) == (3, 0.375)
@@ -159,7 +190,17 @@ def test_set_flaw_selection_area_reaches_the_run_and_its_report(tmp_path):
 
 def test_a_censored_run_keeps_its_final_state(tmp_path):
     # no water source: nothing reacts, nothing breaks; the final state is the one written
-    r = _cli("run", "column", "--set", "water_source=false", "--set", "t_max=0.05", "--out", str(tmp_path / "o"), cwd=tmp_path)
+    r = _cli(
+        "run",
+        "column",
+        "--set",
+        "water_source=false",
+        "--set",
+        "t_max=0.05",
+        "--out",
+        str(tmp_path / "o"),
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert s["censored"] is True and s["t_f"] is None and s["t_F"] is None
@@ -174,10 +215,17 @@ def test_a_censored_run_keeps_its_final_state(tmp_path):
 # Sample 21206 of the S2 design (Sobol', seed 1): fails early (t_F = 0.217 yr) by loss of
 # positive definiteness, so its failure state carries the soft mode
 SAMPLE_21206 = {
-    "E": 33.552363293245435, "dE": -19.42668892070651, "K_Ic": 2.6711919233202934,
-    "dK_Ic": -0.7099660103209317, "sigma_c": 40.399470754899085, "dsigma_c": -8.739744927734137,
-    "D": 3.594495432171971, "dD": 24.25707331225276, "K": 32.61184375919402,
-    "dK": 30.420947406440973, "d_alpha": 0.0021353079043328763,
+    "E": 33.552363293245435,
+    "dE": -19.42668892070651,
+    "K_Ic": 2.6711919233202934,
+    "dK_Ic": -0.7099660103209317,
+    "sigma_c": 40.399470754899085,
+    "dsigma_c": -8.739744927734137,
+    "D": 3.594495432171971,
+    "dD": 24.25707331225276,
+    "K": 32.61184375919402,
+    "dK": 30.420947406440973,
+    "d_alpha": 0.0021353079043328763,
 }
 
 

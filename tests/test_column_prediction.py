@@ -11,8 +11,19 @@ from pericem.scenarios import column
 
 #: An S2 input (sample 53 of studies/s2_sobol, to 4 digits) where the one-step
 #: prediction fails 21 % before the exact path.
-CASCADE = {"E": 32.67, "dE": -18.07, "K_Ic": 2.92, "dK_Ic": -0.7684, "sigma_c": 32.33, "dsigma_c": -8.382,
-           "D": 3.001, "dD": 20.84, "K": 18.5, "dK": 32.35, "d_alpha": 0.001987}
+CASCADE = {
+    "E": 32.67,
+    "dE": -18.07,
+    "K_Ic": 2.92,
+    "dK_Ic": -0.7684,
+    "sigma_c": 32.33,
+    "dsigma_c": -8.382,
+    "D": 3.001,
+    "dD": 20.84,
+    "K": 18.5,
+    "dK": 32.35,
+    "d_alpha": 0.001987,
+}
 
 
 def test_converged_prediction_reaches_the_schedule_and_the_default_leaves_it_alone():
@@ -45,12 +56,15 @@ def test_the_converged_prediction_fails_where_the_exact_path_fails():
     assert run_coupled(tight).t_F == converged["t_F"]
 
 
-@pytest.mark.parametrize("field,value,message", [
-    ("max_prediction_steps", 0, r"breakage\.max_prediction_steps: must be in \[1, 100\]"),
-    ("max_prediction_steps", 101, r"breakage\.max_prediction_steps: must be in \[1, 100\]"),
-    ("prediction_tolerance", 0.0, r"breakage\.prediction_tolerance: must be in \(0, 1\]"),
-    ("prediction_tolerance", 2.0, r"breakage\.prediction_tolerance: must be in \(0, 1\]"),
-])
+@pytest.mark.parametrize(
+    "field,value,message",
+    [
+        ("max_prediction_steps", 0, r"breakage\.max_prediction_steps: must be in \[1, 100\]"),
+        ("max_prediction_steps", 101, r"breakage\.max_prediction_steps: must be in \[1, 100\]"),
+        ("prediction_tolerance", 0.0, r"breakage\.prediction_tolerance: must be in \(0, 1\]"),
+        ("prediction_tolerance", 2.0, r"breakage\.prediction_tolerance: must be in \(0, 1\]"),
+    ],
+)
 def test_a_bad_chord_setting_names_the_field_and_its_range(field, value, message):
     sp = column.spec(converged_prediction=True)
     sp["problem"]["breakage"][field] = value

@@ -27,9 +27,14 @@ from pericem import _core
 REPO = Path(__file__).resolve().parents[1]
 NAN, INF = float("nan"), float("inf")
 
-MATERIAL = {"youngs_modulus": {"pristine": 30.0, "change": -19.0}, "toughness": {"pristine": 2.8e-3, "change": -0.75e-3},
-            "compressive_strength": {"pristine": 35e-3, "change": -8.5e-3}, "diffusivity": {"pristine": 1.4, "change": 15.3},
-            "reaction_rate": {"pristine": 22.0, "change": 31.0}, "shrinkage": 0.002}
+MATERIAL = {
+    "youngs_modulus": {"pristine": 30.0, "change": -19.0},
+    "toughness": {"pristine": 2.8e-3, "change": -0.75e-3},
+    "compressive_strength": {"pristine": 35e-3, "change": -8.5e-3},
+    "diffusivity": {"pristine": 1.4, "change": 15.3},
+    "reaction_rate": {"pristine": 22.0, "change": 31.0},
+    "shrinkage": 0.002,
+}
 COEFFICIENTS = {"c_k": 9.6, "c_t": 1.0, "c_c": 1.0, "c_d": 6.0}
 
 
@@ -42,15 +47,22 @@ def body(w: float = 8.0, h: float = 2.0, spacing: float = 0.5, neighbours: int =
 
 
 def problem(**over) -> dict:
-    p = {"body": body(), "material": MATERIAL, "coefficients": COEFFICIENTS,
-         "constraints": [{"name": "left", "region": rect(0.5, 2.0), "kind": "fixed"}]}
+    p = {
+        "body": body(),
+        "material": MATERIAL,
+        "coefficients": COEFFICIENTS,
+        "constraints": [{"name": "left", "region": rect(0.5, 2.0), "kind": "fixed"}],
+    }
     p.update(over)
     return p
 
 
 def coupled(transport: dict | None = None, run: dict | None = None, **problem_over) -> dict:
-    return {"problem": problem(**problem_over), "transport": transport or {"dt": 0.001, "half_steps": 2},
-            "run": run or {"t_max": 0.01}}
+    return {
+        "problem": problem(**problem_over),
+        "transport": transport or {"dt": 0.001, "half_steps": 2},
+        "run": run or {"t_max": 0.01},
+    }
 
 
 def dumps(spec: dict) -> str:
@@ -68,6 +80,7 @@ def refused(fn, *args, match: str, within_s: float = 2.0):
 
 
 # --- scalar entry points -------------------------------------------------------------
+
 
 @pytest.mark.parametrize("v", [1e9, 65.0, NAN, INF, -1.0])
 def test_horizon_table_refuses_unbounded_ratios_at_once(v):
@@ -98,17 +111,30 @@ def test_lattice_stiffness_refuses_absurd_neighbour_counts():
 
 # --- bodies --------------------------------------------------------------------------
 
-@pytest.mark.parametrize("over, match", [
-    ({"spacing": 0.0}, r"body\.spacing: must be a finite length > 0 cm"),
-    ({"spacing": -0.5}, r"body\.spacing: must be a finite length > 0 cm"),
-    ({"spacing": 1e-6}, r"body\.spacing: s = 0\.000001 cm gives about .* lattice points .* the limit is 5e7"),
-    ({"neighbours": 10**9}, r"body\.neighbours: 1000000000 admits no horizon"),
-    ({"neighbours": 884, "spacing": 0.002}, r"body\.neighbours: N = 884 on about .* bonds; the limit is 1e9"),
-    ({"shape": {"kind": "disk", "centre": [0.0, 0.0], "radius": -1.0}}, r"body\.shape\.radius: must be a finite length >= 0 cm"),
-    ({"shape": {"kind": "rectangle", "min": [0.0, 0.0], "max": [1e300, 1.0]}}, r"body\.spacing: s = 0\.5 cm gives about"),
-    ({"anchor": [1e400, 0.0]}, r"specification error|body\.anchor"),
-    ({"slits": [{"a": [4.0, -1.0], "b": [4.0, 1.0], "width": 0.5}]}, r"body\.slits\[0\]\.width: must be in \[0, s = 0\.5\)"),
-])
+
+@pytest.mark.parametrize(
+    "over, match",
+    [
+        ({"spacing": 0.0}, r"body\.spacing: must be a finite length > 0 cm"),
+        ({"spacing": -0.5}, r"body\.spacing: must be a finite length > 0 cm"),
+        ({"spacing": 1e-6}, r"body\.spacing: s = 0\.000001 cm gives about .* lattice points .* the limit is 5e7"),
+        ({"neighbours": 10**9}, r"body\.neighbours: 1000000000 admits no horizon"),
+        ({"neighbours": 884, "spacing": 0.002}, r"body\.neighbours: N = 884 on about .* bonds; the limit is 1e9"),
+        (
+            {"shape": {"kind": "disk", "centre": [0.0, 0.0], "radius": -1.0}},
+            r"body\.shape\.radius: must be a finite length >= 0 cm",
+        ),
+        (
+            {"shape": {"kind": "rectangle", "min": [0.0, 0.0], "max": [1e300, 1.0]}},
+            r"body\.spacing: s = 0\.5 cm gives about",
+        ),
+        ({"anchor": [1e400, 0.0]}, r"specification error|body\.anchor"),
+        (
+            {"slits": [{"a": [4.0, -1.0], "b": [4.0, 1.0], "width": 0.5}]},
+            r"body\.slits\[0\]\.width: must be in \[0, s = 0\.5\)",
+        ),
+    ],
+)
 def test_build_body_refuses_bad_bodies_by_field(over, match):
     refused(_core.build_body, dumps(dict(body(), **over)), match=match)
 
@@ -119,19 +145,28 @@ def test_a_nan_in_the_json_is_refused_by_the_parser():
 
 # --- static problems -----------------------------------------------------------------
 
-@pytest.mark.parametrize("over, match", [
-    ({"material": dict(MATERIAL, youngs_modulus={"pristine": 1e400})}, r"specification error|youngs_modulus"),
-    ({"material": dict(MATERIAL, toughness={"pristine": 1e-3, "change": -5e-3})}, r"material\.toughness: must be finite and stay > 0"),
-    ({"coefficients": dict(COEFFICIENTS, c_k=0.0)}, r"coefficients\.c_k: must be finite and > 0"),
-    ({"constraints": [{"name": "left", "region": rect(0.5, 2.0), "kind": "roller", "normal": [0.0, 0.0]}]},
-     r"constraints\.left\.normal: must be a finite vector of non-zero length"),
-    ({"state": [{"region": rect(1.0, 1.0), "c": 2.0}]}, r"state\[0\]\.c: must be in \[0, 1\]"),
-    ({"solver": {"low_rank_max": 10**9}}, r"solver\.low_rank_max: must be in \[0, 1024\]"),
-    ({"solver": {"max_iterations": 10**12}}, r"solver\.max_iterations: must be in \[0, 10000\]"),
-    ({"solver": {"rtol": 0.0}}, r"solver\.rtol: must be in \(0, 1\]"),
-    ({"solver": {"penalty_beta": -1.0}}, r"solver\.penalty_beta: must be finite and > 0"),
-    ({"breakage": {"max_rounds": 10**15}}, r"breakage\.max_rounds: must be in \[0, 10000000\]"),
-])
+
+@pytest.mark.parametrize(
+    "over, match",
+    [
+        ({"material": dict(MATERIAL, youngs_modulus={"pristine": 1e400})}, r"specification error|youngs_modulus"),
+        (
+            {"material": dict(MATERIAL, toughness={"pristine": 1e-3, "change": -5e-3})},
+            r"material\.toughness: must be finite and stay > 0",
+        ),
+        ({"coefficients": dict(COEFFICIENTS, c_k=0.0)}, r"coefficients\.c_k: must be finite and > 0"),
+        (
+            {"constraints": [{"name": "left", "region": rect(0.5, 2.0), "kind": "roller", "normal": [0.0, 0.0]}]},
+            r"constraints\.left\.normal: must be a finite vector of non-zero length",
+        ),
+        ({"state": [{"region": rect(1.0, 1.0), "c": 2.0}]}, r"state\[0\]\.c: must be in \[0, 1\]"),
+        ({"solver": {"low_rank_max": 10**9}}, r"solver\.low_rank_max: must be in \[0, 1024\]"),
+        ({"solver": {"max_iterations": 10**12}}, r"solver\.max_iterations: must be in \[0, 10000\]"),
+        ({"solver": {"rtol": 0.0}}, r"solver\.rtol: must be in \(0, 1\]"),
+        ({"solver": {"penalty_beta": -1.0}}, r"solver\.penalty_beta: must be finite and > 0"),
+        ({"breakage": {"max_rounds": 10**15}}, r"breakage\.max_rounds: must be in \[0, 10000000\]"),
+    ],
+)
 def test_solve_static_refuses_bad_problems_by_field(over, match):
     refused(_core.solve_static, dumps(problem(**over)), [1.0], None, match=match)
 
@@ -139,9 +174,17 @@ def test_solve_static_refuses_bad_problems_by_field(over, match):
 def test_solve_static_refuses_bad_load_factors_and_stop_rules():
     refused(_core.solve_static, dumps(problem()), [0.5, NAN], None, match=r"load_factors\[1\]: must be finite")
     rule = json.dumps({"constraint": 5, "component": 0, "fraction": 0.5})
-    refused(_core.solve_static, dumps(problem()), [1.0], rule, match=r"stop_rule\.constraint: must be a constraint index in \[0, 1\)")
+    refused(
+        _core.solve_static,
+        dumps(problem()),
+        [1.0],
+        rule,
+        match=r"stop_rule\.constraint: must be a constraint index in \[0, 1\)",
+    )
     rule = json.dumps({"constraint": 0, "component": 7, "fraction": 0.5})
-    refused(_core.solve_static, dumps(problem()), [1.0], rule, match=r"stop_rule\.component: must be 0 \(x\) or 1 \(y\)")
+    refused(
+        _core.solve_static, dumps(problem()), [1.0], rule, match=r"stop_rule\.component: must be 0 \(x\) or 1 \(y\)"
+    )
 
 
 def test_the_timing_helpers_refuse_absurd_repeats_and_load_factors():
@@ -151,29 +194,43 @@ def test_the_timing_helpers_refuse_absurd_repeats_and_load_factors():
 
 # --- coupled and transport runs --------------------------------------------------------
 
-@pytest.mark.parametrize("transport, run, match", [
-    ({"dt": 0.0, "half_steps": 2}, None, r"transport\.dt: must be > 0 yr"),
-    ({"dt": 1e-3, "half_steps": 10**12}, None, r"transport\.half_steps: must be in \[0, 1e9\]"),
-    (None, {"t_max": 1e9}, r"run\.t_max: 1000000000 yr in cycles of 0\.002 yr .* the limit is 1e8"),
-    ({"dt": 1e-3, "half_steps": 10**6}, {"t_max": 1e7}, r"transport\.dt: 0\.001 yr to t_max = 10000000 yr .* half steps"),
-    ({"dt": 1e-3, "half_steps": 0}, {"t_max": 1.0}, r"run\.max_cycles: required when transport\.half_steps = 0"),
-    (None, {"t_max": -1.0}, r"run\.t_max: must be >= 0 yr"),
-    (None, {"t_max": 1.0, "slider_bound": 0.0}, r"run\.slider_bound: must be finite and > 0 cm"),
-    (None, {"t_max": 1.0, "snapshot_times": [0.5, -2.0]}, r"run\.snapshot_times\[1\]: must be finite and >= 0 yr"),
-])
+
+@pytest.mark.parametrize(
+    "transport, run, match",
+    [
+        ({"dt": 0.0, "half_steps": 2}, None, r"transport\.dt: must be > 0 yr"),
+        ({"dt": 1e-3, "half_steps": 10**12}, None, r"transport\.half_steps: must be in \[0, 1e9\]"),
+        (None, {"t_max": 1e9}, r"run\.t_max: 1000000000 yr in cycles of 0\.002 yr .* the limit is 1e8"),
+        (
+            {"dt": 1e-3, "half_steps": 10**6},
+            {"t_max": 1e7},
+            r"transport\.dt: 0\.001 yr to t_max = 10000000 yr .* half steps",
+        ),
+        ({"dt": 1e-3, "half_steps": 0}, {"t_max": 1.0}, r"run\.max_cycles: required when transport\.half_steps = 0"),
+        (None, {"t_max": -1.0}, r"run\.t_max: must be >= 0 yr"),
+        (None, {"t_max": 1.0, "slider_bound": 0.0}, r"run\.slider_bound: must be finite and > 0 cm"),
+        (None, {"t_max": 1.0, "snapshot_times": [0.5, -2.0]}, r"run\.snapshot_times\[1\]: must be finite and >= 0 yr"),
+    ],
+)
 def test_run_coupled_refuses_bad_steps_and_run_lengths_before_any_work(transport, run, match):
     refused(_core.run_coupled, dumps(coupled(transport, run)), match=match)
 
 
-@pytest.mark.parametrize("over, match", [
-    ({"dt": 0.0}, r"dt: must be a finite step > 0 yr"),
-    ({"times": []}, r"times: must list at least one output time"),
-    ({"times": [1.0, 0.5]}, r"times\[1\]: must be finite, >= 0 and non-decreasing"),
-    ({"dt": 1e-12}, r"dt: 0\.000000000001 yr needs .* steps"),
-    ({"coefficients": dict(COEFFICIENTS, c_d=-1.0)}, r"coefficients\.c_d: must be finite and > 0"),
-    ({"body": body(spacing=0.0)}, r"body\.spacing: must be a finite length > 0 cm"),
-    ({"sources": [{"region": {"kind": "disk", "centre": [0.0, 0.0], "radius": -2.0}}]}, r"sources\[0\]\.region\.radius"),
-])
+@pytest.mark.parametrize(
+    "over, match",
+    [
+        ({"dt": 0.0}, r"dt: must be a finite step > 0 yr"),
+        ({"times": []}, r"times: must list at least one output time"),
+        ({"times": [1.0, 0.5]}, r"times\[1\]: must be finite, >= 0 and non-decreasing"),
+        ({"dt": 1e-12}, r"dt: 0\.000000000001 yr needs .* steps"),
+        ({"coefficients": dict(COEFFICIENTS, c_d=-1.0)}, r"coefficients\.c_d: must be finite and > 0"),
+        ({"body": body(spacing=0.0)}, r"body\.spacing: must be a finite length > 0 cm"),
+        (
+            {"sources": [{"region": {"kind": "disk", "centre": [0.0, 0.0], "radius": -2.0}}]},
+            r"sources\[0\]\.region\.radius",
+        ),
+    ],
+)
 def test_run_transport_refuses_bad_specs_by_field(over, match):
     spec = {"body": body(), "material": MATERIAL, "coefficients": COEFFICIENTS, "dt": 1e-4, "times": [0.01]}
     spec.update(over)
@@ -237,7 +294,9 @@ def test_a_problem_whose_factor_cannot_be_allocated_raises_memory_error():
     # body, the pattern and the symbolic analysis fit and the factor does not (on the
     # reference machine the factor fails for any allowance from about 190 to 390 MB;
     # every allowance from 10 to 650 MB ends in a MemoryError naming some array)
-    spec = dumps(problem(body=body(80.0, 80.0), constraints=[{"name": "base", "region": rect(80.0, 0.5), "kind": "fixed"}]))
+    spec = dumps(
+        problem(body=body(80.0, 80.0), constraints=[{"name": "base", "region": rect(80.0, 0.5), "kind": "fixed"}])
+    )
     t = time.perf_counter()
     p = under_memory_limit(f"_core.solve_static({spec!r}, [], None)", 290)
     assert_clean_memory_error(p, "the factor")
@@ -246,7 +305,14 @@ def test_a_problem_whose_factor_cannot_be_allocated_raises_memory_error():
 
 def test_a_transport_run_whose_stored_fields_cannot_be_allocated_raises_memory_error():
     # 20 x 20 cm at s = 0.5 cm (3,281 points), 50,000 output times: 2 x 1.3 GB of fields
-    spec = dumps({"body": body(20.0, 20.0), "material": MATERIAL, "coefficients": COEFFICIENTS, "dt": 1e-4,
-                  "times": [1e-4 * k for k in range(1, 50_001)]})
+    spec = dumps(
+        {
+            "body": body(20.0, 20.0),
+            "material": MATERIAL,
+            "coefficients": COEFFICIENTS,
+            "dt": 1e-4,
+            "times": [1e-4 * k for k in range(1, 50_001)],
+        }
+    )
     p = under_memory_limit(f"_core.run_transport({spec!r})", 256)
     assert_clean_memory_error(p, "the stored fields w and c")

@@ -23,8 +23,14 @@ def test_uniformly_degrading_free_disk_shrinks_by_alpha_without_stress():
     cx = cy = 3.0
     m = NOMINAL.with_(d_alpha=0.002, dK=0.0)  # constant rate: c = exp(-K t) exactly
     t_end, dt = 0.03, 0.01  # cycles of m dt = 0.01 yr; the last solve is at t_end - dt/2
-    sp = _spec(disk(cx, cy, 3.0), [fixed("centre", disk(cx, cy, 0.05)), roller("rot", disk(cx + 1.0, cy, 0.05), (0, 1))],
-               [disk(cx, cy, 10.0)], t_end, material=m, dt=dt)
+    sp = _spec(
+        disk(cx, cy, 3.0),
+        [fixed("centre", disk(cx, cy, 0.05)), roller("rot", disk(cx + 1.0, cy, 0.05), (0, 1))],
+        [disk(cx, cy, 10.0)],
+        t_end,
+        material=m,
+        dt=dt,
+    )
     r = run_coupled(sp)
     s = r.snapshots[-1]
     assert np.abs(s["c"] - np.exp(-m.K * t_end)).max() < 1e-12  # exact frozen-rate integration
@@ -41,8 +47,12 @@ def test_uniformly_degrading_free_disk_shrinks_by_alpha_without_stress():
 def test_beam_degraded_on_its_top_face_bends_toward_it():
     # free-free beam, held minimally; water on the top face only: the top shrinks
     L, H = 20.0, 2.0
-    sp = _spec(rectangle(0, 0, L, H), [fixed("mid", disk(L / 2, 0.0, 0.05)), roller("end", disk(L, 0.0, 0.05), (0, 1))],
-               [rectangle(-1, H - 0.3, L + 1, H + 1)], 0.3)
+    sp = _spec(
+        rectangle(0, 0, L, H),
+        [fixed("mid", disk(L / 2, 0.0, 0.05)), roller("end", disk(L, 0.0, 0.05), (0, 1))],
+        [rectangle(-1, H - 0.3, L + 1, H + 1)],
+        0.3,
+    )
     r = run_coupled(sp)
     u = r.snapshots[-1]["u"]
     x = r.points
@@ -54,8 +64,12 @@ def test_beam_degraded_on_its_top_face_bends_toward_it():
 
 def test_symmetric_problem_keeps_symmetric_fields():
     L, H = 8.0, 4.0
-    sp = _spec(rectangle(0, 0, L, H), [fixed("mid", disk(L / 2, 0.0, 0.05)), roller("top", disk(L / 2, H, 0.05), (1, 0))],
-               [disk(L / 2, H / 2, 0.6)], 0.2)
+    sp = _spec(
+        rectangle(0, 0, L, H),
+        [fixed("mid", disk(L / 2, 0.0, 0.05)), roller("top", disk(L / 2, H, 0.05), (1, 0))],
+        [disk(L / 2, H / 2, 0.6)],
+        0.2,
+    )
     r = run_coupled(sp)
     s = r.snapshots[-1]
     x = r.points

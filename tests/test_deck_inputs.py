@@ -15,8 +15,14 @@ import pytest
 
 from pericem import resources
 from pericem.cli import _parse_sets
-from pericem.deck import (COLUMN_FIELDS, LATTICE_FIELDS, DeckError, admissible_spacings_near, check_material,
-                          spacing_divides)
+from pericem.deck import (
+    COLUMN_FIELDS,
+    LATTICE_FIELDS,
+    DeckError,
+    admissible_spacings_near,
+    check_material,
+    spacing_divides,
+)
 from pericem.materials import NOMINAL
 from pericem.problem import build_body, rectangle
 from pericem.scenarios import column
@@ -29,9 +35,21 @@ REPO = Path(__file__).resolve().parents[1]
 def test_the_column_defaults_are_the_nominal_ones():
     """The defaults moved into the deck's fields; the values are the published ones."""
     assert column.DEFAULTS == {
-        "spacing": 0.5, "neighbours": 20, "flaw_radius": 0.5, "flaw_selection": "radius", "no_fail_radius": 3.0,
-        "dt": 0.001, "half_steps": 2, "t_max": 10.0, "load_scale": 1.0, "slider_bound": 0.1, "water_source": True,
-        "subcycle": False, "linear_prediction": True, "converged_prediction": False}
+        "spacing": 0.5,
+        "neighbours": 20,
+        "flaw_radius": 0.5,
+        "flaw_selection": "radius",
+        "no_fail_radius": 3.0,
+        "dt": 0.001,
+        "half_steps": 2,
+        "t_max": 10.0,
+        "load_scale": 1.0,
+        "slider_bound": 0.1,
+        "water_source": True,
+        "subcycle": False,
+        "linear_prediction": True,
+        "converged_prediction": False,
+    }
     model = get_model("column")
     assert {o.name: o.default for o in model.options} == column.DEFAULTS
     assert all(o.field is {**LATTICE_FIELDS, **COLUMN_FIELDS}[o.name] for o in model.options)
@@ -44,10 +62,19 @@ def test_a_string_option_may_be_quoted_or_not_in_both_commands(text):
     assert run_options == study_options == {"flaw_selection": "area"}
 
 
-@pytest.mark.parametrize("item,value", [
-    ("spacing=0.3333333333333333", 1.0 / 3.0), ("neighbours=44", 44), ("t_max=2", 2.0), ("half_steps=4", 4),
-    ("subcycle=true", True), ("subcycle=TRUE", True), ("water_source=false", False), ("dt=1e-3", 0.001),
-])
+@pytest.mark.parametrize(
+    "item,value",
+    [
+        ("spacing=0.3333333333333333", 1.0 / 3.0),
+        ("neighbours=44", 44),
+        ("t_max=2", 2.0),
+        ("half_steps=4", 4),
+        ("subcycle=true", True),
+        ("subcycle=TRUE", True),
+        ("water_source=false", False),
+        ("dt=1e-3", 0.001),
+    ],
+)
 def test_run_and_study_read_every_option_alike(item, value):
     name = item.split("=")[0]
     _, run_options = _parse_sets([item])
@@ -81,14 +108,20 @@ def test_a_spacing_divides_the_column_only_as_a_whole_number_of_cells():
         assert not spacing_divides(s, (4.0, 24.0)), s
     assert admissible_spacings_near(0.7, (4.0, 24.0), 0.05, 2.0) == [0.8, 4.0 / 6.0]
     assert admissible_spacings_near(1.9, (4.0, 24.0), 0.05, 2.0) == [2.0, 4.0 / 3.0]
-    with pytest.raises(DeckError, match=r"spacing: 0\.7 cm does not divide the 4 x 24 cm column.*"
-                                        r"0\.8 \(= 4/5\) or 0\.6666666666666666 \(= 4/6\)"):
+    with pytest.raises(
+        DeckError,
+        match=r"spacing: 0\.7 cm does not divide the 4 x 24 cm column.*"
+        r"0\.8 \(= 4/5\) or 0\.6666666666666666 \(= 4/6\)",
+    ):
         column.spec(spacing=0.7)
 
 
 def test_the_material_is_checked_in_the_users_fields_and_units():
-    with pytest.raises(ValueError, match=r"^material\.dK_Ic: -3 with K_Ic = 2\.8 gives a degraded K_Ic of -0\.2 "
-                                         r"MPa cm\^1/2; allowed: dK_Ic > -K_Ic = -2\.8$"):
+    with pytest.raises(
+        ValueError,
+        match=r"^material\.dK_Ic: -3 with K_Ic = 2\.8 gives a degraded K_Ic of -0\.2 "
+        r"MPa cm\^1/2; allowed: dK_Ic > -K_Ic = -2\.8$",
+    ):
         column.spec(NOMINAL.with_(dK_Ic=-3.0))
     with pytest.raises(ValueError, match=r"^material\.E: 10 with dE = -19"):
         column.spec(NOMINAL.with_(E=10.0))
@@ -126,8 +159,13 @@ print(json.dumps({"kb": peak_kb() - before, "bonds": r.stats["bonds"], "factor_n
 def test_the_memory_estimate_is_within_a_factor_two_of_a_measured_run(neighbours, spacing):
     """Peak RSS of a run in a fresh process, less its peak RSS before the run
     (measured 70 MB and 152 MB to t = 0.1 yr, estimated 78 MB and 177 MB)."""
-    p = subprocess.run([sys.executable, "-c", _MEASURE, str(neighbours), str(spacing)], capture_output=True,
-                       text=True, check=True, cwd=REPO)
+    p = subprocess.run(
+        [sys.executable, "-c", _MEASURE, str(neighbours), str(spacing)],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=REPO,
+    )
     measured = json.loads(p.stdout.strip().splitlines()[-1])
     est = resources.column_estimate(column.WIDTH, column.HEIGHT, spacing, neighbours, 0.1, 0.001, 2)
     assert est.bonds == pytest.approx(measured["bonds"], rel=0.03)
@@ -138,8 +176,11 @@ def test_the_memory_estimate_is_within_a_factor_two_of_a_measured_run(neighbours
 
 def test_a_run_over_a_budget_is_refused_before_any_lattice_is_built(monkeypatch):
     monkeypatch.setenv(resources.MEMORY_ENV, "1")
-    with pytest.raises(resources.ResourceError, match=r"needs about 6\.\d+ MB of memory, more than "
-                                                      r"\$PERICEM_MEMORY_BUDGET_MB = 1 MB \(825 points"):
+    with pytest.raises(
+        resources.ResourceError,
+        match=r"needs about 6\.\d+ MB of memory, more than "
+        r"\$PERICEM_MEMORY_BUDGET_MB = 1 MB \(825 points",
+    ):
         column.spec()
     monkeypatch.delenv(resources.MEMORY_ENV)
     monkeypatch.setenv(resources.TIME_ENV, "0.01")
@@ -154,17 +195,34 @@ def _cli(*args, cwd):
 
 
 def test_both_commands_take_a_string_quoted_or_not(tmp_path):
-    runs = [_cli("run", "column", "--json", "--set", "t_max=0.01", "--set", f"flaw_selection={v}", cwd=tmp_path)
-            for v in ("area", '"area"')]
+    runs = [
+        _cli("run", "column", "--json", "--set", "t_max=0.01", "--set", f"flaw_selection={v}", cwd=tmp_path)
+        for v in ("area", '"area"')
+    ]
     assert all(r.returncode == 0 for r in runs), [r.stderr for r in runs]
     flaws = [{k: json.loads(r.stdout)[k] for k in ("flaw_points", "flaw_area")} for r in runs]
     area = column.flaw_geometry(flaw_selection="area")
     assert flaws[0] == flaws[1] == {"flaw_points": area["points"], "flaw_area": area["area"]}
     assert area["points"] != column.flaw_geometry()["points"]  # the area rule, not the radius
     for k, v in enumerate(("area", '"area"')):
-        r = _cli("study", "create", f"s{k}", "--model", "column", "--sampler", "lhs", "--n", "4",
-                 "--set", f"flaw_selection={v}", "--set", "spacing=0.3333333333333333", "--set", "neighbours=44",
-                 cwd=tmp_path)
+        r = _cli(
+            "study",
+            "create",
+            f"s{k}",
+            "--model",
+            "column",
+            "--sampler",
+            "lhs",
+            "--n",
+            "4",
+            "--set",
+            f"flaw_selection={v}",
+            "--set",
+            "spacing=0.3333333333333333",
+            "--set",
+            "neighbours=44",
+            cwd=tmp_path,
+        )
         assert r.returncode == 0, r.stderr
         options = json.loads((tmp_path / f"s{k}" / "study.json").read_text())["options"]
         assert options == {"flaw_selection": "area", "spacing": 1.0 / 3.0, "neighbours": 44}

@@ -11,7 +11,6 @@ import threading
 from pathlib import Path
 
 import meshio
-import numpy as np
 import pytest
 
 from pericem import _core

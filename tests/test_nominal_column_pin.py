@@ -18,9 +18,19 @@ PINNED = {
     "t_f": 0.4190000000000003,
     "t_F": 0.5249999999999976,
     "criterion": "no_convergence",
-    "stats": {"cycles": 263, "solves": 135, "skipped_solves": 205, "newton_iterations": 230,
-              "breakage_rounds": 447, "bonds_broken": 717, "factorizations": 88, "pcg_iterations": 566,
-              "unknowns": 1639, "bonds": 7346, "factor_nnz": 87252},
+    "stats": {
+        "cycles": 263,
+        "solves": 135,
+        "skipped_solves": 205,
+        "newton_iterations": 230,
+        "breakage_rounds": 447,
+        "bonds_broken": 717,
+        "factorizations": 88,
+        "pcg_iterations": 566,
+        "unknowns": 1639,
+        "bonds": 7346,
+        "factor_nnz": 87252,
+    },
 }
 
 

@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from pericem import coefficients
-from pericem.scenarios import column_horizon
-from pericem.scenarios import radial_diffusion as a7
+from pericem.scenarios import column_horizon, radial_diffusion as a7
 
 
 def _effective_radii(spacing: float, neighbours: int) -> tuple[float, float, float]:

@@ -34,7 +34,8 @@ def work(tmp_path, monkeypatch):
 def _output(parent: Path, name: str = "o", text: str = "old") -> Path:
     """An earlier pericem output `parent/name` holding result.txt = `text`."""
     OutputDirectory.checked(parent / name, flag="--out", overwrite=True).write(
-        lambda tmp: (tmp / "result.txt").write_text(text), "test")
+        lambda tmp: (tmp / "result.txt").write_text(text), "test"
+    )
     return parent / name
 
 
@@ -59,8 +60,15 @@ def test_a_new_folder_gets_the_result_and_a_marker_listing_it(work):
     assert sorted(p.name for p in (work / "a").iterdir()) == ["b"]  # no temporary left
 
 
-@pytest.mark.parametrize("raw,words", [(".", ("is the working directory",)), ("..", ("contains the working directory",)),
-                                       ("/", ("root folder",)), ("", ("is empty",))])
+@pytest.mark.parametrize(
+    "raw,words",
+    [
+        (".", ("is the working directory",)),
+        ("..", ("contains the working directory",)),
+        ("/", ("root folder",)),
+        ("", ("is empty",)),
+    ],
+)
 def test_the_working_directory_its_parents_the_root_and_nothing_are_refused(work, raw, words):
     _refusal(raw, *words)
 
@@ -124,7 +132,9 @@ def test_replacement_swaps_the_whole_folder_and_a_failed_write_keeps_the_old(wor
     with pytest.raises(RuntimeError):
         OutputDirectory.checked("o", flag="--out", overwrite=True).write(fail, "test")
     assert (out / "result.txt").read_text() == "old"
-    OutputDirectory.checked("o", flag="--out", overwrite=True).write(lambda tmp: (tmp / "other.txt").write_text("new"), "t")
+    OutputDirectory.checked("o", flag="--out", overwrite=True).write(
+        lambda tmp: (tmp / "other.txt").write_text("new"), "t"
+    )
     assert sorted(p.name for p in out.iterdir()) == [MARKER, "other.txt"]
     assert sorted(p.name for p in work.iterdir()) == ["keep.txt", "o"]
 
@@ -160,12 +170,15 @@ def _killed_mid_write(parent: Path, script: str) -> None:
 
 def test_a_run_killed_mid_write_leaves_the_old_output_and_a_later_run_removes_its_temporary(work, capsys):
     out = _output(work, text="old")
-    _killed_mid_write(work, """
+    _killed_mid_write(
+        work,
+        """
         def fill(tmp):
             (tmp / "result.txt").write_text("half")
             os.kill(os.getpid(), signal.SIGKILL)
         od.OutputDirectory.checked(parent / "o", flag="--out", overwrite=True).write(fill, "test")
-    """)
+    """,
+    )
     left = [p for p in work.iterdir() if p.name.startswith(output_directory.TEMP_PREFIX)]
     assert len(left) == 1 and (out / "result.txt").read_text() == "old"
     OutputDirectory.checked("other", flag="--out").write(lambda tmp: None, "test")
@@ -175,7 +188,9 @@ def test_a_run_killed_mid_write_leaves_the_old_output_and_a_later_run_removes_it
 
 def test_a_run_killed_between_its_two_renames_gets_its_old_output_back(work):
     out = _output(work, text="old")
-    _killed_mid_write(work, """
+    _killed_mid_write(
+        work,
+        """
         real = os.rename
         def rename(src, dst):
             real(src, dst)
@@ -183,7 +198,8 @@ def test_a_run_killed_between_its_two_renames_gets_its_old_output_back(work):
                 os.kill(os.getpid(), signal.SIGKILL)
         os.rename = rename
         od.OutputDirectory.checked(parent / "o", flag="--out", overwrite=True).write(lambda t: None, "test")
-    """)
+    """,
+    )
     assert not out.exists()
     OutputDirectory.checked("other", flag="--out").write(lambda tmp: None, "test")
     assert (out / "result.txt").read_text() == "old" and sorted(p.name for p in work.iterdir()) == ["o", "other"]
@@ -210,11 +226,14 @@ def test_an_old_temporary_is_stale_even_if_its_pid_runs_again(work, monkeypatch)
 def test_study_create_removes_the_leftover_of_a_killed_create(work):
     from pericem.studies.study import Study
 
-    _killed_mid_write(work, """
+    _killed_mid_write(
+        work,
+        """
         tmp = od.make_temporary(parent, ".s.creating-")
         (tmp / "samples.npy").write_bytes(b"half")
         os.kill(os.getpid(), signal.SIGKILL)
-    """)
+    """,
+    )
     assert [p.name.startswith(".s.creating-") for p in work.iterdir()] == [True]
     st = Study.create(work / "s", model="ishigami", sampler="sobol", n=8, seed=1)
     assert sorted(p.name for p in work.iterdir()) == ["s"] and not (st.path / MARKER).exists()

@@ -26,8 +26,9 @@ from pericem.studies.study import Study, code_version
 
 
 def _cli(*args, cwd, env=None):
-    return subprocess.run([sys.executable, "-m", "pericem.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, env=env)
+    return subprocess.run(
+        [sys.executable, "-m", "pericem.cli", *args], capture_output=True, text=True, cwd=cwd, env=env
+    )
 
 
 def _sha256(path) -> str:
@@ -63,8 +64,9 @@ def own_coefficients(tmp_path):
 
 def test_a_column_runs_summary_records_code_coefficients_options_lattice_and_units(tmp_path, own_coefficients):
     coeff_file, env = own_coefficients
-    r = _cli("run", "column", "--set", "t_max=0.01", "--set", "D=2.0", "--out", str(tmp_path / "o"),
-             cwd=tmp_path, env=env)
+    r = _cli(
+        "run", "column", "--set", "t_max=0.01", "--set", "D=2.0", "--out", str(tmp_path / "o"), cwd=tmp_path, env=env
+    )
     assert r.returncode == 0, r.stderr
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     p = s["provenance"]
@@ -159,8 +161,10 @@ def _record_in_process(study) -> None:
     """Run every sample with the study's model in this process and record it."""
     fn = get_model(study.definition.model).load()
     x, names, options = study.samples(), study.inputs.names, dict(study.definition.options)
-    res = [SampleResult(i, "done", fn(dict(zip(names, map(float, x[i]))), options), None, 0.001, "w0")
-           for i in range(len(x))]
+    res = [
+        SampleResult(i, "done", fn(dict(zip(names, map(float, x[i]))), options), None, 0.001, "w0")
+        for i in range(len(x))
+    ]
     with study.store() as st:
         st.record_batch(res)
 
@@ -230,8 +234,11 @@ def test_in_this_checkout_the_commit_is_head_and_the_index_is_not_rewritten():
     head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=provenance.PACKAGE_DIR, capture_output=True, text=True)
     if head.returncode != 0:
         pytest.skip("not a git checkout")
-    index = Path(subprocess.run(["git", "rev-parse", "--git-path", "index"], cwd=provenance.PACKAGE_DIR,
-                                capture_output=True, text=True).stdout.strip())
+    index = Path(
+        subprocess.run(
+            ["git", "rev-parse", "--git-path", "index"], cwd=provenance.PACKAGE_DIR, capture_output=True, text=True
+        ).stdout.strip()
+    )
     if not index.is_absolute():
         index = provenance.PACKAGE_DIR / index
     before = index.stat().st_mtime_ns

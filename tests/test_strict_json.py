@@ -23,18 +23,39 @@ from studies_inprocess import record_in_process  # noqa: E402
 
 def strict_loads(text: str):
     """json.loads that refuses NaN, Infinity and -Infinity (RFC 8259 JSON only)."""
+
     def refuse(name: str):
         raise ValueError(f"not JSON: {name}")
+
     return json.loads(text, parse_constant=refuse)
 
 
 def test_non_finite_numbers_become_null_and_numpy_values_plain_ones():
-    obj = {"nan": math.nan, "inf": -math.inf, "f32": np.float32(0.5), "i": np.int64(3),
-           "b": np.bool_(True), "arr": np.array([1.0, np.nan]), "t": (1, 2), "na": pd.NA,
-           "nested": [{"x": np.float64("inf")}], 7: "int key"}
+    obj = {
+        "nan": math.nan,
+        "inf": -math.inf,
+        "f32": np.float32(0.5),
+        "i": np.int64(3),
+        "b": np.bool_(True),
+        "arr": np.array([1.0, np.nan]),
+        "t": (1, 2),
+        "na": pd.NA,
+        "nested": [{"x": np.float64("inf")}],
+        7: "int key",
+    }
     out = strict_loads(strict_json(obj))
-    assert out == {"nan": None, "inf": None, "f32": 0.5, "i": 3, "b": True, "arr": [1.0, None],
-                   "t": [1, 2], "na": None, "nested": [{"x": None}], "7": "int key"}
+    assert out == {
+        "nan": None,
+        "inf": None,
+        "f32": 0.5,
+        "i": 3,
+        "b": True,
+        "arr": [1.0, None],
+        "t": [1, 2],
+        "na": None,
+        "nested": [{"x": None}],
+        "7": "int key",
+    }
 
 
 def test_finite_floats_keep_every_bit():
@@ -56,11 +77,14 @@ def studies(tmp_path_factory):
     an LHS where every run fails and one where none does, all run in-process."""
     root = tmp_path_factory.mktemp("strict-json")
     made = {}
-    for name, sampler, n, t_max in [("sobol", "sobol", 32, 1.5), ("sobol_b", "sobol", 32, 1.2),
-                                    ("lhs_all", "lhs", 24, 1e6), ("lhs_none", "lhs", 24, 1e-6),
-                                    ("lhs", "lhs", 64, 1.5)]:
-        st = Study.create(root / name, model="toy_column", sampler=sampler, n=n, seed=3,
-                          options={"t_max": t_max})
+    for name, sampler, n, t_max in [
+        ("sobol", "sobol", 32, 1.5),
+        ("sobol_b", "sobol", 32, 1.2),
+        ("lhs_all", "lhs", 24, 1e6),
+        ("lhs_none", "lhs", 24, 1e-6),
+        ("lhs", "lhs", 64, 1.5),
+    ]:
+        st = Study.create(root / name, model="toy_column", sampler=sampler, n=n, seed=3, options={"t_max": t_max})
         record_in_process(st, range(st.definition.n_rows))
         made[name] = str(st.path)
     return made
@@ -83,13 +107,13 @@ STUDY_COMMANDS = [
     ("failure lhs, none failed", ["study", "failure", "{lhs_none}", "--json"]),
     ("failure sobol", ["study", "failure", "{sobol}", "--json"]),
     ("fit", ["study", "fit", "{lhs}", "--qoi", "t_f", "--input", "D", "--resamples", "10", "--json"]),
-    ("surrogate", ["study", "surrogate", "{sobol}", "--qoi", "t_f", "--log", "--size", "48",
-                   "--resamples", "10", "--json"]),
-    ("surrogate --split", ["study", "surrogate", "{sobol}", "--qoi", "t_f", "--log", "--split", "48",
-                           "--json"]),
+    (
+        "surrogate",
+        ["study", "surrogate", "{sobol}", "--qoi", "t_f", "--log", "--size", "48", "--resamples", "10", "--json"],
+    ),
+    ("surrogate --split", ["study", "surrogate", "{sobol}", "--qoi", "t_f", "--log", "--split", "48", "--json"]),
     ("compare", ["study", "compare", "{sobol}", "{sobol_b}", "--json"]),
-    ("compare --sobol", ["study", "compare", "{sobol}", "{sobol_b}", "--sobol", "--resamples", "10",
-                         "--json"]),
+    ("compare --sobol", ["study", "compare", "{sobol}", "{sobol_b}", "--sobol", "--resamples", "10", "--json"]),
 ]
 
 

@@ -18,8 +18,7 @@ import pytest
 from pericem import coefficients as _coefficients
 from pericem.materials import NOMINAL, pristine_only
 from pericem.problem import rectangle
-from pericem.scenarios import radial_diffusion as A7
-from pericem.scenarios import reaction_front as A8
+from pericem.scenarios import radial_diffusion as A7, reaction_front as A8
 from pericem.transport import body, initial, run_transport, source, spec, stable_dt
 
 S = 0.5
@@ -131,15 +130,25 @@ def test_a8_degradation_speeds_up_the_front(a8):
 
 def _small(**kw) -> dict:
     shape = rectangle(0.0, 0.0, 6.0, 3.0)
-    return spec(body(shape, S), dt=kw.pop("dt", 1.0), times=kw.pop("times", (0.5, 1.0, 2.0)),
-                material=kw.pop("material", pristine_only(NOMINAL)),
-                coefficients=dict(_coefficients.values(), c_d=5.7), **kw)
+    return spec(
+        body(shape, S),
+        dt=kw.pop("dt", 1.0),
+        times=kw.pop("times", (0.5, 1.0, 2.0)),
+        material=kw.pop("material", pristine_only(NOMINAL)),
+        coefficients=dict(_coefficients.values(), c_d=5.7),
+        **kw,
+    )
 
 
 def test_closed_body_conserves_water():
     # half the body wet, no source: water spreads, reacts, and D(c) changes with c
-    sp = _small(initial=[initial(rectangle(0.0, 0.0, 3.0, 3.0), 1.0)], reaction=True,
-                material=pristine_only(NOMINAL).with_(dD=15.3), policy="subcycle", dt=0.05)
+    sp = _small(
+        initial=[initial(rectangle(0.0, 0.0, 3.0, 3.0), 1.0)],
+        reaction=True,
+        material=pristine_only(NOMINAL).with_(dD=15.3),
+        policy="subcycle",
+        dt=0.05,
+    )
     r = run_transport(sp)
     assert np.abs(r.total_water - r.total_water0).max() <= 1e-12 * r.total_water0
     assert np.all(r.inflow == 0.0)
@@ -149,8 +158,13 @@ def test_closed_body_conserves_water():
 
 
 def test_change_of_water_equals_inflow_with_a_source():
-    sp = _small(sources=[source(rectangle(-1.0, -1.0, S / 2, 4.0), 1.0)], reaction=True,
-                material=NOMINAL.with_(dK=0.0), policy="subcycle", dt=0.05)
+    sp = _small(
+        sources=[source(rectangle(-1.0, -1.0, S / 2, 4.0), 1.0)],
+        reaction=True,
+        material=NOMINAL.with_(dK=0.0),
+        policy="subcycle",
+        dt=0.05,
+    )
     r = run_transport(sp)
     change = r.total_water - r.total_water0
     assert np.all(r.inflow > 0.0)
@@ -176,8 +190,12 @@ def test_unstable_dt_is_refused_and_subcycling_equals_small_steps():
 def test_a_step_made_unstable_by_degradation_is_refused():
     # dD > 0: the bound shrinks as c falls; a dt stable for the pristine body must be
     # refused during the run, never taken
-    sp = _small(sources=[source(rectangle(-1.0, -1.0, S / 2, 4.0), 1.0)], reaction=True,
-                material=NOMINAL.with_(dK=0.0), times=(5.0,))
+    sp = _small(
+        sources=[source(rectangle(-1.0, -1.0, S / 2, 4.0), 1.0)],
+        reaction=True,
+        material=NOMINAL.with_(dK=0.0),
+        times=(5.0,),
+    )
     sp["dt"] = stable_dt(sp)
     with pytest.raises(ValueError, match="dt"):
         run_transport(sp)

@@ -184,9 +184,7 @@ def _shrinkage_constants(r_i: float, r_o: float, alpha: float, nu: float) -> Tup
     return A, C, D
 
 
-def shrinkage_cylinder_u(
-    r: ArrayLike, r_i: float, r_o: float, alpha: float, nu: float = 0.25
-) -> NDArray:
+def shrinkage_cylinder_u(r: ArrayLike, r_i: float, r_o: float, alpha: float, nu: float = 0.25) -> NDArray:
     """Radial displacement of a free disk (plane strain) whose core r < r_i has eigenstrain.
 
     Problem: plane strain (eps_zz = 0), isotropic and homogeneous elastic constants,
@@ -262,9 +260,7 @@ def shrinkage_cylinder_stress(
 
 def _cross(beta: NDArray, R_i: float, R_o: float) -> NDArray:
     """J0(b R_i) Y0(b R_o) - J0(b R_o) Y0(b R_i)."""
-    return special.j0(beta * R_i) * special.y0(beta * R_o) - special.j0(beta * R_o) * special.y0(
-        beta * R_i
-    )
+    return special.j0(beta * R_i) * special.y0(beta * R_o) - special.j0(beta * R_o) * special.y0(beta * R_i)
 
 
 def radial_diffusion_eigenvalues(R_i: float, R_o: float, n: int) -> NDArray:

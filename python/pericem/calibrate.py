@@ -90,13 +90,18 @@ def _steps(spacing: float, neighbours: int, rec: dict) -> tuple:
     )
 
 
-def run(path=None, neighbours: int = 20, spacing: float = DEFAULT_SPACING, allow_uncalibrated: bool = False) -> Calibration:
+def run(
+    path=None, neighbours: int = 20, spacing: float = DEFAULT_SPACING, allow_uncalibrated: bool = False
+) -> Calibration:
     """Calibrates every coefficient in order (the later runs use the earlier results) and
     writes the file to `path` (default: the per-user data folder's) when all were
     calibrated or `allow_uncalibrated` (module docstring). A bad target is a ValueError
     before any run."""
-    target = _coefficients.check_target(path if path is not None else _coefficients.user_path(neighbours), neighbours,
-                                        what="--file" if path is not None else "the per-user data folder's file")
+    target = _coefficients.check_target(
+        path if path is not None else _coefficients.user_path(neighbours),
+        neighbours,
+        what="--file" if path is not None else "the per-user data folder's file",
+    )
     rec = _start(target, neighbours)
     for name, step in _steps(spacing, neighbours, rec):
         rec[name] = step()

@@ -35,7 +35,9 @@ def _cmd_calibrate(a) -> int:
 
     target = a.file if a.file is not None else coefficients.user_path(a.neighbours)
     try:
-        coefficients.check_target(target, a.neighbours, what="--file" if a.file is not None else "the per-user data folder's file")
+        coefficients.check_target(
+            target, a.neighbours, what="--file" if a.file is not None else "the per-user data folder's file"
+        )
     except ValueError as e:
         print(f"pericem: {e}", file=sys.stderr)
         return 2
@@ -44,11 +46,16 @@ def _cmd_calibrate(a) -> int:
     for name, why in res.uncalibrated.items():
         print(f"pericem: {name} could not be calibrated: {why}", file=sys.stderr)
     if res.write_error:
-        print(f"pericem: --file {res.path}: cannot be written ({res.write_error}); the records are above", file=sys.stderr)
+        print(
+            f"pericem: --file {res.path}: cannot be written ({res.write_error}); the records are above", file=sys.stderr
+        )
         return 2
     if not res.written:
-        print(f"pericem: nothing written ({res.path} is unchanged); give --allow-uncalibrated to write the file "
-              f"with {', '.join(res.uncalibrated)} marked calibrated = false", file=sys.stderr)
+        print(
+            f"pericem: nothing written ({res.path} is unchanged); give --allow-uncalibrated to write the file "
+            f"with {', '.join(res.uncalibrated)} marked calibrated = false",
+            file=sys.stderr,
+        )
         return 1
     print(f"pericem: wrote {res.path}", file=sys.stderr)
     env = os.environ.get("PERICEM_COEFFICIENTS")
@@ -101,13 +108,21 @@ def _run_deck(deck) -> dict:
 
     coeffs = coefficients.values(neighbours=deck.neighbours)
     if deck.scenario == "bending":
-        r = bending.run(deck.spacing, deck.neighbours, coefficients=coeffs, penalty_beta=deck.solver.get("penalty_beta", 1e3))
-        summary = {k: r[k] for k in ("spacing", "force", "deflection", "slope", "slope_timoshenko", "slope_bending_only")}
+        r = bending.run(
+            deck.spacing, deck.neighbours, coefficients=coeffs, penalty_beta=deck.solver.get("penalty_beta", 1e3)
+        )
+        summary = {
+            k: r[k] for k in ("spacing", "force", "deflection", "slope", "slope_timoshenko", "slope_bending_only")
+        }
     elif deck.scenario == "tension":
-        r = tension.run(deck.spacing, deck.neighbours, penalty_beta=deck.solver.get("penalty_beta", 1e3), coefficients=coeffs)
+        r = tension.run(
+            deck.spacing, deck.neighbours, penalty_beta=deck.solver.get("penalty_beta", 1e3), coefficients=coeffs
+        )
         summary = {k: r[k] for k in ("E_interior", "nu_interior", "E_from_reaction")} | {"lattice": r["lattice"]}
     else:
-        r = shrinkage_cylinder.run(deck.spacing, deck.neighbours, alpha=deck.material.d_alpha or 0.002, coefficients=coeffs)
+        r = shrinkage_cylinder.run(
+            deck.spacing, deck.neighbours, alpha=deck.material.d_alpha or 0.002, coefficients=coeffs
+        )
         summary = {k: r[k] for k in ("r_i", "h", "max_rel_error")}
     return {"summary": summary, "result": r["result"], "spec": r["spec"]}
 
@@ -127,7 +142,9 @@ def _parse_sets(pairs: list[str]) -> tuple[dict, dict]:
         name, raw = item.split("=", 1)
         field = MATERIAL_FIELDS.get(name) or option_fields.get(name)
         if field is None:
-            raise DeckError(f"--set {name}: unknown; allowed: {', '.join(sorted(MATERIAL_FIELDS) + sorted(option_fields))}")
+            raise DeckError(
+                f"--set {name}: unknown; allowed: {', '.join(sorted(MATERIAL_FIELDS) + sorted(option_fields))}"
+            )
         if name in MATERIAL_FIELDS:
             material[name] = field.parse(f"--set {name}", raw)  # checked below, with the degradation
         else:
@@ -149,17 +166,27 @@ def _deck_output(a, deck) -> OutputDirectory:
     base = Path(a.deck).absolute().parent
     if a.out is not None:
         if deck.output_directory is not None and resolve(deck.output_directory, base) != resolve(a.out):
-            print(f"pericem: --out {a.out} wins over the deck's [output].directory {deck.output_directory}",
-                  file=sys.stderr)
+            print(
+                f"pericem: --out {a.out} wins over the deck's [output].directory {deck.output_directory}",
+                file=sys.stderr,
+            )
         return OutputDirectory.checked(a.out, flag="--out", overwrite=a.overwrite, deck=a.deck)
     if deck.output_directory is not None:
-        return OutputDirectory.checked(deck.output_directory, flag="[output].directory", overwrite=a.overwrite,
-                                       base=base, deck=a.deck)
+        return OutputDirectory.checked(
+            deck.output_directory, flag="[output].directory", overwrite=a.overwrite, base=base, deck=a.deck
+        )
     return OutputDirectory.checked(Path("out") / deck.scenario, flag="--out", overwrite=a.overwrite, deck=a.deck)
 
 
-def _run_column_to(out: OutputDirectory | None, material: dict, options: dict, snapshots=(), every=None,
-                   cycles: bool = False, fields: bool = True) -> dict:
+def _run_column_to(
+    out: OutputDirectory | None,
+    material: dict,
+    options: dict,
+    snapshots=(),
+    every=None,
+    cycles: bool = False,
+    fields: bool = True,
+) -> dict:
     """One column run; with `out`, its directory (scenarios/column_output.py)."""
     from .materials import NOMINAL
     from .scenarios import column, column_output
@@ -197,10 +224,18 @@ def _cmd_run_column(a) -> int:
         return 2
     _note_coefficients(options.get("neighbours"))
     s = _run_column_to(out, material, options, sorted(snaps), cycles=a.cycles)
-    out = {"t_f": s["t_f"], "t_F": s["t_F"], "criterion": s["criterion"], "censored": s["censored"],
-           "preload_broken": s["preload_broken"], "failure_mode": s["failure_mode"],
-           "flaw_points": s["flaw"]["points"], "flaw_area": s["flaw"]["area"], **s["stats"],
-           **_uncalibrated(s["provenance"]["coefficients"])}
+    out = {
+        "t_f": s["t_f"],
+        "t_F": s["t_F"],
+        "criterion": s["criterion"],
+        "censored": s["censored"],
+        "preload_broken": s["preload_broken"],
+        "failure_mode": s["failure_mode"],
+        "flaw_points": s["flaw"]["points"],
+        "flaw_area": s["flaw"]["area"],
+        **s["stats"],
+        **_uncalibrated(s["provenance"]["coefficients"]),
+    }
     if a.json:
         print(strict_json(out))
     else:
@@ -216,8 +251,11 @@ def _cmd_run(a) -> int:
     if a.deck == "column":
         return _cmd_run_column(a)
     if a.set or a.snapshot or a.cycles:
-        print("pericem: invalid input: --set, --snapshot and --cycles apply to `pericem run column` only "
-              "(in a deck: [material], [column] and [output])", file=sys.stderr)
+        print(
+            "pericem: invalid input: --set, --snapshot and --cycles apply to `pericem run column` only "
+            "(in a deck: [material], [column] and [output])",
+            file=sys.stderr,
+        )
         return 2
     try:
         deck = load(a.deck)
@@ -236,16 +274,31 @@ def _cmd_run(a) -> int:
             print(f"pericem: bad deck: {e}", file=sys.stderr)
             return 2
         _note_coefficients(deck.neighbours)
-        s = _run_column_to(out, asdict(deck.material), deck.column_options(), deck.snapshots,
-                           deck.snapshot_every_cycles, deck.cycles, fields=deck.vtu)
-        print(strict_json({k: s[k] for k in ("t_f", "t_F", "criterion", "censored")} | _uncalibrated(s["provenance"]["coefficients"])
-                          | {"directory": str(out.path)}, indent=1))
+        s = _run_column_to(
+            out,
+            asdict(deck.material),
+            deck.column_options(),
+            deck.snapshots,
+            deck.snapshot_every_cycles,
+            deck.cycles,
+            fields=deck.vtu,
+        )
+        print(
+            strict_json(
+                {k: s[k] for k in ("t_f", "t_F", "criterion", "censored")}
+                | _uncalibrated(s["provenance"]["coefficients"])
+                | {"directory": str(out.path)},
+                indent=1,
+            )
+        )
         return 0
     from . import coefficients
 
     _note_coefficients(deck.neighbours)
     res = _run_deck(deck)
-    summary = json.loads(json.dumps(res["summary"], default=float)) | _uncalibrated(coefficients.provenance(deck.neighbours))
+    summary = json.loads(json.dumps(res["summary"], default=float)) | _uncalibrated(
+        coefficients.provenance(deck.neighbours)
+    )
     from .provenance import deck_record
 
     # the file records what ran (provenance.py); stdout keeps to the results
@@ -276,23 +329,50 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--json", action="store_true")
     v.set_defaults(func=_cmd_verify)
     c = sub.add_parser("calibrate", help="compute the PD coefficients and write the coefficient file")
-    c.add_argument("--file", default=None, help="coefficient file to write (default: the per-user data folder's, "
-                   "$PERICEM_DATA_DIR or ~/.local/share/pericem; never the installed package)")
-    c.add_argument("--allow-uncalibrated", action="store_true",
-                   help="write the file even if a coefficient could not be calibrated (marked calibrated = false); "
-                   "without it such a run writes nothing and exits 1")
-    c.add_argument("--neighbours", type=_lattice_argument("neighbours"), default=20,
-                   help="neighbour count N of every calibration run (the coefficients belong to it; default 20)")
-    c.add_argument("--spacing", type=_lattice_argument("spacing"), default=0.5,
-                   help="lattice spacing of every calibration run [cm] (default 0.5, the spec's)")
+    c.add_argument(
+        "--file",
+        default=None,
+        help="coefficient file to write (default: the per-user data folder's, "
+        "$PERICEM_DATA_DIR or ~/.local/share/pericem; never the installed package)",
+    )
+    c.add_argument(
+        "--allow-uncalibrated",
+        action="store_true",
+        help="write the file even if a coefficient could not be calibrated (marked calibrated = false); "
+        "without it such a run writes nothing and exits 1",
+    )
+    c.add_argument(
+        "--neighbours",
+        type=_lattice_argument("neighbours"),
+        default=20,
+        help="neighbour count N of every calibration run (the coefficients belong to it; default 20)",
+    )
+    c.add_argument(
+        "--spacing",
+        type=_lattice_argument("spacing"),
+        default=0.5,
+        help="lattice spacing of every calibration run [cm] (default 0.5, the spec's)",
+    )
     c.set_defaults(func=_cmd_calibrate)
     r = sub.add_parser("run", help="run an input deck (TOML), or `run column [--set name=value ...] [--json]`")
     r.add_argument("deck", help="a deck file, or the scenario name `column`")
-    r.add_argument("--out", default=None, help="output folder, new or empty (it wins over a deck's [output] "
-                   "directory); `run column --out DIR` writes summary.json and the field series there")
+    r.add_argument(
+        "--out",
+        default=None,
+        help="output folder, new or empty (it wins over a deck's [output] "
+        "directory); `run column --out DIR` writes summary.json and the field series there",
+    )
     r.add_argument("--overwrite", action="store_true", help="replace an earlier pericem output in the output folder")
-    r.add_argument("--set", action="append", metavar="NAME=VALUE", help="column: material input (table units) or option")
-    r.add_argument("--snapshot", action="append", type=float, metavar="T", help="column with --out: also keep the fields at time T [yr]")
+    r.add_argument(
+        "--set", action="append", metavar="NAME=VALUE", help="column: material input (table units) or option"
+    )
+    r.add_argument(
+        "--snapshot",
+        action="append",
+        type=float,
+        metavar="T",
+        help="column with --out: also keep the fields at time T [yr]",
+    )
     r.add_argument("--cycles", action="store_true", help="column with --out: write the per-cycle table cycles.csv")
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=_cmd_run)

@@ -118,7 +118,9 @@ def _read(path: Path) -> dict:
     try:
         data = tomllib.loads(path.read_text())
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-        raise ValueError(f"coefficient file {path}: cannot be read as TOML ({getattr(e, 'strerror', None) or e})") from None
+        raise ValueError(
+            f"coefficient file {path}: cannot be read as TOML ({getattr(e, 'strerror', None) or e})"
+        ) from None
     if data.get("format_version") != FORMAT_VERSION:
         raise ValueError(f"coefficient file {path}: format_version must be {FORMAT_VERSION}")
     return data
@@ -152,14 +154,18 @@ def values(path=None, neighbours: int | None = None) -> dict[str, float]:
     p, source = locate(path, neighbours)
     if neighbours is not None:
         have = neighbours_of(p)
-        make = (f"`pericem calibrate --neighbours {neighbours}` (writes {user_path(neighbours)}, which runs then find; "
-                f"or `--file F`, with PERICEM_COEFFICIENTS=F)")
+        make = (
+            f"`pericem calibrate --neighbours {neighbours}` (writes {user_path(neighbours)}, which runs then find; "
+            f"or `--file F`, with PERICEM_COEFFICIENTS=F)"
+        )
         if have is None and int(neighbours) != DEFAULT_NEIGHBOURS:
             where = f"{p} does not exist" if source != SOURCES[3] else f"neither {user_path(neighbours)} nor {p} exists"
             raise ValueError(f"neighbours: {neighbours} has no coefficient file ({where}); make it with {make}")
         if have is not None and have != int(neighbours):
-            raise ValueError(f"neighbours: {neighbours}, but the coefficient file {p} was calibrated at N = {have}; "
-                             f"make one for N = {neighbours} with {make}")
+            raise ValueError(
+                f"neighbours: {neighbours}, but the coefficient file {p} was calibrated at N = {have}; "
+                f"make one for N = {neighbours} with {make}"
+            )
     return values_of(load(p))
 
 
@@ -231,8 +237,11 @@ def notes(prov: dict) -> list[str]:
     if prov["packaged"]:
         return []
     what = "" if prov["exists"] else " (missing: continuum values)"
-    via = {"argument": "the path given", "PERICEM_COEFFICIENTS": "$PERICEM_COEFFICIENTS",
-           "user data folder": "the per-user data folder"}.get(prov["source"], prov["source"])
+    via = {
+        "argument": "the path given",
+        "PERICEM_COEFFICIENTS": "$PERICEM_COEFFICIENTS",
+        "user data folder": "the per-user data folder",
+    }.get(prov["source"], prov["source"])
     return [f"coefficients from {prov['path']}{what} (via {via}), not the packaged calibration"]
 
 
@@ -253,8 +262,10 @@ def check_target(path, neighbours: int | None = None, what: str = "--file") -> P
         raise ValueError(f"{what}: empty path; give a file such as {file_name(neighbours)}")
     p = Path(path).expanduser().absolute()
     if is_packaged(p):
-        raise ValueError(f"{what} {p}: inside the installed pericem package, whose files are the published calibration "
-                         f"and are never written; give a path outside it, or no --file for the per-user data folder {user_dir()}")
+        raise ValueError(
+            f"{what} {p}: inside the installed pericem package, whose files are the published calibration "
+            f"and are never written; give a path outside it, or no --file for the per-user data folder {user_dir()}"
+        )
     if p.is_dir():
         raise ValueError(f"{what} {p}: is a folder; give a file path such as {p / file_name(neighbours)}")
     if p.exists() or p.is_symlink():
@@ -263,8 +274,10 @@ def check_target(path, neighbours: int | None = None, what: str = "--file") -> P
         try:
             _read(p)
         except ValueError:
-            raise ValueError(f"{what} {p}: exists and is not a pericem coefficient file; pericem does not overwrite it "
-                             f"(give another path, or remove the file)") from None
+            raise ValueError(
+                f"{what} {p}: exists and is not a pericem coefficient file; pericem does not overwrite it "
+                f"(give another path, or remove the file)"
+            ) from None
     folder = p.parent
     while not folder.exists():
         folder = folder.parent

@@ -31,7 +31,35 @@ class CoupledResult:
 
 def run_coupled(spec: dict) -> CoupledResult:
     d = _core.run_coupled(json.dumps(spec))
-    stats = {k: d[k] for k in ("cycles", "solves", "skipped_solves", "newton_iterations", "breakage_rounds", "bonds_broken", "factorizations", "pcg_iterations", "weak_holds", "local_modes", "stabilized_points", "transport_s", "mechanics_s", "wall_s", "evaluations", "hessian_evaluations", "assembly_s", "factorization_s", "triangular_solves", "solve_columns", "solve_s", "factor_nnz", "unknowns", "bonds")}
+    stats = {
+        k: d[k]
+        for k in (
+            "cycles",
+            "solves",
+            "skipped_solves",
+            "newton_iterations",
+            "breakage_rounds",
+            "bonds_broken",
+            "factorizations",
+            "pcg_iterations",
+            "weak_holds",
+            "local_modes",
+            "stabilized_points",
+            "transport_s",
+            "mechanics_s",
+            "wall_s",
+            "evaluations",
+            "hessian_evaluations",
+            "assembly_s",
+            "factorization_s",
+            "triangular_solves",
+            "solve_columns",
+            "solve_s",
+            "factor_nnz",
+            "unknowns",
+            "bonds",
+        )
+    }
     cycles = {}
     if "cycle_time" in d:
         nt = d["cycle_time"].size
@@ -50,8 +78,28 @@ def run_coupled(spec: dict) -> CoupledResult:
     points = d["points"].reshape(-1, 2) if "points" in d else None
     snaps = []
     for s in d.get("snapshots", []):
-        snaps.append({"label": s["label"], "time": s["time"], "u": s["u"].reshape(-1, 2), "w": s["w"], "c": s["c"], "intact": s["intact"].astype(bool)})
+        snaps.append(
+            {
+                "label": s["label"],
+                "time": s["time"],
+                "u": s["u"].reshape(-1, 2),
+                "w": s["w"],
+                "c": s["c"],
+                "intact": s["intact"].astype(bool),
+            }
+        )
     mode = d.get("failure_mode")
     if mode is not None and "shape" in mode:
         mode["shape"] = mode["shape"].reshape(-1, 2)
-    return CoupledResult(d["t_f"], d["t_F"], d["criterion"], bool(d["censored"]), int(d["preload_broken"]), stats, cycles, points, snaps, mode)
+    return CoupledResult(
+        d["t_f"],
+        d["t_F"],
+        d["criterion"],
+        bool(d["censored"]),
+        int(d["preload_broken"]),
+        stats,
+        cycles,
+        points,
+        snaps,
+        mode,
+    )

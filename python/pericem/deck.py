@@ -60,6 +60,7 @@ from pathlib import Path
 from typing import Any
 
 from .materials import NOMINAL, UNITS, MaterialInputs, degradation_bound
+from .scenarios import geometry
 
 ADMISSIBLE_N = (4, 8, 20, 36, 44, 56, 60, 68, 80, 88, 96, 108, 120)
 SCENARIOS = ("tension", "bending", "shrinkage_cylinder", "column")
@@ -153,32 +154,46 @@ class FloatList:
 
 
 MATERIAL_FIELDS = {
-    name: Field(float, lo, hi, unit=UNITS[name]) for name, (lo, hi) in {
-        "E": (1.0, 100.0), "dE": (-99.0, 0.0),
-        "K_Ic": (0.1, 20.0), "dK_Ic": (-19.0, 0.0),
-        "sigma_c": (1.0, 200.0), "dsigma_c": (-199.0, 0.0),
-        "D": (1e-4, 100.0), "dD": (0.0, 200.0),
-        "K": (0.0, 1000.0), "dK": (0.0, 1000.0),
+    name: Field(float, lo, hi, unit=UNITS[name])
+    for name, (lo, hi) in {
+        "E": (1.0, 100.0),
+        "dE": (-99.0, 0.0),
+        "K_Ic": (0.1, 20.0),
+        "dK_Ic": (-19.0, 0.0),
+        "sigma_c": (1.0, 200.0),
+        "dsigma_c": (-199.0, 0.0),
+        "D": (1e-4, 100.0),
+        "dD": (0.0, 200.0),
+        "K": (0.0, 1000.0),
+        "dK": (0.0, 1000.0),
         "d_alpha": (0.0, 0.05),
     }.items()
 }
 
-LATTICE_FIELDS = {"spacing": Field(float, 0.05, 2.0, unit="cm", default=0.5),
-                  "neighbours": Field(int, choices=ADMISSIBLE_N, default=20)}
+LATTICE_FIELDS = {
+    "spacing": Field(float, 0.05, 2.0, unit="cm", default=0.5),
+    "neighbours": Field(int, choices=ADMISSIBLE_N, default=20),
+}
 
-#: The column's options and their defaults (`pericem.scenarios.column.DEFAULTS` is
-#: these with the lattice's).
+#: The column's options and their defaults (`COLUMN_DEFAULTS`, which
+#: `pericem.scenarios.column.DEFAULTS` is, adds the lattice's).
 COLUMN_FIELDS = {
     "flaw_radius": Field(float, 0.05, 2.0, unit="cm", default=0.5),
     "flaw_selection": Field(str, choices=("radius", "area"), default="radius"),
     "no_fail_radius": Field(float, 0.0, 12.0, unit="cm", default=3.0),
-    "dt": Field(float, 1e-5, 0.05, unit="yr", default=0.001), "half_steps": Field(int, 1, 1000, default=2),
+    "dt": Field(float, 1e-5, 0.05, unit="yr", default=0.001),
+    "half_steps": Field(int, 1, 1000, default=2),
     "t_max": Field(float, 1e-3, 1000.0, unit="yr", default=10.0),
     "load_scale": Field(float, 1e-3, 10.0, unit="times the nominal force", default=1.0),
     "slider_bound": Field(float, 1e-4, 10.0, unit="cm", default=0.1),
-    "water_source": Field(bool, default=True), "subcycle": Field(bool, default=False),
-    "linear_prediction": Field(bool, default=True), "converged_prediction": Field(bool, default=False),
+    "water_source": Field(bool, default=True),
+    "subcycle": Field(bool, default=False),
+    "linear_prediction": Field(bool, default=True),
+    "converged_prediction": Field(bool, default=False),
 }
+
+#: every option of the column, the lattice's and `COLUMN_FIELDS`, with its default
+COLUMN_DEFAULTS = {name: f.default for name, f in {**LATTICE_FIELDS, **COLUMN_FIELDS}.items()}
 
 
 def check_material(values: dict, prefix: str = "material.") -> dict:
@@ -235,15 +250,19 @@ def admissible_spacings_near(spacing: float, lengths, lo: float, hi: float) -> l
     next above and next below `spacing`, those within [lo, hi]."""
     base = min(lengths)
     k0 = base / spacing
-    fits = (lambda k: spacing_divides(base / k, lengths))
+
+    def fits(k: int) -> bool:
+        return spacing_divides(base / k, lengths)
+
     above = next((base / k for k in range(max(1, math.floor(k0)), 0, -1) if fits(k)), None)
     below = next((base / k for k in range(max(1, math.ceil(k0)), math.ceil(k0) + 1000) if fits(k)), None)
     near = {s for s in (above, below) if s is not None and lo <= s <= hi and s != spacing}
     return sorted(near, reverse=True)
 
 
-def check_spacing_divides(name: str, spacing: float, lengths, what: str,
-                          why: str = "so the lattice would stop short of its edges") -> None:
+def check_spacing_divides(
+    name: str, spacing: float, lengths, what: str, why: str = "so the lattice would stop short of its edges"
+) -> None:
     """Refuse a spacing that does not divide `lengths` (`what`, the body in words): the
     lattice, anchored at the body's centre, would stop short of the edges and quietly
     change the body (s = 0.7 makes the 4 x 24 column 3.5 x 23.8 and moves t_f tenfold).
@@ -255,9 +274,11 @@ def check_spacing_divides(name: str, spacing: float, lengths, what: str,
     near = admissible_spacings_near(spacing, lengths, f.lo, f.hi)
     base = min(lengths)
     hint = " or ".join(f"{s!r} (= {base:g}/{round(base / s)})" for s in near) or "none in range"
-    raise DeckError(f"{name}: {spacing!r} cm does not divide {what} ({bad:g}/{spacing:g} = {bad / spacing:.6g} "
-                    f"is not a whole number), {why}; "
-                    f"nearest admissible spacings: {hint}")
+    raise DeckError(
+        f"{name}: {spacing!r} cm does not divide {what} ({bad:g}/{spacing:g} = {bad / spacing:.6g} "
+        f"is not a whole number), {why}; "
+        f"nearest admissible spacings: {hint}"
+    )
 
 
 SCHEMA = {
@@ -266,8 +287,13 @@ SCHEMA = {
     "material": _MaterialTable(),
     "column": COLUMN_FIELDS,
     "solver": {"penalty_beta": Field(float, 1.0, 1e8)},
-    "output": {"directory": Field(str), "vtu": Field(bool), "snapshots": FloatList(0.0, 1000.0),
-               "snapshot_every_cycles": Field(int, 1, 1_000_000), "cycles": Field(bool)},
+    "output": {
+        "directory": Field(str),
+        "vtu": Field(bool),
+        "snapshots": FloatList(0.0, 1000.0),
+        "snapshot_every_cycles": Field(int, 1, 1_000_000),
+        "cycles": Field(bool),
+    },
 }
 
 
@@ -313,16 +339,13 @@ def _body(scenario: str) -> tuple[tuple[float, ...], str, str]:
     centre, lattice.rs)."""
     short = "so the lattice would stop short of its edges"
     if scenario == "column":
-        from .scenarios.column import HEIGHT, WIDTH
-
+        WIDTH, HEIGHT = geometry.COLUMN_WIDTH, geometry.COLUMN_HEIGHT
         return (WIDTH, HEIGHT), f"the {WIDTH:g} x {HEIGHT:g} cm column", short
     if scenario == "tension":
-        from .scenarios.tension import HEIGHT, WIDTH
-
+        WIDTH, HEIGHT = geometry.TENSION_WIDTH, geometry.TENSION_HEIGHT
         return (WIDTH, HEIGHT), f"the {WIDTH:g} x {HEIGHT:g} cm tension specimen", short
     if scenario == "bending":
-        from .scenarios.bending import HEIGHT, LENGTH
-
+        LENGTH, HEIGHT = geometry.BEAM_LENGTH, geometry.BEAM_HEIGHT
         return (LENGTH, HEIGHT), f"the {LENGTH:g} x {HEIGHT:g} cm beam", short
     # the disk takes any spacing, but the rotation roller 2 cm from the centre
     # (shrinkage_cylinder.py) selects a point only where 2 cm is a whole number of spacings
@@ -346,8 +369,10 @@ def _check_used(d: dict) -> None:
         for k in d.get(table, {}):
             if k not in keys:
                 reads = ", ".join(f"{table}.{u}" for u in keys) or "none of its keys"
-                raise DeckError(f"{table}.{k}: the {d['scenario']} scenario does not use it (it runs the spec's "
-                                f"nominal material); it reads {reads}")
+                raise DeckError(
+                    f"{table}.{k}: the {d['scenario']} scenario does not use it (it runs the spec's "
+                    f"nominal material); it reads {reads}"
+                )
 
 
 def _check_lattice(scenario: str, spacing: float, neighbours: int) -> None:
@@ -415,8 +440,12 @@ def parse(text: str, source: str = "<deck>") -> Deck:
 #: a deck is a small text file; anything larger is not one
 MAX_DECK_BYTES = 1 << 20
 #: the byte-order marks of the Unicode encodings other than UTF-8 (longest first)
-_UNICODE_BOMS = ((codecs.BOM_UTF32_LE, "UTF-32"), (codecs.BOM_UTF32_BE, "UTF-32"),
-                 (codecs.BOM_UTF16_LE, "UTF-16"), (codecs.BOM_UTF16_BE, "UTF-16"))
+_UNICODE_BOMS = (
+    (codecs.BOM_UTF32_LE, "UTF-32"),
+    (codecs.BOM_UTF32_BE, "UTF-32"),
+    (codecs.BOM_UTF16_LE, "UTF-16"),
+    (codecs.BOM_UTF16_BE, "UTF-16"),
+)
 
 
 def load(path: str | Path) -> Deck:
@@ -448,6 +477,7 @@ def load(path: str | Path) -> Deck:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise DeckError(f"{name}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start}); "
-                        "save the deck as UTF-8") from None
+        raise DeckError(
+            f"{name}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start}); save the deck as UTF-8"
+        ) from None
     return parse(text, str(p))

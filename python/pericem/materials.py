@@ -17,8 +17,17 @@ from .units import mpa_to_gpa
 
 #: the table unit of every input (the messages print them)
 UNITS = {
-    "E": "GPa", "dE": "GPa", "K_Ic": "MPa cm^1/2", "dK_Ic": "MPa cm^1/2", "sigma_c": "MPa", "dsigma_c": "MPa",
-    "D": "cm^2/yr", "dD": "cm^2/yr", "K": "1/yr", "dK": "1/yr", "d_alpha": "",
+    "E": "GPa",
+    "dE": "GPa",
+    "K_Ic": "MPa cm^1/2",
+    "dK_Ic": "MPa cm^1/2",
+    "sigma_c": "MPa",
+    "dsigma_c": "MPa",
+    "D": "cm^2/yr",
+    "dD": "cm^2/yr",
+    "K": "1/yr",
+    "dK": "1/yr",
+    "d_alpha": "",
 }
 
 #: the properties that must stay positive when fully degraded: (pristine, change)
@@ -82,8 +91,10 @@ class MaterialInputs:
             if degraded > 0:
                 continue
             blamed, other = (p, d) if p in given and d not in given else (d, p)
-            raise ValueError(f"{prefix}{blamed}: {values[blamed]:g} with {other} = {values[other]:g} gives a degraded "
-                             f"{p} of {degraded:g} {UNITS[p]}; allowed: {degradation_bound(blamed, values)}")
+            raise ValueError(
+                f"{prefix}{blamed}: {values[blamed]:g} with {other} = {values[other]:g} gives a degraded "
+                f"{p} of {degraded:g} {UNITS[p]}; allowed: {degradation_bound(blamed, values)}"
+            )
 
     def engine(self) -> dict:
         """The core's Material (engine units: GPa, GPa cm^1/2)."""

@@ -104,9 +104,7 @@ def prepare_point_data(n: int, point_data: Mapping[str, ArrayLike]) -> dict[str,
         except (TypeError, ValueError) as exc:
             raise ValueError(f"point data {name!r} is not numeric: {exc}") from exc
         if arr.ndim == 0 or arr.shape[0] != n:
-            raise ValueError(
-                f"point data {name!r} has shape {arr.shape}, expected leading dimension {n}"
-            )
+            raise ValueError(f"point data {name!r} has shape {arr.shape}, expected leading dimension {n}")
         if arr.ndim == 1:
             conv = arr
         elif arr.ndim == 2 and arr.shape[1] == 2:
@@ -183,9 +181,7 @@ def write_vtu(
 
 
 def _pvd_text(entries: Sequence[Tuple[float, str]]) -> str:
-    root = ET.Element(
-        "VTKFile", type="Collection", version="0.1", byte_order="LittleEndian"
-    )
+    root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
     coll = ET.SubElement(root, "Collection")
     for time, file in entries:
         time = float(time)
@@ -194,9 +190,7 @@ def _pvd_text(entries: Sequence[Tuple[float, str]]) -> str:
         file = Path(file).as_posix()
         if Path(file).is_absolute():
             raise ValueError(f"PVD entries must be relative paths, got {file!r}")
-        ET.SubElement(
-            coll, "DataSet", timestep=repr(time), group="", part="0", file=file
-        )
+        ET.SubElement(coll, "DataSet", timestep=repr(time), group="", part="0", file=file)
     ET.indent(root, space="  ")
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
@@ -288,8 +282,9 @@ def _frame(columns: Mapping[str, ArrayLike]):
     return pd.DataFrame(data)
 
 
-def _write_table(path: PathLike, columns: Mapping[str, ArrayLike], suffix: str,
-                 writer: Callable[[object, str], None]) -> Path:
+def _write_table(
+    path: PathLike, columns: Mapping[str, ArrayLike], suffix: str, writer: Callable[[object, str], None]
+) -> Path:
     df = _frame(columns)
     with _atomic_target(path, suffix) as tmp:
         writer(df, tmp)
@@ -302,9 +297,7 @@ def write_table_csv(path: PathLike, columns: Mapping[str, ArrayLike]) -> Path:
     Floats are written with 17 significant digits (``%.17g``), enough to round-trip
     float64 exactly.
     """
-    return _write_table(
-        path, columns, ".csv", lambda df, tmp: df.to_csv(tmp, index=False, float_format="%.17g")
-    )
+    return _write_table(path, columns, ".csv", lambda df, tmp: df.to_csv(tmp, index=False, float_format="%.17g"))
 
 
 def write_table_parquet(path: PathLike, columns: Mapping[str, ArrayLike]) -> Path:
@@ -313,6 +306,4 @@ def write_table_parquet(path: PathLike, columns: Mapping[str, ArrayLike]) -> Pat
         import pyarrow  # noqa: F401
     except ImportError as exc:  # pragma: no cover - pyarrow is a dependency
         raise ImportError("write_table_parquet needs pyarrow (pip install pyarrow)") from exc
-    return _write_table(
-        path, columns, ".parquet", lambda df, tmp: df.to_parquet(tmp, engine="pyarrow", index=False)
-    )
+    return _write_table(path, columns, ".parquet", lambda df, tmp: df.to_parquet(tmp, engine="pyarrow", index=False))

@@ -53,8 +53,20 @@ from typing import Callable, TypeVar
 
 from .file_modes import as_if_created
 
-__all__ = ["MARKER", "TEMP_PREFIX", "ASIDE_PREFIX", "STALE_AGE_S", "OutputDirectoryError", "OutputDirectory",
-           "resolve", "read_marker", "write_marker", "make_temporary", "remove_stale", "restore_stale_asides"]
+__all__ = [
+    "MARKER",
+    "TEMP_PREFIX",
+    "ASIDE_PREFIX",
+    "STALE_AGE_S",
+    "OutputDirectoryError",
+    "OutputDirectory",
+    "resolve",
+    "read_marker",
+    "write_marker",
+    "make_temporary",
+    "remove_stale",
+    "restore_stale_asides",
+]
 
 MARKER = ".pericem-output"
 TEMP_PREFIX = ".pericem-tmp-"
@@ -139,8 +151,7 @@ def _existing_reason(path: Path, overwrite: bool) -> str | None:
         return f"cannot be read ({e.strerror})"
     marker = read_marker(path)
     if marker is None:
-        return (f"is a non-empty folder that pericem did not write (no {MARKER}); "
-                "give a new or empty folder")
+        return f"is a non-empty folder that pericem did not write (no {MARKER}); give a new or empty folder"
     foreign = sorted(_contents(path) - set(marker.get("entries", [])))
     if foreign:
         shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
@@ -176,9 +187,15 @@ def _pid_running(pid: int) -> bool:
 def _marker_record(writer: str, entries: list[str]) -> dict:
     from . import __version__
 
-    return {"written_by": "pericem", "writer": writer, "version": __version__,
-            "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-            "pid": os.getpid(), "host": socket.gethostname(), "entries": entries}
+    return {
+        "written_by": "pericem",
+        "writer": writer,
+        "version": __version__,
+        "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "entries": entries,
+    }
 
 
 def write_marker(folder: Path, writer: str, entries: list[str] = ()) -> None:
@@ -201,7 +218,7 @@ def _creator_pid(name: str, prefix: str) -> int | None:
     """The PID in a name `<prefix><pid>-...` (None: not such a name)."""
     if not name.startswith(prefix):
         return None
-    pid = name[len(prefix):].split("-", 1)[0]
+    pid = name[len(prefix) :].split("-", 1)[0]
     return int(pid) if pid.isdigit() else None
 
 
@@ -254,7 +271,7 @@ def restore_stale_asides(parent: Path) -> list[Path]:
     output is in place). Returns the entries settled."""
     done = []
     for entry in _stale_siblings(parent, ASIDE_PREFIX):
-        parts = entry.name[len(ASIDE_PREFIX):].split("-", 2)
+        parts = entry.name[len(ASIDE_PREFIX) :].split("-", 2)
         target = parent / parts[-1]
         try:
             if len(parts) == 3 and not target.exists() and not target.is_symlink():
@@ -277,8 +294,15 @@ class OutputDirectory:
     given: str | None = None
 
     @classmethod
-    def checked(cls, raw: str | os.PathLike[str], *, flag: str, overwrite: bool = False,
-                base: Path | None = None, deck: str | os.PathLike[str] | None = None) -> "OutputDirectory":
+    def checked(
+        cls,
+        raw: str | os.PathLike[str],
+        *,
+        flag: str,
+        overwrite: bool = False,
+        base: Path | None = None,
+        deck: str | os.PathLike[str] | None = None,
+    ) -> "OutputDirectory":
         """The folder `raw` (given with `flag`; relative to `base`, default the working
         directory) after every check; raises OutputDirectoryError before anything is
         written."""
@@ -295,8 +319,11 @@ class OutputDirectory:
 
     def check(self, deck: Path | None = None) -> None:
         """Raise OutputDirectoryError if this folder may not be written (now)."""
-        for reason in (_protected_reason(self.path, deck), _existing_reason(self.path, self.overwrite),
-                       _unwritable_reason(self.path)):
+        for reason in (
+            _protected_reason(self.path, deck),
+            _existing_reason(self.path, self.overwrite),
+            _unwritable_reason(self.path),
+        ):
             if reason is not None:
                 raise self._refuse(reason)
 
@@ -309,8 +336,10 @@ class OutputDirectory:
         except OSError as e:
             raise self._refuse(f"cannot be created in {parent} ({e.strerror})") from None
         if cleaned:
-            print(f"pericem: cleaned up {len(cleaned)} leftover folder(s) of interrupted runs in {parent}",
-                  file=sys.stderr)
+            print(
+                f"pericem: cleaned up {len(cleaned)} leftover folder(s) of interrupted runs in {parent}",
+                file=sys.stderr,
+            )
         return tmp
 
     def write(self, fill: Callable[[Path], T], writer: str) -> T:

@@ -12,8 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _core
-from . import coefficients as _coefficients
+from . import _core, coefficients as _coefficients
 from .materials import NOMINAL, MaterialInputs
 
 
@@ -52,7 +51,14 @@ def pin(name: str, region: dict, centre, displacement=(0.0, 0.0)) -> dict:
 
 
 def slider_pin(name: str, region: dict, centre, direction, force: float) -> dict:
-    return {"name": name, "region": region, "kind": "slider_pin", "centre": list(centre), "direction": list(direction), "force": force}
+    return {
+        "name": name,
+        "region": region,
+        "kind": "slider_pin",
+        "centre": list(centre),
+        "direction": list(direction),
+        "force": force,
+    }
 
 
 def problem(
@@ -123,7 +129,22 @@ def solve_static(spec: dict, load_factors, stop_after_drop: tuple[str, int, floa
     n = d["points"].size // 2
     steps = d["load_factor"].size
     names = list(d["constraint_names"])
-    info = {"intact": d["intact"].astype(bool)} | {k: d[k] for k in ("solves", "broken", "stages_broken", "n_unknowns", "pattern_nnz", "factor_nnz", "n_factorizations", "penalty_eps", "horizon", "dv", "wall_s")}
+    info = {"intact": d["intact"].astype(bool)} | {
+        k: d[k]
+        for k in (
+            "solves",
+            "broken",
+            "stages_broken",
+            "n_unknowns",
+            "pattern_nnz",
+            "factor_nnz",
+            "n_factorizations",
+            "penalty_eps",
+            "horizon",
+            "dv",
+            "wall_s",
+        )
+    }
     return StaticResult(
         points=d["points"].reshape(n, 2),
         u=d["u"].reshape(n, 2),
@@ -142,7 +163,9 @@ def solve_static(spec: dict, load_factors, stop_after_drop: tuple[str, int, floa
 
 
 def build_body(shape: dict, spacing: float, neighbours: int = 20, slits: list[dict] | None = None) -> dict:
-    d = _core.build_body(json.dumps({"shape": shape, "spacing": spacing, "neighbours": neighbours, "slits": slits or []}))
+    d = _core.build_body(
+        json.dumps({"shape": shape, "spacing": spacing, "neighbours": neighbours, "slits": slits or []})
+    )
     d["points"] = d["points"].reshape(-1, 2)
     d["bonds"] = d["bonds"].reshape(-1, 2).astype(np.int64)
     return d

@@ -68,55 +68,110 @@ MATERIAL_UNITS = {k: u or "1" for k, u in _MATERIAL_TABLE_UNITS.items()}
 
 #: the core's Material (engine units, `MaterialInputs.engine`)
 ENGINE_MATERIAL_UNITS = {
-    "youngs_modulus": "GPa", "toughness": "GPa cm^1/2", "compressive_strength": "GPa",
-    "diffusivity": "cm^2/yr", "reaction_rate": "1/yr", "shrinkage": "1",
+    "youngs_modulus": "GPa",
+    "toughness": "GPa cm^1/2",
+    "compressive_strength": "GPa",
+    "diffusivity": "cm^2/yr",
+    "reaction_rate": "1/yr",
+    "shrinkage": "1",
 }
 
 #: the column's options (`pericem.scenarios.column.DEFAULTS`)
 COLUMN_OPTION_UNITS = {
-    "spacing": "cm", "neighbours": "1", "flaw_radius": "cm", "flaw_selection": "-",
-    "no_fail_radius": "cm", "dt": "yr", "half_steps": "1", "t_max": "yr", "load_scale": "1",
-    "slider_bound": "cm", "water_source": "-", "subcycle": "-", "linear_prediction": "-",
+    "spacing": "cm",
+    "neighbours": "1",
+    "flaw_radius": "cm",
+    "flaw_selection": "-",
+    "no_fail_radius": "cm",
+    "dt": "yr",
+    "half_steps": "1",
+    "t_max": "yr",
+    "load_scale": "1",
+    "slider_bound": "cm",
+    "water_source": "-",
+    "subcycle": "-",
+    "linear_prediction": "-",
     "converged_prediction": "-",
 }
 
 #: the lattice record (`lattice`)
-LATTICE_UNITS = {"neighbours": "1", "spacing": "cm", "horizon": "cm", "h_over_s": "1",
-                 "points": "1", "bonds": "1", "point_area": "cm^2"}
+LATTICE_UNITS = {
+    "neighbours": "1",
+    "spacing": "cm",
+    "horizon": "cm",
+    "h_over_s": "1",
+    "points": "1",
+    "bonds": "1",
+    "point_area": "cm^2",
+}
 
 #: the column's QoIs and the rest of its summary (scenarios/column_output.py)
 COLUMN_RESULT_UNITS = {
-    "scenario": "-", "pericem_version": "-",
-    "t_f": "yr", "t_F": "yr", "criterion": "-", "censored": "-", "preload_broken": "1",
-    "flaw.selection": "-", "flaw.radius": "cm", "flaw.points": "1", "flaw.area": "cm^2",
-    "flaw.nominal_area": "cm^2", "coefficients.neighbours": "1",
+    "scenario": "-",
+    "pericem_version": "-",
+    "t_f": "yr",
+    "t_F": "yr",
+    "criterion": "-",
+    "censored": "-",
+    "preload_broken": "1",
+    "flaw.selection": "-",
+    "flaw.radius": "cm",
+    "flaw.points": "1",
+    "flaw.area": "cm^2",
+    "flaw.nominal_area": "cm^2",
+    "coefficients.neighbours": "1",
     # the lowest tangent mode: eigenvalue relative to the point stiffness, effective
     # number of points, centre, index of its largest point, share of the slider
-    "failure_mode.eigenvalue": "1", "failure_mode.participation": "1", "failure_mode.centre": "cm",
-    "failure_mode.peak_point": "1", "failure_mode.slider_share": "1", "failure_mode.iterations": "1",
+    "failure_mode.eigenvalue": "1",
+    "failure_mode.participation": "1",
+    "failure_mode.centre": "cm",
+    "failure_mode.peak_point": "1",
+    "failure_mode.slider_share": "1",
+    "failure_mode.iterations": "1",
     "failure_mode.converged": "-",
-    "snapshots.index": "1", "snapshots.label": "-", "snapshots.time": "yr", "snapshots.file": "-",
+    "snapshots.index": "1",
+    "snapshots.label": "-",
+    "snapshots.time": "yr",
+    "snapshots.file": "-",
     # fields/column.pvd point data and cycles.csv columns
-    "fields.u": "cm", "fields.w": "1", "fields.c": "1", "fields.damage": "1", "fields.soft_mode": "1",
-    "cycles.cycle_end": "yr", "cycles.bonds_broken": "1", "cycles.rounds": "1", "cycles.predictions": "1",
-    "cycles.solves": "1", "cycles.newton_iterations": "1", "cycles.slider_<k>": "cm",
+    "fields.u": "cm",
+    "fields.w": "1",
+    "fields.c": "1",
+    "fields.damage": "1",
+    "fields.soft_mode": "1",
+    "cycles.cycle_end": "yr",
+    "cycles.bonds_broken": "1",
+    "cycles.rounds": "1",
+    "cycles.predictions": "1",
+    "cycles.solves": "1",
+    "cycles.newton_iterations": "1",
+    "cycles.slider_<k>": "cm",
 }
 
 #: the study model outputs whose unit the model knows (others: "1")
 QOI_UNITS = {"t_f": "yr", "t_F": "yr", "criterion": "-", "censored": "-", "y": "1"}
 
 #: the meta columns of a study export (store.py)
-EXPORT_META_UNITS = {"sample": "1", "status": "-", "error": "-", "wall_s": "s", "worker": "-",
-                     "attempts": "1", "finished_at": "s since 1970-01-01 UTC"}
+EXPORT_META_UNITS = {
+    "sample": "1",
+    "status": "-",
+    "error": "-",
+    "wall_s": "s",
+    "worker": "-",
+    "attempts": "1",
+    "finished_at": "s since 1970-01-01 UTC",
+}
 
 
 # -- code -------------------------------------------------------------------------------
 
+
 def _git(*args: str) -> str | None:
     """stdout of a read-only git command run in the package folder, or None."""
     try:
-        out = subprocess.run(["git", "--no-optional-locks", *args], cwd=PACKAGE_DIR,
-                             capture_output=True, text=True, timeout=10)
+        out = subprocess.run(
+            ["git", "--no-optional-locks", *args], cwd=PACKAGE_DIR, capture_output=True, text=True, timeout=10
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout if out.returncode == 0 else None
@@ -193,6 +248,7 @@ def software_line(code: Mapping[str, Any] | None = None) -> str:
 
 # -- lattice and coefficients -------------------------------------------------------------
 
+
 def lattice(shape: dict, spacing: float, neighbours: int, slits: list | None = None) -> dict | None:
     """The lattice of a body: N, s, the horizon h (the core's, from its horizon table),
     h/s, the number of points and of bonds, and the area of one point. None when the
@@ -203,9 +259,12 @@ def lattice(shape: dict, spacing: float, neighbours: int, slits: list | None = N
         return None
     body = build_body(shape, spacing, neighbours, slits)
     return {
-        "neighbours": int(neighbours), "spacing": float(spacing), "horizon": float(body["horizon"]),
+        "neighbours": int(neighbours),
+        "spacing": float(spacing),
+        "horizon": float(body["horizon"]),
         "h_over_s": float(body["horizon"]) / float(spacing),
-        "points": int(len(body["points"])), "bonds": int(len(body["bonds"])),
+        "points": int(len(body["points"])),
+        "bonds": int(len(body["bonds"])),
         "point_area": float(body["dv"]),
     }
 
@@ -219,6 +278,7 @@ def coefficients_record(neighbours: int | None = None) -> dict:
 
 
 # -- units --------------------------------------------------------------------------------
+
 
 def _unit_of_stat(name: str) -> str:
     """The solver statistics: times end in _s (seconds of wall time), the rest count."""
@@ -238,20 +298,21 @@ def column_units(stats: Mapping[str, Any] = ()) -> dict[str, str]:
 
 # -- records -------------------------------------------------------------------------------
 
+
 def effective_column_options(options: Mapping[str, Any]) -> dict[str, Any]:
     """The column's DEFAULTS with `options` over them: every option the run used."""
-    from .scenarios.column import DEFAULTS
+    from .deck import COLUMN_DEFAULTS
 
-    return {**DEFAULTS, **dict(options)}
+    return {**COLUMN_DEFAULTS, **dict(options)}
 
 
 def column_lattice(options: Mapping[str, Any]) -> dict | None:
     """The lattice of a column under `options` (the 4 x 24 rectangle at s and N)."""
     from .problem import rectangle
-    from .scenarios.column import HEIGHT, WIDTH
+    from .scenarios.geometry import COLUMN_HEIGHT, COLUMN_WIDTH
 
     o = effective_column_options(options)
-    return lattice(rectangle(0, 0, WIDTH, HEIGHT), o["spacing"], o["neighbours"])
+    return lattice(rectangle(0, 0, COLUMN_WIDTH, COLUMN_HEIGHT), o["spacing"], o["neighbours"])
 
 
 def column_record(material, options: Mapping[str, Any], stats: Mapping[str, Any] = ()) -> dict:
@@ -286,13 +347,27 @@ def _leaf_units(prefix: str, value: Any, units: dict[str, str], known: Mapping[s
 #: the quantities of the verification decks' summaries (cli.py _run_deck)
 DECK_RESULT_UNITS = {
     # A3 bending (forces per unit thickness of the 2D body)
-    "spacing": "cm", "force": "GPa cm", "deflection": "cm", "slope": "GPa",
-    "slope_timoshenko": "GPa", "slope_bending_only": "GPa",
+    "spacing": "cm",
+    "force": "GPa cm",
+    "deflection": "cm",
+    "slope": "GPa",
+    "slope_timoshenko": "GPa",
+    "slope_bending_only": "GPa",
     # A2 tension, with the lattice tensor's moduli
-    "E_interior": "GPa", "nu_interior": "1", "E_from_reaction": "GPa",
-    "C1111": "GPa", "C1122": "GPa", "ratio": "1", "E_axis": "GPa", "nu_axis": "1", "E_45": "GPa", "nu_45": "1",
+    "E_interior": "GPa",
+    "nu_interior": "1",
+    "E_from_reaction": "GPa",
+    "C1111": "GPa",
+    "C1122": "GPa",
+    "ratio": "1",
+    "E_axis": "GPa",
+    "nu_axis": "1",
+    "E_45": "GPa",
+    "nu_45": "1",
     # A6 shrinkage cylinder: inner radius, horizon, error of u_r
-    "r_i": "cm", "h": "cm", "max_rel_error": "1",
+    "r_i": "cm",
+    "h": "cm",
+    "max_rel_error": "1",
 }
 
 
@@ -308,8 +383,12 @@ def deck_record(summary: Mapping[str, Any], spec: Mapping[str, Any]) -> dict:
     units = {f"engine_material.{k}": u for k, u in ENGINE_MATERIAL_UNITS.items()}
     _leaf_units("", {k: v for k, v in summary.items() if k != "provenance"}, units, DECK_RESULT_UNITS)
     units |= {f"lattice.{k}": u for k, u in LATTICE_UNITS.items()}
-    units |= {"options.spacing": "cm", "options.neighbours": "1", "options.solver.penalty_beta": "1",
-              "options.constraints": "cm (displacements), GPa cm (forces)"}
+    units |= {
+        "options.spacing": "cm",
+        "options.neighbours": "1",
+        "options.solver.penalty_beta": "1",
+        "options.constraints": "cm (displacements), GPa cm (forces)",
+    }
     return {
         "code": code_identity(),
         "coefficients": coefficients_record(b["neighbours"]),
@@ -322,15 +401,14 @@ def deck_record(summary: Mapping[str, Any], spec: Mapping[str, Any]) -> dict:
 
 def effective_model_options(model: str, options: Mapping[str, Any]) -> dict[str, Any]:
     """Every option of a study model: its schema's defaults (models.py), for the column
-    the column's DEFAULTS as well (when the column can be imported here), with the
-    study's `options` over them."""
+    the column's DEFAULTS as well (`deck.COLUMN_DEFAULTS`), with the study's `options`
+    over them."""
     from .studies.models import get_model
 
     spec = get_model(model)
     out = {o.name: o.default for o in spec.options}
     if model == "column":
-        with contextlib.suppress(ImportError):
-            out |= effective_column_options({})
+        out |= effective_column_options({})
     return {**out, **dict(options)}
 
 
@@ -371,8 +449,15 @@ def study_output_record(study) -> dict:
     units |= {q: QOI_UNITS.get(q, "1") for q in d.model_spec.outputs}
     return {
         "code": code_identity(),
-        "study": {"path": str(Path(study.path).absolute()), "model": d.model, "sampler": d.sampler,
-                  "n": d.n, "seed": d.seed, "n_rows": d.n_rows, "options": d.options},
+        "study": {
+            "path": str(Path(study.path).absolute()),
+            "model": d.model,
+            "sampler": d.sampler,
+            "n": d.n,
+            "seed": d.seed,
+            "n_rows": d.n_rows,
+            "options": d.options,
+        },
         "study_provenance": made,
         "study_provenance_recomputed": not recorded,
         "units": units,
@@ -481,4 +566,3 @@ def read_png_metadata(path) -> dict:
 
     with Image.open(path) as im:
         return json.loads(im.text["Description"])
-

@@ -50,6 +50,8 @@ import math
 import os
 from dataclasses import dataclass
 
+from .scenarios import geometry
+
 #: bytes per entry of the factor, per bond and per unknown (fitted, see above)
 BYTES_PER_FACTOR_ENTRY = 18.0
 BYTES_PER_BOND = 400.0
@@ -86,8 +88,10 @@ class Estimate:
 
     def describe(self) -> str:
         """One line: the sizes and the estimates."""
-        return (f"{self.points:,} points, {self.bonds:,} bonds, {self.factor_entries:,} factor entries: "
-                f"about {_bytes(self.memory_bytes)} and {_seconds(self.seconds)}")
+        return (
+            f"{self.points:,} points, {self.bonds:,} bonds, {self.factor_entries:,} factor entries: "
+            f"about {_bytes(self.memory_bytes)} and {_seconds(self.seconds)}"
+        )
 
 
 def _bytes(b: float) -> str:
@@ -116,8 +120,17 @@ def horizon_ratio(neighbours: int) -> float:
     return math.sqrt(neighbours / (2.0 * math.pi))
 
 
-def estimate(points: int, area: float, perimeter: float, short_side: float, spacing: float, neighbours: int,
-             *, factorizations: float, cycles: float = 0.0) -> Estimate:
+def estimate(
+    points: int,
+    area: float,
+    perimeter: float,
+    short_side: float,
+    spacing: float,
+    neighbours: int,
+    *,
+    factorizations: float,
+    cycles: float = 0.0,
+) -> Estimate:
     """The estimate for a body of `points` lattice points, `area` [cm^2], `perimeter`
     [cm] and band width `short_side` [cm] (the side across the band ordering), with
     `factorizations` of the stiffness and `cycles` transport cycles."""
@@ -128,41 +141,56 @@ def estimate(points: int, area: float, perimeter: float, short_side: float, spac
     bandwidth = min(unknowns, ENVELOPE_FILL * 4.0 * short_side * m / spacing)
     entries = int(unknowns * bandwidth)
     memory = BYTES_PER_FACTOR_ENTRY * entries + BYTES_PER_BOND * bonds + BYTES_PER_UNKNOWN * unknowns
-    seconds = (factorizations * (SECONDS_PER_FACTOR_UNIT * unknowns * bandwidth**2 + SECONDS_PER_BOND_FACTORIZATION * bonds)
-               + SECONDS_PER_BOND_CYCLE * bonds * cycles)
+    seconds = (
+        factorizations * (SECONDS_PER_FACTOR_UNIT * unknowns * bandwidth**2 + SECONDS_PER_BOND_FACTORIZATION * bonds)
+        + SECONDS_PER_BOND_CYCLE * bonds * cycles
+    )
     return Estimate(points, bonds, unknowns, entries, memory, seconds)
 
 
-def rectangle_estimate(width: float, height: float, spacing: float, neighbours: int, *,
-                       factorizations: float, cycles: float = 0.0) -> Estimate:
+def rectangle_estimate(
+    width: float, height: float, spacing: float, neighbours: int, *, factorizations: float, cycles: float = 0.0
+) -> Estimate:
     """`estimate` for a `width` x `height` rectangle."""
-    return estimate(rectangle_points(width, height, spacing), width * height, 2.0 * (width + height),
-                    min(width, height), spacing, neighbours, factorizations=factorizations, cycles=cycles)
+    return estimate(
+        rectangle_points(width, height, spacing),
+        width * height,
+        2.0 * (width + height),
+        min(width, height),
+        spacing,
+        neighbours,
+        factorizations=factorizations,
+        cycles=cycles,
+    )
 
 
-def column_estimate(width: float, height: float, spacing: float, neighbours: int, t_max: float, dt: float,
-                    half_steps: int) -> Estimate:
+def column_estimate(
+    width: float, height: float, spacing: float, neighbours: int, t_max: float, dt: float, half_steps: int
+) -> Estimate:
     """A column run to failure (FACTORIZATIONS_PER_NEIGHBOUR * N factorizations) with
     its transport up to t_max (t_max / (dt * half_steps) cycles)."""
-    return rectangle_estimate(width, height, spacing, neighbours,
-                              factorizations=FACTORIZATIONS_PER_NEIGHBOUR * neighbours,
-                              cycles=t_max / (dt * half_steps))
+    return rectangle_estimate(
+        width,
+        height,
+        spacing,
+        neighbours,
+        factorizations=FACTORIZATIONS_PER_NEIGHBOUR * neighbours,
+        cycles=t_max / (dt * half_steps),
+    )
 
 
 def verification_estimate(scenario: str, spacing: float, neighbours: int) -> Estimate:
     """A verification run (static: a few factorizations) of `scenario`'s body."""
     if scenario == "shrinkage_cylinder":
-        from .scenarios.shrinkage_cylinder import R_OUT
-
+        R_OUT = geometry.CYLINDER_R_OUT
         area = math.pi * R_OUT**2
         points = int(2.0 * area / spacing**2)
         # the band runs across chords whose mean length is pi R / 2
         return estimate(points, area, 2 * math.pi * R_OUT, math.pi * R_OUT / 2, spacing, neighbours, factorizations=3)
     if scenario == "tension":
-        from .scenarios.tension import HEIGHT, WIDTH
+        WIDTH, HEIGHT = geometry.TENSION_WIDTH, geometry.TENSION_HEIGHT
     else:
-        from .scenarios.bending import HEIGHT
-        from .scenarios.bending import LENGTH as WIDTH
+        WIDTH, HEIGHT = geometry.BEAM_LENGTH, geometry.BEAM_HEIGHT
     return rectangle_estimate(WIDTH, HEIGHT, spacing, neighbours, factorizations=3)
 
 
@@ -208,12 +236,19 @@ def check(est: Estimate, what: str = "the run") -> Estimate:
     memory available or the time budget; else return it."""
     memory = available_memory_bytes()
     if memory is not None and est.memory_bytes > memory:
-        limit = (f"${MEMORY_ENV} = {_bytes(memory)}" if os.environ.get(MEMORY_ENV, "").strip()
-                 else f"the {_bytes(memory)} available on this machine")
-        raise ResourceError(f"{what} needs about {_bytes(est.memory_bytes)} of memory, more than {limit} "
-                            f"({est.describe()}); use a coarser spacing or fewer neighbours")
+        limit = (
+            f"${MEMORY_ENV} = {_bytes(memory)}"
+            if os.environ.get(MEMORY_ENV, "").strip()
+            else f"the {_bytes(memory)} available on this machine"
+        )
+        raise ResourceError(
+            f"{what} needs about {_bytes(est.memory_bytes)} of memory, more than {limit} "
+            f"({est.describe()}); use a coarser spacing or fewer neighbours"
+        )
     budget = time_budget_s()
     if budget is not None and est.seconds > budget:
-        raise ResourceError(f"{what} would take about {_seconds(est.seconds)}, more than ${TIME_ENV} = {budget:g} s "
-                            f"({est.describe()}); use a coarser spacing, fewer neighbours, or a larger budget")
+        raise ResourceError(
+            f"{what} would take about {_seconds(est.seconds)}, more than ${TIME_ENV} = {budget:g} s "
+            f"({est.describe()}); use a coarser spacing, fewer neighbours, or a larger budget"
+        )
     return est

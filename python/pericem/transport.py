@@ -25,8 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _core
-from . import coefficients as _coefficients
+from . import _core, coefficients as _coefficients
 from .materials import NOMINAL, MaterialInputs
 
 

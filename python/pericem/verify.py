@@ -4,8 +4,16 @@ from __future__ import annotations
 
 from typing import Callable
 
-from .scenarios import (bending, compression, horizon_table, notched_bending, radial_diffusion, reaction_front,
-                        shrinkage_cylinder, tension)
+from .scenarios import (
+    bending,
+    compression,
+    horizon_table,
+    notched_bending,
+    radial_diffusion,
+    reaction_front,
+    shrinkage_cylinder,
+    tension,
+)
 from .scenarios.record import Record
 
 
@@ -43,8 +51,16 @@ def _a8() -> list[Record]:
     return reaction_front.records(reaction_front.run())
 
 
-CASES: dict[str, Callable[[], list[Record]]] = {"A1": _a1, "A2": _a2, "A3": _a3, "A4": _a4, "A5": _a5, "A6": _a6,
-                                               "A7": _a7, "A8": _a8}
+CASES: dict[str, Callable[[], list[Record]]] = {
+    "A1": _a1,
+    "A2": _a2,
+    "A3": _a3,
+    "A4": _a4,
+    "A5": _a5,
+    "A6": _a6,
+    "A7": _a7,
+    "A8": _a8,
+}
 
 
 def run(cases: list[str] | None = None) -> list[Record]:
@@ -62,7 +78,15 @@ def table(records: list[Record]) -> str:
     rows = [("case", "quantity", "value", "reference", "tol", "result")]
     for r in records:
         res = "report" if r.passed is None else ("PASS" if r.passed else "FAIL")
-        rows.append((r.case, r.quantity, f"{r.value:.6g}", "" if r.reference is None else f"{r.reference:.6g}",
-                     "" if r.tolerance is None else f"{r.tolerance:g}", res))
+        rows.append(
+            (
+                r.case,
+                r.quantity,
+                f"{r.value:.6g}",
+                "" if r.reference is None else f"{r.reference:.6g}",
+                "" if r.tolerance is None else f"{r.tolerance:g}",
+                res,
+            )
+        )
     w = [max(len(row[i]) for row in rows) for i in range(6)]
     return "\n".join("  ".join(c.ljust(w[i]) for i, c in enumerate(row)) for row in rows)

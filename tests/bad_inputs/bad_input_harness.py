@@ -54,12 +54,27 @@ def _env(extra: dict | None = None) -> dict:
 
 
 def run_cli(args, cwd: Path, env: dict | None = None, stdin: str | None = None, timeout: float = 120):
-    return subprocess.run([sys.executable, "-m", "pericem.cli", *map(str, args)], cwd=cwd, env=_env(env),
-                          capture_output=True, text=True, input=stdin, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "pericem.cli", *map(str, args)],
+        cwd=cwd,
+        env=_env(env),
+        capture_output=True,
+        text=True,
+        input=stdin,
+        timeout=timeout,
+    )
 
 
-def refused(args, cwd: Path, *, code: int = 2, says: tuple[str, ...] = (), watch: tuple[Path, ...] = (),
-            env: dict | None = None, stdin: str | None = None) -> Refusal:
+def refused(
+    args,
+    cwd: Path,
+    *,
+    code: int = 2,
+    says: tuple[str, ...] = (),
+    watch: tuple[Path, ...] = (),
+    env: dict | None = None,
+    stdin: str | None = None,
+) -> Refusal:
     """Run the CLI and assert a clean refusal: exit `code`, every string of `says` in
     stderr (case-insensitive), no traceback, and no change under `cwd` and `watch`."""
     before = tree_state(cwd, *watch)

@@ -49,8 +49,9 @@ def api_refused(call: str, cwd: Path, *, says: tuple[str, ...], exc: str = "Valu
     code = textwrap.dedent(PRELUDE) + textwrap.dedent(RUNNER).format(call=call)
     before = tree_state(cwd)
     t = time.perf_counter()
-    p = subprocess.run([sys.executable, "-"], input=code, cwd=cwd, env=_env(), capture_output=True, text=True,
-                       timeout=within_s)
+    p = subprocess.run(
+        [sys.executable, "-"], input=code, cwd=cwd, env=_env(), capture_output=True, text=True, timeout=within_s
+    )
     assert time.perf_counter() - t < within_s
     assert tree_state(cwd) == before
     # a negative code is a signal (SIGABRT from a failed Rust allocation, SIGSEGV)
@@ -64,31 +65,68 @@ def api_refused(call: str, cwd: Path, *, says: tuple[str, ...], exc: str = "Valu
 
 
 CASES = {
-    "build_body spacing 0": ("problem.build_body(BAR, 0.0)", ("invalid input: body.spacing: must be a finite length > 0 cm, got 0",)),
-    "build_body spacing negative": ("problem.build_body(BAR, -0.5)", ("body.spacing: must be a finite length > 0 cm, got -0.5",)),
-    "build_body 1e9 neighbours": ("problem.build_body(BAR, 0.5, neighbours=10**9)",
-                                  ("body.neighbours: 1000000000 admits no horizon; allowed: 4, 8, 20",)),
-    "build_body spacing in the wrong unit": ("problem.build_body(BAR, 1e-5)",
-                                             ("body.spacing: s = 0.00001 cm gives about", "the limit is 5e7")),
-    "build_body negative radius": ("problem.build_body(problem.disk(0.0, 0.0, -1.0), 0.5)",
-                                   ("body.shape.radius: must be a finite length >= 0 cm, got -1",)),
-    "build_body NaN in the JSON": ("problem.build_body(problem.disk(0.0, 0.0, float('nan')), 0.5)", ("specification error",)),
-    "solve_static NaN load factor": ("problem.solve_static(static(), [0.5, float('nan')])", ("load_factors[1]: must be finite",)),
-    "solve_static absurd Woodbury rank": ("problem.solve_static(static(solver={'low_rank_max': 10**9}), [1.0])",
-                                          ("solver.low_rank_max: must be in [0, 1024]",)),
-    "solve_static negative penalty": ("problem.solve_static(static(solver={'penalty_beta': -1.0}), [1.0])",
-                                      ("solver.penalty_beta: must be finite and > 0, got -1",)),
-    "solve_static zero normal": ("problem.solve_static(problem.problem(BAR, 0.5, [problem.roller('r', BAR, (0.0, 0.0))], coefficients=COEFFICIENTS), [1.0])",
-                                 ("constraints.r.normal: must be a finite vector of non-zero length",)),
-    "transport dt 0": ("transport.run_transport(transport.spec(transport.body(BAR), dt=0.0, times=[0.1], coefficients=COEFFICIENTS))",
-                       ("dt: must be a finite step > 0 yr, got 0",)),
-    "transport dt 1e-12": ("transport.run_transport(transport.spec(transport.body(BAR), dt=1e-12, times=[1.0], coefficients=COEFFICIENTS))",
-                           ("dt: 0.000000000001 yr needs 1.000e12 steps", "the limit is 1e8")),
-    "coupled t_max 1e9": ("coupled.run_coupled(column_like(1e9))", ("run.t_max: 1000000000 yr in cycles of 0.002 yr", "the limit is 1e8")),
+    "build_body spacing 0": (
+        "problem.build_body(BAR, 0.0)",
+        ("invalid input: body.spacing: must be a finite length > 0 cm, got 0",),
+    ),
+    "build_body spacing negative": (
+        "problem.build_body(BAR, -0.5)",
+        ("body.spacing: must be a finite length > 0 cm, got -0.5",),
+    ),
+    "build_body 1e9 neighbours": (
+        "problem.build_body(BAR, 0.5, neighbours=10**9)",
+        ("body.neighbours: 1000000000 admits no horizon; allowed: 4, 8, 20",),
+    ),
+    "build_body spacing in the wrong unit": (
+        "problem.build_body(BAR, 1e-5)",
+        ("body.spacing: s = 0.00001 cm gives about", "the limit is 5e7"),
+    ),
+    "build_body negative radius": (
+        "problem.build_body(problem.disk(0.0, 0.0, -1.0), 0.5)",
+        ("body.shape.radius: must be a finite length >= 0 cm, got -1",),
+    ),
+    "build_body NaN in the JSON": (
+        "problem.build_body(problem.disk(0.0, 0.0, float('nan')), 0.5)",
+        ("specification error",),
+    ),
+    "solve_static NaN load factor": (
+        "problem.solve_static(static(), [0.5, float('nan')])",
+        ("load_factors[1]: must be finite",),
+    ),
+    "solve_static absurd Woodbury rank": (
+        "problem.solve_static(static(solver={'low_rank_max': 10**9}), [1.0])",
+        ("solver.low_rank_max: must be in [0, 1024]",),
+    ),
+    "solve_static negative penalty": (
+        "problem.solve_static(static(solver={'penalty_beta': -1.0}), [1.0])",
+        ("solver.penalty_beta: must be finite and > 0, got -1",),
+    ),
+    "solve_static zero normal": (
+        "problem.solve_static(problem.problem(BAR, 0.5, [problem.roller('r', BAR, (0.0, 0.0))], coefficients=COEFFICIENTS), [1.0])",
+        ("constraints.r.normal: must be a finite vector of non-zero length",),
+    ),
+    "transport dt 0": (
+        "transport.run_transport(transport.spec(transport.body(BAR), dt=0.0, times=[0.1], coefficients=COEFFICIENTS))",
+        ("dt: must be a finite step > 0 yr, got 0",),
+    ),
+    "transport dt 1e-12": (
+        "transport.run_transport(transport.spec(transport.body(BAR), dt=1e-12, times=[1.0], coefficients=COEFFICIENTS))",
+        ("dt: 0.000000000001 yr needs 1.000e12 steps", "the limit is 1e8"),
+    ),
+    "coupled t_max 1e9": (
+        "coupled.run_coupled(column_like(1e9))",
+        ("run.t_max: 1000000000 yr in cycles of 0.002 yr", "the limit is 1e8"),
+    ),
     "coupled t_max negative": ("coupled.run_coupled(column_like(-1.0))", ("run.t_max: must be >= 0 yr, got -1",)),
-    "horizon_table 1e9": ("_core.horizon_table(1e9)", ("max_h_over_s: must be a finite ratio in [0, 64], got 1000000000",)),
+    "horizon_table 1e9": (
+        "_core.horizon_table(1e9)",
+        ("max_h_over_s: must be a finite ratio in [0, 64], got 1000000000",),
+    ),
     "quadrature_error 0": ("_core.quadrature_error([0.0])", ("h_over_s: must be a finite ratio in (0, 64], got 0",)),
-    "lattice_stiffness spacing 0": ("_core.lattice_stiffness(20, 0.0)", ("spacing: must be a finite length > 0 cm, got 0",)),
+    "lattice_stiffness spacing 0": (
+        "_core.lattice_stiffness(20, 0.0)",
+        ("spacing: must be a finite length > 0 cm, got 0",),
+    ),
 }
 
 
@@ -100,12 +138,20 @@ def test_the_python_api_refuses_bad_numbers(name, workdir):
 
 def test_a_body_too_large_for_the_memory_left_is_a_memory_error_not_an_abort(workdir):
     # 1.6e7 points (under the cap), 1.6e8 bonds (5 GB) with 512 MB allowed
-    api_refused("limit_memory(512); problem.build_body(problem.rectangle(0.0, 0.0, 2000.0, 1000.0), 0.5)", workdir,
-                exc="MemoryError", says=("out of memory: could not allocate", "for the bond list"))
+    api_refused(
+        "limit_memory(512); problem.build_body(problem.rectangle(0.0, 0.0, 2000.0, 1000.0), 0.5)",
+        workdir,
+        exc="MemoryError",
+        says=("out of memory: could not allocate", "for the bond list"),
+    )
 
 
 def test_a_static_problem_whose_factor_does_not_fit_is_a_memory_error_not_an_abort(workdir):
     # an 80 x 80 cm plate: its 287 MiB factor does not fit in 290 MB (tests/test_core_guards.py)
     plate = "problem.problem(problem.rectangle(0.0, 0.0, 80.0, 80.0), 0.5, [problem.fixed('base', problem.rectangle(0.0, 0.0, 80.0, 0.5))], coefficients=COEFFICIENTS)"
-    api_refused(f"limit_memory(290); problem.solve_static({plate}, [])", workdir,
-                exc="MemoryError", says=("out of memory: could not allocate", "for the factor"))
+    api_refused(
+        f"limit_memory(290); problem.solve_static({plate}, [])",
+        workdir,
+        exc="MemoryError",
+        says=("out of memory: could not allocate", "for the factor"),
+    )

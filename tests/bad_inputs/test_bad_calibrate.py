@@ -9,9 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from pericem import coefficients
-
 from bad_input_harness import refused
+from pericem import coefficients
 
 PACKAGE_DATA = coefficients.DEFAULT_PATH.parent
 
@@ -30,40 +29,70 @@ def test_calibrate_refuses_an_empty_file_name(workdir):
 
 
 def test_calibrate_refuses_to_write_into_the_package(workdir):
-    refused(["calibrate", "--file", coefficients.DEFAULT_PATH], workdir, watch=(PACKAGE_DATA,),
-            says=("installed pericem package", str(coefficients.DEFAULT_PATH)), env=_env(workdir))
-    refused(["calibrate", "--file", PACKAGE_DATA / "coefficients_n36.toml", "--neighbours", "36"], workdir,
-            watch=(PACKAGE_DATA,), says=("installed pericem package",), env=_env(workdir))
+    refused(
+        ["calibrate", "--file", coefficients.DEFAULT_PATH],
+        workdir,
+        watch=(PACKAGE_DATA,),
+        says=("installed pericem package", str(coefficients.DEFAULT_PATH)),
+        env=_env(workdir),
+    )
+    refused(
+        ["calibrate", "--file", PACKAGE_DATA / "coefficients_n36.toml", "--neighbours", "36"],
+        workdir,
+        watch=(PACKAGE_DATA,),
+        says=("installed pericem package",),
+        env=_env(workdir),
+    )
 
 
 def test_calibrate_refuses_a_link_into_the_package(workdir):
     (workdir / "link.toml").symlink_to(coefficients.DEFAULT_PATH)
-    refused(["calibrate", "--file", "link.toml"], workdir, watch=(PACKAGE_DATA,),
-            says=("link.toml", "installed pericem package"), env=_env(workdir))
+    refused(
+        ["calibrate", "--file", "link.toml"],
+        workdir,
+        watch=(PACKAGE_DATA,),
+        says=("link.toml", "installed pericem package"),
+        env=_env(workdir),
+    )
 
 
 def test_calibrate_refuses_a_data_dir_inside_the_package(workdir):
-    refused(["calibrate"], workdir, watch=(PACKAGE_DATA,), says=("per-user data folder", "installed pericem package"),
-            env=_env(workdir, PACKAGE_DATA))
+    refused(
+        ["calibrate"],
+        workdir,
+        watch=(PACKAGE_DATA,),
+        says=("per-user data folder", "installed pericem package"),
+        env=_env(workdir, PACKAGE_DATA),
+    )
 
 
 def test_calibrate_never_overwrites_a_file_it_did_not_write(workdir):
     notes = workdir / "notes.txt"
     notes.write_text("a user's notes, not coefficients\n")
-    refused(["calibrate", "--file", "notes.txt"], workdir, says=("notes.txt", "not a pericem coefficient file"),
-            env=_env(workdir))
+    refused(
+        ["calibrate", "--file", "notes.txt"],
+        workdir,
+        says=("notes.txt", "not a pericem coefficient file"),
+        env=_env(workdir),
+    )
     assert notes.read_text() == "a user's notes, not coefficients\n"
 
 
 def test_calibrate_refuses_a_file_under_a_file(workdir):
     (workdir / "plain").write_text("x")
-    refused(["calibrate", "--file", "plain/c.toml"], workdir, says=("plain/c.toml", "is not a folder"), env=_env(workdir))
+    refused(
+        ["calibrate", "--file", "plain/c.toml"], workdir, says=("plain/c.toml", "is not a folder"), env=_env(workdir)
+    )
 
 
 def test_calibrate_refuses_a_data_dir_that_is_a_file(workdir):
     (workdir / "data-file").write_text("x")
-    refused(["calibrate"], workdir, says=("per-user data folder's file", "data-file", "is not a folder"),
-            env=_env(workdir, workdir / "data-file"))
+    refused(
+        ["calibrate"],
+        workdir,
+        says=("per-user data folder's file", "data-file", "is not a folder"),
+        env=_env(workdir, workdir / "data-file"),
+    )
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a read-only folder")

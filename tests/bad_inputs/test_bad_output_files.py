@@ -8,27 +8,30 @@ from pathlib import Path
 
 import pytest
 
+from bad_input_harness import refused, run_cli
 from pericem.studies import Study
 from pericem.studies.store import SampleResult
-
-from bad_input_harness import refused, run_cli
 
 
 def _done_study(root: Path, name: str = "s") -> Path:
     st = Study.create(root / name, model="linear", sampler="lhs", n=8, seed=0)
     fn = st.definition.model_spec.load()
     x, names = st.samples(), st.inputs.names
-    rows = [SampleResult(i, "done", fn(dict(zip(names, map(float, x[i]))), {}), None, 0.001, "w")
-            for i in range(len(x))]
+    rows = [
+        SampleResult(i, "done", fn(dict(zip(names, map(float, x[i]))), {}), None, 0.001, "w") for i in range(len(x))
+    ]
     with st.store() as store:
         store.record_batch(rows)
     return st.path
 
 
-@pytest.mark.parametrize("verb", [
-    ["export", "--format", "csv"],
-    ["plot", "histograms"],
-])
+@pytest.mark.parametrize(
+    "verb",
+    [
+        ["export", "--format", "csv"],
+        ["plot", "histograms"],
+    ],
+)
 def test_an_existing_user_file_is_not_replaced(workdir, verb):
     d = _done_study(workdir)
     mine = workdir / "mine.out"
@@ -40,8 +43,11 @@ def test_an_existing_user_file_is_not_replaced(workdir, verb):
 def test_an_export_refuses_an_existing_provenance_sidecar(workdir):
     d = _done_study(workdir)
     (workdir / "x.csv.provenance.json").write_text("{}")
-    refused(["study", "export", d, "--format", "csv", "--out", workdir / "x.csv"], workdir,
-            says=("x.csv.provenance.json", "--overwrite"))
+    refused(
+        ["study", "export", d, "--format", "csv", "--out", workdir / "x.csv"],
+        workdir,
+        says=("x.csv.provenance.json", "--overwrite"),
+    )
 
 
 def test_compare_refuses_an_existing_plot_file_before_comparing(workdir):

@@ -9,9 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from pericem.output_directory import OutputDirectory
-
 from bad_input_harness import refused
+from pericem.output_directory import OutputDirectory
 
 TINY = ("--set", "t_max=0.01")
 
@@ -31,12 +30,15 @@ def _pericem_output(folder: Path) -> Path:
     return folder
 
 
-@pytest.mark.parametrize("out,words", [
-    (".", ("--out .", "is the working directory")),
-    ("..", ("--out ..", "contains the working directory")),
-    ("/", ("--out /", "root folder")),
-    ("", ("--out ''", "is empty")),
-])
+@pytest.mark.parametrize(
+    "out,words",
+    [
+        (".", ("--out .", "is the working directory")),
+        ("..", ("--out ..", "contains the working directory")),
+        ("/", ("--out /", "root folder")),
+        ("", ("--out ''", "is empty")),
+    ],
+)
 def test_run_column_refuses_the_working_directory_its_parent_the_root_and_nothing(workdir, out, words):
     refused(["run", "column", *TINY, "--out", out], workdir, says=words, watch=(workdir.parent,))
 
@@ -47,15 +49,23 @@ def test_run_column_refuses_the_home_folder(workdir, out):
     home.mkdir(parents=True)
     (home / "thesis.tex").write_text("mine")
     out = str(home) if out == "HOME" else out
-    refused(["run", "column", *TINY, "--out", out, "--overwrite"], workdir, says=("--out", "home folder"),
-            watch=(home,), env={"HOME": str(home)})
+    refused(
+        ["run", "column", *TINY, "--out", out, "--overwrite"],
+        workdir,
+        says=("--out", "home folder"),
+        watch=(home,),
+        env={"HOME": str(home)},
+    )
 
 
 def test_run_column_refuses_a_users_folder_even_with_overwrite(workdir):
     (workdir / "mine").mkdir()
     (workdir / "mine" / "notes.txt").write_text("mine")
-    refused(["run", "column", *TINY, "--out", "mine", "--overwrite"], workdir,
-            says=("--out mine", "pericem did not write", ".pericem-output"))
+    refused(
+        ["run", "column", *TINY, "--out", "mine", "--overwrite"],
+        workdir,
+        says=("--out mine", "pericem did not write", ".pericem-output"),
+    )
 
 
 def test_run_column_refuses_an_existing_file_as_out(workdir):
@@ -92,8 +102,9 @@ def test_run_column_refuses_an_earlier_output_without_overwrite(workdir):
 
 def test_run_column_refuses_an_earlier_output_with_a_hand_added_file(workdir):
     (_pericem_output(workdir / "o") / "my_plot.png").write_text("mine")
-    refused(["run", "column", *TINY, "--out", "o", "--overwrite"], workdir,
-            says=("--out o", "did not write (my_plot.png)"))
+    refused(
+        ["run", "column", *TINY, "--out", "o", "--overwrite"], workdir, says=("--out o", "did not write (my_plot.png)")
+    )
 
 
 def test_run_deck_refuses_an_out_that_holds_the_deck(workdir):
@@ -101,12 +112,15 @@ def test_run_deck_refuses_an_out_that_holds_the_deck(workdir):
     refused(["run", "decks/d.toml", "--out", "decks"], workdir, says=("--out decks", "contains the deck"))
 
 
-@pytest.mark.parametrize("directory,words", [
-    ("", ("[output].directory", "contains the deck")),
-    (".", ("[output].directory", "contains the deck")),
-    ("..", ("[output].directory ..", "is the working directory")),
-    ("/", ("[output].directory", "root folder")),
-])
+@pytest.mark.parametrize(
+    "directory,words",
+    [
+        ("", ("[output].directory", "contains the deck")),
+        (".", ("[output].directory", "contains the deck")),
+        ("..", ("[output].directory ..", "is the working directory")),
+        ("/", ("[output].directory", "root folder")),
+    ],
+)
 def test_run_deck_refuses_a_directory_that_holds_the_deck_or_the_working_directory(workdir, directory, words):
     _column_deck(workdir / "decks", directory)
     refused(["run", "decks/d.toml"], workdir, says=words)
@@ -125,8 +139,9 @@ def test_run_verification_deck_refuses_a_users_folder(workdir):
     refused(["run", "d.toml"], workdir, says=("[output].directory mine", "pericem did not write"))
 
 
-@pytest.mark.parametrize("out,words", [(".", ("--out .", "working directory")),
-                                       ("mine", ("--out mine", "pericem did not write"))])
+@pytest.mark.parametrize(
+    "out,words", [(".", ("--out .", "working directory")), ("mine", ("--out mine", "pericem did not write"))]
+)
 def test_reproduce_refuses_before_any_work(workdir, out, words):
     (workdir / "mine").mkdir()
     (workdir / "mine" / "report.md").write_text("mine")

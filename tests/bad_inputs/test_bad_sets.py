@@ -43,8 +43,11 @@ def _one_line(stderr: str) -> None:
 
 @pytest.mark.parametrize("name,text,toml,words", BAD, ids=IDS)
 def test_study_create_refuses_what_run_refuses(workdir, name, text, toml, words):
-    r = refused(["study", "create", "s", "--model", "column", "--sampler", "lhs", "--n", "4", "--set", f"{name}={text}"],
-                workdir, says=("--set", *words))
+    r = refused(
+        ["study", "create", "s", "--model", "column", "--sampler", "lhs", "--n", "4", "--set", f"{name}={text}"],
+        workdir,
+        says=("--set", *words),
+    )
     _one_line(r.stderr)
 
 
@@ -63,16 +66,19 @@ def test_a_column_deck_refuses_the_same_values(workdir, name, text, toml, words)
     _one_line(r.stderr)
 
 
-@pytest.mark.parametrize("sets,words", [
-    (("dE=-35",), ("--set dE: -35 with E = 30 gives a degraded E of -5 GPa", "allowed: dE > -E = -30")),
-    (("dK_Ic=-3",), ("--set dK_Ic", "degraded K_Ic of -0.2 MPa cm^1/2", "dK_Ic > -K_Ic = -2.8")),
-    (("dsigma_c=-40",), ("--set dsigma_c", "degraded sigma_c of -5 MPa", "dsigma_c > -sigma_c = -35")),
-    (("K_Ic=0.5",), ("--set K_Ic: 0.5 with dK_Ic = -0.75", "MPa cm^1/2", "K_Ic > -dK_Ic = 0.75")),
-    (("E=10",), ("--set E: 10 with dE = -19", "E > -dE = 19")),
-    (("E=10", "dE=-12"), ("--set dE: -12 with E = 10", "dE > -E = -10")),
-    (("dE=-120",), ("--set dE", "out of range", "[-99, 0] GPa", "dE > -E = -30")),
-    (("K_Ic=50",), ("--set K_Ic", "out of range", "[0.1, 20] MPa cm^1/2")),
-])
+@pytest.mark.parametrize(
+    "sets,words",
+    [
+        (("dE=-35",), ("--set dE: -35 with E = 30 gives a degraded E of -5 GPa", "allowed: dE > -E = -30")),
+        (("dK_Ic=-3",), ("--set dK_Ic", "degraded K_Ic of -0.2 MPa cm^1/2", "dK_Ic > -K_Ic = -2.8")),
+        (("dsigma_c=-40",), ("--set dsigma_c", "degraded sigma_c of -5 MPa", "dsigma_c > -sigma_c = -35")),
+        (("K_Ic=0.5",), ("--set K_Ic: 0.5 with dK_Ic = -0.75", "MPa cm^1/2", "K_Ic > -dK_Ic = 0.75")),
+        (("E=10",), ("--set E: 10 with dE = -19", "E > -dE = 19")),
+        (("E=10", "dE=-12"), ("--set dE: -12 with E = 10", "dE > -E = -10")),
+        (("dE=-120",), ("--set dE", "out of range", "[-99, 0] GPa", "dE > -E = -30")),
+        (("K_Ic=50",), ("--set K_Ic", "out of range", "[0.1, 20] MPa cm^1/2")),
+    ],
+)
 def test_run_column_names_the_users_material_field_in_table_units(workdir, sets, words):
     args = [a for s in sets for a in ("--set", s)]
     r = refused(["run", "column", *args], workdir, says=words)
@@ -81,21 +87,51 @@ def test_run_column_names_the_users_material_field_in_table_units(workdir, sets,
 
 
 def test_a_run_beyond_the_memory_budget_is_refused_with_its_estimate(workdir):
-    r = refused(["run", "column", "--set", "spacing=0.25"], workdir, env={"PERICEM_MEMORY_BUDGET_MB": "5"},
-                says=("needs about", "MB of memory", "PERICEM_MEMORY_BUDGET_MB = 5 MB", "3,185 points", "bonds"))
+    r = refused(
+        ["run", "column", "--set", "spacing=0.25"],
+        workdir,
+        env={"PERICEM_MEMORY_BUDGET_MB": "5"},
+        says=("needs about", "MB of memory", "PERICEM_MEMORY_BUDGET_MB = 5 MB", "3,185 points", "bonds"),
+    )
     _one_line(r.stderr)
 
 
 def test_a_run_beyond_the_time_budget_is_refused_with_its_estimate(workdir):
-    refused(["run", "column", "--set", "spacing=0.25", "--set", "neighbours=80"], workdir,
-            env={"PERICEM_TIME_BUDGET_S": "1"}, says=("would take about", "PERICEM_TIME_BUDGET_S = 1 s", "min"))
+    refused(
+        ["run", "column", "--set", "spacing=0.25", "--set", "neighbours=80"],
+        workdir,
+        env={"PERICEM_TIME_BUDGET_S": "1"},
+        says=("would take about", "PERICEM_TIME_BUDGET_S = 1 s", "min"),
+    )
 
 
 def test_study_create_refuses_a_run_beyond_the_time_budget(workdir):
-    refused(["study", "create", "s", "--model", "column", "--sampler", "lhs", "--n", "4", "--set", "spacing=0.25",
-             "--set", "neighbours=80"], workdir, env={"PERICEM_TIME_BUDGET_S": "1"}, says=("would take about",))
+    refused(
+        [
+            "study",
+            "create",
+            "s",
+            "--model",
+            "column",
+            "--sampler",
+            "lhs",
+            "--n",
+            "4",
+            "--set",
+            "spacing=0.25",
+            "--set",
+            "neighbours=80",
+        ],
+        workdir,
+        env={"PERICEM_TIME_BUDGET_S": "1"},
+        says=("would take about",),
+    )
 
 
 def test_a_bad_budget_is_refused_by_name(workdir):
-    refused(["run", "column"], workdir, env={"PERICEM_TIME_BUDGET_S": "soon"},
-            says=("$PERICEM_TIME_BUDGET_S", "'soon' is not a positive number"))
+    refused(
+        ["run", "column"],
+        workdir,
+        env={"PERICEM_TIME_BUDGET_S": "soon"},
+        says=("$PERICEM_TIME_BUDGET_S", "'soon' is not a positive number"),
+    )

@@ -19,21 +19,32 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bad_input_harness import _env, refused, run_cli, tree_state
 from pericem.studies import Study
 from pericem.studies.store import SampleResult
 
-from bad_input_harness import _env, refused, run_cli, tree_state
 
-
-def _study(root: Path, name: str = "s", model: str = "linear", sampler: str = "lhs", n: int = 20,
-           seed: int = 0, options: dict | None = None, done: bool = False) -> Path:
+def _study(
+    root: Path,
+    name: str = "s",
+    model: str = "linear",
+    sampler: str = "lhs",
+    n: int = 20,
+    seed: int = 0,
+    options: dict | None = None,
+    done: bool = False,
+) -> Path:
     """A study folder under `root`; with `done`, every sample run in-process."""
     st = Study.create(root / name, model=model, sampler=sampler, n=n, seed=seed, options=options)
     if done:
         fn = st.definition.model_spec.load()
         x, names = st.samples(), st.inputs.names
-        rows = [SampleResult(i, "done", fn(dict(zip(names, map(float, x[i]))), dict(st.definition.options)),
-                             None, 0.001, "w") for i in range(len(x))]
+        rows = [
+            SampleResult(
+                i, "done", fn(dict(zip(names, map(float, x[i]))), dict(st.definition.options)), None, 0.001, "w"
+            )
+            for i in range(len(x))
+        ]
         with st.store() as store:
             store.record_batch(rows)
     return st.path
@@ -100,8 +111,11 @@ def test_a_store_of_another_model_names_both_input_lists(workdir):
     d = _study(workdir)
     other = _study(workdir, name="toy", model="toy_column")
     os.replace(_results(other), _results(d))
-    refused(["study", "export", d, "--format", "csv", "--out", workdir / "x.csv"], workdir,
-            says=("its inputs are", "another study"))
+    refused(
+        ["study", "export", d, "--format", "csv", "--out", workdir / "x.csv"],
+        workdir,
+        says=("its inputs are", "another study"),
+    )
 
 
 def test_archive_refuses_a_damaged_store_and_writes_no_chunk(workdir):
@@ -169,8 +183,7 @@ def test_a_scheduler_argument_that_is_a_text_file(workdir):
     d = _study(workdir)
     f = workdir / "notes.txt"
     f.write_text("hello\n")
-    refused(["study", "run", d, "--scheduler", f], workdir,
-            says=("--scheduler", "not a dask scheduler file"))
+    refused(["study", "run", d, "--scheduler", f], workdir, says=("--scheduler", "not a dask scheduler file"))
 
 
 def test_a_scheduler_file_without_an_address(workdir):
@@ -198,8 +211,15 @@ def _no_permission_override() -> None:
 def _as_a_user(args, cwd: Path) -> subprocess.CompletedProcess:
     """The CLI run so that a 0555 folder is read-only for it, as root too."""
     pre = _no_permission_override if os.geteuid() == 0 else None
-    p = subprocess.run([sys.executable, "-m", "pericem.cli", *map(str, args)], cwd=cwd, env=_env(),
-                       capture_output=True, text=True, timeout=120, preexec_fn=pre)
+    p = subprocess.run(
+        [sys.executable, "-m", "pericem.cli", *map(str, args)],
+        cwd=cwd,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        preexec_fn=pre,
+    )
     if p.returncode == 97:
         pytest.skip("cannot drop root's permission override here")
     return p
@@ -234,8 +254,7 @@ def test_create_in_a_read_only_folder_is_one_line(workdir):
     parent.mkdir(mode=0o555)
     try:
         before = tree_state(workdir)
-        p = _as_a_user(["study", "create", parent / "s", "--model", "linear", "--sampler", "lhs",
-                        "--n", "4"], workdir)
+        p = _as_a_user(["study", "create", parent / "s", "--model", "linear", "--sampler", "lhs", "--n", "4"], workdir)
         assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
         assert "permission denied" in p.stderr.lower() and len(p.stderr.strip().splitlines()) == 1
         assert tree_state(workdir) == before
@@ -247,6 +266,7 @@ def test_create_in_a_read_only_folder_is_one_line(workdir):
 def _strict(text: str):
     def refuse(name):
         raise ValueError(f"not JSON: {name}")
+
     return json.loads(text, parse_constant=refuse)
 
 
@@ -273,8 +293,15 @@ def test_a_closed_pipe_exits_quietly(workdir, extra):
     r, w = os.pipe()
     os.close(r)  # the reader is gone before the first byte: every write fails
     try:
-        p = subprocess.run([sys.executable, "-m", "pericem.cli", "study", "status", str(d), *extra],
-                           cwd=workdir, env=_env(), stdout=w, stderr=subprocess.PIPE, text=True, timeout=120)
+        p = subprocess.run(
+            [sys.executable, "-m", "pericem.cli", "study", "status", str(d), *extra],
+            cwd=workdir,
+            env=_env(),
+            stdout=w,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=120,
+        )
     finally:
         os.close(w)
     assert p.returncode == 141, p.stderr
@@ -285,8 +312,15 @@ def test_a_closed_pipe_ends_a_top_level_command_quietly_too(workdir):
     r, w = os.pipe()
     os.close(r)
     try:
-        p = subprocess.run([sys.executable, "-m", "pericem.cli", "verify", "A1", "--json"], cwd=workdir,
-                           env=_env(), stdout=w, stderr=subprocess.PIPE, text=True, timeout=120)
+        p = subprocess.run(
+            [sys.executable, "-m", "pericem.cli", "verify", "A1", "--json"],
+            cwd=workdir,
+            env=_env(),
+            stdout=w,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=120,
+        )
     finally:
         os.close(w)
     assert (p.returncode, p.stderr) == (141, "")
@@ -295,7 +329,8 @@ def test_a_closed_pipe_ends_a_top_level_command_quietly_too(workdir):
 def test_a_closed_pipe_under_head(workdir):
     d = _study(workdir, n=2000, done=True)
     cmd = f"{sys.executable} -m pericem.cli study analyze {d} --json | head -c1"
-    p = subprocess.run(["bash", "-o", "pipefail", "-c", cmd], cwd=workdir, env=_env(),
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        ["bash", "-o", "pipefail", "-c", cmd], cwd=workdir, env=_env(), capture_output=True, text=True, timeout=120
+    )
     assert p.returncode in (0, 141) and p.stderr == "", p.stderr
     assert p.stdout == "{"

@@ -48,8 +48,9 @@ def client2(_pythonpath_for_workers):
     """One LocalCluster (2 worker processes, 1 thread each) shared by most tests."""
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", silence_logs=logging.ERROR)
+    cluster = LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
+    )
     client = Client(cluster)
     yield client
     client.close()

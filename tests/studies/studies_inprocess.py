@@ -13,7 +13,11 @@ def record_in_process(study, indices, worker: str = "w0") -> None:
     x = study.samples()
     names = study.inputs.names
     options = dict(study.definition.options)
-    res = [SampleResult(int(i), "done", fn(dict(zip(names, map(float, x[i]))), dict(options)),
-                        None, 0.001 * (i + 1), worker) for i in indices]
+    res = [
+        SampleResult(
+            int(i), "done", fn(dict(zip(names, map(float, x[i]))), dict(options)), None, 0.001 * (i + 1), worker
+        )
+        for i in indices
+    ]
     with study.store() as st:
         st.record_batch(res)

@@ -12,8 +12,7 @@ import pandas as pd
 from pericem.studies.inputs import InputSpec, InputTable
 from pericem.studies.samplers import sobol_design
 
-UVW = InputTable((InputSpec("u", -1, 1, "-"), InputSpec("v", -1, 1, "-"),
-                  InputSpec("w", -1, 1, "-")))
+UVW = InputTable((InputSpec("u", -1, 1, "-"), InputSpec("v", -1, 1, "-"), InputSpec("w", -1, 1, "-")))
 
 
 def stub_sobol_study(n, seed, f):
@@ -24,7 +23,7 @@ def stub_sobol_study(n, seed, f):
     df.insert(0, "sample", np.arange(len(df)))
     df["status"] = "done"
     df["y"] = f(x)
-    definition = SimpleNamespace(sampler="sobol", n=n, seed=seed, t_max=None,
-                                 model_spec=SimpleNamespace(censoring=False, qois=("y",)))
-    return SimpleNamespace(inputs=UVW, definition=definition, path="stub",
-                           dataframe=lambda: df.copy()), x
+    definition = SimpleNamespace(
+        sampler="sobol", n=n, seed=seed, t_max=None, model_spec=SimpleNamespace(censoring=False, qois=("y",))
+    )
+    return SimpleNamespace(inputs=UVW, definition=definition, path="stub", dataframe=lambda: df.copy()), x

@@ -18,6 +18,7 @@ from pericem.studies.study import Study
 def _counting_runner(client, ran):
     def run(study, **_):
         ran.append(run_study(study, client=client, progress=False).ran)
+
     return run
 
 
@@ -65,7 +66,11 @@ def test_adapt_rejects_bad_input_by_field(tmp_path, client2):
 
 def test_adapt_cli_names_the_bad_field_and_exits_2(tmp_path, subprocess_env):
     study = Study.create(tmp_path / "s", model="ishigami", sampler="sobol", n=64, seed=7)
-    r = subprocess.run([sys.executable, "-m", "pericem.cli", "study", "adapt", str(study.path),
-                        "--target", "2"], capture_output=True, text=True, env=subprocess_env)
+    r = subprocess.run(
+        [sys.executable, "-m", "pericem.cli", "study", "adapt", str(study.path), "--target", "2"],
+        capture_output=True,
+        text=True,
+        env=subprocess_env,
+    )
     assert r.returncode == 2 and "--target" in r.stderr
     assert not (study.path / "adaptive.json").exists()

@@ -14,7 +14,6 @@ import pytest
 from pericem.studies.archive import ArchiveError, archive_study, restore_study
 from pericem.studies.cli import main as study_main
 from pericem.studies.study import Study
-
 from studies_inprocess import record_in_process as _run
 
 

@@ -26,29 +26,44 @@ def _listing(path: Path) -> list[str]:
     return sorted(str(p.relative_to(path)) for p in path.rglob("*"))
 
 
-@pytest.mark.parametrize("argv, field", [
-    (["create", "{d}/s", "--sampler", "sobol", "--n", "0", "--model", "linear"], "--n"),
-    (["create", "{d}/s", "--sampler", "sobol", "--n", str(2**21), "--model", "linear"], "--n"),
-    (["create", "{d}/s", "--sampler", "lhs", "--model", "linear"], "--n"),
-    (["create", "{d}/s", "--sampler", "oat", "--n", "5", "--model", "linear"], "--n"),
-    (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--seed", "-1", "--model", "linear"],
-     "--seed"),
-    (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "linear",
-      "--set", "sleep=-1"], "sleep"),
-    (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "linear",
-      "--set", "nope=1"], "nope"),
-    (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "ishigami",
-      "--set", "a=seven"], "option a"),
-    (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "linear",
-      "--set", "novalue"], "--set"),
-    # the column's options are checked by the deck's fields (pericem.deck) at creation
-    (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "column",
-      "--set", 'flaw_selection="nearest"'], "flaw_selection: 'nearest' not allowed; allowed: radius, area"),
-    (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "column",
-      "--set", "flaw_radius=-1"], "flaw_radius: -1.0 out of range; allowed: [0.05, 2] cm"),
-    (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "column",
-      "--set", "bogus=1"], "option bogus: not an option of model column"),
-])
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["create", "{d}/s", "--sampler", "sobol", "--n", "0", "--model", "linear"], "--n"),
+        (["create", "{d}/s", "--sampler", "sobol", "--n", str(2**21), "--model", "linear"], "--n"),
+        (["create", "{d}/s", "--sampler", "lhs", "--model", "linear"], "--n"),
+        (["create", "{d}/s", "--sampler", "oat", "--n", "5", "--model", "linear"], "--n"),
+        (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--seed", "-1", "--model", "linear"], "--seed"),
+        (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "linear", "--set", "sleep=-1"], "sleep"),
+        (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "linear", "--set", "nope=1"], "nope"),
+        (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "ishigami", "--set", "a=seven"], "option a"),
+        (["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "linear", "--set", "novalue"], "--set"),
+        # the column's options are checked by the deck's fields (pericem.deck) at creation
+        (
+            [
+                "create",
+                "{d}/s",
+                "--sampler",
+                "lhs",
+                "--n",
+                "9",
+                "--model",
+                "column",
+                "--set",
+                'flaw_selection="nearest"',
+            ],
+            "flaw_selection: 'nearest' not allowed; allowed: radius, area",
+        ),
+        (
+            ["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "column", "--set", "flaw_radius=-1"],
+            "flaw_radius: -1.0 out of range; allowed: [0.05, 2] cm",
+        ),
+        (
+            ["create", "{d}/s", "--sampler", "lhs", "--n", "9", "--model", "column", "--set", "bogus=1"],
+            "option bogus: not an option of model column",
+        ),
+    ],
+)
 def test_create_bad_input_exit_2_names_field_and_writes_nothing(tmp_path, capsys, argv, field):
     before = _listing(tmp_path)
     rc = cli.main([a.format(d=tmp_path) for a in argv])
@@ -59,11 +74,11 @@ def test_create_bad_input_exit_2_names_field_and_writes_nothing(tmp_path, capsys
 
 
 def test_argparse_level_errors_exit_2(tmp_path, capsys):
-    for argv in (["create", str(tmp_path / "s"), "--sampler", "grid", "--model", "linear"],
-                 ["create", str(tmp_path / "s"), "--sampler", "lhs", "--n", "x",
-                  "--model", "linear"],
-                 ["create", str(tmp_path / "s"), "--sampler", "lhs", "--n", "4",
-                  "--model", "nosuch"]):
+    for argv in (
+        ["create", str(tmp_path / "s"), "--sampler", "grid", "--model", "linear"],
+        ["create", str(tmp_path / "s"), "--sampler", "lhs", "--n", "x", "--model", "linear"],
+        ["create", str(tmp_path / "s"), "--sampler", "lhs", "--n", "4", "--model", "nosuch"],
+    ):
         with pytest.raises(SystemExit) as exc:
             cli.main(argv)
         assert exc.value.code == 2
@@ -81,13 +96,11 @@ def test_commands_on_bad_dirs_and_wrong_kinds(tmp_path, capsys):
     assert "only sobol" in capsys.readouterr().err
     assert cli.main(["run", str(s), "--workers", "0"]) == 2
     assert "--workers" in capsys.readouterr().err
-    assert cli.main(["run", str(s), "--scheduler", "tcp://127.0.0.1:1",
-                     "--connect-timeout", "1"]) == 2
+    assert cli.main(["run", str(s), "--scheduler", "tcp://127.0.0.1:1", "--connect-timeout", "1"]) == 2
     assert "--scheduler" in capsys.readouterr().err
     assert cli.main(["plot", str(s), "tornado", "--out", str(tmp_path / "t.png")]) == 2
     assert "KIND" in capsys.readouterr().err
-    assert cli.main(["export", str(s), "--format", "csv",
-                     "--out", str(tmp_path / "no" / "x.csv")]) == 2
+    assert cli.main(["export", str(s), "--format", "csv", "--out", str(tmp_path / "no" / "x.csv")]) == 2
     assert "--out" in capsys.readouterr().err
     assert not (tmp_path / "t.png").exists()
     assert cli.main(["analyze", str(s)]) == 1  # not run yet: state, not input
@@ -108,13 +121,11 @@ def test_public_api_names_resolve():
 
 def test_column_model_is_lazy_and_reports_missing_module(tmp_path, capsys, monkeypatch):
     code = "import sys, pericem.studies; print('pericem.scenarios.column' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=dict(os.environ), timeout=60)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=dict(os.environ), timeout=60)
     assert out.stdout.strip() == "False"
     monkeypatch.setitem(sys.modules, "pericem.scenarios.column", None)  # import fails
     s = tmp_path / "col"
-    assert cli.main(["create", str(s), "--sampler", "oat", "--model", "column",
-                     "--set", "t_max=5"]) == 0
+    assert cli.main(["create", str(s), "--sampler", "oat", "--model", "column", "--set", "t_max=5"]) == 0
     assert cli.main(["run", str(s), "--workers", "1"]) == 1
     err = capsys.readouterr().err
     assert "pericem.scenarios.column" in err and "run_qois" in err
@@ -152,13 +163,35 @@ def test_coordinator_kill_9_then_resume(tmp_path, subprocess_env):
     log = tmp_path / "exec.log"
     d = tmp_path / "s"
     n = 60
-    assert cli.main(["create", str(d), "--sampler", "lhs", "--n", str(n), "--seed", "3",
-                     "--model", "linear", "--set", "sleep=0.05",
-                     "--set", f"log_file={log}"]) == 0
+    assert (
+        cli.main(
+            [
+                "create",
+                str(d),
+                "--sampler",
+                "lhs",
+                "--n",
+                str(n),
+                "--seed",
+                "3",
+                "--model",
+                "linear",
+                "--set",
+                "sleep=0.05",
+                "--set",
+                f"log_file={log}",
+            ]
+        )
+        == 0
+    )
     study = Study.open(d)
-    proc = subprocess.Popen(CLI + ["run", str(d), "--workers", "2", "--batch", "2"],
-                            env=subprocess_env, start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        CLI + ["run", str(d), "--workers", "2", "--batch", "2"],
+        env=subprocess_env,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     try:
         _wait(lambda: len(_done_set(study.results_path)) >= 10, 90, "first commits")
         os.kill(proc.pid, signal.SIGKILL)
@@ -175,8 +208,13 @@ def test_coordinator_kill_9_then_resume(tmp_path, subprocess_env):
     time.sleep(0.3)
     before = _exec_counts(log, study)
 
-    out = subprocess.run(CLI + ["run", str(d), "--workers", "2", "--batch", "2"],
-                         env=subprocess_env, capture_output=True, text=True, timeout=180)
+    out = subprocess.run(
+        CLI + ["run", str(d), "--workers", "2", "--batch", "2"],
+        env=subprocess_env,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert out.returncode == 0, out.stderr
     assert "done" in out.stderr and "runs/s" in out.stderr  # progress line
     df = Study.open(d).dataframe()
@@ -197,28 +235,65 @@ def test_study_on_external_dask_scheduler_and_workers(tmp_path, subprocess_env):
     sched_file = tmp_path / "scheduler.json"
     procs = []
     try:
-        procs.append(subprocess.Popen(
-            [sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
-             "--no-dashboard", "--scheduler-file", str(sched_file)],
-            env=subprocess_env, start_new_session=True,
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        procs.append(
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "dask",
+                    "scheduler",
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    "0",
+                    "--no-dashboard",
+                    "--scheduler-file",
+                    str(sched_file),
+                ],
+                env=subprocess_env,
+                start_new_session=True,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
         _wait(lambda: sched_file.exists() and sched_file.stat().st_size > 0, 60, "scheduler")
         addr = _wait(lambda: json.loads(sched_file.read_text()).get("address"), 10, "address")
         assert addr.startswith("tcp://127.0.0.1:")
-        procs.append(subprocess.Popen(
-            [sys.executable, "-m", "dask", "worker", addr, "--nworkers", "2", "--nthreads",
-             "1", "--host", "127.0.0.1", "--no-dashboard"],
-            env=subprocess_env, start_new_session=True,
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        procs.append(
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "dask",
+                    "worker",
+                    addr,
+                    "--nworkers",
+                    "2",
+                    "--nthreads",
+                    "1",
+                    "--host",
+                    "127.0.0.1",
+                    "--no-dashboard",
+                ],
+                env=subprocess_env,
+                start_new_session=True,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
         d = tmp_path / "s"
-        assert cli.main(["create", str(d), "--sampler", "sobol", "--n", "8", "--seed", "1",
-                         "--model", "ishigami"]) == 0
+        assert cli.main(["create", str(d), "--sampler", "sobol", "--n", "8", "--seed", "1", "--model", "ishigami"]) == 0
         from distributed import Client
 
         with Client(addr, timeout=30) as c:  # wait until both workers have joined
             c.wait_for_workers(2, timeout=60)
-        out = subprocess.run(CLI + ["run", str(d), "--scheduler", addr, "--quiet"],
-                             env=subprocess_env, capture_output=True, text=True, timeout=120)
+        out = subprocess.run(
+            CLI + ["run", str(d), "--scheduler", addr, "--quiet"],
+            env=subprocess_env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert out.returncode == 0, out.stderr
         df = Study.open(d).dataframe()
         assert (df["status"] == "done").all() and len(df) == 64

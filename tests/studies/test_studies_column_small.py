@@ -3,10 +3,15 @@ Latin hypercube, through Dask, with their analyses and figures."""
 
 from __future__ import annotations
 
-import numpy as np
-
-from pericem.studies import (Study, analyze_study, get_model, local_sensitivities, plot_study, run_study,
-                             uncertainty_summary)
+from pericem.studies import (
+    Study,
+    analyze_study,
+    get_model,
+    local_sensitivities,
+    plot_study,
+    run_study,
+    uncertainty_summary,
+)
 
 
 def test_s1_column_full_oat_study(tmp_path):

@@ -9,19 +9,17 @@ import math
 import numpy as np
 import pytest
 
+from pericem.studies.analysis import sobol_indices
 from pericem.studies.cli import main as study_main
 from pericem.studies.models import toy_column
-from pericem.studies.analysis import sobol_indices
 from pericem.studies.paired import paired_comparison, paired_index_differences, shared_prefix
 from pericem.studies.study import Study
-
 from studies_inprocess import record_in_process
 from studies_ishigami_ref import ishigami_reference
 
 
 def _ishigami(tmp_path, name, n, a, seed=3):
-    return Study.create(tmp_path / name, model="ishigami", sampler="sobol", n=n, seed=seed,
-                        options={"a": a})
+    return Study.create(tmp_path / name, model="ishigami", sampler="sobol", n=n, seed=seed, options={"a": a})
 
 
 def test_an_option_change_is_measured_row_by_row_on_the_shared_prefix(tmp_path):
@@ -61,16 +59,15 @@ def test_the_change_is_traced_to_the_input_it_depends_on(tmp_path):
     assert 0.8 < expected < 0.95
     assert dep["x2"]["eta2"] == pytest.approx(expected, abs=0.03)
     for other in ("x1", "x3"):
-        assert dep[other]["eta2"] < 9 / rows + 0.03   # the bias of ten bins, plus noise
+        assert dep[other]["eta2"] < 9 / rows + 0.03  # the bias of ten bins, plus noise
         assert abs(dep[other]["spearman"]) < 0.1
-    assert abs(dep["x2"]["spearman"]) < 0.1           # rho misses it, eta^2 does not
+    assert abs(dep["x2"]["spearman"]) < 0.1  # rho misses it, eta^2 does not
     # the figure's arrays: the change on the rows, against the input found above
     from pericem.studies.paired import paired_panels
 
     p = paired_panels(base, var)["y"]
     assert p["input"] == "x2" and not p["positive"]
-    np.testing.assert_allclose(p["change"], -2.0 * np.sin(p["input_values"]) ** 2,
-                               atol=1e-12)
+    np.testing.assert_allclose(p["change"], -2.0 * np.sin(p["input_values"]) ** 2, atol=1e-12)
 
 
 def test_correlation_ratio_of_a_step_and_of_noise():
@@ -90,8 +87,7 @@ def test_censoring_moved_by_the_variant_is_counted_apart_and_not_differenced(tmp
     record_in_process(a, range(200))
     record_in_process(b, range(200))
     names = a.inputs.names
-    t_F = np.array([toy_column(dict(zip(names, map(float, x))), {"t_max": 10.0})["t_F"]
-                    for x in a.samples()])
+    t_F = np.array([toy_column(dict(zip(names, map(float, x))), {"t_max": 10.0})["t_F"] for x in a.samples()])
     r = paired_comparison(a, b, qois=["t_F"])
     e = r["qois"]["t_F"]
     over1 = np.isfinite(t_F) & (t_F > 1.0)

@@ -12,7 +12,6 @@ from pericem.studies.analysis import finished_prefix, sobol_convergence, sobol_f
 from pericem.studies.cli import main as study_main
 from pericem.studies.samplers import sobol_rows
 from pericem.studies.study import Study
-
 from studies_inprocess import record_in_process
 
 
@@ -34,8 +33,7 @@ def test_each_prefix_row_is_the_analysis_of_that_prefix_alone(linear):
     assert sorted(set(conv["N"])) == [16, 32, 64]
     d = len(linear.inputs)
     for n in (16, 64):
-        direct = sobol_from_outputs(linear.inputs, _y(linear, n), num_resamples=50,
-                                    bootstrap_seed=5)
+        direct = sobol_from_outputs(linear.inputs, _y(linear, n), num_resamples=50, bootstrap_seed=5)
         row = conv[conv["N"] == n]
         assert (row["runs"] == sobol_rows(n, d)).all()
         np.testing.assert_array_equal(row["ST"].to_numpy(), direct.ST)
@@ -74,13 +72,11 @@ def test_the_default_prefix_is_the_largest_finished_one(tmp_path):
 def test_the_cli_prints_the_table_of_the_finished_prefix(tmp_path, capsys):
     st = Study.create(tmp_path / "s", model="ishigami", sampler="sobol", n=32, seed=2)
     record_in_process(st, range(sobol_rows(16, len(st.inputs))))
-    assert study_main(["convergence", str(st.path), "--n-min", "4", "--input", "x1",
-                       "--resamples", "40"]) == 0
+    assert study_main(["convergence", str(st.path), "--n-min", "4", "--input", "x1", "--resamples", "40"]) == 0
     out = capsys.readouterr().out
     assert "prefixes N = 4 ... 16" in out and "y, x1:" in out and "x2" not in out
     assert out.count("  N ") == 3
-    assert study_main(["convergence", str(st.path), "--n-min", "4", "--json",
-                       "--resamples", "40"]) == 0
+    assert study_main(["convergence", str(st.path), "--n-min", "4", "--json", "--resamples", "40"]) == 0
     res = json.loads(capsys.readouterr().out)
     assert res["n"] == 16 and {r["N"] for r in res["rows"]} == {4, 8, 16}
     # bad input names the field and exits 2
@@ -94,8 +90,7 @@ def test_the_cli_prints_the_table_of_the_finished_prefix(tmp_path, capsys):
 
 def test_a_sobol_analysis_reports_the_outputs_distribution_and_criteria(tmp_path):
     # the analytic toy column with a short t_max, so that some runs are censored
-    st = Study.create(tmp_path / "toy", model="toy_column", sampler="sobol", n=16, seed=3,
-                      options={"t_max": 1.0})
+    st = Study.create(tmp_path / "toy", model="toy_column", sampler="sobol", n=16, seed=3, options={"t_max": 1.0})
     record_in_process(st, range(st.definition.n_rows))
     from pericem.studies.analysis import analyze_study
 
@@ -128,8 +123,7 @@ def test_sobol_figures_use_the_finished_prefix_and_may_show_log_qois(tmp_path, c
     assert list(panels) == ["log y"] and panels["log y"].n == 16
     assert list(sobol_panels(st)) == ["y"]
     # an explicit prefix beyond what has run is refused, with no file written
-    assert study_main(["plot", str(st.path), "convergence", "--n", "32",
-                       "--out", str(tmp_path / "c32.png")]) == 1
+    assert study_main(["plot", str(st.path), "convergence", "--n", "32", "--out", str(tmp_path / "c32.png")]) == 1
     assert "have not run yet" in capsys.readouterr().err
     assert not (tmp_path / "c32.png").exists()
     lhs = Study.create(tmp_path / "lhs", model="linear", sampler="lhs", n=8, seed=2)

@@ -19,11 +19,17 @@ from pericem.studies.samplers import (
 
 # The table of STUDIES.md, typed in again here (not imported) so a typo in inputs.py fails.
 SPEC_TABLE = {
-    "E": (23, 34, "GPa"), "dE": (-20, -18, "GPa"),
-    "K_Ic": (2.5, 3.0, "MPa cm^1/2"), "dK_Ic": (-0.8, -0.7, "MPa cm^1/2"),
-    "sigma_c": (30, 41, "MPa"), "dsigma_c": (-9, -8, "MPa"),
-    "D": (0.026, 3.7, "cm^2/yr"), "dD": (5.8, 24.8, "cm^2/yr"),
-    "K": (18, 33, "1/yr"), "dK": (29, 33, "1/yr"), "d_alpha": (0.0018, 0.0022, "-"),
+    "E": (23, 34, "GPa"),
+    "dE": (-20, -18, "GPa"),
+    "K_Ic": (2.5, 3.0, "MPa cm^1/2"),
+    "dK_Ic": (-0.8, -0.7, "MPa cm^1/2"),
+    "sigma_c": (30, 41, "MPa"),
+    "dsigma_c": (-9, -8, "MPa"),
+    "D": (0.026, 3.7, "cm^2/yr"),
+    "dD": (5.8, 24.8, "cm^2/yr"),
+    "K": (18, 33, "1/yr"),
+    "dK": (29, 33, "1/yr"),
+    "d_alpha": (0.0018, 0.0022, "-"),
 }
 
 
@@ -84,13 +90,15 @@ def test_sobol_design_size_and_saltelli_structure():
     assert np.all(m >= COLUMN_INPUTS.lower) and np.all(m <= COLUMN_INPUTS.upper)
     step = 2 * d + 2
     for k in range(n):
-        block = m[k * step:(k + 1) * step]
+        block = m[k * step : (k + 1) * step]
         a, b = block[0], block[-1]
         for i in range(d):
             ab, ba = block[1 + i], block[1 + d + i]
             # AB_i: A with column i from B;  BA_i: B with column i from A
-            expect_ab = a.copy(); expect_ab[i] = b[i]
-            expect_ba = b.copy(); expect_ba[i] = a[i]
+            expect_ab = a.copy()
+            expect_ab[i] = b[i]
+            expect_ba = b.copy()
+            expect_ba[i] = a[i]
             np.testing.assert_array_equal(ab, expect_ab)
             np.testing.assert_array_equal(ba, expect_ba)
 
@@ -103,7 +111,7 @@ def test_sobol_design_is_prefix_extensible(n):
     np.testing.assert_array_equal(big[: small.shape[0]], small)  # bit for bit
     np.testing.assert_array_equal(extend_sobol_design(COLUMN_INPUTS, small, 2 * n, 2), big)
     # the new rows are new points, not copies
-    assert not np.isin(big[small.shape[0]::24, 0], small[::24, 0]).any()
+    assert not np.isin(big[small.shape[0] :: 24, 0], small[::24, 0]).any()
 
 
 def test_extend_refuses_a_foreign_prefix():

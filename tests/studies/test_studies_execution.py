@@ -23,8 +23,7 @@ from pericem.studies.study import Study, StudyBusyError, StudyError
 
 def _direct(study, fn):
     """Outputs computed in this process, row by row, as the reference."""
-    return [fn(study.inputs.row_dict(r), study.definition.options)
-            for r in study.samples()]
+    return [fn(study.inputs.row_dict(r), study.definition.options) for r in study.samples()]
 
 
 def _log_counts(path, study):
@@ -42,9 +41,14 @@ def test_failed_samples_are_recorded_then_retried(tmp_path, client2):
     marker = tmp_path / "flaky"
     marker.touch()
     log = tmp_path / "exec.log"
-    study = Study.create(tmp_path / "s", model="linear", sampler="lhs", n=40, seed=2,
-                         options={"fail_x1_above": 0.7, "fail_if_exists": str(marker),
-                                  "log_file": str(log)})
+    study = Study.create(
+        tmp_path / "s",
+        model="linear",
+        sampler="lhs",
+        n=40,
+        seed=2,
+        options={"fail_x1_above": 0.7, "fail_if_exists": str(marker), "log_file": str(log)},
+    )
     x1 = study.samples()[:, 0]
     expect_failed = set(np.flatnonzero(x1 > 0.7).tolist())
     assert 0 < len(expect_failed) < 40
@@ -76,8 +80,7 @@ def test_failed_samples_are_recorded_then_retried(tmp_path, client2):
 def test_results_bit_identical_with_one_and_two_workers(tmp_path):
     outs = []
     for workers, batch in [(1, 7), (2, 3)]:
-        study = Study.create(tmp_path / f"w{workers}", model="ishigami", sampler="sobol",
-                             n=32, seed=5)
+        study = Study.create(tmp_path / f"w{workers}", model="ishigami", sampler="sobol", n=32, seed=5)
         s = run_study(study, workers=workers, batch_size=batch, progress=False)
         assert s.complete
         df = study.dataframe()
@@ -111,8 +114,9 @@ def test_killing_a_worker_mid_study_still_completes(tmp_path):
     from distributed import Client, LocalCluster
 
     log = tmp_path / "exec.log"
-    study = Study.create(tmp_path / "s", model="linear", sampler="lhs", n=60, seed=9,
-                         options={"sleep": 0.05, "log_file": str(log)})
+    study = Study.create(
+        tmp_path / "s", model="linear", sampler="lhs", n=60, seed=9, options={"sleep": 0.05, "log_file": str(log)}
+    )
     killed = {}
 
     def killer():
@@ -129,8 +133,12 @@ def test_killing_a_worker_mid_study_still_completes(tmp_path):
         os.kill(pid, signal.SIGKILL)
         killed["pid"], killed["t"] = pid, time.time()
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0",
-                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, dashboard_address=":0", silence_logs=logging.CRITICAL
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         pids = list(client.run(os.getpid).values())
         t = threading.Thread(target=killer, daemon=True)
         t.start()
@@ -149,8 +157,7 @@ def test_killing_a_worker_mid_study_still_completes(tmp_path):
 
 def test_extend_doubles_sobol_and_reuses_finished_runs(tmp_path, client2):
     log = tmp_path / "exec.log"
-    study = Study.create(tmp_path / "s", model="linear", sampler="sobol", n=8, seed=3,
-                         options={"log_file": str(log)})
+    study = Study.create(tmp_path / "s", model="linear", sampler="sobol", n=8, seed=3, options={"log_file": str(log)})
     assert run_study(study, client=client2, progress=False).done == 80
     first = study.dataframe()
     study.extend()

@@ -12,8 +12,12 @@ from scipy import stats
 from scipy.stats import qmc
 
 from pericem.studies.cli import main as study_main
-from pericem.studies.failure_probability import (failure_curve, quantile_interval, study_failure_probability,
-                                                 wilson_interval)
+from pericem.studies.failure_probability import (
+    failure_curve,
+    quantile_interval,
+    study_failure_probability,
+    wilson_interval,
+)
 from pericem.studies.study import Study
 from studies_inprocess import record_in_process
 

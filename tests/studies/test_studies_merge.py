@@ -93,12 +93,16 @@ def test_differing_results_are_refused_with_the_samples_named(tmp_path, client2)
 
 def test_cli_shard_and_merge(tmp_path, subprocess_env):
     def cli(*args):
-        return subprocess.run([sys.executable, "-m", "pericem.studies.cli", *map(str, args)],
-                              capture_output=True, text=True, env=subprocess_env, timeout=300)
+        return subprocess.run(
+            [sys.executable, "-m", "pericem.studies.cli", *map(str, args)],
+            capture_output=True,
+            text=True,
+            env=subprocess_env,
+            timeout=300,
+        )
 
     base = tmp_path / "s"
-    assert cli("create", base, "--model", "ishigami", "--sampler", "lhs", "--n", "12",
-               "--seed", "1").returncode == 0
+    assert cli("create", base, "--model", "ishigami", "--sampler", "lhs", "--n", "12", "--seed", "1").returncode == 0
     shutil.copytree(base, tmp_path / "c")
     bad = cli("run", base, "--shard", "3/2", "--workers", "1", "--quiet")
     assert bad.returncode == 2 and "--shard" in bad.stderr and "1 <= K <= M" in bad.stderr

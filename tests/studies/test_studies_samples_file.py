@@ -11,7 +11,6 @@ import pytest
 
 from pericem.studies.archive import archive_study, restore_study
 from pericem.studies.study import DEFINITION_FILE, RESULTS_FILE, SAMPLES_FILE, Study, StudyError
-
 from studies_inprocess import record_in_process as _run
 
 

@@ -18,7 +18,6 @@ from pericem.studies.execution import run_study
 from pericem.studies.models import ISHIGAMI_INPUTS, LINEAR_INPUTS, ishigami
 from pericem.studies.samplers import sobol_design, sobol_rows
 from pericem.studies.study import Study
-
 from studies_ishigami_ref import A, B, f_ishigami, ishigami_reference
 
 
@@ -32,8 +31,7 @@ def test_ishigami_closed_form_matches_quadrature():
     mean = np.sum(W * F)
     var = np.sum(W * (F - mean) ** 2)
     assert var == pytest.approx(v, rel=1e-10)
-    cond = [np.einsum("ijk,j,k->i", F, w, w), np.einsum("ijk,i,k->j", F, w, w),
-            np.einsum("ijk,i,j->k", F, w, w)]
+    cond = [np.einsum("ijk,j,k->i", F, w, w), np.einsum("ijk,i,k->j", F, w, w), np.einsum("ijk,i,j->k", F, w, w)]
     vi = np.array([np.sum(w * (c - mean) ** 2) for c in cond])
     np.testing.assert_allclose(vi / var, s1, atol=1e-10)
     f13 = np.einsum("ijk,j->ik", F, w)
@@ -43,8 +41,7 @@ def test_ishigami_closed_form_matches_quadrature():
 
 def test_model_function_is_ishigami():
     x = np.array([[0.3, -1.2, 2.5]])
-    assert ishigami({"x1": 0.3, "x2": -1.2, "x3": 2.5}, {})["y"] == pytest.approx(
-        f_ishigami(x)[0], rel=1e-15)
+    assert ishigami({"x1": 0.3, "x2": -1.2, "x3": 2.5}, {})["y"] == pytest.approx(f_ishigami(x)[0], rel=1e-15)
 
 
 @pytest.fixture(scope="module")
@@ -80,8 +77,7 @@ def test_convergence_uses_prefixes_of_the_same_design(ishigami_study):
     # the N=512 prefix must be a valid Saltelli design: identical to a fresh N=512 design
     fresh = sobol_design(ISHIGAMI_INPUTS, 512, seed=7)
     np.testing.assert_array_equal(ishigami_study.samples()[: sobol_rows(512, 3)], fresh)
-    direct = sobol_from_outputs(ISHIGAMI_INPUTS, f_ishigami(fresh), num_resamples=100,
-                                bootstrap_seed=8)
+    direct = sobol_from_outputs(ISHIGAMI_INPUTS, f_ishigami(fresh), num_resamples=100, bootstrap_seed=8)
     row = conv[conv["N"] == 512]
     np.testing.assert_allclose(row["S1"].to_numpy(), direct.S1, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(row["ST"].to_numpy(), direct.ST, rtol=1e-12, atol=1e-14)
@@ -116,9 +112,10 @@ def test_sobol_analysis_needs_a_complete_design(tmp_path):
     from pericem.studies.store import SampleResult
 
     with study.store() as st:
-        st.record_batch([SampleResult(i, "done", {"y": float(i)}, None, 0.0, "w")
-                         for i in range(31)] +
-                        [SampleResult(31, "failed", None, "boom", 0.0, "w")])
+        st.record_batch(
+            [SampleResult(i, "done", {"y": float(i)}, None, 0.0, "w") for i in range(31)]
+            + [SampleResult(31, "failed", None, "boom", 0.0, "w")]
+        )
     with pytest.raises(FailedSamplesError, match="retry-failed"):
         sobol_indices(study, "y")
 
@@ -164,14 +161,33 @@ def test_an_index_at_round_off_is_reported_as_zero_whatever_its_interval():
     s2 = np.full((2, 2), np.nan)
     s2c = np.full((2, 2), np.nan)
     s2[0, 1], s2c[0, 1] = tiny, 1.655e-16
-    si = SobolIndices("y", ("a", "b"), 8, np.array([tiny, 0.5]), np.array([1e-16, 0.1]),
-                      np.array([0.0, 0.5]), np.array([0.0, 0.1]), s2, s2c, 0.95)
+    si = SobolIndices(
+        "y",
+        ("a", "b"),
+        8,
+        np.array([tiny, 0.5]),
+        np.array([1e-16, 0.1]),
+        np.array([0.0, 0.5]),
+        np.array([0.0, 0.1]),
+        s2,
+        s2c,
+        0.95,
+    )
     assert si.S1_indistinguishable_from_zero.tolist() == [True, False]
     assert si.s2_frame()["S2_not_distinguishable_from_zero"].tolist() == [True]
     # and a real, tiny but resolved index stays resolved
     s2[0, 1], s2c[0, 1] = 10 * ZERO_FLOOR, ZERO_FLOOR
-    si = SobolIndices("y", ("a", "b"), 8, np.array([10 * ZERO_FLOOR, 0.5]),
-                      np.array([ZERO_FLOOR, 0.1]), np.array([0.0, 0.5]),
-                      np.array([0.0, 0.1]), s2, s2c, 0.95)
+    si = SobolIndices(
+        "y",
+        ("a", "b"),
+        8,
+        np.array([10 * ZERO_FLOOR, 0.5]),
+        np.array([ZERO_FLOOR, 0.1]),
+        np.array([0.0, 0.5]),
+        np.array([0.0, 0.1]),
+        s2,
+        s2c,
+        0.95,
+    )
     assert si.S1_indistinguishable_from_zero.tolist() == [False, False]
     assert si.s2_frame()["S2_not_distinguishable_from_zero"].tolist() == [False]

@@ -32,11 +32,16 @@ def test_store_is_wal_with_one_pending_row_per_sample(tmp_path):
 def test_done_rows_are_never_overwritten_and_batches_are_atomic(tmp_path):
     st, _ = _store(tmp_path)
     with st:
-        st.record_batch([SampleResult(0, "done", {"y": 1.5}, None, 0.1, "w1"),
-                         SampleResult(1, "failed", None, "boom", 0.1, "w1")])
+        st.record_batch(
+            [SampleResult(0, "done", {"y": 1.5}, None, 0.1, "w1"), SampleResult(1, "failed", None, "boom", 0.1, "w1")]
+        )
         # a duplicate delivery of sample 0 must not change it; failed 1 may be replaced
-        n = st.record_batch([SampleResult(0, "done", {"y": 99.0}, None, 0.1, "w2"),
-                             SampleResult(1, "done", {"y": 2.5}, None, 0.1, "w2")])
+        n = st.record_batch(
+            [
+                SampleResult(0, "done", {"y": 99.0}, None, 0.1, "w2"),
+                SampleResult(1, "done", {"y": 2.5}, None, 0.1, "w2"),
+            ]
+        )
         assert n == 1
         df = st.to_dataframe().set_index("sample")
         assert df.loc[0, "y"] == 1.5 and df.loc[0, "worker"] == "w1"
@@ -65,8 +70,7 @@ def test_float_outputs_round_trip_bit_exact(tmp_path):
     st, _ = _store(tmp_path, n=3)
     values = [0.1 + 0.2, math.pi * 1e-300, float.fromhex("0x1.fffffffffffffp+1023")]
     with st:
-        st.record_batch([SampleResult(i, "done", {"y": v}, None, 0.0, "w")
-                         for i, v in enumerate(values)])
+        st.record_batch([SampleResult(i, "done", {"y": v}, None, 0.0, "w") for i, v in enumerate(values)])
         got = st.to_dataframe()["y"].to_list()
     assert [v.hex() for v in got] == [v.hex() for v in values]
 
@@ -74,8 +78,7 @@ def test_float_outputs_round_trip_bit_exact(tmp_path):
 def _toy_study_results(tmp_path, n, seed):
     """A toy_column LHS study (t_max 1 yr: floats, NaN, strings, booleans), its sample
     matrix and its run results, not yet recorded."""
-    study = Study.create(tmp_path / "s", model="toy_column", sampler="lhs", n=n, seed=seed,
-                         options={"t_max": 1.0})
+    study = Study.create(tmp_path / "s", model="toy_column", sampler="lhs", n=n, seed=seed, options={"t_max": 1.0})
     m = study.samples()
     res = run_batch("toy_column", study.definition.options, study.inputs.names, np.arange(n), m)
     return study, m, res
@@ -98,14 +101,11 @@ def test_export_round_trip_parquet_and_csv(tmp_path):
         assert list(back.columns) == list(df.columns)
         assert len(back) == len(df)
         for col in ["sample", "wall_s", "finished_at", *study.inputs.names, "t_f", "t_F"]:
-            np.testing.assert_array_equal(back[col].to_numpy(float), df[col].to_numpy(float),
-                                          err_msg=f"{fmt} {col}")
+            np.testing.assert_array_equal(back[col].to_numpy(float), df[col].to_numpy(float), err_msg=f"{fmt} {col}")
         for col in ["status", "criterion"]:
-            assert back[col].fillna("").astype(str).tolist() == \
-                df[col].fillna("").astype(str).tolist()
+            assert back[col].fillna("").astype(str).tolist() == df[col].fillna("").astype(str).tolist()
         cens = pd.array(back["censored"].tolist(), dtype="boolean")
-        assert cens.fillna(False).tolist() == \
-            pd.array(df["censored"].tolist(), dtype="boolean").fillna(False).tolist()
+        assert cens.fillna(False).tolist() == pd.array(df["censored"].tolist(), dtype="boolean").fillna(False).tolist()
         assert back.loc[3, "status"] == "failed" and "RuntimeError" in back.loc[3, "error"]
 
 

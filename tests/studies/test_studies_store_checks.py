@@ -26,7 +26,6 @@ from pericem.studies.failure_probability import wilson_interval
 from pericem.studies.samplers import sobol_rows
 from pericem.studies.store import ResultStore, StoreError
 from pericem.studies.study import StoreDamagedError, Study, StudyError
-
 from studies_inprocess import record_in_process
 
 
@@ -52,11 +51,14 @@ def _sql(study, *statements):
 
 
 # -- what the check finds ----------------------------------------------------------------
-@pytest.mark.parametrize("damage, words", [
-    (lambda f: f.write_bytes(b""), "empty"),
-    (lambda f: f.write_bytes(b"PK\x03\x04" + bytes(4000)), "not an SQLite database"),
-    (lambda f: os.truncate(f, 2048), "unreadable by SQLite"),
-])
+@pytest.mark.parametrize(
+    "damage, words",
+    [
+        (lambda f: f.write_bytes(b""), "empty"),
+        (lambda f: f.write_bytes(b"PK\x03\x04" + bytes(4000)), "not an SQLite database"),
+        (lambda f: os.truncate(f, 2048), "unreadable by SQLite"),
+    ],
+)
 def test_empty_foreign_and_truncated_files_are_named(study, damage, words):
     damage(study.results_path)
     with pytest.raises(StoreError, match=words):
@@ -74,16 +76,19 @@ def test_a_page_overwritten_inside_the_file_fails_quick_check(tmp_path):
         _check(st)
 
 
-@pytest.mark.parametrize("statements, words", [
-    (["DROP TABLE samples"], "not a results store"),
-    (["DROP TABLE meta", "DROP TABLE samples"], "no tables"),
-    (["UPDATE meta SET value = '9' WHERE key = 'schema_version'"], "schema version '9'"),
-    (["UPDATE meta SET value = '[\"a\"]' WHERE key = 'input_names'"], "another study"),
-    (["DELETE FROM samples WHERE idx = 7"], "numbered 0 .. 39"),
-    (["DELETE FROM samples WHERE idx >= 30"], "has 30 sample rows, the study has 40"),
-    (["DELETE FROM samples"], "no sample rows"),
-    (["INSERT INTO samples (idx, inputs) VALUES (40, '{}')"], "has 41 sample rows"),
-])
+@pytest.mark.parametrize(
+    "statements, words",
+    [
+        (["DROP TABLE samples"], "not a results store"),
+        (["DROP TABLE meta", "DROP TABLE samples"], "no tables"),
+        (["UPDATE meta SET value = '9' WHERE key = 'schema_version'"], "schema version '9'"),
+        (["UPDATE meta SET value = '[\"a\"]' WHERE key = 'input_names'"], "another study"),
+        (["DELETE FROM samples WHERE idx = 7"], "numbered 0 .. 39"),
+        (["DELETE FROM samples WHERE idx >= 30"], "has 30 sample rows, the study has 40"),
+        (["DELETE FROM samples"], "no sample rows"),
+        (["INSERT INTO samples (idx, inputs) VALUES (40, '{}')"], "has 41 sample rows"),
+    ],
+)
 def test_schema_names_and_rows_are_checked(study, statements, words):
     _sql(study, *statements)
     with pytest.raises(StoreError, match=words):
@@ -94,8 +99,7 @@ def test_the_rows_of_an_interrupted_extend_are_accepted(tmp_path):
     st = Study.create(tmp_path / "sob", model="linear", sampler="sobol", n=4, seed=1)
     d = len(st.inputs)
     with st.store() as store:  # extend stopped after the store's new rows, before study.json
-        store.add_samples(sobol_rows(4, d), np.zeros((sobol_rows(8, d) - sobol_rows(4, d), d)),
-                          st.inputs.names)
+        store.add_samples(sobol_rows(4, d), np.zeros((sobol_rows(8, d) - sobol_rows(4, d), d)), st.inputs.names)
     Study.open(st.path).check_store()
 
 
@@ -167,16 +171,23 @@ def test_restore_rebuilds_a_damaged_store_bit_for_bit_and_keeps_the_damaged_file
 
 
 # -- errors of the file system and the store: one line, an exit code ---------------------
-@pytest.mark.parametrize("error, code, words", [
-    (OSError(errno.ENOSPC, "No space left on device", "x/results.sqlite-wal"), 2,
-     "x/results.sqlite-wal: No space left on device"),
-    (PermissionError(errno.EACCES, "Permission denied", "x/.lock"), 2, "x/.lock: Permission denied"),
-    (sqlite3.OperationalError("database or disk is full"), 2, "results.sqlite: database or disk is full"),
-    (sqlite3.DatabaseError("database disk image is malformed"), 2, "damaged (database disk image"),
-])
+@pytest.mark.parametrize(
+    "error, code, words",
+    [
+        (
+            OSError(errno.ENOSPC, "No space left on device", "x/results.sqlite-wal"),
+            2,
+            "x/results.sqlite-wal: No space left on device",
+        ),
+        (PermissionError(errno.EACCES, "Permission denied", "x/.lock"), 2, "x/.lock: Permission denied"),
+        (sqlite3.OperationalError("database or disk is full"), 2, "results.sqlite: database or disk is full"),
+        (sqlite3.DatabaseError("database disk image is malformed"), 2, "damaged (database disk image"),
+    ],
+)
 def test_store_and_file_system_errors_are_one_line(study, capsys, monkeypatch, error, code, words):
     def fail(*args, **kwargs):
         raise error
+
     monkeypatch.setattr(Study, "status", fail)
     assert study_main(["status", str(study.path)]) == code
     err = capsys.readouterr().err
@@ -186,6 +197,7 @@ def test_store_and_file_system_errors_are_one_line(study, capsys, monkeypatch, e
 def test_an_unexpected_error_keeps_its_traceback(study, monkeypatch):
     def bug(*args, **kwargs):
         raise ZeroDivisionError("a bug")
+
     monkeypatch.setattr(Study, "status", bug)
     with pytest.raises(ZeroDivisionError):
         study_main(["status", str(study.path)])
@@ -195,9 +207,13 @@ def test_a_worker_that_dies_while_the_cluster_starts_is_one_line(study, tmp_path
     die = tmp_path / "die_at_start.py"
     die.write_text("import os\nos._exit(3)\n")
     env = dict(subprocess_env, DASK_DISTRIBUTED__WORKER__PRELOAD=f'["{die}"]')
-    p = subprocess.run([sys.executable, "-m", "pericem.cli", "study", "run", str(study.path),
-                        "--workers", "1", "--quiet"], env=env, capture_output=True, text=True,
-                       timeout=180)
+    p = subprocess.run(
+        [sys.executable, "-m", "pericem.cli", "study", "run", str(study.path), "--workers", "1", "--quiet"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert p.returncode == 1, p.stderr
     assert "did not start" in p.stderr and "Traceback" not in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1, p.stderr

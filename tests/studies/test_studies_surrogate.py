@@ -26,7 +26,6 @@ from pericem.studies.surrogate import (
     transform_values,
     validate,
 )
-
 from studies_ishigami_ref import f_ishigami, ishigami_reference
 from studies_sobol_stub import UVW, stub_sobol_study
 
@@ -81,8 +80,7 @@ def test_pce_recovers_ishigami_indices_with_few_runs(ishigami_pool):
     v = validate(pce, xt, yt)
     assert v["r2"] > 0.999 and v["rel_rmse"] < 0.03
     # with the same 500 runs, the Saltelli Monte Carlo estimate (N = 62) is far worse
-    mc = sobol_from_outputs(ISHIGAMI_INPUTS, f_ishigami(sobol_design(ISHIGAMI_INPUTS, 62, 11)),
-                            bootstrap_seed=1)
+    mc = sobol_from_outputs(ISHIGAMI_INPUTS, f_ishigami(sobol_design(ISHIGAMI_INPUTS, 62, 11)), bootstrap_seed=1)
     mc_err = max(np.max(np.abs(mc.S1 - s1)), np.max(np.abs(mc.ST - st)))
     pce_err = max(np.max(np.abs(s["S1"] - s1)), np.max(np.abs(s["ST"] - st)))
     assert pce_err < mc_err / 5
@@ -91,14 +89,15 @@ def test_pce_recovers_ishigami_indices_with_few_runs(ishigami_pool):
 def test_runs_needed_for_ishigami_within_0_02(ishigami_pool):
     s1, st, _, _ = ishigami_reference()
     x, y, xt, yt = ishigami_pool
-    r = runs_needed(x, y, ISHIGAMI_INPUTS, s1, st, tol=0.02, x_test=xt, y_test=yt,
-                    sizes=[50, 100, 200, 300, 400, 550, 700])
+    r = runs_needed(
+        x, y, ISHIGAMI_INPUTS, s1, st, tol=0.02, x_test=xt, y_test=yt, sizes=[50, 100, 200, 300, 400, 550, 700]
+    )
     assert r.n_stable is not None and r.n_stable <= 550  # vs 8 N = thousands for Saltelli
     assert r.n_first is not None and r.n_first <= r.n_stable
     t = r.table.set_index("n")
     assert not t.loc[50, "within_tol"]  # too few runs really are too few
-    assert (t.loc[r.n_stable:, "max_err_S1"] <= 0.02).all()
-    assert (t.loc[r.n_stable:, "test_r2"] > 0.98).all()
+    assert (t.loc[r.n_stable :, "max_err_S1"] <= 0.02).all()
+    assert (t.loc[r.n_stable :, "test_r2"] > 0.98).all()
 
 
 def test_least_squares_refuses_underdetermined_fit():
@@ -249,14 +248,12 @@ def test_study_runs_needed_uses_the_reference_of_the_transformed_qoi():
     np.testing.assert_allclose(ref.S1, direct.S1, atol=1e-12)
     np.testing.assert_allclose(ref.ST_conf, direct.ST_conf, atol=1e-12)
     assert ref.qoi == "log(y)"
-    r = study_runs_needed(study, "y", transform="log", sizes=[16, 32], degrees=(2,),
-                          num_resamples=20)
+    r = study_runs_needed(study, "y", transform="log", sizes=[16, 32], degrees=(2,), num_resamples=20)
     np.testing.assert_allclose(r.reference["ST"], ref.ST, atol=1e-12)
     t = r.table.set_index("n")
     assert (t["test_r2"] > 1 - 1e-10).all() and (t["test_r2_qoi"] > 1 - 1e-10).all()
     # the PCE is exact, so its errors are the N = 16 Monte-Carlo errors themselves
-    np.testing.assert_allclose(t.loc[32, "max_err_ST"], np.abs(G_ST - ref.ST).max(),
-                               atol=1e-8)
+    np.testing.assert_allclose(t.loc[32, "max_err_ST"], np.abs(G_ST - ref.ST).max(), atol=1e-8)
 
 
 def test_s4_on_a_prefix_of_a_larger_design_is_s4_on_the_smaller_design():
@@ -288,20 +285,16 @@ def test_the_surrogate_command_reports_what_study_runs_needed_gives(tmp_path, ca
     from pericem.studies.study import Study
     from studies_inprocess import record_in_process
 
-    st = Study.create(tmp_path / "s", model="toy_column", sampler="sobol", n=32, seed=4,
-                      options={"t_max": 50.0})
+    st = Study.create(tmp_path / "s", model="toy_column", sampler="sobol", n=32, seed=4, options={"t_max": 50.0})
     record_in_process(st, range(32 * 24))
-    argv = ["surrogate", str(st.path), "--qoi", "t_f", "--log", "--size", "64", "--size", "200",
-            "--resamples", "20"]
+    argv = ["surrogate", str(st.path), "--qoi", "t_f", "--log", "--size", "64", "--size", "200", "--resamples", "20"]
     assert study_main(argv + ["--json"]) == 0
     got = json.loads(capsys.readouterr().out)
-    r = study_runs_needed(st, "t_f", transform="log", q=[0.5], sizes=[64, 200], n=32,
-                          num_resamples=20)
+    r = study_runs_needed(st, "t_f", transform="log", q=[0.5], sizes=[64, 200], n=32, num_resamples=20)
     assert got["n"] == 32 and got["reference_runs"] == 768 and got["qoi"] == "log t_f"
     assert (got["n_first"], got["n_stable"]) == (r.n_first, r.n_stable)
     assert [row["n"] for row in got["by_size"]] == [64, 200]
-    np.testing.assert_allclose([row["max_err_ST"] for row in got["by_size"]],
-                               r.table["max_err_ST"], rtol=0, atol=0)
+    np.testing.assert_allclose([row["max_err_ST"] for row in got["by_size"]], r.table["max_err_ST"], rtol=0, atol=0)
     np.testing.assert_allclose([row["ST"] for row in got["reference"]], r.reference["ST"])
     # the toy's log t_f is additive (log D, log K_Ic, log E terms): a PCE of a few
     # hundred runs holds most of it on the held-out runs, and more runs hold more
@@ -311,26 +304,32 @@ def test_the_surrogate_command_reports_what_study_runs_needed_gives(tmp_path, ca
     text = capsys.readouterr().out
     assert "reference:" in text and "first within +-0.02" in text
     # a prefix of the design is its reference: --n 16 is the first 384 runs
-    assert study_main(["surrogate", str(st.path), "--qoi", "t_f", "--n", "16", "--size", "64",
-                       "--resamples", "20", "--json"]) == 0
+    assert (
+        study_main(
+            ["surrogate", str(st.path), "--qoi", "t_f", "--n", "16", "--size", "64", "--resamples", "20", "--json"]
+        )
+        == 0
+    )
     assert json.loads(capsys.readouterr().out)["reference_runs"] == 384
 
 
-@pytest.mark.parametrize("extra, field", [
-    (["--qoi", "nope"], "--qoi"),
-    (["--qoi", "t_f", "--tol", "0"], "--tol"),
-    (["--qoi", "t_f", "--holdout", "1"], "--holdout"),
-    (["--qoi", "t_f", "--q", "1.5"], "--q"),
-    (["--qoi", "t_f", "--size", "100000"], "--size"),
-    (["--qoi", "t_f", "--n", "64"], "--n"),
-])
+@pytest.mark.parametrize(
+    "extra, field",
+    [
+        (["--qoi", "nope"], "--qoi"),
+        (["--qoi", "t_f", "--tol", "0"], "--tol"),
+        (["--qoi", "t_f", "--holdout", "1"], "--holdout"),
+        (["--qoi", "t_f", "--q", "1.5"], "--q"),
+        (["--qoi", "t_f", "--size", "100000"], "--size"),
+        (["--qoi", "t_f", "--n", "64"], "--n"),
+    ],
+)
 def test_the_surrogate_command_refuses_bad_input_by_field(tmp_path, capsys, extra, field):
     from pericem.studies.cli import main as study_main
     from pericem.studies.study import Study
     from studies_inprocess import record_in_process
 
-    st = Study.create(tmp_path / "s", model="toy_column", sampler="sobol", n=8, seed=4,
-                      options={"t_max": 50.0})
+    st = Study.create(tmp_path / "s", model="toy_column", sampler="sobol", n=8, seed=4, options={"t_max": 50.0})
     record_in_process(st, range(8 * 24))
     assert study_main(["surrogate", str(st.path)] + extra) == 2
     assert field in capsys.readouterr().err
@@ -340,7 +339,6 @@ def test_the_surrogate_command_needs_a_sobol_study(tmp_path, capsys):
     from pericem.studies.cli import main as study_main
     from pericem.studies.study import Study
 
-    st = Study.create(tmp_path / "s", model="toy_column", sampler="lhs", n=20, seed=4,
-                      options={"t_max": 50.0})
+    st = Study.create(tmp_path / "s", model="toy_column", sampler="lhs", n=20, seed=4, options={"t_max": 50.0})
     assert study_main(["surrogate", str(st.path), "--qoi", "t_f"]) == 2
     assert "Sobol' study" in capsys.readouterr().err

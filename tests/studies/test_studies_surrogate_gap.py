@@ -14,7 +14,6 @@ from pericem.studies.surrogate_gap import (
     surrogate_gap,
     total_effect_split,
 )
-
 from studies_sobol_stub import UVW, stub_sobol_study
 
 
@@ -58,13 +57,11 @@ def test_surrogate_gap_finds_a_step_the_polynomial_cannot_hold():
     # every bit of the model's S_T that it misses is on w
     f = lambda x: 2 * x[:, 0] + x[:, 0] * x[:, 1] + 0.2 * (x[:, 2] > 0.3)  # noqa: E731
     study, x = stub_sobol_study(512, 2, f)
-    frame, summary = surrogate_gap(study, "y", transform=None, q=1.0, size=600,
-                                   degrees=range(1, 5))
+    frame, summary = surrogate_gap(study, "y", transform=None, q=1.0, size=600, degrees=range(1, 5))
     t = frame.set_index("input")
     # the columns are what they say: the MC index is Jansen on the model's own outputs
     np.testing.assert_allclose(t["ST_mc"], jansen_total(f(x), 3), rtol=1e-12)
-    np.testing.assert_allclose(t["ST_mc"], t["ST_mc_of_pce"] + t["cross"] + t["residual"],
-                               rtol=1e-12)
+    np.testing.assert_allclose(t["ST_mc"], t["ST_mc_of_pce"] + t["cross"] + t["residual"], rtol=1e-12)
     assert summary["runs"] == x.shape[0] and summary["size"] == 600
     # the PCE is the one S4 fits on the first 600 runs of pool_from_study's pool
     xp, yp, _, _ = pool_from_study(study, "y", pool="all")
@@ -99,8 +96,7 @@ def test_the_surrogate_commands_split_is_surrogate_gap(tmp_path, capsys):
     from pericem.studies.study import Study
     from studies_inprocess import record_in_process
 
-    st = Study.create(tmp_path / "s", model="toy_column", sampler="sobol", n=16, seed=4,
-                      options={"t_max": 50.0})
+    st = Study.create(tmp_path / "s", model="toy_column", sampler="sobol", n=16, seed=4, options={"t_max": 50.0})
     record_in_process(st, range(16 * 24))
     argv = ["surrogate", str(st.path), "--qoi", "t_F", "--log", "--split", "200"]
     assert study_main(argv + ["--json"]) == 0

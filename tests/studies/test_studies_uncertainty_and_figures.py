@@ -36,14 +36,14 @@ T_MAX = 2.0
 def studies(tmp_path_factory, client2):
     root = tmp_path_factory.mktemp("toy")
     made = {
-        "oat": Study.create(root / "oat", model="toy_column", sampler="oat",
-                            options={"t_max": T_MAX}),
-        "sobol": Study.create(root / "sobol", model="toy_column", sampler="sobol", n=64,
-                              seed=2, options={"t_max": T_MAX}),
-        "sobol_nocens": Study.create(root / "sobol2", model="toy_column", sampler="sobol",
-                                     n=64, seed=2, options={"t_max": 1000.0}),
-        "lhs": Study.create(root / "lhs", model="toy_column", sampler="lhs", n=400, seed=5,
-                            options={"t_max": T_MAX}),
+        "oat": Study.create(root / "oat", model="toy_column", sampler="oat", options={"t_max": T_MAX}),
+        "sobol": Study.create(
+            root / "sobol", model="toy_column", sampler="sobol", n=64, seed=2, options={"t_max": T_MAX}
+        ),
+        "sobol_nocens": Study.create(
+            root / "sobol2", model="toy_column", sampler="sobol", n=64, seed=2, options={"t_max": 1000.0}
+        ),
+        "lhs": Study.create(root / "lhs", model="toy_column", sampler="lhs", n=400, seed=5, options={"t_max": T_MAX}),
     }
     for s in made.values():
         assert run_study(s, client=client2, progress=False).complete
@@ -51,9 +51,14 @@ def studies(tmp_path_factory, client2):
 
 
 def test_censoring_rule_substitutes_t_max_only_for_censored_runs():
-    df = pd.DataFrame({"sample": range(4), "t_f": [0.5, 1.0, math.nan, 0.2],
-                       "t_F": [1.0, math.nan, math.nan, 3.0],
-                       "censored": [False, True, True, True]})
+    df = pd.DataFrame(
+        {
+            "sample": range(4),
+            "t_f": [0.5, 1.0, math.nan, 0.2],
+            "t_F": [1.0, math.nan, math.nan, 3.0],
+            "censored": [False, True, True, True],
+        }
+    )
     tf, cf = qoi_values(df, "t_f", t_max=2.0)
     tF, cF = qoi_values(df, "t_F", t_max=2.0, factor=2.0)
     assert tf.tolist() == [0.5, 1.0, 2.0, 0.2] and cf.tolist() == [False, False, True, False]
@@ -133,9 +138,17 @@ def test_censoring_effect_is_reported_and_zero_without_censoring(studies):
     assert (none["max_abs_dS1"] == 0).all() and (none["max_abs_dST"] == 0).all()
 
 
-@pytest.mark.parametrize("key, kind", [("oat", "tornado"), ("sobol", "sobol-bars"),
-                                       ("sobol", "s2-heatmap"), ("sobol", "convergence"),
-                                       ("lhs", "joint"), ("lhs", "histograms")])
+@pytest.mark.parametrize(
+    "key, kind",
+    [
+        ("oat", "tornado"),
+        ("sobol", "sobol-bars"),
+        ("sobol", "s2-heatmap"),
+        ("sobol", "convergence"),
+        ("lhs", "joint"),
+        ("lhs", "histograms"),
+    ],
+)
 def test_every_figure_is_a_command(studies, tmp_path, key, kind):
     out = tmp_path / f"{kind}.png"
     assert cli.main(["plot", str(studies[key].path), kind, "--out", str(out)]) == 0
@@ -145,8 +158,7 @@ def test_every_figure_is_a_command(studies, tmp_path, key, kind):
 
 
 def test_analyze_json_for_each_sampler(studies, capsys):
-    for key, field in [("oat", "local_sensitivities"), ("sobol", "sobol"),
-                       ("lhs", "uncertainty")]:
+    for key, field in [("oat", "local_sensitivities"), ("sobol", "sobol"), ("lhs", "uncertainty")]:
         assert cli.main(["analyze", str(studies[key].path), "--json"]) == 0
         res = json.loads(capsys.readouterr().out)
         assert field in res
@@ -166,7 +178,7 @@ def _masked(values, t_max):
 
 def test_minimum_warning_time_uses_no_substituted_time():
     t_max = 10.0
-    tf = _masked([1.0, 2.0, 9.5, np.nan], t_max)   # the last run never cracks
+    tf = _masked([1.0, 2.0, 9.5, np.nan], t_max)  # the last run never cracks
     tF = _masked([1.3, 2.1, np.nan, np.nan], t_max)  # the third cracks, does not fail
     mw = minimum_warning_time(tf, tF, np.arange(4), t_max)
     # the run that never cracked would give t_max - t_max = 0 under substitution
@@ -209,6 +221,5 @@ def test_lhs_figures_on_log_axes(studies, tmp_path, kind):
 
 
 def test_log_is_refused_where_it_means_nothing(studies, tmp_path):
-    assert cli.main(["plot", str(studies["oat"].path), "tornado", "--log", "--out",
-                     str(tmp_path / "t.png")]) != 0
+    assert cli.main(["plot", str(studies["oat"].path), "tornado", "--log", "--out", str(tmp_path / "t.png")]) != 0
     assert not (tmp_path / "t.png").exists()

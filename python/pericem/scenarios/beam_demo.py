@@ -32,27 +32,47 @@ DT = 0.01
 PUBLISHED_WINDOW, PUBLISHED_INCREMENTS = 0.001, 80
 
 
-def spec(duration: float, d_alpha: float, spacing: float = 0.5, window: float = PUBLISHED_WINDOW,
-         no_fail_radius: float = 1.5, snapshot_every: int | None = None) -> dict:
+def spec(
+    duration: float,
+    d_alpha: float,
+    spacing: float = 0.5,
+    window: float = PUBLISHED_WINDOW,
+    no_fail_radius: float = 1.5,
+    snapshot_every: int | None = None,
+) -> dict:
     increments = int(round(PUBLISHED_INCREMENTS * window / PUBLISHED_WINDOW))
     m = int(round(duration / (PUBLISHED_INCREMENTS * DT)))
     x = bending.LOAD_X
     notch = slit((x, -1.0), (x, 1.0), 0.1 * spacing)
     faces = rectangle(x - spacing, -1.0, x + spacing, 1.0)  # points bordering the slit below its tip
-    supports = [slider_pin(n, disk(sx, 0.0, 1.0), (sx, 0.0), (1.0, 0.0), 0.0) for n, sx in zip(("left", "right"), bending.SUPPORTS)]
+    supports = [
+        slider_pin(n, disk(sx, 0.0, 1.0), (sx, 0.0), (1.0, 0.0), 0.0)
+        for n, sx in zip(("left", "right"), bending.SUPPORTS)
+    ]
     prob = problem(
-        rectangle(0, 0, bending.LENGTH, bending.HEIGHT), spacing,
+        rectangle(0, 0, bending.LENGTH, bending.HEIGHT),
+        spacing,
         supports + [pin("load", disk(x, bending.HEIGHT, 1.0), (x, bending.HEIGHT), (0.0, -1.0))],
-        material=NOMINAL.with_(d_alpha=d_alpha), coefficients=_coefficients.values(), slits=[notch],
-        tension_limit=True, compression_limit=True,
+        material=NOMINAL.with_(d_alpha=d_alpha),
+        coefficients=_coefficients.values(),
+        slits=[notch],
+        tension_limit=True,
+        compression_limit=True,
         solver={"drop_compressive_geometric_stiffness": True},
         no_fail=[disk(sx, 0.0, no_fail_radius) for sx in bending.SUPPORTS] + [disk(x, bending.HEIGHT, no_fail_radius)],
     )
     return {
         "problem": prob,
         "transport": {"dt": DT, "half_steps": m, "sources": [faces], "infiltration": True},
-        "run": {"t_max": 1e9, "load_start": 0.0, "load_increment": window / increments, "max_cycles": increments,
-                "stop_at_failure": True, "record_cycles": True, "snapshot_every_cycles": snapshot_every},
+        "run": {
+            "t_max": 1e9,
+            "load_start": 0.0,
+            "load_increment": window / increments,
+            "max_cycles": increments,
+            "stop_at_failure": True,
+            "record_cycles": True,
+            "snapshot_every_cycles": snapshot_every,
+        },
     }
 
 
@@ -61,13 +81,22 @@ def run(duration: float, d_alpha: float, **kw) -> dict:
     r = run_coupled(sp)
     cyc = r.cycles
     force = -cyc["reactions"][:, 2, 1] if cyc else np.zeros(0)
-    return {"duration": duration, "d_alpha": d_alpha, "displacement": cyc["load"] if cyc else np.zeros(0),
-            "force": force, "broken": cyc["broken"] if cyc else np.zeros(0), "criterion": r.criterion,
-            "stats": r.stats, "result": r, "spec": sp}
+    return {
+        "duration": duration,
+        "d_alpha": d_alpha,
+        "displacement": cyc["load"] if cyc else np.zeros(0),
+        "force": force,
+        "broken": cyc["broken"] if cyc else np.zeros(0),
+        "criterion": r.criterion,
+        "stats": r.stats,
+        "result": r,
+        "spec": sp,
+    }
 
 
 def plot_panels(runs: dict, path, title: str) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -117,8 +146,10 @@ def _snapshot_cycle(snp: dict, run: dict) -> int | None:
 
 def _segments_cross(p, q, a, b) -> np.ndarray:
     """Whether the segments p-q (arrays of endpoints) properly cross the segment a-b."""
+
     def orient(u, v, w):
         return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
+
     a, b = np.asarray(a, float), np.asarray(b, float)
     return (orient(p, q, a) * orient(p, q, b) < 0) & (orient(a, b, p) * orient(a, b, q) < 0)
 
@@ -135,10 +166,17 @@ def snapshot_fields(run: dict) -> tuple[np.ndarray, list[dict]]:
     for snp in res.snapshots:
         F = deformation_gradient(res.points, bonds, snp["u"])
         k = _snapshot_cycle(snp, run)
-        out.append({"label": snp.get("label", ""), "time": float(snp["time"]), "w": np.asarray(snp["w"]),
-                    "f11": F[:, 0, 0] - 1.0, "cycle": k,
-                    "U": None if k is None else float(run["displacement"][k]),
-                    "force": None if k is None else float(run["force"][k])})
+        out.append(
+            {
+                "label": snp.get("label", ""),
+                "time": float(snp["time"]),
+                "w": np.asarray(snp["w"]),
+                "f11": F[:, 0, 0] - 1.0,
+                "cycle": k,
+                "U": None if k is None else float(run["displacement"][k]),
+                "force": None if k is None else float(run["force"][k]),
+            }
+        )
     return res.points, out
 
 
@@ -150,6 +188,7 @@ def plot_snapshots(run: dict, path, title: str, max_panels: int = 6, f11_limit: 
     the scale saturate, the colour bar's arrows say so). Returns the key numbers per drawn
     snapshot."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import matplotlib.tri as mtri
@@ -177,8 +216,13 @@ def plot_snapshots(run: dict, path, title: str, max_panels: int = 6, f11_limit: 
     xmax, ymax = points.max(0)
     aspect = (ymax - ymin) / max(xmax - xmin, 1e-12)
     panel_w = 5.6
-    fig, axes = plt.subplots(len(drawn), 2, figsize=(2 * panel_w + 1.6, len(drawn) * (panel_w * aspect + 0.45) + 0.9),
-                             squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(
+        len(drawn),
+        2,
+        figsize=(2 * panel_w + 1.6, len(drawn) * (panel_w * aspect + 0.45) + 0.9),
+        squeeze=False,
+        layout="constrained",
+    )
     for row, s in zip(axes, drawn):
         im_w = row[0].tripcolor(tri, s["w"], shading="gouraud", cmap="Blues", vmin=0.0, vmax=1.0)
         im_f = row[1].tripcolor(tri, s["f11"], shading="gouraud", cmap="RdBu_r", vmin=-lim, vmax=lim)
@@ -191,21 +235,42 @@ def plot_snapshots(run: dict, path, title: str, max_panels: int = 6, f11_limit: 
             ax.set_ylim(ymin, ymax)
             ax.tick_params(labelsize=6)
             ax.set_title(f"{name}: {lab}", fontsize=7)
-        row[1].text(0.99, 0.95, f"[{s['f11'].min():.2g}, {s['f11'].max():.2g}]", transform=row[1].transAxes,
-                    ha="right", va="top", fontsize=6)
+        row[1].text(
+            0.99,
+            0.95,
+            f"[{s['f11'].min():.2g}, {s['f11'].max():.2g}]",
+            transform=row[1].transAxes,
+            ha="right",
+            va="top",
+            fontsize=6,
+        )
     bar = {"shrink": min(1.0, 3.0 / len(drawn)) if len(drawn) > 3 else 1.0, "aspect": 12, "pad": 0.01}
     fig.colorbar(im_w, ax=axes[:, 0].tolist(), label="w", **bar)
     fig.colorbar(im_f, ax=axes[:, 1].tolist(), label="F11 - 1", extend="both" if fmax > lim else "neither", **bar)
     every = run["spec"]["run"].get("snapshot_every_cycles")
     interval = None if not every else float(run["spec"]["run"]["load_increment"]) * every
-    cap = (f"snapshots every {interval:.4g} cm of load-point displacement" if interval is not None else "snapshots")
+    cap = f"snapshots every {interval:.4g} cm of load-point displacement" if interval is not None else "snapshots"
     cap += f" ({len(drawn)} of {n} shown); w scale 0..1; F11 - 1 scale +-{lim:.2g}"
     if fmax > lim:
         cap += f" (saturated: max |F11 - 1| = {fmax:.2g})"
     fig.suptitle(f"{title}\n{cap}", fontsize=9)
     savefig(fig, path, dpi=130)
     plt.close(fig)
-    return {"interval_cm": interval, "f11_limit": lim, "shown": len(drawn), "total": n,
-            "snapshots": [{"label": s["label"], "time": s["time"], "U": s["U"], "max_w": float(s["w"].max()),
-                           "mean_w": float(s["w"].mean()), "min_f11": float(s["f11"].min()),
-                           "max_f11": float(s["f11"].max())} for s in drawn]}
+    return {
+        "interval_cm": interval,
+        "f11_limit": lim,
+        "shown": len(drawn),
+        "total": n,
+        "snapshots": [
+            {
+                "label": s["label"],
+                "time": s["time"],
+                "U": s["U"],
+                "max_w": float(s["w"].max()),
+                "mean_w": float(s["w"].mean()),
+                "min_f11": float(s["f11"].min()),
+                "max_f11": float(s["f11"].max()),
+            }
+            for s in drawn
+        ],
+    }

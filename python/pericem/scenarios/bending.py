@@ -30,22 +30,35 @@ from ..analytic import bending_only_compliance, timoshenko_compliance
 from ..materials import NOMINAL, pristine_only
 from ..problem import half_disk, pin, problem, rectangle, roller, slider_pin, solve_static
 from ..provenance import savefig
+from . import geometry
 from .record import Record, relative, report
 
-LENGTH, HEIGHT, SUPPORTS, LOAD_X = 80.0, 10.0, (8.0, 72.0), 40.0
+LENGTH, HEIGHT = geometry.BEAM_LENGTH, geometry.BEAM_HEIGHT
+SUPPORTS, LOAD_X = (8.0, 72.0), 40.0
 SPAN = SUPPORTS[1] - SUPPORTS[0]
 
 
 def supports(kind: str = "sliding_pins") -> list[dict]:
     if kind == "sliding_pins":
-        return [slider_pin(name, half_disk(x, 0.0), (x, 0.0), (1.0, 0.0), 0.0) for name, x in zip(("left", "right"), SUPPORTS)]
+        return [
+            slider_pin(name, half_disk(x, 0.0), (x, 0.0), (1.0, 0.0), 0.0)
+            for name, x in zip(("left", "right"), SUPPORTS)
+        ]
     if kind == "clamping_rollers":
         return [roller(name, half_disk(x, 0.0), (0, 1)) for name, x in zip(("left", "right"), SUPPORTS)]
     raise ValueError(f"supports: {kind!r} not allowed; allowed: sliding_pins, clamping_rollers")
 
 
-def spec(spacing: float = 0.5, neighbours: int = 20, displacement: float = 1e-4, coefficients: dict | None = None,
-         penalty_beta: float = 1e3, slits: list | None = None, support_kind: str = "sliding_pins", **kw) -> dict:
+def spec(
+    spacing: float = 0.5,
+    neighbours: int = 20,
+    displacement: float = 1e-4,
+    coefficients: dict | None = None,
+    penalty_beta: float = 1e3,
+    slits: list | None = None,
+    support_kind: str = "sliding_pins",
+    **kw,
+) -> dict:
     return problem(
         rectangle(0, 0, LENGTH, HEIGHT),
         spacing,
@@ -65,14 +78,23 @@ def _axis_mean(res, x0: float, spacing: float) -> float:
     return float(res.u[sel, 1].mean())
 
 
-def run(spacing: float = 0.5, neighbours: int = 20, coefficients: dict | None = None, penalty_beta: float = 1e3,
-        displacement: float = 1e-4, support_kind: str = "sliding_pins") -> dict:
+def run(
+    spacing: float = 0.5,
+    neighbours: int = 20,
+    coefficients: dict | None = None,
+    penalty_beta: float = 1e3,
+    displacement: float = 1e-4,
+    support_kind: str = "sliding_pins",
+) -> dict:
     sp = spec(spacing, neighbours, displacement, coefficients, penalty_beta, support_kind=support_kind)
     res = solve_static(sp, [1.0])
     if res.failures[0] is not None:
         raise RuntimeError(f"A3 bending solve failed: {res.failures[0]}")
     force = -float(res.reaction("load")[0, 1])  # downward push of the pin
-    deflection = -(_axis_mean(res, LOAD_X, spacing) - 0.5 * (_axis_mean(res, SUPPORTS[0], spacing) + _axis_mean(res, SUPPORTS[1], spacing)))
+    deflection = -(
+        _axis_mean(res, LOAD_X, spacing)
+        - 0.5 * (_axis_mean(res, SUPPORTS[0], spacing) + _axis_mean(res, SUPPORTS[1], spacing))
+    )
     e = NOMINAL.E
     return {
         "spacing": spacing,
@@ -105,8 +127,19 @@ def records(res_by_s: dict[float, dict]) -> list[Record]:
     for s, r in sorted(res_by_s.items(), reverse=True):
         judged = 0.02 if abs(s - 0.5) < 1e-12 else None
         out.append(relative("A3", f"slope vs Timoshenko, s={s:g} [GPa]", r["slope"], r["slope_timoshenko"], judged))
-        out.append(relative("A3", f"slope vs bending-only (published), s={s:g} [GPa]", r["slope"], r["slope_bending_only"], None))
-        out.append(report("A3", f"load-point slope / deflection slope, s={s:g}", r["load_point_slope"] / r["slope"], "local indentation"))
+        out.append(
+            relative(
+                "A3", f"slope vs bending-only (published), s={s:g} [GPa]", r["slope"], r["slope_bending_only"], None
+            )
+        )
+        out.append(
+            report(
+                "A3",
+                f"load-point slope / deflection slope, s={s:g}",
+                r["load_point_slope"] / r["slope"],
+                "local indentation",
+            )
+        )
     if len(res_by_s) >= 2:
         ss = sorted(res_by_s)
         fine, coarse = res_by_s[ss[0]], res_by_s[ss[-1]]
@@ -114,17 +147,27 @@ def records(res_by_s: dict[float, dict]) -> list[Record]:
         ec = abs(coarse["slope"] / coarse["slope_timoshenko"] - 1)
         # reported, not judged: with rotation-free supports every resolution is within
         # 0.2 % of the calibrated slope, so this ordering is decided at the 0.01 % level
-        out.append(report("A3", f"error at s={ss[0]:g} (reference: error at s={ss[-1]:g})", ef,
-                          "issue criterion 'finer is closer'" + (" met" if ef < ec else " not met at this level"), ec))
+        out.append(
+            report(
+                "A3",
+                f"error at s={ss[0]:g} (reference: error at s={ss[-1]:g})",
+                ef,
+                "issue criterion 'finer is closer'" + (" met" if ef < ec else " not met at this level"),
+                ec,
+            )
+        )
         slopes = [res_by_s[s]["slope"] for s in ss]
         spread = (max(slopes) - min(slopes)) / res_by_s[ss[0]]["slope"]
-        out.append(Record("A3", "spread of slopes over s = 1 ... 0.25 / finest slope", spread, 0.0, 0.01, bool(spread <= 0.01)))
+        out.append(
+            Record("A3", "spread of slopes over s = 1 ... 0.25 / finest slope", spread, 0.0, 0.01, bool(spread <= 0.01))
+        )
     return out
 
 
 def plot(res_by_s: dict[float, dict], path) -> None:
     """Elastic slope against resolution, with the Timoshenko and bending-only references."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

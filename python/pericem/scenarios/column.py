@@ -18,23 +18,22 @@ censoring flag at t_max, and solver statistics. Material inputs in table units.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict
 
-from .. import coefficients as _coefficients
-from .. import resources
+from .. import coefficients as _coefficients, resources
 from ..coupled import CoupledResult, run_coupled
-from ..deck import COLUMN_FIELDS, LATTICE_FIELDS, check_spacing_divides
+from ..deck import COLUMN_DEFAULTS, COLUMN_FIELDS, LATTICE_FIELDS, check_spacing_divides
 from ..materials import NOMINAL, MaterialInputs
-from ..problem import build_body, disk, problem, rectangle, slider_pin, pin
+from ..problem import build_body, disk, pin, problem, rectangle, slider_pin
+from . import geometry
 
-WIDTH, HEIGHT = 4.0, 24.0
+WIDTH, HEIGHT = geometry.COLUMN_WIDTH, geometry.COLUMN_HEIGHT
 FLAW_CENTRE = (WIDTH, HEIGHT / 2)
 BOTTOM, TOP = (WIDTH / 2, 0.0), (WIDTH / 2, HEIGHT)
 
 #: every option and its default: the deck's fields (`deck.LATTICE_FIELDS`,
 #: `deck.COLUMN_FIELDS`), which also check them (`check_options`)
 FIELDS = {**LATTICE_FIELDS, **COLUMN_FIELDS}
-DEFAULTS = {name: f.default for name, f in FIELDS.items()}
+DEFAULTS = COLUMN_DEFAULTS
 
 
 FLAW_SELECTIONS = COLUMN_FIELDS["flaw_selection"].choices
@@ -69,8 +68,15 @@ def check_options(options: dict) -> dict:
     return o
 
 
-def spec(material: MaterialInputs = NOMINAL, snapshot_times=(), record_cycles: bool = False, *,
-         keep_fields: bool = False, snapshot_every_cycles: int | None = None, **options) -> dict:
+def spec(
+    material: MaterialInputs = NOMINAL,
+    snapshot_times=(),
+    record_cycles: bool = False,
+    *,
+    keep_fields: bool = False,
+    snapshot_every_cycles: int | None = None,
+    **options,
+) -> dict:
     """The core's run spec. Fields are kept at `snapshot_times`, every
     `snapshot_every_cycles` cycles, and with `keep_fields` (or either of the others) at
     the events: first breakage, the last equilibrium and the failure state; with
@@ -183,12 +189,18 @@ def flaw_geometry(**options) -> dict:
     after `check_options`."""
     o = check_options(options)
     d, dv = _distances_to_flaw_centre(o["spacing"], o["neighbours"])
-    radius = (_area_matched_radius(d, dv, o["spacing"], o["flaw_radius"]) if o["flaw_selection"] == "area"
-              else o["flaw_radius"])
+    radius = (
+        _area_matched_radius(d, dv, o["spacing"], o["flaw_radius"])
+        if o["flaw_selection"] == "area"
+        else o["flaw_radius"]
+    )
     points = int((d <= radius + 1e-9 * o["spacing"]).sum())
     return {
-        "selection": o["flaw_selection"], "radius": radius, "points": points,
-        "area": points * float(dv), "nominal_area": math.pi * o["flaw_radius"] ** 2 / 2.0,
+        "selection": o["flaw_selection"],
+        "radius": radius,
+        "points": points,
+        "area": points * float(dv),
+        "nominal_area": math.pi * o["flaw_radius"] ** 2 / 2.0,
     }
 
 
@@ -237,10 +249,16 @@ def schedule_sensitivity(schedules=None, **options) -> list[dict]:
         sp = spec(NOMINAL, **options)
         sp["problem"]["breakage"] = dict(sch)
         r = run_coupled(sp)
-        rows.append({
-            "schedule": dict(sch), "t_f": r.t_f, "t_F": r.t_F, "criterion": r.criterion,
-            "bonds_broken": int(r.stats["bonds_broken"]),
-            "mode_points": None if r.failure_mode is None else float(r.failure_mode["participation"]),
-            "local_modes": int(r.stats["local_modes"]), "wall_s": float(r.stats["wall_s"]),
-        })
+        rows.append(
+            {
+                "schedule": dict(sch),
+                "t_f": r.t_f,
+                "t_F": r.t_F,
+                "criterion": r.criterion,
+                "bonds_broken": int(r.stats["bonds_broken"]),
+                "mode_points": None if r.failure_mode is None else float(r.failure_mode["participation"]),
+                "local_modes": int(r.stats["local_modes"]),
+                "wall_s": float(r.stats["wall_s"]),
+            }
+        )
     return rows

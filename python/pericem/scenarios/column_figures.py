@@ -35,6 +35,7 @@ def run_with_snapshots(**options):
 
 def plot(spec: dict, result, path, magnify: float = 200.0) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -48,7 +49,9 @@ def plot(spec: dict, result, path, magnify: float = 200.0) -> None:
         fields = (("damage", damage_from_intact(spec, s["intact"]), 0, 0.5), ("w", s["w"], 0, 1), ("c", s["c"], 0, 1))
         for row, (name, v, lo, hi) in enumerate(fields):
             ax = axes[row][k]
-            sc = ax.scatter(x[:, 0], x[:, 1], c=v, s=4, vmin=lo, vmax=hi, cmap="viridis" if name != "damage" else "inferno_r")
+            sc = ax.scatter(
+                x[:, 0], x[:, 1], c=v, s=4, vmin=lo, vmax=hi, cmap="viridis" if name != "damage" else "inferno_r"
+            )
             ax.set_aspect("equal")
             ax.set_xticks([])
             ax.set_yticks([])
@@ -59,6 +62,9 @@ def plot(spec: dict, result, path, magnify: float = 200.0) -> None:
                 ax.set_ylabel(name)
             if k == len(snaps) - 1:
                 fig.colorbar(sc, ax=ax, shrink=0.6)
-    fig.suptitle(f"column: t_f = {result.t_f:.3f} yr, t_F = {result.t_F:.3f} yr ({result.criterion}); u x {magnify:g}", fontsize=9)
+    fig.suptitle(
+        f"column: t_f = {result.t_f:.3f} yr, t_F = {result.t_F:.3f} yr ({result.criterion}); u x {magnify:g}",
+        fontsize=9,
+    )
     savefig(fig, path, dpi=150)
     plt.close(fig)

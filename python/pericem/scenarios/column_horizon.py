@@ -21,8 +21,7 @@ from __future__ import annotations
 
 import math
 
-from .. import _core
-from .. import coefficients as _coefficients
+from .. import _core, coefficients as _coefficients
 from ..coupled import run_coupled
 from ..materials import NOMINAL
 from . import column
@@ -70,8 +69,9 @@ def series(pairs=SERIES, **options) -> list[dict]:
     return [run_row(n, s, **options) for n, s in pairs]
 
 
-def d_perturbations(neighbours: int, spacing: float, factors=(0.99, 0.995, 1.0, 1.005, 1.01),
-                    overrides: dict | None = None, **options) -> list[dict]:
+def d_perturbations(
+    neighbours: int, spacing: float, factors=(0.99, 0.995, 1.0, 1.005, 1.01), overrides: dict | None = None, **options
+) -> list[dict]:
     """Rows at D times each factor (nominal otherwise): how far a single run's t_F is
     from its neighbours' (path noise), against the smooth response the D law predicts
     (t_F ~ D^-0.83 from S2: -0.8 % per +1 % of D)."""
@@ -89,17 +89,21 @@ def _fmt(v, digits=3) -> str:
 
 
 def table(rows: list[dict]) -> str:
-    out = ["| N | s [cm] | h [cm] | unknowns | bonds | C_k | C_t | C_c | C_d | t_f [yr] | t_F [yr] | t_F - t_f [yr] "
-           "| criterion | bonds broken | failure mode [points] | local modes | wall [s] |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = [
+        "| N | s [cm] | h [cm] | unknowns | bonds | C_k | C_t | C_c | C_d | t_f [yr] | t_F [yr] | t_F - t_f [yr] "
+        "| criterion | bonds broken | failure mode [points] | local modes | wall [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         c = r["coefficients"]
         warn = None if r["t_f"] is None or r["t_F"] is None else r["t_F"] - r["t_f"]
-        out.append(f"| {r['neighbours']} | {r['spacing']:.4g} | {r['horizon']:.3f} | {r['unknowns']:,} | {r['bonds']:,} "
-                   f"| {c['c_k']:.3f} | {c['c_t']:.3f} "
-                   f"| {c['c_c']:.3f} | {c['c_d']:.3f} | {_fmt(r['t_f'])} | {_fmt(r['t_F'])} | {_fmt(warn)} "
-                   f"| {r['criterion'] or 'censored'} | {r['bonds_broken']:,} | {_fmt(r['mode_points'], 0)} "
-                   f"| {r['local_modes']} | {r['wall_s']:.1f} |")
+        out.append(
+            f"| {r['neighbours']} | {r['spacing']:.4g} | {r['horizon']:.3f} | {r['unknowns']:,} | {r['bonds']:,} "
+            f"| {c['c_k']:.3f} | {c['c_t']:.3f} "
+            f"| {c['c_c']:.3f} | {c['c_d']:.3f} | {_fmt(r['t_f'])} | {_fmt(r['t_F'])} | {_fmt(warn)} "
+            f"| {r['criterion'] or 'censored'} | {r['bonds_broken']:,} | {_fmt(r['mode_points'], 0)} "
+            f"| {r['local_modes']} | {r['wall_s']:.1f} |"
+        )
     return "\n".join(out)
 
 

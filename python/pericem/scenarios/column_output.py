@@ -76,16 +76,25 @@ def summary(material: MaterialInputs, options: dict, result: CoupledResult) -> d
     from ..provenance import column_record
 
     return {
-        "scenario": "column", "pericem_version": __version__,
-        "material": asdict(material), "options": dict(options), "flaw": flaw_geometry(**options),
-        "t_f": result.t_f, "t_F": result.t_F, "criterion": result.criterion, "censored": result.censored,
-        "preload_broken": result.preload_broken, "failure_mode": mode, "stats": dict(result.stats),
+        "scenario": "column",
+        "pericem_version": __version__,
+        "material": asdict(material),
+        "options": dict(options),
+        "flaw": flaw_geometry(**options),
+        "t_f": result.t_f,
+        "t_F": result.t_F,
+        "criterion": result.criterion,
+        "censored": result.censored,
+        "preload_broken": result.preload_broken,
+        "failure_mode": mode,
+        "stats": dict(result.stats),
         "provenance": column_record(material, options, result.stats),
     }
 
 
-def write_run(directory: Path, spec: dict, material: MaterialInputs, options: dict, result: CoupledResult,
-              cycles: bool = False) -> dict:
+def write_run(
+    directory: Path, spec: dict, material: MaterialInputs, options: dict, result: CoupledResult, cycles: bool = False
+) -> dict:
     """Write one run into `directory` (which must exist); returns the summary written."""
     directory = Path(directory)
     out = summary(material, options, result)
@@ -102,17 +111,31 @@ def write_run(directory: Path, spec: dict, material: MaterialInputs, options: di
             if s["label"] == "failure" and shape is not None:
                 data["soft_mode"] = shape
             vtu = series.write(s["time"], X, data)
-            listed.append({"index": len(listed), "label": s["label"], "time": float(s["time"]),
-                           "file": str(vtu.relative_to(directory))})
-        write_table_csv(directory / "snapshots.csv", {k: [row[k] for row in listed] for k in ("index", "label", "time", "file")})
+            listed.append(
+                {
+                    "index": len(listed),
+                    "label": s["label"],
+                    "time": float(s["time"]),
+                    "file": str(vtu.relative_to(directory)),
+                }
+            )
+        write_table_csv(
+            directory / "snapshots.csv", {k: [row[k] for row in listed] for k in ("index", "label", "time", "file")}
+        )
     out["snapshots"] = listed
     if cycles:
         if not result.cycles:
             raise RuntimeError("column output: cycles.csv asked for, but the run did not record cycles")
         c = result.cycles
         # no load factor: the slider's force P is constant (SCENARIOS.md C)
-        table = {"cycle_end": c["time"], "bonds_broken": c["broken"], "rounds": c["rounds"],
-                 "predictions": c["predictions"], "solves": c["solves"], "newton_iterations": c["newton_iterations"]}
+        table = {
+            "cycle_end": c["time"],
+            "bonds_broken": c["broken"],
+            "rounds": c["rounds"],
+            "predictions": c["predictions"],
+            "solves": c["solves"],
+            "newton_iterations": c["newton_iterations"],
+        }
         for k in range(c["sliders"].shape[1]):
             table[f"slider_{k}"] = c["sliders"][:, k]
         write_table_csv(directory / "cycles.csv", table)

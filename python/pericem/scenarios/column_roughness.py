@@ -68,9 +68,16 @@ def changed_fraction(y, lag: int) -> float:
     return float(np.mean(a != b))
 
 
-def scan(name: str, points: int, neighbours: int = 20, spacing: float = 0.5,
-         base: MaterialInputs = NOMINAL, lower: float | None = None, upper: float | None = None,
-         **options) -> dict:
+def scan(
+    name: str,
+    points: int,
+    neighbours: int = 20,
+    spacing: float = 0.5,
+    base: MaterialInputs = NOMINAL,
+    lower: float | None = None,
+    upper: float | None = None,
+    **options,
+) -> dict:
     """Column runs at `points` equally spaced values of input `name` (its STUDIES.md
     range unless lower/upper are given), `base` otherwise, on the lattice (N, s) with its
     calibrated coefficients. Returns plain arrays: x, t_f, t_F (NaN where none), the
@@ -90,7 +97,10 @@ def scan(name: str, points: int, neighbours: int = 20, spacing: float = 0.5,
         rows.append((r["t_f"], r["t_F"], r["criterion"] or "censored", r["bonds_broken"], time.perf_counter() - t0))
     nan = float("nan")
     return {
-        "input": name, "neighbours": neighbours, "spacing": spacing, "x": xs,
+        "input": name,
+        "neighbours": neighbours,
+        "spacing": spacing,
+        "x": xs,
         "exact_path": options.get("linear_prediction", True) is False,
         "t_f": np.array([nan if r[0] is None else r[0] for r in rows]),
         "t_F": np.array([nan if r[1] is None else r[1] for r in rows]),
@@ -110,27 +120,38 @@ def summary(result: dict, lag_fractions=LAG_FRACTIONS) -> list[dict]:
         k = int(round(f * (n - 1)))
         if k < 1 or k >= n:
             continue
-        rows.append({
-            "lag_fraction": k / (n - 1), "lag_steps": k,
-            "gamma_log_t_F": variogram(np.log(result["t_F"]), k),
-            "gamma_log_t_f": variogram(np.log(result["t_f"]), k),
-            "changed_t_F": changed_fraction(result["t_F"], k),
-        })
+        rows.append(
+            {
+                "lag_fraction": k / (n - 1),
+                "lag_steps": k,
+                "gamma_log_t_F": variogram(np.log(result["t_F"]), k),
+                "gamma_log_t_f": variogram(np.log(result["t_f"]), k),
+                "changed_t_F": changed_fraction(result["t_F"], k),
+            }
+        )
     return rows
 
 
 def table(result: dict, rows: list[dict]) -> str:
-    head = (f"{result['input']} over {result['x'][0]:g} ... {result['x'][-1]:g} in {len(result['x'])} points, "
-            f"N = {result['neighbours']}, s = {result['spacing']:.4g}"
-            f"{', exact path' if result.get('exact_path') else ''}: mean t_F {np.nanmean(result['t_F']):.3f} yr, "
-            f"log t_F range {np.nanmax(np.log(result['t_F'])) - np.nanmin(np.log(result['t_F'])):.3f}, "
-            f"{int(np.sum(np.isnan(result['t_F'])))} censored, {np.mean(result['wall_s']):.1f} s per run")
-    out = [head, "", "| lag [of range] | gamma(log t_F) | sqrt [~ % of t_F] | t_F changed | gamma(log t_f) |",
-           "|---|---|---|---|---|"]
+    head = (
+        f"{result['input']} over {result['x'][0]:g} ... {result['x'][-1]:g} in {len(result['x'])} points, "
+        f"N = {result['neighbours']}, s = {result['spacing']:.4g}"
+        f"{', exact path' if result.get('exact_path') else ''}: mean t_F {np.nanmean(result['t_F']):.3f} yr, "
+        f"log t_F range {np.nanmax(np.log(result['t_F'])) - np.nanmin(np.log(result['t_F'])):.3f}, "
+        f"{int(np.sum(np.isnan(result['t_F'])))} censored, {np.mean(result['wall_s']):.1f} s per run"
+    )
+    out = [
+        head,
+        "",
+        "| lag [of range] | gamma(log t_F) | sqrt [~ % of t_F] | t_F changed | gamma(log t_f) |",
+        "|---|---|---|---|---|",
+    ]
     for r in rows:
         g = r["gamma_log_t_F"]
-        out.append(f"| {r['lag_fraction']:.4f} | {g:.5f} | {100 * math.sqrt(g):.1f} | {r['changed_t_F']:.2f} "
-                   f"| {r['gamma_log_t_f']:.1e} |")
+        out.append(
+            f"| {r['lag_fraction']:.4f} | {g:.5f} | {100 * math.sqrt(g):.1f} | {r['changed_t_F']:.2f} "
+            f"| {r['gamma_log_t_f']:.1e} |"
+        )
     return "\n".join(out)
 
 
@@ -138,20 +159,25 @@ def _spacing(text: str) -> float:
     try:
         v = float(Fraction(text))
     except (ValueError, ZeroDivisionError):
-        raise argparse.ArgumentTypeError(f"spacing: {text!r} is not a number or a fraction like 1/3")
+        raise argparse.ArgumentTypeError(f"spacing: {text!r} is not a number or a fraction like 1/3") from None
     if not v > 0:
         raise argparse.ArgumentTypeError(f"spacing: {text} must be > 0")
     return v
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m pericem.scenarios.column_roughness", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="python -m pericem.scenarios.column_roughness", description=__doc__.split("\n\n")[0]
+    )
     p.add_argument("input", help="one of the eleven STUDIES.md inputs")
     p.add_argument("--points", type=int, default=65)
     p.add_argument("--neighbours", type=int, default=20)
     p.add_argument("--spacing", type=_spacing, default=0.5, help="cm; a fraction like 1/3 is allowed")
-    p.add_argument("--exact-path", action="store_true",
-                   help="break bonds on the exact path (a full solve after every round of breaks, no linear prediction)")
+    p.add_argument(
+        "--exact-path",
+        action="store_true",
+        help="break bonds on the exact path (a full solve after every round of breaks, no linear prediction)",
+    )
     p.add_argument("--json", metavar="FILE", help="also write the scan's runs there")
     return p
 

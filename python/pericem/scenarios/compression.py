@@ -72,8 +72,17 @@ WIDTH, HEIGHT, LAYER = 4.0, 8.0, 0.6
 LATERAL_ANGLE = 30.0  # degrees: bonds flatter than this stretch under uniaxial compression (nu' = 1/3)
 
 
-def spec(spacing: float = 0.5, coefficients: dict | None = None, *, tension_limit: bool = True, compression_limit: bool = True,
-         breakage: dict | None = None, material=NOMINAL, neighbours: int = 20, penalty_beta: float = 1e3) -> dict:
+def spec(
+    spacing: float = 0.5,
+    coefficients: dict | None = None,
+    *,
+    tension_limit: bool = True,
+    compression_limit: bool = True,
+    breakage: dict | None = None,
+    material=NOMINAL,
+    neighbours: int = 20,
+    penalty_beta: float = 1e3,
+) -> dict:
     return problem(
         rectangle(0.0, 0.0, WIDTH, HEIGHT),
         spacing,
@@ -101,15 +110,30 @@ def bond_families(spacing: float = 0.5, neighbours: int = 20) -> dict:
     return {"total": int(b.shape[0]), "lateral": int(np.sum(ang < LATERAL_ANGLE - 1e-9)), "by_angle": fam}
 
 
-def run(spacing: float = 0.5, coefficients: dict | None = None, increment: float = 1e-5, max_displacement: float = 0.03,
-        stop_fraction: float | None = 0.5, tension_limit: bool = True, compression_limit: bool = True, breakage: dict | None = None,
-        refine: int = 1, neighbours: int = 20) -> dict:
+def run(
+    spacing: float = 0.5,
+    coefficients: dict | None = None,
+    increment: float = 1e-5,
+    max_displacement: float = 0.03,
+    stop_fraction: float | None = 0.5,
+    tension_limit: bool = True,
+    compression_limit: bool = True,
+    breakage: dict | None = None,
+    refine: int = 1,
+    neighbours: int = 20,
+) -> dict:
     """Mean stress against top displacement to past the peak; splitting onset; final state.
 
     The default increment (2.5e-5 cm, about 0.1 MPa) resolves the splitting onset; the
     peak is resolved to increment/10**refine by `run_to_peak`."""
-    sp = spec(spacing, coefficients, tension_limit=tension_limit, compression_limit=compression_limit, breakage=breakage,
-              neighbours=neighbours)
+    sp = spec(
+        spacing,
+        coefficients,
+        tension_limit=tension_limit,
+        compression_limit=compression_limit,
+        breakage=breakage,
+        neighbours=neighbours,
+    )
     out = run_to_peak(sp, "top", 1, increment, max_displacement, stop_fraction, refine, probe_rounds=None)
     res = out["result"]
     u, force, broken = out["load"], out["force"], out["broken"]
@@ -119,14 +143,22 @@ def run(spacing: float = 0.5, coefficients: dict | None = None, increment: float
     onset = None
     if first.size:
         k = int(first[0])
-        onset = {"displacement": float(u[k]), "stress": float(stress[k]), "stress_before": float(stress[k - 1]) if k > 0 else 0.0,
-                 "bonds": int(broken[k])}
+        onset = {
+            "displacement": float(u[k]),
+            "stress": float(stress[k]),
+            "stress_before": float(stress[k - 1]) if k > 0 else 0.0,
+            "bonds": int(broken[k]),
+        }
     half = np.flatnonzero(broken >= 0.5 * fam["lateral"])
     majority = None
     if half.size:
         k = int(half[0])
-        majority = {"displacement": float(u[k]), "stress": float(stress[k]), "stress_before": float(stress[k - 1]) if k > 0 else 0.0,
-                    "broken": int(broken[k])}
+        majority = {
+            "displacement": float(u[k]),
+            "stress": float(stress[k]),
+            "stress_before": float(stress[k - 1]) if k > 0 else 0.0,
+            "broken": int(broken[k]),
+        }
     return {
         "spacing": spacing,
         "displacement": u,
@@ -231,8 +263,15 @@ def _row(r: dict, c_c) -> dict:
     }
 
 
-def _secant_c_c(spacing: float, base: dict, target: float, tension_limit: bool, tolerance: float, max_runs: int,
-                neighbours: int = 20):
+def _secant_c_c(
+    spacing: float,
+    base: dict,
+    target: float,
+    tension_limit: bool,
+    tolerance: float,
+    max_runs: int,
+    neighbours: int = 20,
+):
     c = _coefficients.CONTINUUM["c_c"]
     hist = []
     r = None
@@ -246,13 +285,20 @@ def _secant_c_c(spacing: float, base: dict, target: float, tension_limit: bool, 
         else:
             a, b = hist[-2], hist[-1]
             slope = (b["peak_stress"] - a["peak_stress"]) / (b["c_c"] - a["c_c"]) if b["c_c"] != a["c_c"] else 0.0
-            c_new = b["c_c"] + (target - b["peak_stress"]) / slope if slope > 0 else b["c_c"] * target / b["peak_stress"]
+            c_new = (
+                b["c_c"] + (target - b["peak_stress"]) / slope if slope > 0 else b["c_c"] * target / b["peak_stress"]
+            )
         c = c_new
     return c, r, hist
 
 
-def calibrate_c_c(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int = 5, coefficients: dict | None = None,
-                  neighbours: int = 20) -> dict:
+def calibrate_c_c(
+    spacing: float = 0.5,
+    tolerance: float = 2e-3,
+    max_runs: int = 5,
+    coefficients: dict | None = None,
+    neighbours: int = 20,
+) -> dict:
     """C_c so that the A5 peak mean stress equals sigma_c (35 MPa), if C_c can do it.
 
     The compressive limit can only lower the peak (breaking bonds never strengthens), so
@@ -268,16 +314,26 @@ def calibrate_c_c(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int =
     free = run(spacing, base, compression_limit=False, neighbours=neighbours)
     target = free["sigma_c_target"]
     cap = free["peak_stress"]
-    scen = f"A5 compression 4 x 8, clamped layers {LAYER} cm, s = {spacing}, N = {neighbours}, peak mean stress vs sigma_c"
+    scen = (
+        f"A5 compression 4 x 8, clamped layers {LAYER} cm, s = {spacing}, N = {neighbours}, peak mean stress vs sigma_c"
+    )
     if cap >= target * (1 - tolerance):
         c, r, hist = _secant_c_c(spacing, base, target, True, tolerance, max_runs, neighbours)
         residual = r["peak_stress"] / target - 1.0
-        rec = {"value": c, "calibrated": bool(abs(residual) <= tolerance), "reachable": True, "scenario": scen, "target": target,
-               "achieved": r["peak_stress"], "residual": residual,
-               "runs": "; ".join(f"C_c = {h['c_c']:.6g}: {h['peak_stress'] * 1e3:.4g} MPa" for h in hist)}
+        rec = {
+            "value": c,
+            "calibrated": bool(abs(residual) <= tolerance),
+            "reachable": True,
+            "scenario": scen,
+            "target": target,
+            "achieved": r["peak_stress"],
+            "residual": residual,
+            "runs": "; ".join(f"C_c = {h['c_c']:.6g}: {h['peak_stress'] * 1e3:.4g} MPa" for h in hist),
+        }
         if not rec["calibrated"]:
-            rec["why_uncalibrated"] = (f"peak mean stress is {residual:+.3%} from sigma_c after {len(hist)} runs "
-                                       f"(tolerance {tolerance:.2%})")
+            rec["why_uncalibrated"] = (
+                f"peak mean stress is {residual:+.3%} from sigma_c after {len(hist)} runs (tolerance {tolerance:.2%})"
+            )
         return rec
     c, r_unsplit, hist = _secant_c_c(spacing, base, target, False, tolerance, max_runs, neighbours)
     r = run(spacing, dict(base, c_c=c), neighbours=neighbours)
@@ -285,8 +341,9 @@ def calibrate_c_c(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int =
         "value": c,
         "calibrated": False,
         "reachable": False,
-        "scenario": scen + "; NOT REACHABLE: lateral splitting then buckling of the split columns caps the peak below sigma_c "
-                           "whatever C_c; value = C_c giving sigma_c with the tensile limit off (no splitting)",
+        "scenario": scen
+        + "; NOT REACHABLE: lateral splitting then buckling of the split columns caps the peak below sigma_c "
+        "whatever C_c; value = C_c giving sigma_c with the tensile limit off (no splitting)",
         "target": target,
         "achieved": r["peak_stress"],
         "residual": r["peak_stress"] / target - 1.0,
@@ -297,28 +354,66 @@ def calibrate_c_c(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int =
         "half_lateral_broken_stress": r["half_lateral_broken"]["stress_before"] if r["half_lateral_broken"] else None,
         "end_of_run": r["failure"] or "stop rule",
         "runs_without_splitting": "; ".join(f"C_c = {h['c_c']:.6g}: {h['peak_stress'] * 1e3:.4g} MPa" for h in hist),
-        "why_uncalibrated": (f"not reachable: lateral splitting caps the peak mean stress at {cap * 1e3:.4g} MPa, below "
-                             f"sigma_c = {target * 1e3:.4g} MPa, whatever C_c"),
+        "why_uncalibrated": (
+            f"not reachable: lateral splitting caps the peak mean stress at {cap * 1e3:.4g} MPa, below "
+            f"sigma_c = {target * 1e3:.4g} MPa, whatever C_c"
+        ),
     }
 
 
 def records(res: dict, calibration: dict | None = None) -> list[Record]:
     s = res["spacing"]
     out = [
-        report("A5", f"peak mean stress, s={s:g} [GPa]", res["peak_stress"], f"ends with {res['failure']}; sigma_c = {res['sigma_c_target']:g}"),
-        report("A5", f"splitting onset mean stress, s={s:g} [GPa]", res["splitting_onset"]["stress"] if res["splitting_onset"] else float("nan"),
-               "first bond broken"),
-        report("A5", f"mean stress at half the lateral bonds broken, s={s:g} [GPa]",
-               res["half_lateral_broken"]["stress_before"] if res["half_lateral_broken"] else float("nan"),
-               "the load at which the splitting burst happened (it drops in that step)"),
+        report(
+            "A5",
+            f"peak mean stress, s={s:g} [GPa]",
+            res["peak_stress"],
+            f"ends with {res['failure']}; sigma_c = {res['sigma_c_target']:g}",
+        ),
+        report(
+            "A5",
+            f"splitting onset mean stress, s={s:g} [GPa]",
+            res["splitting_onset"]["stress"] if res["splitting_onset"] else float("nan"),
+            "first bond broken",
+        ),
+        report(
+            "A5",
+            f"mean stress at half the lateral bonds broken, s={s:g} [GPa]",
+            res["half_lateral_broken"]["stress_before"] if res["half_lateral_broken"] else float("nan"),
+            "the load at which the splitting burst happened (it drops in that step)",
+        ),
         report("A5", f"barrelling at the end (lateral bulge), s={s:g} [cm]", barrelling(res)),
     ]
     if calibration is not None:
         if calibration["reachable"]:
-            out.append(relative("A5", "calibrated peak mean stress vs sigma_c [GPa]", calibration["achieved"], calibration["target"], 0.02))
+            out.append(
+                relative(
+                    "A5",
+                    "calibrated peak mean stress vs sigma_c [GPa]",
+                    calibration["achieved"],
+                    calibration["target"],
+                    0.02,
+                )
+            )
         else:
-            out.append(relative("A5", "peak mean stress vs sigma_c [GPa] (not reachable by C_c)", calibration["achieved"], calibration["target"], None,
-                                "splitting + buckling of the split columns cap the peak"))
-            out.append(relative("A5", "peak without splitting vs sigma_c [GPa]", calibration["peak_without_splitting"], calibration["target"], 0.02,
-                                "C_c fixed on the unsplit specimen"))
+            out.append(
+                relative(
+                    "A5",
+                    "peak mean stress vs sigma_c [GPa] (not reachable by C_c)",
+                    calibration["achieved"],
+                    calibration["target"],
+                    None,
+                    "splitting + buckling of the split columns cap the peak",
+                )
+            )
+            out.append(
+                relative(
+                    "A5",
+                    "peak without splitting vs sigma_c [GPa]",
+                    calibration["peak_without_splitting"],
+                    calibration["target"],
+                    0.02,
+                    "C_c fixed on the unsplit specimen",
+                )
+            )
     return out

@@ -38,8 +38,13 @@ def a4_curves(res_by_s: dict[float, dict], path) -> Path:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     for s, r in sorted(res_by_s.items(), reverse=True):
-        (line,) = ax.plot(np.concatenate([[0.0], r["displacement"]]) * 1e3, np.concatenate([[0.0], r["force"]]) * 1e3, "-", lw=1.2,
-                          label=f"s = {s:.3g} cm: F_peak = {r['peak_force'] * 1e3:.3f} MPa cm, K_I = {r['K_I'] * 1e3:.2f} MPa cm^1/2")
+        (line,) = ax.plot(
+            np.concatenate([[0.0], r["displacement"]]) * 1e3,
+            np.concatenate([[0.0], r["force"]]) * 1e3,
+            "-",
+            lw=1.2,
+            label=f"s = {s:.3g} cm: F_peak = {r['peak_force'] * 1e3:.3f} MPa cm, K_I = {r['K_I'] * 1e3:.2f} MPa cm^1/2",
+        )
         ax.plot([r["peak_displacement"] * 1e3], [r["peak_force"] * 1e3], "o", color=line.get_color(), ms=4)
         if r.get("failure_displacement") is not None:
             ax.axvline(r["failure_displacement"] * 1e3, color=line.get_color(), ls=":", lw=1)
@@ -62,12 +67,20 @@ def a4_crack(res: dict, path, half_width: float = 6.0) -> Path:
     p = r.points
     sel = np.abs(p[:, 0] - bending.LOAD_X) < half_width
     fig, ax = plt.subplots(figsize=(7, 5.2))
-    sc = ax.scatter(p[sel, 0], p[sel, 1], c=r.damage[sel], s=max(2.0, 40 * res["spacing"] ** 2), cmap="inferno_r", vmin=0, vmax=0.6)
+    sc = ax.scatter(
+        p[sel, 0], p[sel, 1], c=r.damage[sel], s=max(2.0, 40 * res["spacing"] ** 2), cmap="inferno_r", vmin=0, vmax=0.6
+    )
     fig.colorbar(sc, ax=ax, label="damage", shrink=0.8)
     ax.plot([bending.LOAD_X, bending.LOAD_X], [0, NOTCH_DEPTH], "c-", lw=2, label="notch")
     rad = res.get("no_fail_radius", 1.5)
     t = np.linspace(np.pi, 2 * np.pi, 60)
-    ax.plot(bending.LOAD_X + rad * np.cos(t), bending.HEIGHT + rad * np.sin(t), "g--", lw=1, label=f"no-fail zone r = {rad:g}")
+    ax.plot(
+        bending.LOAD_X + rad * np.cos(t),
+        bending.HEIGHT + rad * np.sin(t),
+        "g--",
+        lw=1,
+        label=f"no-fail zone r = {rad:g}",
+    )
     ax.set_aspect("equal")
     ax.set_xlim(bending.LOAD_X - half_width, bending.LOAD_X + half_width)
     ax.set_ylim(-0.3, bending.HEIGHT + 0.3)
@@ -89,12 +102,21 @@ def a5_curves(results: dict[str, dict], path) -> Path:
     for i, (label, r) in enumerate(results.items()):
         strain = r["displacement"] / free_length
         # the first case is drawn wide underneath: the others coincide with it up to its peak
-        (line,) = ax.plot(strain * 1e3, r["mean_stress"] * 1e3, "-", lw=3.0 if i == 0 else 1.1, alpha=0.6 if i == 0 else 1.0,
-                          label=f"{label}: peak {r['peak_stress'] * 1e3:.1f} MPa", zorder=1 if i == 0 else 2)
+        (line,) = ax.plot(
+            strain * 1e3,
+            r["mean_stress"] * 1e3,
+            "-",
+            lw=3.0 if i == 0 else 1.1,
+            alpha=0.6 if i == 0 else 1.0,
+            label=f"{label}: peak {r['peak_stress'] * 1e3:.1f} MPa",
+            zorder=1 if i == 0 else 2,
+        )
         if r["splitting_onset"]:
             o = r["splitting_onset"]
             ax.plot([o["displacement"] / free_length * 1e3], [o["stress"] * 1e3], "v", color=line.get_color(), ms=5)
-    ax.axhline(results[next(iter(results))]["sigma_c_target"] * 1e3, color="k", ls="--", lw=0.8, label="sigma_c = 35 MPa")
+    ax.axhline(
+        results[next(iter(results))]["sigma_c_target"] * 1e3, color="k", ls="--", lw=0.8, label="sigma_c = 35 MPa"
+    )
     ax.set_xlabel("top displacement / free height [1e-3]")
     ax.set_ylabel("mean stress [MPa]")
     ax.set_title("A5: compression 4 x 8 (triangles: first bond broken)", fontsize=10)
@@ -116,12 +138,17 @@ def a5_damage(res: dict, path, magnify: float | None = None) -> Path:
         magnify = 0.08 * WIDTH / bulge if bulge > 0 else 1.0
     x = p + magnify * u
     fig, ax = plt.subplots(figsize=(4.2, 6.4))
-    sc = ax.scatter(x[:, 0], x[:, 1], c=r.damage, s=max(2.0, 60 * res["spacing"] ** 2), cmap="inferno_r", vmin=0, vmax=0.6)
+    sc = ax.scatter(
+        x[:, 0], x[:, 1], c=r.damage, s=max(2.0, 60 * res["spacing"] ** 2), cmap="inferno_r", vmin=0, vmax=0.6
+    )
     ax.plot([0, WIDTH, WIDTH, 0, 0], [0, 0, HEIGHT, HEIGHT, 0], "k--", lw=0.7)
     fig.colorbar(sc, ax=ax, label="damage", shrink=0.8)
     ax.set_aspect("equal")
-    ax.set_title(f"A5 damage, s = {res['spacing']:g} cm, U = {r.load_factor[-1] * 1e3:.2f}e-3 cm\n"
-                 f"displacements x {magnify:.0f} (dashed: undeformed)", fontsize=9)
+    ax.set_title(
+        f"A5 damage, s = {res['spacing']:g} cm, U = {r.load_factor[-1] * 1e3:.2f}e-3 cm\n"
+        f"displacements x {magnify:.0f} (dashed: undeformed)",
+        fontsize=9,
+    )
     fig.tight_layout()
     savefig(fig, path, dpi=150)
     plt.close(fig)

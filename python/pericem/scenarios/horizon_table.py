@@ -6,11 +6,24 @@ import numpy as np
 
 from .. import _core
 from ..provenance import savefig
-from .record import Record, report
+from .record import Record
 
 # spec's table (MODEL.md section 2) is the independent reference the computation must meet
-SPEC_TABLE = [(4, 0.798), (8, 1.128), (20, 1.784), (36, 2.394), (44, 2.646), (56, 2.985), (60, 3.090),
-              (68, 3.290), (80, 3.568), (88, 3.742), (96, 3.909), (108, 4.146), (120, 4.370)]
+SPEC_TABLE = [
+    (4, 0.798),
+    (8, 1.128),
+    (20, 1.784),
+    (36, 2.394),
+    (44, 2.646),
+    (56, 2.985),
+    (60, 3.090),
+    (68, 3.290),
+    (80, 3.568),
+    (88, 3.742),
+    (96, 3.909),
+    (108, 4.146),
+    (120, 4.370),
+]
 
 
 def run(max_h_over_s: float = 4.5) -> dict:
@@ -25,14 +38,32 @@ def records(res: dict) -> list[Record]:
     table = dict(res["table"])
     for n, h in SPEC_TABLE:
         got = table.get(n)
-        out.append(Record("A1", f"h/s for N={n}", float("nan") if got is None else got, h, 5e-4 / h,
-                          got is not None and abs(got - h) <= 5e-4))
-    out.append(Record("A1", "number of admissible N up to h/s=4.5", len(table), len(SPEC_TABLE), 0.0, len(table) == len(SPEC_TABLE)))
+        out.append(
+            Record(
+                "A1",
+                f"h/s for N={n}",
+                float("nan") if got is None else got,
+                h,
+                5e-4 / h,
+                got is not None and abs(got - h) <= 5e-4,
+            )
+        )
+    out.append(
+        Record(
+            "A1",
+            "number of admissible N up to h/s=4.5",
+            len(table),
+            len(SPEC_TABLE),
+            0.0,
+            len(table) == len(SPEC_TABLE),
+        )
+    )
     return out
 
 
 def plot(res: dict, path) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

@@ -95,8 +95,15 @@ NOTCH_DEPTH = 1.0
 FAILURES = ("no_convergence", "not_positive_definite", "non_finite")
 
 
-def spec(spacing: float = 0.5, coefficients: dict | None = None, no_fail_radius: float = 1.5, breakage: dict | None = None,
-         material=NOMINAL, compression_limit: bool = True, **kw) -> dict:
+def spec(
+    spacing: float = 0.5,
+    coefficients: dict | None = None,
+    no_fail_radius: float = 1.5,
+    breakage: dict | None = None,
+    material=NOMINAL,
+    compression_limit: bool = True,
+    **kw,
+) -> dict:
     x = bending.LOAD_X
     return bending.spec(
         spacing,
@@ -106,7 +113,12 @@ def spec(spacing: float = 0.5, coefficients: dict | None = None, no_fail_radius:
         material=material.with_(dE=0.0, dK_Ic=0.0, dsigma_c=0.0, d_alpha=0.0),
         tension_limit=True,
         compression_limit=compression_limit,
-        no_fail=[disk(px, py, no_fail_radius) for px, py in ((bending.SUPPORTS[0], 0.0), (bending.SUPPORTS[1], 0.0), (x, bending.HEIGHT))] if no_fail_radius > 0 else [],
+        no_fail=[
+            disk(px, py, no_fail_radius)
+            for px, py in ((bending.SUPPORTS[0], 0.0), (bending.SUPPORTS[1], 0.0), (x, bending.HEIGHT))
+        ]
+        if no_fail_radius > 0
+        else [],
         breakage=breakage,
         **kw,
     )
@@ -137,9 +149,18 @@ def load_steps(increment: float, max_load: float, levels=(), end: float | None =
     return s
 
 
-def run_to_peak(sp: dict, constraint: str, component: int, increment: float, max_load: float, stop_fraction: float | None,
-                refine: int = 2, refine_factor: int = 10, window: tuple[float, float] | None = None,
-                probe_rounds: int | None = 25) -> dict:
+def run_to_peak(
+    sp: dict,
+    constraint: str,
+    component: int,
+    increment: float,
+    max_load: float,
+    stop_fraction: float | None,
+    refine: int = 2,
+    refine_factor: int = 10,
+    window: tuple[float, float] | None = None,
+    probe_rounds: int | None = 25,
+) -> dict:
     """Load stepping that resolves the peak of -reaction[constraint][component].
 
     Pass 0 runs the coarse grid (plus fine steps of increment/refine_factor inside
@@ -181,8 +202,16 @@ def run_to_peak(sp: dict, constraint: str, component: int, increment: float, max
         lo = float(full[i_step - 1]) if i_step > 0 else 0.0
         hi = float(full[i_step + 1]) if i_step + 1 < len(full) else None
         local = min(float(full[i_step]) - lo, (hi - float(full[i_step])) if hi is not None else np.inf)
-        passes.append({"resolution": local, "peak": float(force[k]), "at": float(lf[k]), "steps": int(lf.size), "wall_s": wall,
-                       "final": final})
+        passes.append(
+            {
+                "resolution": local,
+                "peak": float(force[k]),
+                "at": float(lf[k]),
+                "steps": int(lf.size),
+                "wall_s": wall,
+                "final": final,
+            }
+        )
         resolved = local <= target or hi is None
         if final and (resolved or len(passes) >= 2 * refine + 4):  # guard: a peak that keeps moving ends here
             break
@@ -217,9 +246,19 @@ def run_to_peak(sp: dict, constraint: str, component: int, increment: float, max
 # ---------------------------------------------------------------------------------------
 
 
-def run(spacing: float = 0.5, coefficients: dict | None = None, increment: float = 1e-4, max_displacement: float = 0.01,
-        stop_fraction: float = 0.3, no_fail_radius: float = 1.5, breakage: dict | None = None, refine: int = 2,
-        refine_factor: int = 10, window: tuple[float, float] | None = None, neighbours: int = 20) -> dict:
+def run(
+    spacing: float = 0.5,
+    coefficients: dict | None = None,
+    increment: float = 1e-4,
+    max_displacement: float = 0.01,
+    stop_fraction: float = 0.3,
+    no_fail_radius: float = 1.5,
+    breakage: dict | None = None,
+    refine: int = 2,
+    refine_factor: int = 10,
+    window: tuple[float, float] | None = None,
+    neighbours: int = 20,
+) -> dict:
     """The A4 force-displacement curve with its peak resolved to increment/refine_factor**refine.
 
     `force`, `displacement`, `broken`: converged steps of the last pass (force per
@@ -274,8 +313,13 @@ def crack_asymmetry(res) -> float:
     return damage_asymmetry(r.points, r.damage)
 
 
-def states_at(spacing: float, load_factors, coefficients: dict | None = None, no_fail_radius: float = 1.5,
-              breakage: dict | None = None) -> list:
+def states_at(
+    spacing: float,
+    load_factors,
+    coefficients: dict | None = None,
+    no_fail_radius: float = 1.5,
+    breakage: dict | None = None,
+) -> list:
     """StaticResults at the end of each prefix of `load_factors` (the core returns the
     final state only; the same path is re-run, so the states are those of one run)."""
     sp = spec(spacing, coefficients, no_fail_radius, breakage)
@@ -283,12 +327,22 @@ def states_at(spacing: float, load_factors, coefficients: dict | None = None, no
     return [solve_static(sp, lf[: k + 1]) for k in range(len(lf))]
 
 
-def no_fail_sensitivity(spacing: float = 0.5, radii=(1.0, 1.5, 2.0), coefficients: dict | None = None, refine: int = 2) -> list[dict]:
+def no_fail_sensitivity(
+    spacing: float = 0.5, radii=(1.0, 1.5, 2.0), coefficients: dict | None = None, refine: int = 2
+) -> list[dict]:
     rows = []
     for r in radii:
         res = run(spacing, coefficients, no_fail_radius=r, refine=refine)
-        rows.append({"no_fail_radius": r, "peak_force": res["peak_force"], "K_I": res["K_I"], "peak_displacement": res["peak_displacement"],
-                     "failure": res["failure"], "wall_s": res["wall_s"]})
+        rows.append(
+            {
+                "no_fail_radius": r,
+                "peak_force": res["peak_force"],
+                "K_I": res["K_I"],
+                "peak_displacement": res["peak_displacement"],
+                "failure": res["failure"],
+                "wall_s": res["wall_s"],
+            }
+        )
     base = next((x for x in rows if abs(x["no_fail_radius"] - 1.5) < 1e-12), rows[0])
     for x in rows:
         x["peak_vs_1.5"] = x["peak_force"] / base["peak_force"] - 1.0
@@ -306,34 +360,62 @@ SCHEDULES = (
 stages 2 ... 8, batch ratio 0.9 ... 1.0 (corners of the box plus the default)."""
 
 
-def schedule_sensitivity(spacing: float = 0.5, schedules=SCHEDULES, coefficients: dict | None = None, refine: int = 2) -> list[dict]:
+def schedule_sensitivity(
+    spacing: float = 0.5, schedules=SCHEDULES, coefficients: dict | None = None, refine: int = 2
+) -> list[dict]:
     rows = []
     for sch in schedules:
         res = run(spacing, coefficients, breakage=dict(sch), refine=refine)
-        rows.append(dict(sch, peak_force=res["peak_force"], peak_displacement=res["peak_displacement"], K_I=res["K_I"],
-                         failure=res["failure"], wall_s=res["wall_s"]))
+        rows.append(
+            dict(
+                sch,
+                peak_force=res["peak_force"],
+                peak_displacement=res["peak_displacement"],
+                K_I=res["K_I"],
+                failure=res["failure"],
+                wall_s=res["wall_s"],
+            )
+        )
     for x in rows:
         x["peak_vs_default"] = x["peak_force"] / rows[0]["peak_force"] - 1.0
     return rows
 
 
-def convergence_series(spacings=(1.0, 0.5, 1.0 / 3.0, 0.25), coefficients: dict | None = None, refine: int = 2) -> dict[float, dict]:
+def convergence_series(
+    spacings=(1.0, 0.5, 1.0 / 3.0, 0.25), coefficients: dict | None = None, refine: int = 2
+) -> dict[float, dict]:
     """The A4 series of SCENARIOS.md (s = 1/3 and 0.25 take minutes: a command, not a test)."""
     return {s: run(s, coefficients, refine=refine) for s in spacings}
 
 
-def increment_study(spacing: float = 0.5, increments=(2e-4, 1e-4, 5e-5, 2.5e-5, 1e-5), coefficients: dict | None = None) -> list[dict]:
+def increment_study(
+    spacing: float = 0.5, increments=(2e-4, 1e-4, 5e-5, 2.5e-5, 1e-5), coefficients: dict | None = None
+) -> list[dict]:
     """Uniform increments, no refinement: the increment's effect on the peak."""
     rows = []
     for d in increments:
         r = run(spacing, coefficients, increment=d, refine=0)
-        rows.append({"increment": d, "peak_force": r["peak_force"], "peak_displacement": r["peak_displacement"], "K_I": r["K_I"],
-                     "wall_s": r["wall_s"], "failure": r["failure"]})
+        rows.append(
+            {
+                "increment": d,
+                "peak_force": r["peak_force"],
+                "peak_displacement": r["peak_displacement"],
+                "K_I": r["K_I"],
+                "wall_s": r["wall_s"],
+                "failure": r["failure"],
+            }
+        )
     return rows
 
 
-def calibration_runs(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int = 4, refine: int = 2,
-                     coefficients: dict | None = None, neighbours: int = 20) -> tuple[dict, dict]:
+def calibration_runs(
+    spacing: float = 0.5,
+    tolerance: float = 2e-3,
+    max_runs: int = 4,
+    refine: int = 2,
+    coefficients: dict | None = None,
+    neighbours: int = 20,
+) -> tuple[dict, dict]:
     """`calibrate_c_t`'s record and its last run (the run at the returned value)."""
     base = dict(coefficients or _coefficients.values(neighbours=neighbours))
     c = _coefficients.CONTINUUM["c_t"]
@@ -360,7 +442,7 @@ def calibration_runs(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: in
         "value": c,
         "calibrated": calibrated,
         "scenario": f"A4 notched three-point bending, s = {spacing}, N = {neighbours}, a = {NOTCH_DEPTH} cm, no-fail radius 1.5 cm, "
-                    f"K_I at peak (SENB relation) vs K_Ic; peak resolved to {r['peak_resolution']:.1e} cm",
+        f"K_I at peak (SENB relation) vs K_Ic; peak resolved to {r['peak_resolution']:.1e} cm",
         "target": r["K_Ic_target"],
         "achieved": r["K_I"],
         "residual": residual,
@@ -370,13 +452,20 @@ def calibration_runs(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: in
         "K_I_at_continuum_c_t": history[0][1],
     }
     if not calibrated:
-        rec["why_uncalibrated"] = (f"K_I at the peak is {residual:+.3%} from K_Ic after {len(history)} runs "
-                                   f"(tolerance {tolerance:.2%})")
+        rec["why_uncalibrated"] = (
+            f"K_I at the peak is {residual:+.3%} from K_Ic after {len(history)} runs (tolerance {tolerance:.2%})"
+        )
     return rec, r
 
 
-def calibrate_c_t(spacing: float = 0.5, tolerance: float = 2e-3, max_runs: int = 4, refine: int = 2,
-                  coefficients: dict | None = None, neighbours: int = 20) -> dict:
+def calibrate_c_t(
+    spacing: float = 0.5,
+    tolerance: float = 2e-3,
+    max_runs: int = 4,
+    refine: int = 2,
+    coefficients: dict | None = None,
+    neighbours: int = 20,
+) -> dict:
     """C_t such that K_I at the A4 peak equals K_Ic (= 2.8 MPa cm^1/2, nominal pristine).
 
     Start at the continuum value C_t = 1 (MODEL.md section 4); proportional update
@@ -397,18 +486,20 @@ def records(res_by_s: dict[float, dict]) -> list[Record]:
         tol = 0.02 if abs(s - 0.5) < 1e-12 else None
         out.append(relative("A4", f"K_I at peak, s={s:.3g} [GPa cm^1/2]", r["K_I"], r["K_Ic_target"], tol))
         out.append(report("A4", f"peak load, s={s:.3g} [GPa cm]", r["peak_force"]))
-        out.append(report("A4", f"displacement at peak, s={s:.3g} [cm]", r["peak_displacement"], f"resolved to {r['peak_resolution']:.1e} cm"))
-        out.append(report("A4", f"wall time, s={s:.3g} [s]", r["wall_s"], f"{len(r['passes'])} passes; last pass {r['wall_last_pass_s']:.1f} s"))
+        out.append(
+            report(
+                "A4",
+                f"displacement at peak, s={s:.3g} [cm]",
+                r["peak_displacement"],
+                f"resolved to {r['peak_resolution']:.1e} cm",
+            )
+        )
+        out.append(
+            report(
+                "A4",
+                f"wall time, s={s:.3g} [s]",
+                r["wall_s"],
+                f"{len(r['passes'])} passes; last pass {r['wall_last_pass_s']:.1f} s",
+            )
+        )
     return out
-
-
-def plot_curves(res_by_s: dict[float, dict], path) -> None:
-    from .fracture_figures import a4_curves
-
-    a4_curves(res_by_s, path)
-
-
-def plot_crack(res: dict, path) -> None:
-    from .fracture_figures import a4_crack
-
-    a4_crack(res, path)

@@ -88,8 +88,12 @@ def lattice_factor(neighbours: int = 20) -> float:
 
     h = dict(_core.horizon_table(12.0))[neighbours]
     m = int(math.ceil(2 * h)) + 1
-    r = [math.hypot(a, b) / 2 for a in range(-m, m + 1) for b in range(-m, m + 1)
-         if (a + b) % 2 == 0 and (a, b) != (0, 0) and math.hypot(a, b) / 2 <= h * (1 + 1e-9)]
+    r = [
+        math.hypot(a, b) / 2
+        for a in range(-m, m + 1)
+        for b in range(-m, m + 1)
+        if (a + b) % 2 == 0 and (a, b) != (0, 0) and math.hypot(a, b) / 2 <= h * (1 + 1e-9)
+    ]
     if len(r) != neighbours:
         raise RuntimeError(f"shell count {len(r)} != N = {neighbours}")
     return sum(r) / (len(r) * 4 * h)
@@ -220,8 +224,9 @@ def calibrate_c_d(spacing: float = 0.5, neighbours: int = 20, bracket=None, xato
 
     bracket = bracket or default_bracket(neighbours)
     pb = _Problem(spacing, neighbours, TIMES)
-    opt = minimize_scalar(lambda c: float(pb.errors(c)[1].max()), bounds=bracket, method="bounded",
-                          options={"xatol": xatol})
+    opt = minimize_scalar(
+        lambda c: float(pb.errors(c)[1].max()), bounds=bracket, method="bounded", options={"xatol": xatol}
+    )
     c_d = float(opt.x)
     _, judged, everywhere = pb.errors(c_d)
     g = lattice_factor(neighbours)
@@ -229,9 +234,11 @@ def calibrate_c_d(spacing: float = 0.5, neighbours: int = 20, bracket=None, xato
     rec = {
         "value": c_d,
         "calibrated": bool(not at_edge and judged.max() <= TOLERANCE),
-        "scenario": (f"A7 radial transient diffusion, annulus {R_I:g}..{R_O:g}, s = {spacing}, N = {neighbours}, "
-                     f"t = {', '.join(f'{t:g}' for t in TIMES)} yr, judged {pb.judged_range[0]:.2f} < r < "
-                     f"{pb.judged_range[1]:.2f}"),
+        "scenario": (
+            f"A7 radial transient diffusion, annulus {R_I:g}..{R_O:g}, s = {spacing}, N = {neighbours}, "
+            f"t = {', '.join(f'{t:g}' for t in TIMES)} yr, judged {pb.judged_range[0]:.2f} < r < "
+            f"{pb.judged_range[1]:.2f}"
+        ),
         "target": "max |w - exact| over times",
         "achieved": float(judged.max()),
         "residual": float(judged.max()),
@@ -241,8 +248,10 @@ def calibrate_c_d(spacing: float = 0.5, neighbours: int = 20, bracket=None, xato
         "bracket_edge": bool(at_edge),
     }
     if at_edge:
-        rec["why_uncalibrated"] = (f"bracket edge: the optimum C_d = {c_d:.5g} lies at the edge of the search bracket "
-                                   f"[{bracket[0]:.5g}, {bracket[1]:.5g}]")
+        rec["why_uncalibrated"] = (
+            f"bracket edge: the optimum C_d = {c_d:.5g} lies at the edge of the search bracket "
+            f"[{bracket[0]:.5g}, {bracket[1]:.5g}]"
+        )
     elif not rec["calibrated"]:
         rec["why_uncalibrated"] = f"max error {judged.max():.3g} above the tolerance {TOLERANCE:g}"
     return rec
@@ -252,18 +261,44 @@ def records(res: dict) -> list[Record]:
     out = []
     for t, e, ea in zip(res["times"], res["max_error"], res["max_error_all_free"]):
         if t == STEADY_TIME:
-            out.append(Record("A7", f"steady state (t = {t:g} yr): max |w - log profile| abs, judged points",
-                              float(e), 0.0, TOLERANCE, bool(e < TOLERANCE), "independent of C_d"))
+            out.append(
+                Record(
+                    "A7",
+                    f"steady state (t = {t:g} yr): max |w - log profile| abs, judged points",
+                    float(e),
+                    0.0,
+                    TOLERANCE,
+                    bool(e < TOLERANCE),
+                    "independent of C_d",
+                )
+            )
         else:
-            out.append(Record("A7", f"t = {t:g} yr: max |w - exact| abs, judged points", float(e), 0.0, TOLERANCE,
-                              bool(e < TOLERANCE), f"C_d = {res['c_d']:.4f}"))
-        out.append(report("A7", f"t = {t:g} yr: max |w - exact| abs, all free points", float(ea),
-                          "includes the nonlocal boundary layer within h of the held layers"))
+            out.append(
+                Record(
+                    "A7",
+                    f"t = {t:g} yr: max |w - exact| abs, judged points",
+                    float(e),
+                    0.0,
+                    TOLERANCE,
+                    bool(e < TOLERANCE),
+                    f"C_d = {res['c_d']:.4f}",
+                )
+            )
+        out.append(
+            report(
+                "A7",
+                f"t = {t:g} yr: max |w - exact| abs, all free points",
+                float(ea),
+                "includes the nonlocal boundary layer within h of the held layers",
+            )
+        )
     if "R_i_effective" in res:
-        out.append(report("A7", "effective inner Dirichlet radius (steady log fit) [cm]", res["R_i_effective"],
-                          reference=R_I))
-        out.append(report("A7", "effective outer Dirichlet radius (steady log fit) [cm]", res["R_o_effective"],
-                          reference=R_O))
+        out.append(
+            report("A7", "effective inner Dirichlet radius (steady log fit) [cm]", res["R_i_effective"], reference=R_I)
+        )
+        out.append(
+            report("A7", "effective outer Dirichlet radius (steady log fit) [cm]", res["R_o_effective"], reference=R_O)
+        )
     out.append(report("A7", "C_d g (bulk D_eff / D)", res["d_eff_bulk"] / D, reference=1.0))
     return out
 
@@ -282,12 +317,20 @@ def plot(res: dict, path) -> None:
         ax.plot(res["r"][free & ~judged], res["w"][k, free & ~judged], ".", ms=1.5, color="0.7")
         ax.plot(res["r"][judged], res["w"][k, judged], ".", ms=1.5, color=col)
         ax.plot(rr, radial_diffusion(rr, t, D, R_I, R_O), "-", lw=0.8, color="k")
-        ax.text(2.2 + 0.35 * k, float(radial_diffusion(2.2 + 0.35 * k, t, D, R_I, R_O)) + 0.02, f"{t:g}", fontsize=7, color=col)
+        ax.text(
+            2.2 + 0.35 * k,
+            float(radial_diffusion(2.2 + 0.35 * k, t, D, R_I, R_O)) + 0.02,
+            f"{t:g}",
+            fontsize=7,
+            color=col,
+        )
     for x in res["judged_range"]:
         ax.axvline(x, color="0.6", lw=0.5, ls=":")
     ax.set_xlabel("r [cm]")
     ax.set_ylabel("w")
-    ax.set_title(f"A7: radial diffusion, C_d = {res['c_d']:.3f}; points (grey: within h of a held layer), exact (black)")
+    ax.set_title(
+        f"A7: radial diffusion, C_d = {res['c_d']:.3f}; points (grey: within h of a held layer), exact (black)"
+    )
     ax.title.set_fontsize(8)
     fig.tight_layout()
     savefig(fig, path, dpi=150)

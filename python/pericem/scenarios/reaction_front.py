@@ -83,8 +83,11 @@ def bar_factor(width: float = WIDTH, spacing: float = 0.5, neighbours: int = 20,
     its bulk value (1/2) sum_J |Xi| (shell sums). Computed from the body's bonds."""
     from .. import _core
 
-    d = _core.build_body(json.dumps({"shape": rectangle(0.0, 0.0, length, width), "spacing": spacing,
-                                     "neighbours": neighbours, "slits": []}))
+    d = _core.build_body(
+        json.dumps(
+            {"shape": rectangle(0.0, 0.0, length, width), "spacing": spacing, "neighbours": neighbours, "slits": []}
+        )
+    )
     p = np.asarray(d["points"]).reshape(-1, 2)
     bonds = np.asarray(d["bonds"]).reshape(-1, 2)
     xi = p[bonds[:, 1]] - p[bonds[:, 0]]
@@ -121,8 +124,15 @@ def crossing(x: np.ndarray, f: np.ndarray, level: float = 0.5) -> float:
     return float("nan")
 
 
-def spec(dD: float = 0.0, dK: float = 0.0, spacing: float = 0.5, neighbours: int = 20, width: float = WIDTH,
-         coefficients: dict | None = None, times=TIMES) -> dict:
+def spec(
+    dD: float = 0.0,
+    dK: float = 0.0,
+    spacing: float = 0.5,
+    neighbours: int = 20,
+    width: float = WIDTH,
+    coefficients: dict | None = None,
+    times=TIMES,
+) -> dict:
     """The A8 TransportSpec; dt = the stable step of the most conductive state reachable."""
     shape = rectangle(0.0, 0.0, LENGTH, width)
     sp = transport_spec(
@@ -141,8 +151,14 @@ def spec(dD: float = 0.0, dK: float = 0.0, spacing: float = 0.5, neighbours: int
     return sp
 
 
-def run_case(dD: float = 0.0, dK: float = 0.0, spacing: float = 0.5, neighbours: int = 20, width: float = WIDTH,
-             coefficients: dict | None = None) -> dict:
+def run_case(
+    dD: float = 0.0,
+    dK: float = 0.0,
+    spacing: float = 0.5,
+    neighbours: int = 20,
+    width: float = WIDTH,
+    coefficients: dict | None = None,
+) -> dict:
     sp = spec(dD, dK, spacing, neighbours, width, coefficients)
     res = run_transport(sp)
     fronts_w, fronts_c, prof_w, prof_c = [], [], [], []
@@ -156,21 +172,33 @@ def run_case(dD: float = 0.0, dK: float = 0.0, spacing: float = 0.5, neighbours:
     c_d = sp["coefficients"]["c_d"]
     d_eff = c_d * lattice_factor(neighbours) * D
     return {
-        "dD": dD, "dK": dK, "c_d": c_d, "times": res.times, "x": x,
-        "w_profile": np.array(prof_w), "c_profile": np.array(prof_c),
-        "diffusion_front": np.array(fronts_w), "reaction_front": np.array(fronts_c),
-        "dt": sp["dt"], "steps": int(res.steps.sum()), "wall_s": res.wall_s,
-        "d_eff": d_eff, "n_points": int(res.points.shape[0]),
+        "dD": dD,
+        "dK": dK,
+        "c_d": c_d,
+        "times": res.times,
+        "x": x,
+        "w_profile": np.array(prof_w),
+        "c_profile": np.array(prof_c),
+        "diffusion_front": np.array(fronts_w),
+        "reaction_front": np.array(fronts_c),
+        "dt": sp["dt"],
+        "steps": int(res.steps.sum()),
+        "wall_s": res.wall_s,
+        "d_eff": d_eff,
+        "n_points": int(res.points.shape[0]),
         "water_balance": float(abs(res.total_water[-1] - res.total_water0 - res.inflow[-1]) / res.inflow[-1]),
     }
 
 
-def run(spacing: float = 0.5, neighbours: int = 20, width: float = WIDTH, coefficients: dict | None = None,
-        dK: float = 0.0) -> dict:
+def run(
+    spacing: float = 0.5, neighbours: int = 20, width: float = WIDTH, coefficients: dict | None = None, dK: float = 0.0
+) -> dict:
     """Both cases, with the references: the bar's own law, the bulk law, the literal D."""
     f = bar_factor(width, spacing, neighbours)
-    cases = {name: run_case(dd, dK, spacing, neighbours, width, coefficients)
-             for name, dd in (("dD=0", 0.0), (f"dD={DD_NOMINAL:g}", DD_NOMINAL))}
+    cases = {
+        name: run_case(dd, dK, spacing, neighbours, width, coefficients)
+        for name, dd in (("dD=0", 0.0), (f"dD={DD_NOMINAL:g}", DD_NOMINAL))
+    }
     base = cases["dD=0"]
     t = base["times"]
     d_bar = f * base["d_eff"]
@@ -178,8 +206,13 @@ def run(spacing: float = 0.5, neighbours: int = 20, width: float = WIDTH, coeffi
     k10, k100 = int(np.argmin(np.abs(t - 10.0))), int(np.argmin(np.abs(t - 100.0)))
     d_speed = ((xf[k100] - xf[k10]) / (FRONT_FACTOR * (np.sqrt(t[k100]) - np.sqrt(t[k10])))) ** 2
     return {
-        "cases": cases, "spacing": spacing, "width": width, "bar_factor": f,
-        "d_eff": base["d_eff"], "d_bar": d_bar, "d_from_front_speed": float(d_speed),
+        "cases": cases,
+        "spacing": spacing,
+        "width": width,
+        "bar_factor": f,
+        "d_eff": base["d_eff"],
+        "d_bar": d_bar,
+        "d_from_front_speed": float(d_speed),
         "front_bar_law": FRONT_FACTOR * np.sqrt(d_bar * t),
         "front_bulk_law": FRONT_FACTOR * np.sqrt(base["d_eff"] * t),
         "front_literal": FRONT_FACTOR * np.sqrt(D * t),
@@ -190,37 +223,87 @@ def records(res: dict) -> list[Record]:
     s = res["spacing"]
     base = res["cases"]["dD=0"]
     out = []
-    for t, x, xb, xk, xl in zip(base["times"], base["diffusion_front"], res["front_bar_law"], res["front_bulk_law"],
-                                res["front_literal"]):
+    for t, x, xb, xk, xl in zip(
+        base["times"], base["diffusion_front"], res["front_bar_law"], res["front_bulk_law"], res["front_literal"]
+    ):
         e_bar, e_bulk = abs(x - xb), abs(x - xk)
-        out.append(Record("A8", f"dD=0, t = {t:g} yr: |front - 0.954 sqrt(D_bar t)| abs [cm]", float(e_bar), 0.0,
-                          0.5 * s, bool(e_bar <= 0.5 * s), f"front {x:.3f} cm, bar law {xb:.3f} cm"))
-        out.append(Record("A8", f"dD=0, t = {t:g} yr: |front - 0.954 sqrt(D_eff t)| abs [cm]", float(e_bulk), 0.0,
-                          s, bool(e_bulk <= s), f"bulk law {xk:.3f} cm, literal D = 1.4: {xl:.3f} cm"))
-    out.append(Record("A8", "dD=0: D from the front speed (10 to 100 yr) vs D_bar", res["d_from_front_speed"],
-                      res["d_bar"], 0.03,
-                      bool(abs(res["d_from_front_speed"] / res["d_bar"] - 1) <= 0.03),
-                      f"bar factor {res['bar_factor']:.4f}, D_eff {res['d_eff']:.4f}"))
+        out.append(
+            Record(
+                "A8",
+                f"dD=0, t = {t:g} yr: |front - 0.954 sqrt(D_bar t)| abs [cm]",
+                float(e_bar),
+                0.0,
+                0.5 * s,
+                bool(e_bar <= 0.5 * s),
+                f"front {x:.3f} cm, bar law {xb:.3f} cm",
+            )
+        )
+        out.append(
+            Record(
+                "A8",
+                f"dD=0, t = {t:g} yr: |front - 0.954 sqrt(D_eff t)| abs [cm]",
+                float(e_bulk),
+                0.0,
+                s,
+                bool(e_bulk <= s),
+                f"bulk law {xk:.3f} cm, literal D = 1.4: {xl:.3f} cm",
+            )
+        )
+    out.append(
+        Record(
+            "A8",
+            "dD=0: D from the front speed (10 to 100 yr) vs D_bar",
+            res["d_from_front_speed"],
+            res["d_bar"],
+            0.03,
+            bool(abs(res["d_from_front_speed"] / res["d_bar"] - 1) <= 0.03),
+            f"bar factor {res['bar_factor']:.4f}, D_eff {res['d_eff']:.4f}",
+        )
+    )
     for name, case in res["cases"].items():
         t = case["times"]
         both = np.isfinite(case["reaction_front"]) & np.isfinite(case["diffusion_front"])
         gap = np.abs(case["reaction_front"] - case["diffusion_front"])[both]
         span = f"{t[both].min():g}-{t[both].max():g} yr" if both.any() else "no time"
         worst = float(gap.max()) if both.any() else float("nan")
-        out.append(Record("A8", f"{name}: max |reaction front - diffusion front|, {span}, abs [cm]",
-                          worst, 0.0, s, bool(both.sum() >= 5 and worst <= s),
-                          "judged where both fronts lie inside the bar (at least 5 times)"))
+        out.append(
+            Record(
+                "A8",
+                f"{name}: max |reaction front - diffusion front|, {span}, abs [cm]",
+                worst,
+                0.0,
+                s,
+                bool(both.sum() >= 5 and worst <= s),
+                "judged where both fronts lie inside the bar (at least 5 times)",
+            )
+        )
         last = int(np.nonzero(both)[0].max()) if both.any() else None
         if last is not None:
-            out.append(report("A8", f"{name}: diffusion front at {t[last]:g} yr [cm]", float(case["diffusion_front"][last])))
+            out.append(
+                report("A8", f"{name}: diffusion front at {t[last]:g} yr [cm]", float(case["diffusion_front"][last]))
+            )
         if not both.all():
-            out.append(report("A8", f"{name}: first output time with no front inside the bar [yr]",
-                              float(t[~both].min()), "the bar is wetted beyond w = 1/2 to its far end"))
+            out.append(
+                report(
+                    "A8",
+                    f"{name}: first output time with no front inside the bar [yr]",
+                    float(t[~both].min()),
+                    "the bar is wetted beyond w = 1/2 to its far end",
+                )
+            )
         lam = case["diffusion_front"][both] / np.sqrt(t[both])
         if lam.size:
-            out.append(report("A8", f"{name}: front / sqrt(t) over {span} [cm/yr^0.5] (spread max-min in note)",
-                              float(np.median(lam)), f"spread {lam.max() - lam.min():.3f}"))
-        out.append(report("A8", f"{name}: run time [s]", case["wall_s"], f"{case['steps']} steps of {case['dt']:.4g} yr"))
+            out.append(
+                report(
+                    "A8",
+                    f"{name}: front / sqrt(t) over {span} [cm/yr^0.5] (spread max-min in note)",
+                    float(np.median(lam)),
+                    f"spread {lam.max() - lam.min():.3f}",
+                )
+            )
+        out.append(
+            report("A8", f"{name}: run time [s]", case["wall_s"], f"{case['steps']} steps of {case['dt']:.4g} yr")
+        )
     return out
 
 
@@ -249,7 +332,9 @@ def plot(res: dict, path) -> None:
         ax.plot(t, case["diffusion_front"], "o", ms=4, label="diffusion front w = 1/2")
         ax.plot(t, case["reaction_front"], "x", ms=6, label="reaction front c = 1/2")
         tt = np.linspace(0, t[-1], 200)
-        ax.plot(tt, FRONT_FACTOR * np.sqrt(res["d_bar"] * tt), "k-", lw=0.8, label="0.954 sqrt(D_bar t), D_bar at dD = 0")
+        ax.plot(
+            tt, FRONT_FACTOR * np.sqrt(res["d_bar"] * tt), "k-", lw=0.8, label="0.954 sqrt(D_bar t), D_bar at dD = 0"
+        )
         ax.plot(tt, FRONT_FACTOR * np.sqrt(res["d_eff"] * tt), "k:", lw=0.8, label="0.954 sqrt(D_eff t), bulk, dD = 0")
         ax.set_xlabel("t [yr]")
         ax.set_ylabel("front position [cm]")

@@ -18,9 +18,10 @@ from ..analytic import shrinkage_cylinder_u
 from ..materials import NOMINAL, pristine_only
 from ..problem import disk, fixed, problem, roller, solve_static
 from ..provenance import savefig
+from . import geometry
 from .record import Record, report
 
-R_OUT = 8.0
+R_OUT = geometry.CYLINDER_R_OUT
 CENTRE = (R_OUT, R_OUT)
 
 
@@ -51,19 +52,38 @@ def run(spacing: float = 0.5, neighbours: int = 20, alpha: float = 0.002, coeffi
     judged = (np.abs(r - r_i) > h) & (r < R_OUT - h) & (r > 0)
     err = np.abs(ur[judged] - exact[judged]).max() / np.abs(exact).max()
     ut = np.where(r > 0, (d[:, 0] * res.u[:, 1] - d[:, 1] * res.u[:, 0]) / np.where(r > 0, r, 1.0), 0.0)
-    return {"r": r, "u_r": ur, "u_exact": exact, "r_i": r_i, "h": h, "max_rel_error": float(err),
-            "max_tangential": float(np.abs(ut).max() / np.abs(exact).max()), "result": res, "spec": spec}
+    return {
+        "r": r,
+        "u_r": ur,
+        "u_exact": exact,
+        "r_i": r_i,
+        "h": h,
+        "max_rel_error": float(err),
+        "max_tangential": float(np.abs(ut).max() / np.abs(exact).max()),
+        "result": res,
+        "spec": spec,
+    }
 
 
 def records(res: dict) -> list[Record]:
     return [
-        Record("A6", "max |u_r - exact| / max|u| away from interface and surface", res["max_rel_error"], 0.0, 0.05, res["max_rel_error"] <= 0.05),
-        report("A6", "max tangential / max radial displacement", res["max_tangential"], "symmetry of the radial solution"),
+        Record(
+            "A6",
+            "max |u_r - exact| / max|u| away from interface and surface",
+            res["max_rel_error"],
+            0.0,
+            0.05,
+            res["max_rel_error"] <= 0.05,
+        ),
+        report(
+            "A6", "max tangential / max radial displacement", res["max_tangential"], "symmetry of the radial solution"
+        ),
     ]
 
 
 def plot(res: dict, path) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -71,6 +91,7 @@ def plot(res: dict, path) -> None:
     ax.plot(res["r"], res["u_r"] * 1e3, ".", ms=2, label="pericem")
     rr = np.linspace(0, R_OUT, 400)
     from ..analytic import shrinkage_cylinder_u as f
+
     ax.plot(rr, f(rr, res["r_i"], R_OUT, -0.002) * 1e3, "k-", lw=1, label="plane-strain elasticity")
     ax.axvline(res["r_i"], color="0.6", lw=0.5)
     ax.set_xlabel("r [cm]")

@@ -13,14 +13,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _core
-from .. import coefficients as _coefficients
+from .. import _core, coefficients as _coefficients
 from ..materials import NOMINAL, pristine_only
 from ..problem import disk, interior_traction, problem, rectangle, roller, solve_static
 from ..provenance import savefig
+from . import geometry
 from .record import Record, relative, report
 
-WIDTH, HEIGHT = 4.0, 8.0
+WIDTH, HEIGHT = geometry.TENSION_WIDTH, geometry.TENSION_HEIGHT
 
 
 def lattice_moduli(neighbours: int, spacing: float, k: float) -> dict:
@@ -39,10 +39,24 @@ def lattice_moduli(neighbours: int, spacing: float, k: float) -> dict:
 
     e0, nu0 = along(0.0)
     e45, nu45 = along(np.pi / 4)
-    return {"C1111": c1111, "C1122": c1122, "ratio": c1111 / c1122, "E_axis": e0, "nu_axis": nu0, "E_45": e45, "nu_45": nu45}
+    return {
+        "C1111": c1111,
+        "C1122": c1122,
+        "ratio": c1111 / c1122,
+        "E_axis": e0,
+        "nu_axis": nu0,
+        "E_45": e45,
+        "nu_45": nu45,
+    }
 
 
-def run(spacing: float = 0.5, neighbours: int = 20, strain: float = 1e-4, penalty_beta: float = 1e3, coefficients: dict | None = None) -> dict:
+def run(
+    spacing: float = 0.5,
+    neighbours: int = 20,
+    strain: float = 1e-4,
+    penalty_beta: float = 1e3,
+    coefficients: dict | None = None,
+) -> dict:
     coeffs = coefficients or _coefficients.values()
     layer = 0.6  # penalty layers: the points within 0.6 cm of the loaded edges
     spec = problem(
@@ -92,7 +106,15 @@ def anisotropy_table(neighbour_counts=(8, 20, 36, 44, 56, 80)) -> list[dict]:
     rows = []
     for n in neighbour_counts:
         m = lattice_moduli(n, 0.5, 1.0)
-        rows.append({"N": n, "C1111/C1122": m["ratio"], "E_45/E_axis": m["E_45"] / m["E_axis"], "nu_axis": m["nu_axis"], "nu_45": m["nu_45"]})
+        rows.append(
+            {
+                "N": n,
+                "C1111/C1122": m["ratio"],
+                "E_45/E_axis": m["E_45"] / m["E_axis"],
+                "nu_axis": m["nu_axis"],
+                "nu_45": m["nu_45"],
+            }
+        )
     return rows
 
 
@@ -101,12 +123,31 @@ def records(res: dict) -> list[Record]:
     out = [
         relative("A2", "interior E_yy vs lattice tensor [GPa]", res["E_interior"], lat["E_axis"], 0.01),
         relative("A2", "interior nu vs lattice tensor", res["nu_interior"], lat["nu_axis"], 0.01),
-        relative("A2", "interior E_yy vs isotropic E/(1-nu^2) [GPa]", res["E_interior"], res["E_iso"], None, "reported: lattice anisotropy and C_k"),
-        relative("A2", "interior nu vs isotropic nu/(1-nu)", res["nu_interior"], res["nu_iso"], None, "reported: lattice anisotropy"),
+        relative(
+            "A2",
+            "interior E_yy vs isotropic E/(1-nu^2) [GPa]",
+            res["E_interior"],
+            res["E_iso"],
+            None,
+            "reported: lattice anisotropy and C_k",
+        ),
+        relative(
+            "A2",
+            "interior nu vs isotropic nu/(1-nu)",
+            res["nu_interior"],
+            res["nu_iso"],
+            None,
+            "reported: lattice anisotropy",
+        ),
         report("A2", "lattice C1111/C1122", lat["ratio"], "isotropic: 3"),
         report("A2", "lattice E_45/E_axis", lat["E_45"] / lat["E_axis"], "isotropic: 1"),
         report("A2", "lattice nu along 45 deg", lat["nu_45"]),
-        report("A2", "mean stress (reaction/width) / interior stress", res["mean_stress"] / res["interior_stress"], "surface-layer softening"),
+        report(
+            "A2",
+            "mean stress (reaction/width) / interior stress",
+            res["mean_stress"] / res["interior_stress"],
+            "surface-layer softening",
+        ),
         report("A2", "free-surface eps_xx / interior eps_xx", res["surface_eps_xx_ratio"]),
     ]
     return out
@@ -115,6 +156,7 @@ def records(res: dict) -> list[Record]:
 def plot(res: dict, path) -> None:
     """Axial strain field and the lateral/axial strain ratio against the lattice value."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -122,12 +164,26 @@ def plot(res: dict, path) -> None:
     e22 = r.F[:, 1, 1] - 1.0
     ratio = -(r.F[:, 0, 0] - 1.0) / np.where(np.abs(e22) > 0, e22, np.nan)
     fig, axes = plt.subplots(1, 2, figsize=(7, 4.5))
-    for ax, v, title, lim in ((axes[0], e22 * 1e4, "eps_yy [1e-4]", None), (axes[1], ratio, "-eps_xx / eps_yy", (0.25, 0.45))):
-        sc = ax.scatter(r.points[:, 0], r.points[:, 1], c=v, s=8, cmap="viridis", vmin=None if lim is None else lim[0], vmax=None if lim is None else lim[1])
+    for ax, v, title, lim in (
+        (axes[0], e22 * 1e4, "eps_yy [1e-4]", None),
+        (axes[1], ratio, "-eps_xx / eps_yy", (0.25, 0.45)),
+    ):
+        sc = ax.scatter(
+            r.points[:, 0],
+            r.points[:, 1],
+            c=v,
+            s=8,
+            cmap="viridis",
+            vmin=None if lim is None else lim[0],
+            vmax=None if lim is None else lim[1],
+        )
         ax.set_aspect("equal")
         ax.set_title(title, fontsize=9)
         fig.colorbar(sc, ax=ax, shrink=0.8)
-    fig.suptitle(f"A2 tension: interior nu = {res['nu_interior']:.4f} (lattice {res['lattice']['nu_axis']:.4f}, isotropic 1/3)", fontsize=9)
+    fig.suptitle(
+        f"A2 tension: interior nu = {res['nu_interior']:.4f} (lattice {res['lattice']['nu_axis']:.4f}, isotropic 1/3)",
+        fontsize=9,
+    )
     fig.tight_layout()
     savefig(fig, path, dpi=150)
     plt.close(fig)

@@ -25,25 +25,68 @@ import importlib
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
-_EXPORTS = MappingProxyType({
-    "inputs": ("COLUMN_INPUTS", "InputSpec", "InputTable"),
-    "models": ("MODELS", "ModelSpec", "ModelUnavailableError", "OptionSpec", "get_model",
-               "load_model", "model_names"),
-    "samplers": ("SAMPLERS", "extend_sobol_design", "lhs_design", "make_design",
-                 "oat_design", "oat_labels", "sobol_design", "sobol_rows"),
-    "store": ("ResultStore", "SampleResult", "read_export", "to_xarray"),
-    "study": ("Study", "StudyBusyError", "StudyDefinition", "StudyError"),
-    "execution": ("RunSummary", "run_batch", "run_study"),
-    "adaptive": ("AdaptiveResult", "AdaptiveStep", "adapt_study", "widest_half_width"),
-    "analysis": ("FailedSamplesError", "IncompleteStudyError", "SobolIndices",
-                 "analyze_study", "censoring_effect", "local_sensitivities", "lognormal_fit",
-                 "qoi_values", "sobol_convergence", "sobol_from_outputs", "sobol_indices",
-                 "uncertainty_summary"),
-    "surrogate": ("PCE", "fit_pce", "fit_pce_select", "pool_from_study", "runs_needed",
-                  "sobol_reference", "study_runs_needed", "validate"),
-    "figures": ("FIGURE_KINDS", "convergence", "histograms", "joint", "plot_study",
-                "s2_heatmap", "sobol_bars", "tornado"),
-})
+_EXPORTS = MappingProxyType(
+    {
+        "inputs": ("COLUMN_INPUTS", "InputSpec", "InputTable"),
+        "models": (
+            "MODELS",
+            "ModelSpec",
+            "ModelUnavailableError",
+            "OptionSpec",
+            "get_model",
+            "load_model",
+            "model_names",
+        ),
+        "samplers": (
+            "SAMPLERS",
+            "extend_sobol_design",
+            "lhs_design",
+            "make_design",
+            "oat_design",
+            "oat_labels",
+            "sobol_design",
+            "sobol_rows",
+        ),
+        "store": ("ResultStore", "SampleResult", "read_export", "to_xarray"),
+        "study": ("Study", "StudyBusyError", "StudyDefinition", "StudyError"),
+        "execution": ("RunSummary", "run_batch", "run_study"),
+        "adaptive": ("AdaptiveResult", "AdaptiveStep", "adapt_study", "widest_half_width"),
+        "analysis": (
+            "FailedSamplesError",
+            "IncompleteStudyError",
+            "SobolIndices",
+            "analyze_study",
+            "censoring_effect",
+            "local_sensitivities",
+            "lognormal_fit",
+            "qoi_values",
+            "sobol_convergence",
+            "sobol_from_outputs",
+            "sobol_indices",
+            "uncertainty_summary",
+        ),
+        "surrogate": (
+            "PCE",
+            "fit_pce",
+            "fit_pce_select",
+            "pool_from_study",
+            "runs_needed",
+            "sobol_reference",
+            "study_runs_needed",
+            "validate",
+        ),
+        "figures": (
+            "FIGURE_KINDS",
+            "convergence",
+            "histograms",
+            "joint",
+            "plot_study",
+            "s2_heatmap",
+            "sobol_bars",
+            "tornado",
+        ),
+    }
+)
 _WHERE = MappingProxyType({name: mod for mod, names in _EXPORTS.items() for name in names})
 
 __all__ = sorted(_WHERE)
@@ -62,18 +105,34 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # static analysers see the eager form
-    from .analysis import (FailedSamplesError, IncompleteStudyError, SobolIndices,
-                           analyze_study, censoring_effect, local_sensitivities,
-                           lognormal_fit, qoi_values, sobol_convergence, sobol_from_outputs,
-                           sobol_indices, uncertainty_summary)
+    from .analysis import (
+        FailedSamplesError,
+        IncompleteStudyError,
+        SobolIndices,
+        analyze_study,
+        censoring_effect,
+        local_sensitivities,
+        lognormal_fit,
+        qoi_values,
+        sobol_convergence,
+        sobol_from_outputs,
+        sobol_indices,
+        uncertainty_summary,
+    )
     from .execution import RunSummary, run_batch, run_study
-    from .figures import (FIGURE_KINDS, convergence, histograms, joint, plot_study,
-                          s2_heatmap, sobol_bars, tornado)
+    from .figures import FIGURE_KINDS, convergence, histograms, joint, plot_study, s2_heatmap, sobol_bars, tornado
     from .inputs import COLUMN_INPUTS, InputSpec, InputTable
-    from .models import (MODELS, ModelSpec, ModelUnavailableError, OptionSpec, get_model,
-                         load_model, model_names)
-    from .samplers import (SAMPLERS, extend_sobol_design, lhs_design, make_design,
-                           oat_design, oat_labels, sobol_design, sobol_rows)
+    from .models import MODELS, ModelSpec, ModelUnavailableError, OptionSpec, get_model, load_model, model_names
+    from .samplers import (
+        SAMPLERS,
+        extend_sobol_design,
+        lhs_design,
+        make_design,
+        oat_design,
+        oat_labels,
+        sobol_design,
+        sobol_rows,
+    )
     from .store import ResultStore, SampleResult, read_export
     from .study import Study, StudyBusyError, StudyDefinition, StudyError
     from .surrogate import PCE, fit_pce, fit_pce_select, pool_from_study, runs_needed, validate

@@ -66,9 +66,15 @@ class AdaptiveResult:
         return self.steps[-1].n
 
 
-def widest_half_width(study: Study, qois: Sequence[str], *, transform: str = "none",
-                      second_order: bool = False, num_resamples: int = 200,
-                      conf_level: float = 0.95) -> tuple[float, str]:
+def widest_half_width(
+    study: Study,
+    qois: Sequence[str],
+    *,
+    transform: str = "none",
+    second_order: bool = False,
+    num_resamples: int = 200,
+    conf_level: float = 0.95,
+) -> tuple[float, str]:
     """The widest CI half-width over the indices of ``qois`` on the whole design, and
     a label naming that index."""
     _require_sobol(study)
@@ -84,9 +90,14 @@ def widest_half_width(study: Study, qois: Sequence[str], *, transform: str = "no
             if not np.all(y > 0):
                 raise ValueError(f"transform log: {qoi} has values <= 0")
             y = np.log(y)
-        si = sobol_from_outputs(study.inputs, y, qoi=qoi, num_resamples=num_resamples,
-                                conf_level=conf_level,
-                                bootstrap_seed=_default_bootstrap_seed(study))
+        si = sobol_from_outputs(
+            study.inputs,
+            y,
+            qoi=qoi,
+            num_resamples=num_resamples,
+            conf_level=conf_level,
+            bootstrap_seed=_default_bootstrap_seed(study),
+        )
         tag = f"log {qoi}" if transform == "log" else qoi
         for kind, conf in (("S1", si.S1_conf), ("ST", si.ST_conf)):
             i = int(np.nanargmax(conf))
@@ -100,10 +111,19 @@ def widest_half_width(study: Study, qois: Sequence[str], *, transform: str = "no
     return worst, label
 
 
-def adapt_study(study: Study, target: float, *, qois: Sequence[str] | None = None,
-                max_n: int = 16384, transform: str = "none", second_order: bool = False,
-                num_resamples: int = 200, conf_level: float = 0.95,
-                run: Callable[..., Any] | None = None, **run_kwargs: Any) -> AdaptiveResult:
+def adapt_study(
+    study: Study,
+    target: float,
+    *,
+    qois: Sequence[str] | None = None,
+    max_n: int = 16384,
+    transform: str = "none",
+    second_order: bool = False,
+    num_resamples: int = 200,
+    conf_level: float = 0.95,
+    run: Callable[..., Any] | None = None,
+    **run_kwargs: Any,
+) -> AdaptiveResult:
     """Run ``study``, then double N until the widest half-width is <= ``target``.
 
     ``run`` (default ``execution.run_study``) is called as ``run(study, **run_kwargs)``.
@@ -112,39 +132,58 @@ def adapt_study(study: Study, target: float, *, qois: Sequence[str] | None = Non
     if not (isinstance(target, (int, float)) and 0 < target < 1 and math.isfinite(target)):
         raise ValueError(f"target: must be in (0, 1) (got {target!r})")
     if not (isinstance(max_n, int) and study.definition.n <= max_n <= MAX_SOBOL_N):
-        raise ValueError(f"max_n: must be an integer in [{study.definition.n}, "
-                         f"{MAX_SOBOL_N}] (the study's N up to the largest design; "
-                         f"got {max_n!r})")
+        raise ValueError(
+            f"max_n: must be an integer in [{study.definition.n}, "
+            f"{MAX_SOBOL_N}] (the study's N up to the largest design; "
+            f"got {max_n!r})"
+        )
     if transform not in TRANSFORMS:
         raise ValueError(f"transform: must be one of {TRANSFORMS} (got {transform!r})")
     qois = list(qois) if qois else _float_qois(study)
     unknown = [q for q in qois if q not in _float_qois(study)]
     if unknown:
-        raise ValueError(f"qois: {unknown} are not outputs of model "
-                         f"{study.definition.model!r} (outputs: {_float_qois(study)})")
+        raise ValueError(
+            f"qois: {unknown} are not outputs of model {study.definition.model!r} (outputs: {_float_qois(study)})"
+        )
     if run is None:
         from .execution import run_study as run
     steps: list[AdaptiveStep] = []
 
     def finish(reached: bool, reason: str) -> AdaptiveResult:
         res = AdaptiveResult(reached, float(target), tuple(steps), reason)
-        (study.path / "adaptive.json").write_text(json.dumps(
-            {"reached": reached, "target": target, "reason": reason, "qois": qois,
-             "transform": transform, "second_order": second_order,
-             "steps": [asdict(s) for s in steps]}, indent=1))
+        (study.path / "adaptive.json").write_text(
+            json.dumps(
+                {
+                    "reached": reached,
+                    "target": target,
+                    "reason": reason,
+                    "qois": qois,
+                    "transform": transform,
+                    "second_order": second_order,
+                    "steps": [asdict(s) for s in steps],
+                },
+                indent=1,
+            )
+        )
         return res
 
     while True:
         run(study, **run_kwargs)
-        width, label = widest_half_width(study, qois, transform=transform,
-                                         second_order=second_order,
-                                         num_resamples=num_resamples,
-                                         conf_level=conf_level)
+        width, label = widest_half_width(
+            study,
+            qois,
+            transform=transform,
+            second_order=second_order,
+            num_resamples=num_resamples,
+            conf_level=conf_level,
+        )
         n = study.definition.n
         steps.append(AdaptiveStep(n, study.definition.n_rows, width, label))
         if width <= target:
             return finish(True, f"widest half-width {width:.4g} <= {target} at N = {n}")
         if 2 * n > max_n:
-            return finish(False, f"widest half-width {width:.4g} ({label}) > {target} "
-                                 f"at N = {n}; doubling would pass max_n = {max_n}")
+            return finish(
+                False,
+                f"widest half-width {width:.4g} ({label}) > {target} at N = {n}; doubling would pass max_n = {max_n}",
+            )
         study.extend()

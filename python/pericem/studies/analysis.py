@@ -46,6 +46,13 @@ from scipy import stats
 
 from .inputs import InputTable
 from .models import get_model
+from .qoi import (  # the loading and censoring rule, kept importable from here
+    FailedSamplesError,
+    IncompleteStudyError,
+    _complete_frame,
+    _t_max,
+    qoi_values,
+)
 from .samplers import oat_labels, sobol_base_size, sobol_rows
 from .study import Study
 
@@ -68,90 +75,6 @@ __all__ = [
 
 WARNING_TIME = "t_F - t_f"
 DEFAULT_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
-
-
-class FailedSamplesError(RuntimeError):
-    """Some samples failed; analysis refuses to run on a design with holes."""
-
-
-class IncompleteStudyError(RuntimeError):
-    """Some samples have not run yet."""
-
-
-# ---------------------------------------------------------------------------------------
-# Loading and censoring
-# ---------------------------------------------------------------------------------------
-def _complete_frame(study: Study, n_rows: int | None = None) -> pd.DataFrame:
-    """The first ``n_rows`` samples, all done, or a clear error."""
-    df = study.dataframe()
-    if n_rows is not None:
-        df = df.iloc[:n_rows]
-    failed = df.index[df["status"] == "failed"]
-    if len(failed):
-        first = ", ".join(str(int(df.at[i, "sample"])) for i in failed[:10])
-        raise FailedSamplesError(
-            f"{len(failed)} of {len(df)} samples failed (first: {first}); analysis needs "
-            f"every sample. Inspect errors with `pericem study status {study.path}` and "
-            f"rerun them with `pericem study run {study.path} --retry-failed`."
-        )
-    pending = int((df["status"] == "pending").sum())
-    if pending:
-        raise IncompleteStudyError(
-            f"{pending} of {len(df)} samples have not run yet; "
-            f"run `pericem study run {study.path}` first"
-        )
-    return df
-
-
-def qoi_values(df: pd.DataFrame, qoi: str, t_max: float | None,
-               factor: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """Values of ``qoi`` with the censoring rule applied, and the censored mask.
-
-    See the module docstring for the rule.  ``t_max`` may be None for models without
-    censoring, in which case every value must be finite.
-    """
-    if qoi not in df.columns:
-        raise KeyError(f"no output {qoi!r}; outputs are "
-                       f"{[c for c in df.columns if c not in ('sample', 'status')]}")
-    raw = pd.to_numeric(df[qoi], errors="coerce").to_numpy(dtype=float)
-    if "censored" in df.columns:
-        flag = df["censored"].astype("boolean").fillna(False).to_numpy(dtype=bool)
-    else:
-        flag = np.zeros(len(df), dtype=bool)
-    censored = np.zeros(len(df), dtype=bool)
-    if flag.any():
-        if t_max is None:
-            raise ValueError("censored runs present but no t_max given")
-        censored = flag & (~np.isfinite(raw) | (raw >= t_max))
-    values = raw.copy()
-    if censored.any():
-        values[censored] = factor * float(t_max)
-    bad = ~np.isfinite(values)
-    if bad.any():
-        first = df["sample"].to_numpy()[bad][:5].tolist()
-        raise ValueError(f"{qoi}: {int(bad.sum())} non-censored samples have no finite "
-                         f"value (first samples: {first})")
-    return values, censored
-
-
-def distribution_rows(study: Study, n: int | None = None) -> pd.DataFrame:
-    """The done rows that sample the inputs' distribution: all of an LHS, the first ``n``
-    base points' rows of a Sobol' design (each row has the inputs' distribution); a
-    one-at-a-time design is refused."""
-    d = study.definition
-    if d.sampler == "oat":
-        raise ValueError("a one-at-a-time design is not a sample of the inputs' distribution")
-    if d.sampler == "sobol":
-        if n is not None and not 2 <= n <= d.n:
-            raise ValueError(f"n: must be in [2, {d.n}] (got {n})")
-        return _complete_frame(study, sobol_rows(n or d.n, len(study.inputs)))
-    if n is not None:
-        raise ValueError(f"n: only a Sobol' study has base-point prefixes (this one is {d.sampler})")
-    return _complete_frame(study)
-
-
-def _t_max(study: Study) -> float | None:
-    return study.definition.t_max if study.definition.model_spec.censoring else None
 
 
 def _float_qois(study: Study) -> list[str]:
@@ -193,25 +116,31 @@ class SobolIndices:
 
     def frame(self) -> pd.DataFrame:
         """One row per input: S1, CI, zero flag, ST, CI."""
-        return pd.DataFrame({
-            "input": list(self.names),
-            "S1": self.S1,
-            "S1_conf": self.S1_conf,
-            "S1_lo": self.S1 - self.S1_conf,
-            "S1_hi": self.S1 + self.S1_conf,
-            "S1_not_distinguishable_from_zero": self.S1_indistinguishable_from_zero,
-            "ST": self.ST,
-            "ST_conf": self.ST_conf,
-        })
+        return pd.DataFrame(
+            {
+                "input": list(self.names),
+                "S1": self.S1,
+                "S1_conf": self.S1_conf,
+                "S1_lo": self.S1 - self.S1_conf,
+                "S1_hi": self.S1 + self.S1_conf,
+                "S1_not_distinguishable_from_zero": self.S1_indistinguishable_from_zero,
+                "ST": self.ST,
+                "ST_conf": self.ST_conf,
+            }
+        )
 
     def s2_frame(self) -> pd.DataFrame:
         d = len(self.names)
         rows = [
-            {"input_i": self.names[i], "input_j": self.names[j], "S2": self.S2[i, j],
-             "S2_conf": self.S2_conf[i, j],
-             "S2_not_distinguishable_from_zero":
-                 bool(abs(self.S2[i, j]) <= max(self.S2_conf[i, j], ZERO_FLOOR))}
-            for i in range(d) for j in range(i + 1, d)
+            {
+                "input_i": self.names[i],
+                "input_j": self.names[j],
+                "S2": self.S2[i, j],
+                "S2_conf": self.S2_conf[i, j],
+                "S2_not_distinguishable_from_zero": bool(abs(self.S2[i, j]) <= max(self.S2_conf[i, j], ZERO_FLOOR)),
+            }
+            for i in range(d)
+            for j in range(i + 1, d)
         ]
         return pd.DataFrame(rows)
 
@@ -227,10 +156,16 @@ class SobolIndices:
         }
 
 
-def sobol_from_outputs(table: InputTable, y: np.ndarray, *, qoi: str = "y",
-                       num_resamples: int = 200, conf_level: float = 0.95,
-                       bootstrap_seed: int = 1,
-                       censored_fraction: float = 0.0) -> SobolIndices:
+def sobol_from_outputs(
+    table: InputTable,
+    y: np.ndarray,
+    *,
+    qoi: str = "y",
+    num_resamples: int = 200,
+    conf_level: float = 0.95,
+    bootstrap_seed: int = 1,
+    censored_fraction: float = 0.0,
+) -> SobolIndices:
     """Indices from outputs ``y`` of a second-order Saltelli design (SALib row order)."""
     from SALib.analyze import sobol as salib_sobol
 
@@ -243,15 +178,26 @@ def sobol_from_outputs(table: InputTable, y: np.ndarray, *, qoi: str = "y",
         raise ValueError("Sobol' analysis needs a base size N >= 2")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = salib_sobol.analyze(table.salib_problem(), y, calc_second_order=True,
-                                  num_resamples=num_resamples, conf_level=conf_level,
-                                  seed=bootstrap_seed)
+        res = salib_sobol.analyze(
+            table.salib_problem(),
+            y,
+            calc_second_order=True,
+            num_resamples=num_resamples,
+            conf_level=conf_level,
+            seed=bootstrap_seed,
+        )
     return SobolIndices(
-        qoi=qoi, names=tuple(table.names), n=n,
-        S1=np.asarray(res["S1"], float), S1_conf=np.asarray(res["S1_conf"], float),
-        ST=np.asarray(res["ST"], float), ST_conf=np.asarray(res["ST_conf"], float),
-        S2=np.asarray(res["S2"], float), S2_conf=np.asarray(res["S2_conf"], float),
-        conf_level=conf_level, censored_fraction=censored_fraction,
+        qoi=qoi,
+        names=tuple(table.names),
+        n=n,
+        S1=np.asarray(res["S1"], float),
+        S1_conf=np.asarray(res["S1_conf"], float),
+        ST=np.asarray(res["ST"], float),
+        ST_conf=np.asarray(res["ST_conf"], float),
+        S2=np.asarray(res["S2"], float),
+        S2_conf=np.asarray(res["S2_conf"], float),
+        conf_level=conf_level,
+        censored_fraction=censored_fraction,
     )
 
 
@@ -261,8 +207,7 @@ def _default_bootstrap_seed(study: Study) -> int:
 
 def _require_sobol(study: Study) -> None:
     if study.definition.sampler != "sobol":
-        raise ValueError(f"Sobol' indices need a sobol study (this one is "
-                         f"{study.definition.sampler})")
+        raise ValueError(f"Sobol' indices need a sobol study (this one is {study.definition.sampler})")
 
 
 def _transformed(y: np.ndarray, qoi: str, transform: str) -> tuple[np.ndarray, str]:
@@ -277,9 +222,17 @@ def _transformed(y: np.ndarray, qoi: str, transform: str) -> tuple[np.ndarray, s
     return np.log(y), f"log {qoi}"
 
 
-def sobol_indices(study: Study, qoi: str, *, n: int | None = None, factor: float = 1.0,
-                  num_resamples: int = 200, conf_level: float = 0.95,
-                  bootstrap_seed: int | None = None, transform: str = "none") -> SobolIndices:
+def sobol_indices(
+    study: Study,
+    qoi: str,
+    *,
+    n: int | None = None,
+    factor: float = 1.0,
+    num_resamples: int = 200,
+    conf_level: float = 0.95,
+    bootstrap_seed: int | None = None,
+    transform: str = "none",
+) -> SobolIndices:
     """S_i, S_Ti, S_ij of ``qoi`` (or of log ``qoi``) on the first ``n`` base points (all
     by default)."""
     _require_sobol(study)
@@ -291,7 +244,11 @@ def sobol_indices(study: Study, qoi: str, *, n: int | None = None, factor: float
     y, cens = qoi_values(df, qoi, _t_max(study), factor)
     y, qoi = _transformed(y, qoi, transform)
     return sobol_from_outputs(
-        study.inputs, y, qoi=qoi, num_resamples=num_resamples, conf_level=conf_level,
+        study.inputs,
+        y,
+        qoi=qoi,
+        num_resamples=num_resamples,
+        conf_level=conf_level,
         bootstrap_seed=bootstrap_seed or _default_bootstrap_seed(study),
         censored_fraction=float(cens.mean()),
     )
@@ -307,9 +264,16 @@ def convergence_sizes(n_total: int, n_min: int = 512) -> list[int]:
     return sizes + [n_total]
 
 
-def sobol_convergence(study: Study, qoi: str, *, n_min: int = 512, factor: float = 1.0,
-                      num_resamples: int = 100, n: int | None = None,
-                      transform: str = "none") -> pd.DataFrame:
+def sobol_convergence(
+    study: Study,
+    qoi: str,
+    *,
+    n_min: int = 512,
+    factor: float = 1.0,
+    num_resamples: int = 100,
+    n: int | None = None,
+    transform: str = "none",
+) -> pd.DataFrame:
     """S_i and S_Ti (with CIs) on prefixes N = n_min, 2 n_min, ..., N_total (long table);
     N_total is the study's N, or ``n`` (a prefix of it). ``transform="log"`` analyses
     log(QoI) (every value, censored ones substituted first, must be > 0). Each row also
@@ -323,9 +287,9 @@ def sobol_convergence(study: Study, qoi: str, *, n_min: int = 512, factor: float
     rows = []
     for m in convergence_sizes(n_total, n_min):
         k = sobol_rows(m, d)
-        si = sobol_from_outputs(study.inputs, y[:k], qoi=qoi,
-                                num_resamples=num_resamples,
-                                bootstrap_seed=_default_bootstrap_seed(study))
+        si = sobol_from_outputs(
+            study.inputs, y[:k], qoi=qoi, num_resamples=num_resamples, bootstrap_seed=_default_bootstrap_seed(study)
+        )
         f = si.frame()
         f.insert(0, "N", m)
         f.insert(1, "qoi", label)
@@ -350,8 +314,9 @@ def finished_prefix(study: Study) -> int | None:
     return None
 
 
-def censoring_effect(study: Study, qoi: str, factors: Sequence[float] = (1.0, 2.0),
-                     num_resamples: int = 100, n: int | None = None) -> pd.DataFrame:
+def censoring_effect(
+    study: Study, qoi: str, factors: Sequence[float] = (1.0, 2.0), num_resamples: int = 100, n: int | None = None
+) -> pd.DataFrame:
     """How much the censoring rule moves the indices of ``qoi``.
 
     One row per input with S1/ST under each substitution ``factor * t_max`` and the
@@ -359,8 +324,7 @@ def censoring_effect(study: Study, qoi: str, factors: Sequence[float] = (1.0, 2.
     """
     if len(factors) < 2:
         raise ValueError("need at least two substitution factors to compare")
-    results = [sobol_indices(study, qoi, n=n, factor=f, num_resamples=num_resamples)
-               for f in factors]
+    results = [sobol_indices(study, qoi, n=n, factor=f, num_resamples=num_resamples) for f in factors]
     out = pd.DataFrame({"input": list(study.inputs.names)})
     for f, r in zip(factors, results):
         out[f"S1@{f:g}tmax"] = r.S1
@@ -378,8 +342,7 @@ def censoring_effect(study: Study, qoi: str, factors: Sequence[float] = (1.0, 2.
 # ---------------------------------------------------------------------------------------
 # S1: local one-at-a-time sensitivities
 # ---------------------------------------------------------------------------------------
-def local_sensitivities(study: Study, qois: Iterable[str] | None = None,
-                        factor: float = 1.0) -> pd.DataFrame:
+def local_sensitivities(study: Study, qois: Iterable[str] | None = None, factor: float = 1.0) -> pd.DataFrame:
     """Change of each QoI when each input moves to its lower/upper bound (others mid).
 
     Columns: qoi, input, unit, lower, upper, y_mid, y_lower, y_upper, delta_lower,
@@ -387,25 +350,32 @@ def local_sensitivities(study: Study, qois: Iterable[str] | None = None,
     QoIs in model order, inputs sorted by swing within each QoI (the tornado order).
     """
     if study.definition.sampler != "oat":
-        raise ValueError(f"local sensitivities need an oat study (this one is "
-                         f"{study.definition.sampler})")
+        raise ValueError(f"local sensitivities need an oat study (this one is {study.definition.sampler})")
     df = _complete_frame(study)
     labels = oat_labels(study.inputs)
     frames = []
-    for qoi in (list(qois) if qois is not None else _float_qois(study)):
+    for qoi in list(qois) if qois is not None else _float_qois(study):
         y, cens = qoi_values(df, qoi, _t_max(study), factor)
         out = []
         for k, spec in enumerate(study.inputs):
             lo, hi = 1 + 2 * k, 2 + 2 * k
             assert labels[lo] == (spec.name, "lower") and labels[hi] == (spec.name, "upper")
-            out.append({
-                "qoi": qoi, "input": spec.name, "unit": spec.unit,
-                "lower": spec.lower, "upper": spec.upper,
-                "y_mid": y[0], "y_lower": y[lo], "y_upper": y[hi],
-                "delta_lower": y[lo] - y[0], "delta_upper": y[hi] - y[0],
-                "swing": abs(y[hi] - y[lo]),
-                "censored": bool(cens[0] or cens[lo] or cens[hi]),
-            })
+            out.append(
+                {
+                    "qoi": qoi,
+                    "input": spec.name,
+                    "unit": spec.unit,
+                    "lower": spec.lower,
+                    "upper": spec.upper,
+                    "y_mid": y[0],
+                    "y_lower": y[lo],
+                    "y_upper": y[hi],
+                    "delta_lower": y[lo] - y[0],
+                    "delta_upper": y[hi] - y[0],
+                    "swing": abs(y[hi] - y[lo]),
+                    "censored": bool(cens[0] or cens[lo] or cens[hi]),
+                }
+            )
         frames.append(pd.DataFrame(out).sort_values("swing", ascending=False, kind="stable"))
     return pd.concat(frames, ignore_index=True)
 
@@ -421,10 +391,14 @@ def lognormal_fit(x: np.ndarray) -> dict[str, Any] | None:
         return None
     s, loc, scale = stats.lognorm.fit(pos, floc=0)
     return {
-        "s": float(s), "scale": float(scale), "mu": float(math.log(scale)),
-        "sigma": float(s), "median": float(scale),
+        "s": float(s),
+        "scale": float(scale),
+        "mu": float(math.log(scale)),
+        "sigma": float(s),
+        "median": float(scale),
         "mean": float(scale * math.exp(s * s / 2)),
-        "n_used": int(pos.size), "n_excluded_nonpositive": int(x.size - pos.size),
+        "n_used": int(pos.size),
+        "n_excluded_nonpositive": int(x.size - pos.size),
         # largest gap between the empirical and the fitted CDF: how well the fit describes
         # the runs (a p-value would only measure n, and the fit's parameters come from
         # the same data)
@@ -434,16 +408,19 @@ def lognormal_fit(x: np.ndarray) -> dict[str, Any] | None:
 
 def _describe(x: np.ndarray, quantiles: Sequence[float]) -> dict[str, Any]:
     return {
-        "n": int(x.size), "mean": float(np.mean(x)),
+        "n": int(x.size),
+        "mean": float(np.mean(x)),
         "std": float(np.std(x, ddof=1)) if x.size > 1 else 0.0,
-        "min": float(np.min(x)), "max": float(np.max(x)),
+        "min": float(np.min(x)),
+        "max": float(np.max(x)),
         "quantiles": {f"{q:g}": float(np.quantile(x, q)) for q in quantiles},
         "lognormal": lognormal_fit(x),
     }
 
 
-def uncertainty_values(study: Study, factor: float = 1.0, n_rows: int | None = None
-                       ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def uncertainty_values(
+    study: Study, factor: float = 1.0, n_rows: int | None = None
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """``{quantity: (values, censored mask)}`` for every QoI (+ ``t_F - t_f``), over the
     first ``n_rows`` samples (all by default)."""
     df = _complete_frame(study, n_rows)
@@ -454,8 +431,9 @@ def uncertainty_values(study: Study, factor: float = 1.0, n_rows: int | None = N
     return vals
 
 
-def minimum_warning_time(t_f: tuple[np.ndarray, np.ndarray], t_F: tuple[np.ndarray, np.ndarray],
-                         samples: np.ndarray, t_max: float | None) -> dict[str, Any]:
+def minimum_warning_time(
+    t_f: tuple[np.ndarray, np.ndarray], t_F: tuple[np.ndarray, np.ndarray], samples: np.ndarray, t_max: float | None
+) -> dict[str, Any]:
     """The smallest t_F - t_f, with what censoring leaves known about it.
 
     ``t_f``, ``t_F``: (values, censored mask) from :func:`qoi_values`. Three kinds of run:
@@ -473,8 +451,11 @@ def minimum_warning_time(t_f: tuple[np.ndarray, np.ndarray], t_F: tuple[np.ndarr
     (tf, cf), (tF, cF) = t_f, t_F
     seen = ~cf & ~cF
     fail_cens = ~cf & cF
-    out: dict[str, Any] = {"n_observed": int(seen.sum()), "n_failure_censored": int(fail_cens.sum()),
-                           "n_not_cracked": int(cf.sum())}
+    out: dict[str, Any] = {
+        "n_observed": int(seen.sum()),
+        "n_failure_censored": int(fail_cens.sum()),
+        "n_not_cracked": int(cf.sum()),
+    }
     if not seen.any():
         out.update(value=None, sample=None, lower=None, exact=False)
         return out
@@ -489,8 +470,9 @@ def minimum_warning_time(t_f: tuple[np.ndarray, np.ndarray], t_F: tuple[np.ndarr
     return out
 
 
-def uncertainty_summary(study: Study, quantiles: Sequence[float] = DEFAULT_QUANTILES,
-                        factor: float = 1.0, n_rows: int | None = None) -> dict[str, Any]:
+def uncertainty_summary(
+    study: Study, quantiles: Sequence[float] = DEFAULT_QUANTILES, factor: float = 1.0, n_rows: int | None = None
+) -> dict[str, Any]:
     """Means, quantiles, log-normal fits, correlation and minimum warning time (S3), over
     the first ``n_rows`` samples (all by default). Each quantity also gets the quantiles
     of its uncensored values alone, and a model with a ``criterion`` output the count of
@@ -518,7 +500,8 @@ def uncertainty_summary(study: Study, quantiles: Sequence[float] = DEFAULT_QUANT
         }
     if "t_f" in vals and "t_F" in vals:
         out["minimum_warning_time"] = minimum_warning_time(
-            vals["t_f"], vals["t_F"], df["sample"].to_numpy(), _t_max(study))
+            vals["t_f"], vals["t_F"], df["sample"].to_numpy(), _t_max(study)
+        )
     out["censoring"] = {"t_max": _t_max(study), "substitution_factor": factor}
     return out
 
@@ -526,8 +509,9 @@ def uncertainty_summary(study: Study, quantiles: Sequence[float] = DEFAULT_QUANT
 # ---------------------------------------------------------------------------------------
 # One call per study kind (what `pericem study analyze` prints)
 # ---------------------------------------------------------------------------------------
-def analyze_study(study: Study, *, num_resamples: int = 200,
-                  convergence_n_min: int = 512, n: int | None = None) -> dict[str, Any]:
+def analyze_study(
+    study: Study, *, num_resamples: int = 200, convergence_n_min: int = 512, n: int | None = None
+) -> dict[str, Any]:
     """The analysis that fits the study's sampler, as a JSON-able dict. For a Sobol'
     study, ``n`` restricts it to the first ``n`` base points (a finished prefix of a
     study still running or being extended: the design is prefix-extensible)."""
@@ -547,8 +531,7 @@ def analyze_study(study: Study, *, num_resamples: int = 200,
         for q in _float_qois(study):
             si = sobol_indices(study, q, n=n, num_resamples=num_resamples)
             entry = si.to_json()
-            conv = sobol_convergence(study, q, n_min=convergence_n_min,
-                                     num_resamples=min(num_resamples, 100), n=n)
+            conv = sobol_convergence(study, q, n_min=convergence_n_min, num_resamples=min(num_resamples, 100), n=n)
             entry["convergence"] = conv.to_dict(orient="records")
             if si.censored_fraction > 0:
                 ce = censoring_effect(study, q, num_resamples=min(num_resamples, 100), n=n)
@@ -560,8 +543,7 @@ def analyze_study(study: Study, *, num_resamples: int = 200,
             result["sobol"][q] = entry
         # every row of a Saltelli design has the inputs' distribution (each column comes
         # from A or B), so the outputs' quantiles over the design estimate theirs
-        result["uncertainty"] = uncertainty_summary(
-            study, n_rows=sobol_rows(n or d.n, len(study.inputs)))
+        result["uncertainty"] = uncertainty_summary(study, n_rows=sobol_rows(n or d.n, len(study.inputs)))
     elif d.sampler == "lhs":
         result["uncertainty"] = uncertainty_summary(study)
     if d.sampler in ("sobol", "lhs"):
@@ -569,7 +551,8 @@ def analyze_study(study: Study, *, num_resamples: int = 200,
 
         fp = study_failure_probability(study, _float_qois(study), n=n)
         result["failure_probability"] = {
-            "interval": fp["interval"], "conf_level": fp["conf_level"],
+            "interval": fp["interval"],
+            "conf_level": fp["conf_level"],
             "quantiles": {q: e["quantiles"] for q, e in fp["qois"].items()},
         }
     return result

@@ -48,12 +48,18 @@ from pathlib import Path
 from typing import Any
 
 from .store import ResultStore
-from .study import RESULTS_FILE, Study, StudyBusyError, StudyError
+from .study import ARCHIVE_DIR, RESULTS_FILE, Study, StudyBusyError, StudyError
 
-__all__ = ["ARCHIVE_DIR", "ArchiveError", "ArchiveSummary", "RestoreSummary",
-           "archive_study", "restore_study", "archived_rows"]
+__all__ = [
+    "ARCHIVE_DIR",
+    "ArchiveError",
+    "ArchiveSummary",
+    "RestoreSummary",
+    "archive_study",
+    "restore_study",
+    "archived_rows",
+]
 
-ARCHIVE_DIR = "archive"
 MANIFEST_FILE = "manifest.json"
 LOCK_FILE = ".lock"
 FORMAT_VERSION = 1
@@ -102,8 +108,7 @@ def _read_manifest(study: Study) -> dict[str, Any]:
     with open(path) as fh:
         manifest = json.load(fh)
     if manifest.get("format_version") != FORMAT_VERSION:
-        raise ArchiveError(f"{path}: format_version {manifest.get('format_version')!r} "
-                           f"is not {FORMAT_VERSION}")
+        raise ArchiveError(f"{path}: format_version {manifest.get('format_version')!r} is not {FORMAT_VERSION}")
     return manifest
 
 
@@ -142,8 +147,7 @@ def _verified_chunks(study: Study) -> list[tuple[Path, dict[str, Any]]]:
         if not path.is_file():
             raise ArchiveError(f"{path}: listed in {MANIFEST_FILE} but missing")
         if _sha256(path) != entry["sha256"]:
-            raise ArchiveError(f"{path}: sha256 differs from {MANIFEST_FILE} (damaged or "
-                               f"edited); nothing was restored")
+            raise ArchiveError(f"{path}: sha256 differs from {MANIFEST_FILE} (damaged or edited); nothing was restored")
         out.append((path, entry))
     return out
 
@@ -181,8 +185,11 @@ def _archive_locked(study: Study) -> ArchiveSummary:
     have = archived_rows(study)
     with study.store_readonly() as st:
         # raw row: idx, status, error, wall_s, worker, attempts, finished_at, inputs, outputs
-        new = [(int(r[0]), r[3], r[4], int(r[5]), r[6], r[8]) for r in st.raw_rows(limit=study.definition.n_rows)
-               if r[1] == "done" and int(r[0]) not in have]
+        new = [
+            (int(r[0]), r[3], r[4], int(r[5]), r[6], r[8])
+            for r in st.raw_rows(limit=study.definition.n_rows)
+            if r[1] == "done" and int(r[0]) not in have
+        ]
     if not new:
         return ArchiveSummary(None, 0, len(have))
     d = _dir(study)
@@ -190,8 +197,15 @@ def _archive_locked(study: Study) -> ArchiveSummary:
     name = f"chunk-{len(manifest['chunks']):05d}.jsonl.gz"
     data = _chunk_bytes(new)
     _write_atomic(d / name, data)
-    manifest["chunks"].append({"file": name, "rows": len(new), "first": new[0][0],
-                               "last": new[-1][0], "sha256": hashlib.sha256(data).hexdigest()})
+    manifest["chunks"].append(
+        {
+            "file": name,
+            "rows": len(new),
+            "first": new[0][0],
+            "last": new[-1][0],
+            "sha256": hashlib.sha256(data).hexdigest(),
+        }
+    )
     _write_atomic(d / MANIFEST_FILE, (json.dumps(manifest, indent=1) + "\n").encode())
     return ArchiveSummary(name, len(new), len(have) + len(new))
 
@@ -222,8 +236,10 @@ def restore_study(study: Study, *, dry_run: bool = False) -> RestoreSummary:
     n = study.definition.n_rows
     beyond = [i for i in rows if i >= n]
     if beyond:
-        raise ArchiveError(f"{_dir(study)}: sample {min(beyond)} is beyond the study's "
-                           f"{n} rows (an archive of an extended copy? extend first)")
+        raise ArchiveError(
+            f"{_dir(study)}: sample {min(beyond)} is beyond the study's "
+            f"{n} rows (an archive of an extended copy? extend first)"
+        )
     created = not study.results_path.exists()
     if created and dry_run:
         return RestoreSummary(len(rows), 0, True)
@@ -245,10 +261,12 @@ def restore_study(study: Study, *, dry_run: bool = False) -> RestoreSummary:
                     continue
                 take.append(r)
             if conflicts:
-                raise ArchiveError(f"{len(conflicts)} sample(s) done in the store have other "
-                                   f"outputs than the archive (first: {conflicts[:5]}); the "
-                                   f"runs are deterministic, so the code or the machine "
-                                   f"differs; nothing was restored")
+                raise ArchiveError(
+                    f"{len(conflicts)} sample(s) done in the store have other "
+                    f"outputs than the archive (first: {conflicts[:5]}); the "
+                    f"runs are deterministic, so the code or the machine "
+                    f"differs; nothing was restored"
+                )
             if take and not dry_run:
                 # archived line: idx, wall_s, worker, attempts, finished_at, outputs
                 st.put_done((r[0], r[5], r[1], r[2], r[3], r[4]) for r in take)

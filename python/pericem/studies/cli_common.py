@@ -20,7 +20,6 @@ class UsageError(ValueError):
         self.field = field
 
 
-
 def check_int(field: str, value: int | None, lo: int, hi: int) -> None:
     if value is None or not lo <= value <= hi:
         raise UsageError(field, f"must be an integer in [{lo}, {hi}] (got {value})")
@@ -43,8 +42,11 @@ def open_study(path: str, need_store: bool = True) -> Study:
     if need_store and not study.results_path.exists():
         from .archive import ARCHIVE_DIR
 
-        hint = (f"; its finished runs are in {ARCHIVE_DIR}/: run `pericem study restore "
-                f"{path}` first" if (study.path / ARCHIVE_DIR).is_dir() else "")
+        hint = (
+            f"; its finished runs are in {ARCHIVE_DIR}/: run `pericem study restore {path}` first"
+            if (study.path / ARCHIVE_DIR).is_dir()
+            else ""
+        )
         raise UsageError("DIR", f"{path}: no results store ({study.results_path.name})" + hint)
     return study
 

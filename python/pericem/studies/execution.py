@@ -92,13 +92,13 @@ def _clean_outputs(raw: Any) -> dict[str, float | str | bool | None]:
         elif isinstance(value, str):
             out[key] = value
         else:
-            raise TypeError(f"output {key!r} has type {type(value).__name__}; "
-                            "allowed: float, str, bool, None")
+            raise TypeError(f"output {key!r} has type {type(value).__name__}; allowed: float, str, bool, None")
     return out
 
 
-def run_batch(model_name: str, options: dict[str, Any], names: Sequence[str],
-              indices: np.ndarray, rows: np.ndarray) -> list[SampleResult]:
+def run_batch(
+    model_name: str, options: dict[str, Any], names: Sequence[str], indices: np.ndarray, rows: np.ndarray
+) -> list[SampleResult]:
     """Run one batch on a worker: each sample independently, exceptions captured.
 
     The batch travels as two arrays (sample indices and their rows of the sample matrix)
@@ -121,8 +121,7 @@ def run_batch(model_name: str, options: dict[str, Any], names: Sequence[str],
         except Exception:
             outputs, status = None, "failed"
             error = traceback.format_exc()[-MAX_ERROR_CHARS:]
-        results.append(SampleResult(idx, status, outputs, error,
-                                    time.perf_counter() - t0, worker))
+        results.append(SampleResult(idx, status, outputs, error, time.perf_counter() - t0, worker))
     return results
 
 
@@ -179,8 +178,7 @@ def check_scheduler_argument(scheduler: str | None) -> str | None:
     if not scheduler:
         return None
     if os.path.isdir(scheduler):
-        raise SchedulerConnectError(f"{scheduler} is a folder, not a scheduler address "
-                                    f"or scheduler file")
+        raise SchedulerConnectError(f"{scheduler} is a folder, not a scheduler address or scheduler file")
     if not os.path.isfile(scheduler):
         return scheduler
     import json
@@ -189,11 +187,11 @@ def check_scheduler_argument(scheduler: str | None) -> str | None:
         with open(scheduler, encoding="utf-8") as fh:
             address = json.load(fh).get("address")
     except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError) as exc:
-        raise SchedulerConnectError(f"{scheduler} is not a Dask scheduler file (a JSON "
-                                    f"object with an 'address'; {type(exc).__name__})") from None
+        raise SchedulerConnectError(
+            f"{scheduler} is not a Dask scheduler file (a JSON object with an 'address'; {type(exc).__name__})"
+        ) from None
     if not isinstance(address, str) or not address:
-        raise SchedulerConnectError(f"{scheduler} is not a Dask scheduler file (no "
-                                    f"'address' in it)")
+        raise SchedulerConnectError(f"{scheduler} is not a Dask scheduler file (no 'address' in it)")
     return address
 
 
@@ -204,8 +202,15 @@ class ProgressLine:
     written at most every ``log_interval`` seconds so the log stays readable.
     """
 
-    def __init__(self, total: int, done: int, failed: int, stream: TextIO | None,
-                 tty_interval: float = 0.5, log_interval: float = 5.0) -> None:
+    def __init__(
+        self,
+        total: int,
+        done: int,
+        failed: int,
+        stream: TextIO | None,
+        tty_interval: float = 0.5,
+        log_interval: float = 5.0,
+    ) -> None:
         self.total, self.done, self.failed = total, done, failed
         self.stream = stream
         self.tty = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
@@ -231,8 +236,10 @@ class ProgressLine:
         left = self.total - self.done - self.failed
         eta = left / rate if rate > 0 else math.inf
         pct = 100.0 * self.done / self.total if self.total else 100.0
-        return (f"[study] {self.done}/{self.total} done ({pct:.1f}%)  {rate:.2f} runs/s  "
-                f"ETA {format_duration(eta)}  failed {self.failed}")
+        return (
+            f"[study] {self.done}/{self.total} done ({pct:.1f}%)  {rate:.2f} runs/s  "
+            f"ETA {format_duration(eta)}  failed {self.failed}"
+        )
 
     def finish(self) -> None:
         if self.stream is None:
@@ -258,8 +265,9 @@ QUIET_LOCAL_CLUSTER: dict[str, Any] = {
 }
 
 
-def connect(stack: ExitStack, scheduler: str | None, workers: int | None,
-            allowed_failures: int = 3, timeout_s: float = 60.0) -> Any:
+def connect(
+    stack: ExitStack, scheduler: str | None, workers: int | None, allowed_failures: int = 3, timeout_s: float = 60.0
+) -> Any:
     """A ``distributed.Client``: to ``scheduler`` (address or scheduler-file path), or to
     a new LocalCluster of ``workers`` processes with one thread each.  Closed by ``stack``."""
     import dask
@@ -272,35 +280,39 @@ def connect(stack: ExitStack, scheduler: str | None, workers: int | None,
         try:
             client = Client(address=address, timeout=timeout_s)
         except (OSError, TimeoutError, ValueError) as exc:
-            raise SchedulerConnectError(
-                f"cannot connect to Dask scheduler {scheduler!r}: {exc}") from exc
+            raise SchedulerConnectError(f"cannot connect to Dask scheduler {scheduler!r}: {exc}") from exc
         return stack.enter_context(client)
     n = workers or default_worker_count()
     # The scheduler always serves HTTP (health, metrics; the dashboard if bokeh is
     # installed); ":0" takes a free port instead of clashing on 8787 with other studies.
     try:
         with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures, **QUIET_LOCAL_CLUSTER}):
-            cluster = stack.enter_context(LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                silence_logs=logging.WARNING,
-            ))
+            cluster = stack.enter_context(
+                LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",
+                    silence_logs=logging.WARNING,
+                )
+            )
         return stack.enter_context(Client(cluster, timeout=timeout_s))
     except Exception as exc:  # noqa: BLE001 - any failure here means no cluster
         cause = f" ({exc.__cause__})" if exc.__cause__ is not None else ""
-        raise ClusterStartError(f"the local Dask cluster of {n} worker process(es) did not "
-                                f"start: {type(exc).__name__}: {exc}{cause}") from exc
+        raise ClusterStartError(
+            f"the local Dask cluster of {n} worker process(es) did not start: {type(exc).__name__}: {exc}{cause}"
+        ) from exc
 
 
 def _chunks(seq: Sequence[int], size: int) -> Iterator[list[int]]:
     for k in range(0, len(seq), size):
-        yield list(seq[k:k + size])
+        yield list(seq[k : k + size])
 
 
 class _Batcher:
     """Hands out the next batch of sample indices; adaptive size unless fixed."""
 
-    def __init__(self, todo: Sequence[int], fixed: int | None, threads: int,
-                 target_batch_s: float) -> None:
+    def __init__(self, todo: Sequence[int], fixed: int | None, threads: int, target_batch_s: float) -> None:
         self.todo = list(todo)
         self.pos = 0
         self.fixed = fixed
@@ -329,7 +341,7 @@ class _Batcher:
         if self.pos >= len(self.todo):
             return None
         k = self.size()
-        batch = self.todo[self.pos:self.pos + k]
+        batch = self.todo[self.pos : self.pos + k]
         self.pos += len(batch)
         return batch
 
@@ -384,8 +396,7 @@ def run_study(
             todo = [i for i in todo if i % shard[1] == shard[0] - 1]
         before = store.counts(limit=d.n_rows)
         if not todo:
-            return RunSummary(before.total, before.done, before.failed, before.pending, 0,
-                              time.monotonic() - t0)
+            return RunSummary(before.total, before.done, before.failed, before.pending, 0, time.monotonic() - t0)
         if client is None:
             client = connect(stack, scheduler, workers, allowed_failures, connect_timeout_s)
         try:
@@ -398,12 +409,10 @@ def run_study(
         matrix = study.samples()
         # Failed samples being retried count as outstanding, not as failures, until rerun.
         bar = ProgressLine(d.n_rows, before.done, 0 if retry_failed else before.failed, stream)
-        ran = _drive(client, store, study, matrix, todo, batch_size, retries, target_batch_s,
-                     bar)
+        ran = _drive(client, store, study, matrix, todo, batch_size, retries, target_batch_s, bar)
         bar.finish()
         after = store.counts(limit=d.n_rows)
-    return RunSummary(after.total, after.done, after.failed, after.pending, ran,
-                      time.monotonic() - t0)
+    return RunSummary(after.total, after.done, after.failed, after.pending, ran, time.monotonic() - t0)
 
 
 def _threads(client: Any) -> int:
@@ -413,9 +422,17 @@ def _threads(client: Any) -> int:
         return 1
 
 
-def _drive(client: Any, store: "ResultStore", study: "Study", matrix: np.ndarray,
-           todo: Sequence[int], batch_size: int | None, retries: int,
-           target_batch_s: float, bar: ProgressLine) -> int:
+def _drive(
+    client: Any,
+    store: "ResultStore",
+    study: "Study",
+    matrix: np.ndarray,
+    todo: Sequence[int],
+    batch_size: int | None,
+    retries: int,
+    target_batch_s: float,
+    bar: ProgressLine,
+) -> int:
     """Submit batches through a refilled window and commit each result batch."""
     from distributed import as_completed
 
@@ -431,8 +448,16 @@ def _drive(client: Any, store: "ResultStore", study: "Study", matrix: np.ndarray
         if batch is None:
             return False
         idx = np.asarray(batch, dtype=np.int64)
-        fut = client.submit(run_batch, d.model, d.options, tuple(table.names), idx,
-                            np.ascontiguousarray(matrix[idx]), pure=False, retries=retries)
+        fut = client.submit(
+            run_batch,
+            d.model,
+            d.options,
+            tuple(table.names),
+            idx,
+            np.ascontiguousarray(matrix[idx]),
+            pure=False,
+            retries=retries,
+        )
         members[fut] = batch
         ac.add(fut)
         return True

@@ -42,7 +42,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from .analysis import _t_max, distribution_rows, qoi_values
+from .qoi import _t_max, distribution_rows, qoi_values
 from .study import Study
 
 __all__ = ["failure_curve", "quantile_interval", "study_failure_probability", "DEFAULT_PROBABILITIES"]
@@ -50,8 +50,9 @@ __all__ = ["failure_curve", "quantile_interval", "study_failure_probability", "D
 DEFAULT_PROBABILITIES = (0.01, 0.05, 0.1, 0.5)
 
 
-def wilson_interval(k: np.ndarray, n: int, conf_level: float = 0.95, *,
-                    n_eff: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def wilson_interval(
+    k: np.ndarray, n: int, conf_level: float = 0.95, *, n_eff: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Wilson score interval of the proportion k/n of k successes in n trials, with the
     variance of a sample of ``n_eff`` (default n; an LHS's n - 1, module doc). The
     proportion is k/n whatever ``n_eff`` is, so it and the interval stay in [0, 1]."""
@@ -67,8 +68,15 @@ def wilson_interval(k: np.ndarray, n: int, conf_level: float = 0.95, *,
     return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
 
 
-def failure_curve(values: np.ndarray, censored: np.ndarray, times: Sequence[float], *,
-                  t_max: float | None, n_eff: float | None = None, conf_level: float = 0.95) -> pd.DataFrame:
+def failure_curve(
+    values: np.ndarray,
+    censored: np.ndarray,
+    times: Sequence[float],
+    *,
+    t_max: float | None,
+    n_eff: float | None = None,
+    conf_level: float = 0.95,
+) -> pd.DataFrame:
     """P(T <= t) at each time with its pointwise interval. Censored runs count as
     T > t_max; times at or beyond t_max are refused when any run is censored."""
     values = np.asarray(values, dtype=float)
@@ -87,8 +95,7 @@ def failure_curve(values: np.ndarray, censored: np.ndarray, times: Sequence[floa
     return pd.DataFrame({"t": times, "P": k / n, "P_lo": lo, "P_hi": hi, "failed": k})
 
 
-def quantile_interval(values: np.ndarray, censored: np.ndarray, p: float,
-                      conf_level: float = 0.95) -> dict[str, Any]:
+def quantile_interval(values: np.ndarray, censored: np.ndarray, p: float, conf_level: float = 0.95) -> dict[str, Any]:
     """The p-quantile of T with a distribution-free interval from order statistics.
     Entries beyond the uncensored runs are None (the quantity exceeds t_max)."""
     if not 0.0 < p < 1.0:
@@ -100,8 +107,8 @@ def quantile_interval(values: np.ndarray, censored: np.ndarray, p: float,
     ordered = np.sort(np.where(censored, np.inf, values))
     alpha = 1.0 - conf_level
     # ranks (1-based): l = largest with P(B < l) <= alpha/2, u = smallest with P(B >= u) <= alpha/2
-    l = int(stats.binom.ppf(alpha / 2, n, p))           # P(B <= l - 1) <= alpha/2
-    u = int(stats.binom.ppf(1 - alpha / 2, n, p)) + 1   # P(B >= u) <= alpha/2
+    l = int(stats.binom.ppf(alpha / 2, n, p))  # P(B <= l - 1) <= alpha/2
+    u = int(stats.binom.ppf(1 - alpha / 2, n, p)) + 1  # P(B >= u) <= alpha/2
     coverage = float(stats.binom.cdf(u - 1, n, p) - stats.binom.cdf(l - 1, n, p))
 
     def at(rank: int) -> float | None:
@@ -111,8 +118,7 @@ def quantile_interval(values: np.ndarray, censored: np.ndarray, p: float,
 
     est = at(int(np.ceil(n * p)))
     # no lower rank at this n: times are >= 0, so 0 is the bound
-    return {"p": p, "value": est, "lo": at(l) if l >= 1 else 0.0, "hi": at(u),
-            "ranks": [l, u], "coverage": coverage}
+    return {"p": p, "value": est, "lo": at(l) if l >= 1 else 0.0, "hi": at(u), "ranks": [l, u], "coverage": coverage}
 
 
 def _rows_and_interval(study: Study, n: int | None) -> tuple[pd.DataFrame, float, str]:
@@ -122,14 +128,27 @@ def _rows_and_interval(study: Study, n: int | None) -> tuple[pd.DataFrame, float
     return df, float(len(df) - 1), "lhs (n - 1, Owen's bound)"
 
 
-def study_failure_probability(study: Study, qois: Sequence[str] = ("t_f", "t_F"), *, times: Sequence[float] | None = None,
-                              probabilities: Sequence[float] = DEFAULT_PROBABILITIES, n: int | None = None,
-                              conf_level: float = 0.95, n_times: int = 201) -> dict[str, Any]:
+def study_failure_probability(
+    study: Study,
+    qois: Sequence[str] = ("t_f", "t_F"),
+    *,
+    times: Sequence[float] | None = None,
+    probabilities: Sequence[float] = DEFAULT_PROBABILITIES,
+    n: int | None = None,
+    conf_level: float = 0.95,
+    n_times: int = 201,
+) -> dict[str, Any]:
     """Failure-probability curves and quantiles of each QoI over the study's runs (all
     rows of an LHS; the first ``n`` base points' rows of a Sobol' design)."""
     df, n_eff, interval = _rows_and_interval(study, n)
     t_max = _t_max(study)
-    out: dict[str, Any] = {"n_runs": len(df), "t_max": t_max, "interval": interval, "conf_level": conf_level, "qois": {}}
+    out: dict[str, Any] = {
+        "n_runs": len(df),
+        "t_max": t_max,
+        "interval": interval,
+        "conf_level": conf_level,
+        "qois": {},
+    }
     for q in qois:
         values, cens = qoi_values(df, q, t_max, 1.0)
         if times is None:

@@ -65,8 +65,7 @@ def _save(fig: "Figure", out: str | os.PathLike[str]) -> Path:
 def tornado(local: pd.DataFrame, out: str | os.PathLike[str]) -> Path:
     """S1 tornado: change of each QoI [yr] at each input's lower/upper bound."""
     qois = list(dict.fromkeys(local["qoi"]))
-    fig = _figure(figsize=(6 * len(qois), 0.4 * local["input"].nunique() + 1.5),
-                 layout="constrained")
+    fig = _figure(figsize=(6 * len(qois), 0.4 * local["input"].nunique() + 1.5), layout="constrained")
     for k, q in enumerate(qois):
         ax = fig.add_subplot(1, len(qois), k + 1)
         t = local[local["qoi"] == q].iloc[::-1]  # largest swing on top
@@ -104,10 +103,14 @@ def sobol_bars(results: Mapping[str, Any], out: str | os.PathLike[str]) -> Path:
         ax.set_title(f"{q} (N = {r.n}, {int(100 * r.conf_level)}% bootstrap CI)", fontsize=9)
         from matplotlib.patches import Patch
 
-        ax.legend(handles=[Patch(color="tab:blue", label="S_i"),
-                           Patch(facecolor="tab:blue", alpha=0.5, hatch="//",
-                                 label="S_i, CI contains 0"),
-                           Patch(color="tab:orange", label="S_Ti")], fontsize=8)
+        ax.legend(
+            handles=[
+                Patch(color="tab:blue", label="S_i"),
+                Patch(facecolor="tab:blue", alpha=0.5, hatch="//", label="S_i, CI contains 0"),
+                Patch(color="tab:orange", label="S_Ti"),
+            ],
+            fontsize=8,
+        )
     return _save(fig, out)
 
 
@@ -118,8 +121,9 @@ def s2_heatmap(results: Mapping[str, Any], out: str | os.PathLike[str]) -> Path:
         ax = fig.add_subplot(1, len(results), k + 1)
         m = np.array(r.S2, dtype=float)
         lim = float(np.nanmax(np.abs(m))) if np.isfinite(m).any() else 1.0
-        im = ax.imshow(np.ma.masked_invalid(m), cmap="RdBu_r", vmin=-lim, vmax=lim,
-                       origin="upper")  # diverging: negative S_ij are estimator noise
+        im = ax.imshow(
+            np.ma.masked_invalid(m), cmap="RdBu_r", vmin=-lim, vmax=lim, origin="upper"
+        )  # diverging: negative S_ij are estimator noise
         d = len(r.names)
         ax.set_xticks(range(d), r.names, rotation=90)
         ax.set_yticks(range(d), r.names)
@@ -128,24 +132,28 @@ def s2_heatmap(results: Mapping[str, Any], out: str | os.PathLike[str]) -> Path:
     return _save(fig, out)
 
 
-def joint(x: np.ndarray, y: np.ndarray, out: str | os.PathLike[str],
-          xlabel: str = "t_f [yr]", ylabel: str = "t_F [yr]",
-          censored: np.ndarray | None = None, log: bool = False) -> Path:
+def joint(
+    x: np.ndarray,
+    y: np.ndarray,
+    out: str | os.PathLike[str],
+    xlabel: str = "t_f [yr]",
+    ylabel: str = "t_F [yr]",
+    censored: np.ndarray | None = None,
+    log: bool = False,
+) -> Path:
     """Joint distribution (hexbin, scatter for small n) with marginal histograms; with
     ``log``, on log axes with log-spaced bins (positive values only)."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     if log and (np.any(x <= 0) or np.any(y <= 0)):
         raise ValueError("log axes need positive values")
     fig = _figure(figsize=(6, 6))
-    gs = fig.add_gridspec(2, 2, width_ratios=(4, 1), height_ratios=(1, 4),
-                          hspace=0.05, wspace=0.05)
+    gs = fig.add_gridspec(2, 2, width_ratios=(4, 1), height_ratios=(1, 4), hspace=0.05, wspace=0.05)
     ax = fig.add_subplot(gs[1, 0])
     top = fig.add_subplot(gs[0, 0], sharex=ax)
     right = fig.add_subplot(gs[1, 1], sharey=ax)
     scale = "log" if log else "linear"
     if x.size >= 2000:
-        hb = ax.hexbin(x, y, gridsize=50, mincnt=1, cmap="viridis", xscale=scale, yscale=scale,
-                       bins="log")
+        hb = ax.hexbin(x, y, gridsize=50, mincnt=1, cmap="viridis", xscale=scale, yscale=scale, bins="log")
         cax = ax.inset_axes([0.58, 0.07, 0.36, 0.03])
         fig.colorbar(hb, cax=cax, orientation="horizontal")
         cax.set_title("runs per cell", fontsize=7)
@@ -153,8 +161,14 @@ def joint(x: np.ndarray, y: np.ndarray, out: str | os.PathLike[str],
     else:
         ax.scatter(x, y, s=6, alpha=0.6)
     if censored is not None and np.any(censored):
-        ax.scatter(x[censored], y[censored], s=8, marker="x", color="tab:red",
-                   label=f"censored (t_max substituted): {int(np.sum(censored))}")
+        ax.scatter(
+            x[censored],
+            y[censored],
+            s=8,
+            marker="x",
+            color="tab:red",
+            label=f"censored (t_max substituted): {int(np.sum(censored))}",
+        )
         ax.legend(fontsize=8)
     ax.set_xscale(scale)
     ax.set_yscale(scale)
@@ -169,9 +183,13 @@ def joint(x: np.ndarray, y: np.ndarray, out: str | os.PathLike[str],
     return _save(fig, out)
 
 
-def histograms(values: Mapping[str, np.ndarray], out: str | os.PathLike[str],
-               fits: Mapping[str, Mapping[str, float] | None] | None = None,
-               log: bool = False, notes: Mapping[str, str] | None = None) -> Path:
+def histograms(
+    values: Mapping[str, np.ndarray],
+    out: str | os.PathLike[str],
+    fits: Mapping[str, Mapping[str, float] | None] | None = None,
+    log: bool = False,
+    notes: Mapping[str, str] | None = None,
+) -> Path:
     """Histogram (density) of each quantity with its fitted log-normal density. With
     ``log`` the x axis is logarithmic and the density is per unit of ln(value), where
     the fitted log-normal is the normal density N(mu, sigma) of ln(value)."""
@@ -185,8 +203,7 @@ def histograms(values: Mapping[str, np.ndarray], out: str | os.PathLike[str],
         label = "runs" + (f" ({notes[name]})" if notes and name in notes else "")
         if log:
             if np.any(v <= 0):
-                raise ValueError(f"log axes need positive values: {name} has {int(np.sum(v <= 0))} "
-                                 f"value(s) <= 0")
+                raise ValueError(f"log axes need positive values: {name} has {int(np.sum(v <= 0))} value(s) <= 0")
             edges = np.geomspace(v.min(), v.max(), 61)
             counts, _ = np.histogram(v, bins=edges)
             dens = counts / (v.size * np.diff(np.log(edges)))
@@ -194,15 +211,13 @@ def histograms(values: Mapping[str, np.ndarray], out: str | os.PathLike[str],
             ax.set_xscale("log")
             if fit:
                 grid = np.geomspace(v.min(), v.max(), 400)
-                ax.plot(grid, stats.norm.pdf(np.log(grid), fit["mu"], fit["sigma"]), "k-",
-                        label=_fit_label(fit))
+                ax.plot(grid, stats.norm.pdf(np.log(grid), fit["mu"], fit["sigma"]), "k-", label=_fit_label(fit))
             ax.set_ylabel("density per unit ln")
         else:
             ax.hist(v, bins=60, density=True, alpha=0.6, label=label)
             if fit:
                 grid = np.linspace(max(v.min(), 1e-12), v.max(), 400)
-                ax.plot(grid, stats.lognorm.pdf(grid, fit["s"], scale=fit["scale"]), "k-",
-                        label=_fit_label(fit))
+                ax.plot(grid, stats.lognorm.pdf(grid, fit["s"], scale=fit["scale"]), "k-", label=_fit_label(fit))
             ax.set_ylabel("density")
         ax.set_xlabel(_axis_label(name))
         ax.legend(fontsize=7)
@@ -216,8 +231,7 @@ def _axis_label(name: str) -> str:
 
 def _fit_label(fit: Mapping[str, float]) -> str:
     ks = fit.get("ks_distance")
-    return (f"log-normal mu={fit['mu']:.3g} sigma={fit['sigma']:.3g}"
-            + ("" if ks is None else f", KS {ks:.3f}"))
+    return f"log-normal mu={fit['mu']:.3g} sigma={fit['sigma']:.3g}" + ("" if ks is None else f", KS {ks:.3f}")
 
 
 def convergence(conv: pd.DataFrame, out: str | os.PathLike[str]) -> Path:
@@ -232,12 +246,14 @@ def convergence(conv: pd.DataFrame, out: str | os.PathLike[str]) -> Path:
         c = conv[conv["qoi"] == q]
         for j, (name, g) in enumerate(c.groupby("input", sort=False)):
             # tab20: distinct colours for up to 20 inputs (the default cycle repeats at 10)
-            line = ax.plot(g["N"], g["S1"], "-o", ms=3, label=f"S {name}",
-                           color=matplotlib.colormaps["tab20"](j % 20))[0]
+            line = ax.plot(g["N"], g["S1"], "-o", ms=3, label=f"S {name}", color=matplotlib.colormaps["tab20"](j % 20))[
+                0
+            ]
             ax.plot(g["N"], g["ST"], "--", color=line.get_color())
             if "ST_conf" in g:
-                ax.fill_between(g["N"], g["ST"] - g["ST_conf"], g["ST"] + g["ST_conf"],
-                                color=line.get_color(), alpha=0.12, lw=0)
+                ax.fill_between(
+                    g["N"], g["ST"] - g["ST_conf"], g["ST"] + g["ST_conf"], color=line.get_color(), alpha=0.12, lw=0
+                )
         ax.set_xscale("log", base=2)
         ax.set_xlabel("Sobol' base size N")
         ax.set_ylabel("index (solid S_i, dashed S_Ti)")
@@ -261,8 +277,9 @@ def _sobol_prefix(study: Any, n: int | None) -> int:
         return n
     m = finished_prefix(study)
     if m is None:
-        raise IncompleteStudyError(f"no finished prefix of {study.path} yet; run "
-                                   f"`pericem study run {study.path}` first")
+        raise IncompleteStudyError(
+            f"no finished prefix of {study.path} yet; run `pericem study run {study.path}` first"
+        )
     return m
 
 
@@ -273,8 +290,7 @@ def sobol_panels(study: Any, n: int | None = None, transform: str = "none") -> d
     from .analysis import sobol_indices
 
     m = _sobol_prefix(study, n)
-    panels = (sobol_indices(study, q, n=m, transform=transform)
-              for q in study.definition.model_spec.qois)
+    panels = (sobol_indices(study, q, n=m, transform=transform) for q in study.definition.model_spec.qois)
     return {r.qoi: r for r in panels}
 
 
@@ -287,13 +303,17 @@ def _plot_s2(study: Any, out: Path, n: int | None = None, transform: str = "none
 
 
 def _plot_convergence(study: Any, out: Path, n: int | None = None, transform: str = "none") -> Path:
-    from .analysis import sobol_convergence
-
     import pandas as pd
 
+    from .analysis import sobol_convergence
+
     m = _sobol_prefix(study, n)
-    conv = pd.concat([sobol_convergence(study, q, n_min=min(16, m), n=m, transform=transform)
-                      for q in study.definition.model_spec.qois])
+    conv = pd.concat(
+        [
+            sobol_convergence(study, q, n_min=min(16, m), n=m, transform=transform)
+            for q in study.definition.model_spec.qois
+        ]
+    )
     return convergence(conv, out)
 
 
@@ -305,8 +325,9 @@ def _plot_joint(study: Any, out: Path, transform: str = "none") -> Path:
     if len(qois) < 2:
         raise ValueError(f"joint plot needs two QoIs; model {study.definition.model} has {qois}")
     (x, cx), (y, cy) = vals[qois[0]], vals[qois[1]]
-    return joint(x, y, out, xlabel=_axis_label(qois[0]), ylabel=_axis_label(qois[1]), censored=cx | cy,
-                 log=transform == "log")
+    return joint(
+        x, y, out, xlabel=_axis_label(qois[0]), ylabel=_axis_label(qois[1]), censored=cx | cy, log=transform == "log"
+    )
 
 
 def _plot_histograms(study: Any, out: Path, transform: str = "none") -> Path:
@@ -321,8 +342,7 @@ def _plot_histograms(study: Any, out: Path, transform: str = "none") -> Path:
             notes[k] = f"{int(cens.sum())} without an observed value left out"
             v = v[~cens]
         vals[k] = v
-    return histograms(vals, out, {k: lognormal_fit(v) for k, v in vals.items()},
-                      log=transform == "log", notes=notes)
+    return histograms(vals, out, {k: lognormal_fit(v) for k, v in vals.items()}, log=transform == "log", notes=notes)
 
 
 def failure_probability(result: Mapping[str, Any], out: str | os.PathLike[str]) -> Path:
@@ -340,8 +360,9 @@ def failure_probability(result: Mapping[str, Any], out: str | os.PathLike[str]) 
     ax.set_xlabel("t [yr]")
     ax.set_ylabel("probability")
     ax.set_ylim(0, 1)
-    ax.set_title(f"{result['n_runs']} runs, {100 * result['conf_level']:g} % pointwise bands ({result['interval']})",
-                 fontsize=8)
+    ax.set_title(
+        f"{result['n_runs']} runs, {100 * result['conf_level']:g} % pointwise bands ({result['interval']})", fontsize=8
+    )
     ax.legend(fontsize=8)
     return _save(fig, out)
 
@@ -349,7 +370,9 @@ def failure_probability(result: Mapping[str, Any], out: str | os.PathLike[str]) 
 def _plot_failure_probability(study: Any, out: Path, n: int | None = None) -> Path:
     from .failure_probability import study_failure_probability
 
-    qois = [q for q in ("t_f", "t_F") if q in study.definition.model_spec.qois] or list(study.definition.model_spec.qois)
+    qois = [q for q in ("t_f", "t_F") if q in study.definition.model_spec.qois] or list(
+        study.definition.model_spec.qois
+    )
     if study.definition.sampler == "sobol":
         n = _sobol_prefix(study, n)
     return failure_probability(study_failure_probability(study, qois, n=n), out)
@@ -375,23 +398,24 @@ def paired(panels: Mapping[str, Mapping[str, Any]], out: str | os.PathLike[str])
         ax.set_ylabel(f"{q}, B = {p['label_b']}", fontsize=8)
         ax.legend(fontsize=8)
         ax = fig.add_subplot(len(panels), 2, 2 * k + 2)
-        ax.scatter(p["input_values"], p["change"], s=4, alpha=0.4, color="tab:red",
-                   rasterized=True)
+        ax.scatter(p["input_values"], p["change"], s=4, alpha=0.4, color="tab:red", rasterized=True)
         ax.axhline(0.0, color="k", lw=0.6)
         ax.set_xlabel(f"{p['input']} (largest eta^2 = {p['eta2']:.2f})")
         ax.set_ylabel(p["change_label"])
     return _save(fig, out)
 
 
-FIGURE_KINDS: Mapping[str, tuple[Any, Callable[..., Path]]] = MappingProxyType({
-    "tornado": ("oat", _plot_tornado),
-    "sobol-bars": ("sobol", _plot_sobol_bars),
-    "s2-heatmap": ("sobol", _plot_s2),
-    "convergence": ("sobol", _plot_convergence),
-    "joint": ("lhs", _plot_joint),
-    "histograms": ("lhs", _plot_histograms),
-    "failure-probability": (("lhs", "sobol"), _plot_failure_probability),
-})
+FIGURE_KINDS: Mapping[str, tuple[Any, Callable[..., Path]]] = MappingProxyType(
+    {
+        "tornado": ("oat", _plot_tornado),
+        "sobol-bars": ("sobol", _plot_sobol_bars),
+        "s2-heatmap": ("sobol", _plot_s2),
+        "convergence": ("sobol", _plot_convergence),
+        "joint": ("lhs", _plot_joint),
+        "histograms": ("lhs", _plot_histograms),
+        "failure-probability": (("lhs", "sobol"), _plot_failure_probability),
+    }
+)
 
 
 # the LHS figures that draw QoIs on axes: --log puts those axes on a log scale
@@ -403,8 +427,9 @@ def _samplers(kind: str) -> tuple[str, ...]:
     return need if isinstance(need, tuple) else (need,)
 
 
-def plot_study(study: Any, kind: str, out: str | os.PathLike[str], *, n: int | None = None,
-               transform: str = "none") -> Path:
+def plot_study(
+    study: Any, kind: str, out: str | os.PathLike[str], *, n: int | None = None, transform: str = "none"
+) -> Path:
     """Write figure ``kind`` of ``study`` to ``out`` (PNG). A Sobol' figure uses the
     prefix of base size ``n``, by default the largest finished one (the whole design
     once it has run), and may show the indices of log QoI (``transform="log"``). The
@@ -421,8 +446,9 @@ def _plot_study(study: Any, kind: str, out: Path, *, n: int | None, transform: s
         raise ValueError(f"kind: must be one of {', '.join(FIGURE_KINDS)} (got {kind!r})")
     fn = FIGURE_KINDS[kind][1]
     if study.definition.sampler not in _samplers(kind):
-        raise ValueError(f"kind: {kind} needs a {' or '.join(_samplers(kind))} study (this one is "
-                         f"{study.definition.sampler})")
+        raise ValueError(
+            f"kind: {kind} needs a {' or '.join(_samplers(kind))} study (this one is {study.definition.sampler})"
+        )
     sampler = study.definition.sampler
     if kind == "failure-probability":
         if transform != "none":

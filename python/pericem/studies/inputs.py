@@ -44,8 +44,7 @@ class InputSpec:
         lo, hi = float(self.lower), float(self.upper)
         if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
             raise ValueError(
-                f"input {self.name}: bounds must be finite with lower < upper "
-                f"(got [{self.lower}, {self.upper}])"
+                f"input {self.name}: bounds must be finite with lower < upper (got [{self.lower}, {self.upper}])"
             )
 
     @property

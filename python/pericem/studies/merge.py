@@ -62,21 +62,21 @@ def _check_same_design(target: Study, source: Study) -> int:
     a, b = target.definition, source.definition
     for field in ("model", "options", "sampler", "seed"):
         if getattr(a, field) != getattr(b, field):
-            raise MergeConflictError(field, f"the source has {getattr(b, field)!r}, "
-                                            f"this study {getattr(a, field)!r}")
+            raise MergeConflictError(field, f"the source has {getattr(b, field)!r}, this study {getattr(a, field)!r}")
     if a.inputs.to_list() != b.inputs.to_list():
-        raise MergeConflictError("inputs", "the source's input table (names, ranges or "
-                                           "distributions) differs from this study's")
+        raise MergeConflictError(
+            "inputs", "the source's input table (names, ranges or distributions) differs from this study's"
+        )
     if a.sampler != "sobol" and a.n != b.n:
         # only a Sobol' design is prefix-extensible: another LHS size is another design
-        raise MergeConflictError("n", f"the source has n = {b.n}, this study n = {a.n} "
-                                      f"(only Sobol' designs share rows across sizes)")
+        raise MergeConflictError(
+            "n", f"the source has n = {b.n}, this study n = {a.n} (only Sobol' designs share rows across sizes)"
+        )
     shared = min(a.n_rows, b.n_rows)
     ma, mb = target.samples()[:shared], source.samples()[:shared]
     if not np.array_equal(ma, mb):
         bad = int(np.flatnonzero(np.any(ma != mb, axis=1))[0])
-        raise MergeConflictError("samples", f"row {bad} of the source's sample matrix "
-                                            f"differs from this study's")
+        raise MergeConflictError("samples", f"row {bad} of the source's sample matrix differs from this study's")
     return shared
 
 
@@ -120,9 +120,11 @@ def merge_study(target: Study, source: Study, *, dry_run: bool = False) -> Merge
             take.append(r)
         if conflicts:
             raise MergeConflictError(
-                "outputs", f"{len(conflicts)} sample(s) done in both have different "
-                           f"results (first: {conflicts[:5]}); the runs are deterministic, "
-                           f"so the code or the machine differs; nothing was merged")
+                "outputs",
+                f"{len(conflicts)} sample(s) done in both have different "
+                f"results (first: {conflicts[:5]}); the runs are deterministic, "
+                f"so the code or the machine differs; nothing was merged",
+            )
         if take and not dry_run:
             st.put_done((r[0], r[8], r[3], f"merged:{r[4]}", r[5], r[6]) for r in take)
     return MergeSummary(str(source.path), len(take), identical, failed, beyond)

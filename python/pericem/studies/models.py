@@ -98,9 +98,7 @@ class OptionSpec:
         """Human-readable allowed range (used in error messages)."""
         if self.field is not None:
             return self.field.allowed()
-        kind = {float: "a number", int: "an integer", str: "a string", bool: "true/false"}[
-            self.kind
-        ]
+        kind = {float: "a number", int: "an integer", str: "a string", bool: "true/false"}[self.kind]
         lo = "" if self.minimum is None else f" >= {self.minimum:g}"
         hi = "" if self.maximum is None else f" <= {self.maximum:g}"
         both = " and".join(p for p in (lo, hi) if p)
@@ -143,8 +141,10 @@ def _deck_options() -> tuple[OptionSpec, ...]:
     ``deck.COLUMN_FIELDS``: type, range, unit, default), each checked by its field."""
     from ..deck import COLUMN_FIELDS, LATTICE_FIELDS
 
-    return tuple(OptionSpec(name, f.kind, f.default, f.lo, f.hi, f"column option ({f.allowed()})", field=f)
-                 for name, f in {**LATTICE_FIELDS, **COLUMN_FIELDS}.items())
+    return tuple(
+        OptionSpec(name, f.kind, f.default, f.lo, f.hi, f"column option ({f.allowed()})", field=f)
+        for name, f in {**LATTICE_FIELDS, **COLUMN_FIELDS}.items()
+    )
 
 
 @dataclass(frozen=True)
@@ -189,8 +189,7 @@ class ModelSpec:
                     "build/install that part of pericem (here and on the workers)"
                 ) from exc
             if attr and not hasattr(module, attr):
-                raise ModelUnavailableError(f"model {self.name!r} needs {what}, which "
-                                            f"{module_name} does not define")
+                raise ModelUnavailableError(f"model {self.name!r} needs {what}, which {module_name} does not define")
 
     def describe(self, options: Mapping[str, Any]) -> dict[str, Any] | None:
         """The model's configuration under ``options`` (``configuration``), or None: also
@@ -220,9 +219,7 @@ class ModelSpec:
             if spec is None:
                 if not self.open_options:
                     known = ", ".join(o.name for o in self.options) or "none"
-                    raise ValueError(
-                        f"option {key}: not an option of model {self.name} (allowed: {known})"
-                    )
+                    raise ValueError(f"option {key}: not an option of model {self.name} (allowed: {known})")
                 json.dumps(value)  # must be storable in the definition file
                 out[key] = value
             else:
@@ -244,9 +241,7 @@ class ModelSpec:
         try:
             fn = getattr(module, attr)
         except AttributeError as exc:
-            raise ModelUnavailableError(
-                f"model {self.name!r}: {module_name} has no function {attr!r}"
-            ) from exc
+            raise ModelUnavailableError(f"model {self.name!r}: {module_name} has no function {attr!r}") from exc
         return fn
 
 
@@ -254,13 +249,9 @@ class ModelSpec:
 # Model implementations (module-level so that workers import them by name).
 # ---------------------------------------------------------------------------------------
 
-ISHIGAMI_INPUTS = InputTable(
-    tuple(InputSpec(f"x{i}", -math.pi, math.pi, "-", "Ishigami input") for i in (1, 2, 3))
-)
+ISHIGAMI_INPUTS = InputTable(tuple(InputSpec(f"x{i}", -math.pi, math.pi, "-", "Ishigami input") for i in (1, 2, 3)))
 
-LINEAR_INPUTS = InputTable(
-    tuple(InputSpec(f"x{i}", 0.0, 1.0, "-", f"linear input, weight {i}") for i in (1, 2, 3, 4))
-)
+LINEAR_INPUTS = InputTable(tuple(InputSpec(f"x{i}", 0.0, 1.0, "-", f"linear input, weight {i}") for i in (1, 2, 3, 4)))
 
 
 def ishigami(inputs: dict[str, float], options: dict[str, Any]) -> dict[str, float]:
@@ -313,11 +304,7 @@ def toy_column(inputs: dict[str, float], options: dict[str, Any]) -> dict[str, A
     """
     t_max = float(options.get("t_max", 10.0))
     t_f = 0.1 / inputs["D"] * (inputs["K_Ic"] / 2.75) ** 2 * math.sqrt(30.0 / inputs["E"])
-    t_F = (
-        t_f * (1.0 + inputs["sigma_c"] / 30.0)
-        + 0.3 * (30.0 / inputs["K"])
-        + 50.0 * (inputs["d_alpha"] - 0.002)
-    )
+    t_F = t_f * (1.0 + inputs["sigma_c"] / 30.0) + 0.3 * (30.0 / inputs["K"]) + 50.0 * (inputs["d_alpha"] - 0.002)
     criterion = "tangent" if inputs["dE"] < -19.0 else "newton"
     if t_F > t_max:
         return {

@@ -51,8 +51,15 @@ from .samplers import sobol_base_size, sobol_rows
 from .study import Study
 from .surrogate_gap import saltelli_parts
 
-__all__ = ["shared_prefix", "aligned_frames", "paired_values", "paired_comparison",
-           "paired_panels", "paired_index_differences", "RATIO_QUANTILES"]
+__all__ = [
+    "shared_prefix",
+    "aligned_frames",
+    "paired_values",
+    "paired_comparison",
+    "paired_panels",
+    "paired_index_differences",
+    "RATIO_QUANTILES",
+]
 
 RATIO_QUANTILES = (0.05, 0.5, 0.95)
 
@@ -62,16 +69,17 @@ def shared_prefix(a: Study, b: Study) -> int:
 
     Raises ``ValueError`` if their inputs differ or they share no row."""
     if tuple(a.inputs.names) != tuple(b.inputs.names):
-        raise ValueError(f"the studies have different inputs: {list(a.inputs.names)} "
-                         f"against {list(b.inputs.names)}")
+        raise ValueError(f"the studies have different inputs: {list(a.inputs.names)} against {list(b.inputs.names)}")
     xa, xb = a.samples(), b.samples()
     k = min(len(xa), len(xb))
     same = np.all(xa[:k].view(np.uint64) == xb[:k].view(np.uint64), axis=1)
     first_diff = int(np.argmin(same)) if not same.all() else k
     if first_diff == 0:
-        raise ValueError(f"{a.path} and {b.path} share no sample row (row 0 differs): "
-                         "a paired comparison needs one design (same sampler, seed and "
-                         "input table)")
+        raise ValueError(
+            f"{a.path} and {b.path} share no sample row (row 0 differs): "
+            "a paired comparison needs one design (same sampler, seed and "
+            "input table)"
+        )
     return first_diff
 
 
@@ -103,8 +111,10 @@ def paired_values(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | None
 
 
 def _summary(v: np.ndarray) -> dict[str, float]:
-    return {"mean": float(np.mean(v)),
-            **{f"q{int(round(100 * p)):02d}": float(np.quantile(v, p)) for p in RATIO_QUANTILES}}
+    return {
+        "mean": float(np.mean(v)),
+        **{f"q{int(round(100 * p)):02d}": float(np.quantile(v, p)) for p in RATIO_QUANTILES},
+    }
 
 
 def correlation_ratio(change: np.ndarray, x: np.ndarray, bins: int = 10) -> float:
@@ -137,8 +147,9 @@ def _change(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, bool]:
     return (np.log(y / x) if positive else y - x), positive
 
 
-def _qoi_comparison(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | None,
-                    names: Sequence[str]) -> dict[str, Any]:
+def _qoi_comparison(
+    fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | None, names: Sequence[str]
+) -> dict[str, Any]:
     from scipy.stats import binomtest
 
     x, y, both, ca, cb = paired_values(fa, fb, qoi, t_max_a, t_max_b)
@@ -164,8 +175,11 @@ def _qoi_comparison(fa, fb, qoi: str, t_max_a: float | None, t_max_b: float | No
     if both.any() and positive:
         r = change
         half = 1.96 * float(np.std(r, ddof=1)) / np.sqrt(len(r)) if len(r) > 1 else float("nan")
-        out["log_ratio"] = {"mean": float(np.mean(r)), "half_width_95": half,
-                            "sd": float(np.std(r, ddof=1)) if len(r) > 1 else float("nan")}
+        out["log_ratio"] = {
+            "mean": float(np.mean(r)),
+            "half_width_95": half,
+            "sd": float(np.std(r, ddof=1)) if len(r) > 1 else float("nan"),
+        }
         out["ratio"] = {k: float(np.exp(v)) for k, v in _summary(r).items() if k != "mean"}
     if both.sum() >= 2:
         out["change_vs_inputs"] = _input_dependence(change, fa[both], names)
@@ -182,8 +196,9 @@ def _common_qois(a: Study, b: Study, qois: Sequence[str] | None) -> list[str]:
     return list(qois)
 
 
-def paired_panels(a: Study, b: Study, qois: Sequence[str] | None = None,
-                  n_rows: int | None = None, frames=None) -> dict[str, dict[str, Any]]:
+def paired_panels(
+    a: Study, b: Study, qois: Sequence[str] | None = None, n_rows: int | None = None, frames=None
+) -> dict[str, dict[str, Any]]:
     """Per QoI, the arrays of a comparison figure (``figures.paired``): A and B where
     both are uncensored, the change (log(B/A) or B - A) and the input it depends on most
     (largest eta^2) with its values."""
@@ -197,15 +212,24 @@ def paired_panels(a: Study, b: Study, qois: Sequence[str] | None = None,
         change, positive = _change(x, y)
         dep = _input_dependence(change, fa[both], a.inputs.names)
         top = dep[0]["input"]
-        panels[q] = {"a": x, "b": y, "positive": positive, "change": change,
-                     "change_label": f"log(B/A) of {q}" if positive else f"B - A of {q}",
-                     "input": top, "input_values": fa[both][top].to_numpy(dtype=float),
-                     "eta2": dep[0]["eta2"], "label_a": str(a.path), "label_b": str(b.path)}
+        panels[q] = {
+            "a": x,
+            "b": y,
+            "positive": positive,
+            "change": change,
+            "change_label": f"log(B/A) of {q}" if positive else f"B - A of {q}",
+            "input": top,
+            "input_values": fa[both][top].to_numpy(dtype=float),
+            "eta2": dep[0]["eta2"],
+            "label_a": str(a.path),
+            "label_b": str(b.path),
+        }
     return panels
 
 
-def paired_comparison(a: Study, b: Study, qois: Sequence[str] | None = None,
-                      n_rows: int | None = None, frames=None) -> dict[str, Any]:
+def paired_comparison(
+    a: Study, b: Study, qois: Sequence[str] | None = None, n_rows: int | None = None, frames=None
+) -> dict[str, Any]:
     """Row-by-row comparison of study ``b`` against study ``a`` on their shared rows
     (the first ``n_rows`` of them if given), for each QoI (default: the QoIs both
     models have). See the module docstring for what is compared. ``frames``: the
@@ -215,10 +239,13 @@ def paired_comparison(a: Study, b: Study, qois: Sequence[str] | None = None,
     qa, qb = a.definition.model_spec.qois, b.definition.model_spec.qois
     oa, ob = dict(a.definition.options), dict(b.definition.options)
     result: dict[str, Any] = {
-        "a": str(a.path), "b": str(b.path),
-        "model_a": a.definition.model, "model_b": b.definition.model,
-        "options_differ": {key: [oa.get(key), ob.get(key)]
-                           for key in sorted(set(oa) | set(ob)) if oa.get(key) != ob.get(key)},
+        "a": str(a.path),
+        "b": str(b.path),
+        "model_a": a.definition.model,
+        "model_b": b.definition.model,
+        "options_differ": {
+            key: [oa.get(key), ob.get(key)] for key in sorted(set(oa) | set(ob)) if oa.get(key) != ob.get(key)
+        },
         "code_a": a.definition.code.get("git_commit"),
         "code_b": b.definition.code.get("git_commit"),
         "shared_rows": k,
@@ -256,23 +283,29 @@ def _design_outputs(study: Study, qoi: str, rows: int, transform: str) -> tuple[
     return (y - y.mean()) / y.std(), label
 
 
-def paired_index_differences(a: Study, b: Study, qoi: str, *, n: int | None = None,
-                             transform: str = "none", resamples: int = 1000,
-                             conf_level: float = 0.95, seed: int = 0) -> dict[str, Any]:
+def paired_index_differences(
+    a: Study,
+    b: Study,
+    qoi: str,
+    *,
+    n: int | None = None,
+    transform: str = "none",
+    resamples: int = 1000,
+    conf_level: float = 0.95,
+    seed: int = 0,
+) -> dict[str, Any]:
     """B - A of every first-order and total Sobol' index of ``qoi`` (or log ``qoi``) on
     the first ``n`` base points, which both studies must have done (default: the largest
     base size inside the shared rows), with a paired percentile bootstrap."""
     for st in (a, b):
         if st.definition.sampler != "sobol":
-            raise ValueError(f"{st.path} is a {st.definition.sampler} study: index "
-                             "differences need two Sobol' studies")
+            raise ValueError(f"{st.path} is a {st.definition.sampler} study: index differences need two Sobol' studies")
     d = len(a.inputs)
     k = shared_prefix(a, b)
     if n is None:
         n = sobol_base_size(k - k % (2 * d + 2), d) if k >= 2 * d + 2 else 0
     if n < 2 or sobol_rows(n, d) > k:
-        raise ValueError(f"n: must be in [2, {k // (2 * d + 2)}] base points, the shared "
-                         f"rows' (got {n})")
+        raise ValueError(f"n: must be in [2, {k // (2 * d + 2)}] base points, the shared rows' (got {n})")
     if not 0 < conf_level < 1 or resamples < 10:
         raise ValueError("conf_level must be in (0, 1) and resamples >= 10")
     rows = sobol_rows(n, d)
@@ -292,11 +325,25 @@ def paired_index_differences(a: Study, b: Study, qoi: str, *, n: int | None = No
     lo, hi = (1 - conf_level) / 2, 1 - (1 - conf_level) / 2
     q1, qt = np.quantile(d1, [lo, hi], axis=0), np.quantile(dt, [lo, hi], axis=0)
     return {
-        "qoi": label, "N": n, "runs": rows, "resamples": resamples, "conf_level": conf_level,
-        "inputs": [{"input": name,
-                    "S1_a": float(s1a[i]), "S1_b": float(s1b[i]), "dS1": float(s1b[i] - s1a[i]),
-                    "dS1_lo": float(q1[0, i]), "dS1_hi": float(q1[1, i]),
-                    "ST_a": float(sta[i]), "ST_b": float(stb[i]), "dST": float(stb[i] - sta[i]),
-                    "dST_lo": float(qt[0, i]), "dST_hi": float(qt[1, i])}
-                   for i, name in enumerate(a.inputs.names)],
+        "qoi": label,
+        "N": n,
+        "runs": rows,
+        "resamples": resamples,
+        "conf_level": conf_level,
+        "inputs": [
+            {
+                "input": name,
+                "S1_a": float(s1a[i]),
+                "S1_b": float(s1b[i]),
+                "dS1": float(s1b[i] - s1a[i]),
+                "dS1_lo": float(q1[0, i]),
+                "dS1_hi": float(q1[1, i]),
+                "ST_a": float(sta[i]),
+                "ST_b": float(stb[i]),
+                "dST": float(stb[i] - sta[i]),
+                "dST_lo": float(qt[0, i]),
+                "dST_hi": float(qt[1, i]),
+            }
+            for i, name in enumerate(a.inputs.names)
+        ],
     }

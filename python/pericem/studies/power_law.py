@@ -22,14 +22,15 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import _t_max, distribution_rows, qoi_values
+from .qoi import _t_max, distribution_rows, qoi_values
 from .study import Study
 
 __all__ = ["power_law_fit", "study_power_law"]
 
 
-def power_law_fit(x: np.ndarray, y: np.ndarray, *, num_resamples: int = 200, seed: int = 1,
-                  conf_level: float = 0.95) -> dict[str, Any]:
+def power_law_fit(
+    x: np.ndarray, y: np.ndarray, *, num_resamples: int = 200, seed: int = 1, conf_level: float = 0.95
+) -> dict[str, Any]:
     """Fit y = a x^b to positive data; the exponent with a pairs-bootstrap interval."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     if x.shape != y.shape or x.size < 3:
@@ -45,13 +46,23 @@ def power_law_fit(x: np.ndarray, y: np.ndarray, *, num_resamples: int = 200, see
         i = rng.integers(0, x.size, x.size)
         boot[k] = np.polyfit(lx[i], ly[i], 1)[0]
     lo, hi = np.quantile(boot, [(1 - conf_level) / 2, (1 + conf_level) / 2])
-    return {"prefactor": float(np.exp(la)), "exponent": float(b), "exponent_lo": float(lo), "exponent_hi": float(hi),
-            "r2": float(1 - resid.var() / ly.var()), "log_residual_sd": float(resid.std(ddof=2)), "n": int(x.size),
-            "x_range": [float(x.min()), float(x.max())], "conf_level": conf_level, "resamples": num_resamples}
+    return {
+        "prefactor": float(np.exp(la)),
+        "exponent": float(b),
+        "exponent_lo": float(lo),
+        "exponent_hi": float(hi),
+        "r2": float(1 - resid.var() / ly.var()),
+        "log_residual_sd": float(resid.std(ddof=2)),
+        "n": int(x.size),
+        "x_range": [float(x.min()), float(x.max())],
+        "conf_level": conf_level,
+        "resamples": num_resamples,
+    }
 
 
-def study_power_law(study: Study, qoi: str, input_name: str, *, n: int | None = None,
-                    num_resamples: int = 200) -> dict[str, Any]:
+def study_power_law(
+    study: Study, qoi: str, input_name: str, *, n: int | None = None, num_resamples: int = 200
+) -> dict[str, Any]:
     if input_name not in study.inputs.names:
         raise ValueError(f"input: {input_name!r} is not an input of the study (one of {list(study.inputs.names)})")
     df = distribution_rows(study, n)

@@ -77,6 +77,7 @@ class Design:
 # Largest Sobol' base size N accepted (runs = N (2d + 2)).
 MAX_SOBOL_N = 2**20
 
+
 def oat_design(table: InputTable) -> np.ndarray:
     """All-mid-point row, then each input at its lower and its upper bound (2d + 1 rows)."""
     d = len(table)
@@ -120,9 +121,7 @@ def sobol_design(table: InputTable, n: int, seed: int) -> np.ndarray:
     with warnings.catch_warnings():
         # SALib warns for non powers of two; make_design/the CLI report that once.
         warnings.filterwarnings("ignore", message=".*balance properties.*")
-        matrix = salib_sobol.sample(
-            table.salib_problem(), n, calc_second_order=True, scramble=True, seed=seed
-        )
+        matrix = salib_sobol.sample(table.salib_problem(), n, calc_second_order=True, scramble=True, seed=seed)
     return np.ascontiguousarray(matrix, dtype=np.float64)
 
 
@@ -134,9 +133,7 @@ def sobol_prefix(matrix: np.ndarray, n: int, d: int) -> np.ndarray:
     return matrix[:rows]
 
 
-def extend_sobol_design(
-    table: InputTable, existing: np.ndarray, n_new: int, seed: int
-) -> np.ndarray:
+def extend_sobol_design(table: InputTable, existing: np.ndarray, n_new: int, seed: int) -> np.ndarray:
     """The design of base size ``n_new``, checked to start bit for bit with ``existing``."""
     new = sobol_design(table, n_new, seed)
     k = existing.shape[0]
@@ -166,8 +163,7 @@ def make_design(sampler: str, table: InputTable, n: int | None, seed: int | None
     """Dispatch on sampler name; ``n`` is ignored (must be None) for ``oat``."""
     if sampler == "oat":
         if n is not None:
-            raise ValueError("n: not used by sampler oat (its size is fixed at 2d+1 = "
-                             f"{2 * len(table) + 1})")
+            raise ValueError(f"n: not used by sampler oat (its size is fixed at 2d+1 = {2 * len(table) + 1})")
         m = oat_design(table)
         return Design("oat", m.shape[0], seed, m)
     if n is None or seed is None:

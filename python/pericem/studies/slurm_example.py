@@ -53,9 +53,16 @@ from typing import Any, Sequence
 __all__ = ["slurm_client", "main"]
 
 
-def slurm_client(*, jobs: int, cores: int, memory: str, walltime: str,
-                 queue: str | None = None, account: str | None = None,
-                 prologue: Sequence[str] = ()) -> tuple[Any, Any]:
+def slurm_client(
+    *,
+    jobs: int,
+    cores: int,
+    memory: str,
+    walltime: str,
+    queue: str | None = None,
+    account: str | None = None,
+    prologue: Sequence[str] = (),
+) -> tuple[Any, Any]:
     """A started ``SLURMCluster`` (single-threaded worker per core) and its ``Client``."""
     try:
         from dask_jobqueue import SLURMCluster
@@ -64,7 +71,11 @@ def slurm_client(*, jobs: int, cores: int, memory: str, walltime: str,
     from distributed import Client
 
     cluster = SLURMCluster(
-        cores=cores, processes=cores, memory=memory, walltime=walltime, queue=queue,
+        cores=cores,
+        processes=cores,
+        memory=memory,
+        walltime=walltime,
+        queue=queue,
         account=account,
         job_script_prologue=["export OMP_NUM_THREADS=1", *prologue],
     )
@@ -87,11 +98,11 @@ def main(argv: Sequence[str] | None = None) -> int:  # pragma: no cover - needs 
     p.add_argument("--batch", type=int, default=None)
     p.add_argument("--retry-failed", action="store_true")
     a = p.parse_args(argv)
-    cluster, client = slurm_client(jobs=a.jobs, cores=a.cores, memory=a.memory,
-                                   walltime=a.walltime, queue=a.queue, account=a.account)
+    cluster, client = slurm_client(
+        jobs=a.jobs, cores=a.cores, memory=a.memory, walltime=a.walltime, queue=a.queue, account=a.account
+    )
     try:
-        s = run_study(Study.open(a.dir), client=client, batch_size=a.batch,
-                      retry_failed=a.retry_failed)
+        s = run_study(Study.open(a.dir), client=client, batch_size=a.batch, retry_failed=a.retry_failed)
     finally:
         client.close()
         cluster.close()

@@ -75,8 +75,7 @@ CREATE INDEX IF NOT EXISTS samples_status ON samples(status);
 """
 
 
-SAMPLE_COLUMNS = ("idx", "inputs", "status", "outputs", "error", "wall_s", "worker",
-                  "attempts", "finished_at")
+SAMPLE_COLUMNS = ("idx", "inputs", "status", "outputs", "error", "wall_s", "worker", "attempts", "finished_at")
 SQLITE_HEADER = b"SQLite format 3\x00"
 
 
@@ -127,8 +126,7 @@ class ResultStore:
 
     # -- opening -------------------------------------------------------------------------
     @classmethod
-    def create(cls, path: str | os.PathLike[str], input_names: Sequence[str],
-               matrix: np.ndarray) -> "ResultStore":
+    def create(cls, path: str | os.PathLike[str], input_names: Sequence[str], matrix: np.ndarray) -> "ResultStore":
         """Create the store with one pending row per matrix row (one transaction)."""
         path = Path(path)
         if path.exists():
@@ -197,8 +195,7 @@ class ResultStore:
 
     # -- checking ------------------------------------------------------------------------
     @classmethod
-    def check_file(cls, path: str | os.PathLike[str], input_names: Sequence[str],
-                   rows: Sequence[int]) -> None:
+    def check_file(cls, path: str | os.PathLike[str], input_names: Sequence[str], rows: Sequence[int]) -> None:
         """Raise ``StoreError`` unless ``path`` is a sound store with these input names
         and one of ``rows`` sample rows (``check``); the file is only read. SQLite's
         operational errors (cannot open, locked, I/O) pass through as they are: they
@@ -222,8 +219,7 @@ class ResultStore:
         self._check_schema()
         names = self.input_names()
         if names != list(input_names):
-            raise StoreError(f"its inputs are {names}, the study's are {list(input_names)} "
-                             f"(a store of another study)")
+            raise StoreError(f"its inputs are {names}, the study's are {list(input_names)} (a store of another study)")
         self._check_rows(rows)
 
     def _check_integrity(self) -> None:
@@ -235,21 +231,20 @@ class ResultStore:
             raise StoreError(f"fails SQLite's quick_check (corrupted: {detail})")
 
     def _check_schema(self) -> None:
-        tables = {r[0] for r in self._conn.execute(
-            "SELECT name FROM sqlite_master WHERE type = 'table'")}
+        tables = {r[0] for r in self._conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
         if not tables:
             raise StoreError("holds no tables (an empty database, not a results store)")
         if not {"meta", "samples"} <= tables:
-            raise StoreError(f"has tables {sorted(tables)}, not a results store's "
-                             f"meta and samples")
+            raise StoreError(f"has tables {sorted(tables)}, not a results store's meta and samples")
         columns = {r[1] for r in self._conn.execute("PRAGMA table_info(samples)")}
         missing = [c for c in SAMPLE_COLUMNS if c not in columns]
         if missing:
             raise StoreError(f"its samples table lacks the columns {missing}")
         row = self._conn.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
         if row is None or row[0] != str(SCHEMA_VERSION):
-            raise StoreError(f"schema version {None if row is None else row[0]!r}; this "
-                             f"pericem reads version {SCHEMA_VERSION}")
+            raise StoreError(
+                f"schema version {None if row is None else row[0]!r}; this pericem reads version {SCHEMA_VERSION}"
+            )
 
     def _check_rows(self, rows: Sequence[int]) -> None:
         """The sample rows are exactly 0 .. r - 1 with r in ``rows``: the count from the
@@ -260,11 +255,9 @@ class ResultStore:
         if n == 0:
             raise StoreError(f"holds no sample rows; the study has {rows[0]}")
         if lo != 0 or hi != n - 1:
-            raise StoreError(f"its {n} sample rows are numbered {lo} .. {hi}, not "
-                             f"0 .. {n - 1} (rows are missing)")
+            raise StoreError(f"its {n} sample rows are numbered {lo} .. {hi}, not 0 .. {n - 1} (rows are missing)")
         if n not in rows:
-            raise StoreError(f"has {n} sample rows, the study has {rows[0]} (truncated, "
-                             f"or the store of another study)")
+            raise StoreError(f"has {n} sample rows, the study has {rows[0]} (truncated, or the store of another study)")
 
     # -- writing -------------------------------------------------------------------------
     def add_samples(self, start: int, matrix: np.ndarray, input_names: Sequence[str]) -> int:
@@ -312,8 +305,7 @@ class ResultStore:
         ``(idx, outputs JSON text, wall_s, worker, attempts, finished_at)``. The outputs
         text is stored unchanged (the same bits), the attempts are added to this store's,
         and a row already done is left as it is. Returns the rows updated."""
-        params = [(out, wall, worker, int(att), fin, int(idx))
-                  for idx, out, wall, worker, att, fin in rows]
+        params = [(out, wall, worker, int(att), fin, int(idx)) for idx, out, wall, worker, att, fin in rows]
         with self.transaction() as cur:
             before = self._conn.total_changes
             cur.executemany(
@@ -332,8 +324,12 @@ class ResultStore:
     def inputs_of(self, indices: Sequence[int]) -> dict[int, dict[str, float]]:
         """The stored inputs of the samples ``indices`` (those present), by index."""
         marks = ",".join("?" * len(indices))
-        return {int(i): json.loads(text) for i, text in self._conn.execute(
-            f"SELECT idx, inputs FROM samples WHERE idx IN ({marks})", [int(i) for i in indices])}
+        return {
+            int(i): json.loads(text)
+            for i, text in self._conn.execute(
+                f"SELECT idx, inputs FROM samples WHERE idx IN ({marks})", [int(i) for i in indices]
+            )
+        }
 
     def n_samples(self) -> int:
         return int(self._conn.execute("SELECT COUNT(*) FROM samples").fetchone()[0])
@@ -342,9 +338,7 @@ class ResultStore:
         """Counts by status, over sample indices ``< limit`` when given."""
         where, args = ("WHERE idx < ?", (limit,)) if limit is not None else ("", ())
         got = dict.fromkeys(STATUSES, 0)
-        for status, n in self._conn.execute(
-            f"SELECT status, COUNT(*) FROM samples {where} GROUP BY status", args
-        ):
+        for status, n in self._conn.execute(f"SELECT status, COUNT(*) FROM samples {where} GROUP BY status", args):
             got[status] = int(n)
         return StoreCounts(sum(got.values()), got["pending"], got["done"], got["failed"])
 
@@ -361,8 +355,8 @@ class ResultStore:
     def latest_finish_times(self, k: int) -> list[float]:
         """The ``k`` latest ``finished_at`` of done or failed runs, oldest first."""
         rows = self._conn.execute(
-            "SELECT finished_at FROM samples WHERE finished_at IS NOT NULL "
-            "ORDER BY finished_at DESC LIMIT ?", (int(k),)).fetchall()
+            "SELECT finished_at FROM samples WHERE finished_at IS NOT NULL ORDER BY finished_at DESC LIMIT ?", (int(k),)
+        ).fetchall()
         return [float(r[0]) for r in reversed(rows)]
 
     def errors(self, limit: int = 20) -> list[tuple[int, str]]:
@@ -375,8 +369,7 @@ class ResultStore:
         ]
 
     def raw_rows(self, limit: int | None = None) -> list[tuple[Any, ...]]:
-        sql = ("SELECT idx, status, error, wall_s, worker, attempts, finished_at, inputs, "
-               "outputs FROM samples")
+        sql = "SELECT idx, status, error, wall_s, worker, attempts, finished_at, inputs, outputs FROM samples"
         args: tuple[Any, ...] = ()
         if limit is not None:
             sql += " WHERE idx < ?"
@@ -415,12 +408,10 @@ class ResultStore:
         frame["sample"] = np.asarray(meta["sample"], dtype=np.int64)
         frame["status"] = pd.Series(meta["status"], dtype=object)
         frame["error"] = pd.Series(meta["error"], dtype=object)
-        frame["wall_s"] = np.asarray([math.nan if v is None else v for v in meta["wall_s"]],
-                                     dtype=float)
+        frame["wall_s"] = np.asarray([math.nan if v is None else v for v in meta["wall_s"]], dtype=float)
         frame["worker"] = pd.Series(meta["worker"], dtype=object)
         frame["attempts"] = np.asarray(meta["attempts"], dtype=np.int64)
-        frame["finished_at"] = np.asarray(
-            [math.nan if v is None else v for v in meta["finished_at"]], dtype=float)
+        frame["finished_at"] = np.asarray([math.nan if v is None else v for v in meta["finished_at"]], dtype=float)
         for n in names:
             frame[n] = np.asarray(inputs[n], dtype=np.float64)
         for k in out_names:

@@ -85,6 +85,9 @@ __all__ = [
 DEFINITION_FILE = "study.json"
 SAMPLES_FILE = "samples.npy"
 RESULTS_FILE = "results.sqlite"
+#: the folder of a study's archive (archive.py), named here so the store's rebuild hint
+#: can look for it without importing the archive, which imports this module
+ARCHIVE_DIR = "archive"
 LOCK_FILE = ".lock"
 FORMAT_VERSION = 1
 
@@ -244,15 +247,18 @@ def _read_definition(path: Path) -> StudyDefinition:
         with open(deffile, encoding="utf-8") as fh:
             data = json.load(fh)
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise StudyError(f"{deffile} is not valid JSON ({exc}): damaged; restore it from "
-                         f"where the study came from (git, a copy)") from None
+        raise StudyError(
+            f"{deffile} is not valid JSON ({exc}): damaged; restore it from where the study came from (git, a copy)"
+        ) from None
     try:
         return StudyDefinition.from_json(data)
     except StudyError as exc:
         raise StudyError(f"{deffile}: {exc}") from None
     except (AttributeError, KeyError, TypeError, ValueError) as exc:
-        raise StudyError(f"{deffile} is not a study definition ({type(exc).__name__}: "
-                         f"{exc}); restore it from where the study came from") from None
+        raise StudyError(
+            f"{deffile} is not a study definition ({type(exc).__name__}: "
+            f"{exc}); restore it from where the study came from"
+        ) from None
 
 
 @dataclass
@@ -344,22 +350,23 @@ class Study:
         try:
             ResultStore.check_file(self.results_path, self.inputs.names, rows)
         except StoreError as exc:
-            raise StoreDamagedError(f"{self.results_path}: {exc}; {self.rebuild_hint()}",
-                                    str(exc)) from None
+            raise StoreDamagedError(f"{self.results_path}: {exc}; {self.rebuild_hint()}", str(exc)) from None
         self._spot_check_samples()
 
     def rebuild_hint(self) -> str:
         """How to rebuild a damaged store: ``restore`` keeps the damaged file beside the
         new one and fills the new one from the archive, if there is one."""
-        from .archive import ARCHIVE_DIR  # archive imports this module
-
         cmd = f"`pericem study restore {self.path}`"
         if (self.path / ARCHIVE_DIR).is_dir():
-            return (f"rebuild it from the archive ({ARCHIVE_DIR}/) with {cmd} (it keeps the "
-                    f"damaged file as {RESULTS_FILE}.damaged-*)")
-        return (f"{cmd} makes a new store with every sample pending (there is no "
-                f"{ARCHIVE_DIR}/ to fill it from, so `study run` reruns them; the damaged "
-                f"file is kept as {RESULTS_FILE}.damaged-*)")
+            return (
+                f"rebuild it from the archive ({ARCHIVE_DIR}/) with {cmd} (it keeps the "
+                f"damaged file as {RESULTS_FILE}.damaged-*)"
+            )
+        return (
+            f"{cmd} makes a new store with every sample pending (there is no "
+            f"{ARCHIVE_DIR}/ to fill it from, so `study run` reruns them; the damaged "
+            f"file is kept as {RESULTS_FILE}.damaged-*)"
+        )
 
     def _spot_check_samples(self) -> None:
         """The first, middle and last stored rows' inputs against ``samples.npy``
@@ -378,8 +385,9 @@ class Study:
         except (OSError, ValueError) as exc:
             raise StudyError(f"{f}: unreadable ({exc}); {regenerate}") from None
         if m.ndim != 2 or m.shape[0] < d.n_rows or m.shape[1] != len(self.inputs):
-            raise StudyError(f"{f} has shape {m.shape}, the definition needs "
-                             f"({d.n_rows}, {len(self.inputs)}); {regenerate}")
+            raise StudyError(
+                f"{f} has shape {m.shape}, the definition needs ({d.n_rows}, {len(self.inputs)}); {regenerate}"
+            )
         picks = sorted({0, d.n_rows // 2, d.n_rows - 1})
         with self.store_readonly() as st:
             stored = st.inputs_of(picks)
@@ -387,10 +395,10 @@ class Study:
             row = stored.get(i, {})
             if [row.get(n) for n in self.inputs.names] != [float(v) for v in m[i]]:
                 self.samples()  # the matrix's own hash: StudyError if it is the wrong one
-                problem = (f"the inputs of sample {i} differ from the study's design "
-                           f"(a store of another study or design)")
-                raise StoreDamagedError(f"{self.results_path}: {problem}; "
-                                        f"{self.rebuild_hint()}", problem)
+                problem = (
+                    f"the inputs of sample {i} differ from the study's design (a store of another study or design)"
+                )
+                raise StoreDamagedError(f"{self.results_path}: {problem}; {self.rebuild_hint()}", problem)
 
     # -- parts ---------------------------------------------------------------------------
     @property
@@ -411,34 +419,38 @@ class Study:
             return self._regenerate_samples()
         m = np.load(f, mmap_mode=None)
         if m.shape[0] < d.n_rows or m.shape[1] != len(self.inputs):
-            raise StudyError(
-                f"{SAMPLES_FILE} has shape {m.shape}, definition needs "
-                f"({d.n_rows}, {len(self.inputs)})"
-            )
+            raise StudyError(f"{SAMPLES_FILE} has shape {m.shape}, definition needs ({d.n_rows}, {len(self.inputs)})")
         m = m[: d.n_rows]
         if d.samples_sha256 is not None and samples_sha256(m) != d.samples_sha256:
-            raise StudyError(f"{f}: its first {d.n_rows} rows do not match the definition's "
-                             f"samples_sha256 (damaged or from another study); delete it "
-                             f"to regenerate it from the definition")
+            raise StudyError(
+                f"{f}: its first {d.n_rows} rows do not match the definition's "
+                f"samples_sha256 (damaged or from another study); delete it "
+                f"to regenerate it from the definition"
+            )
         return m
 
     def _regenerate_samples(self) -> np.ndarray:
         d = self.definition
         f = self.path / SAMPLES_FILE
         if d.samples_sha256 is None:
-            raise StudyError(f"{f} is missing and {DEFINITION_FILE} records no "
-                             f"samples_sha256 to check a regenerated design against; "
-                             f"restore the file")
-        design = make_design(d.sampler, self.inputs, None if d.sampler == "oat" else d.n,
-                             None if d.sampler == "oat" else d.seed)
+            raise StudyError(
+                f"{f} is missing and {DEFINITION_FILE} records no "
+                f"samples_sha256 to check a regenerated design against; "
+                f"restore the file"
+            )
+        design = make_design(
+            d.sampler, self.inputs, None if d.sampler == "oat" else d.n, None if d.sampler == "oat" else d.seed
+        )
         m = design.matrix[: d.n_rows]
         if m.shape[0] != d.n_rows or samples_sha256(m) != d.samples_sha256:
             now = code_version()
             libs = ", ".join(f"{k} {d.code.get(k)} -> {now.get(k)}" for k in ("SALib", "scipy", "numpy"))
-            raise StudyError(f"{f} is missing and the design regenerated from the definition "
-                             f"({d.sampler}, n = {d.n}, seed = {d.seed}) does not match its "
-                             f"samples_sha256 ({libs}); the finished runs belong to the "
-                             f"recorded design: restore {SAMPLES_FILE} from where it was made")
+            raise StudyError(
+                f"{f} is missing and the design regenerated from the definition "
+                f"({d.sampler}, n = {d.n}, seed = {d.seed}) does not match its "
+                f"samples_sha256 ({libs}); the finished runs belong to the "
+                f"recorded design: restore {SAMPLES_FILE} from where it was made"
+            )
         _write_npy_atomic(f, m)
         return m
 
@@ -457,9 +469,7 @@ class Study:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
-                raise StudyBusyError(
-                    f"{self.path} is being run by another coordinator"
-                ) from None
+                raise StudyBusyError(f"{self.path} is being run by another coordinator") from None
             os.ftruncate(fd, 0)
             os.write(fd, f"{os.getpid()}\n".encode())
             yield
@@ -484,8 +494,13 @@ class Study:
         recent = None
         if len(times) >= 2 and times[-1] > times[0]:
             rate = (len(times) - 1) / (times[-1] - times[0])
-            recent = {"runs": len(times), "first_finished": times[0], "last_finished": times[-1],
-                      "runs_per_s": rate, "pending_s_at_rate": c.pending / rate}
+            recent = {
+                "runs": len(times),
+                "first_finished": times[0],
+                "last_finished": times[-1],
+                "runs_per_s": rate,
+                "pending_s_at_rate": c.pending / rate,
+            }
         return {
             "path": str(self.path),
             "model": d.model,
@@ -518,8 +533,7 @@ class Study:
         """Double the Sobol' base size, reusing every existing sample (see module doc)."""
         d = self.definition
         if d.sampler != "sobol":
-            raise StudyError("extend: only Sobol' studies can be extended "
-                             f"(this one is {d.sampler})")
+            raise StudyError(f"extend: only Sobol' studies can be extended (this one is {d.sampler})")
         assert d.seed is not None
         n_new = 2 * d.n
         existing = self.samples()
@@ -529,7 +543,7 @@ class Study:
             new = extend_sobol_design(self.inputs, existing, n_new, d.seed)
             _write_npy_atomic(self.path / SAMPLES_FILE, new)
             with self.store() as st:
-                st.add_samples(existing.shape[0], new[existing.shape[0]:], self.inputs.names)
+                st.add_samples(existing.shape[0], new[existing.shape[0] :], self.inputs.names)
             new_def = StudyDefinition(
                 model=d.model,
                 options=d.options,
@@ -540,8 +554,7 @@ class Study:
                 n_rows=sobol_rows(n_new, len(self.inputs)),
                 code=d.code,
                 created=d.created,
-                history=d.history + ({"extended": time.time(), "from_n": d.n, "to_n": n_new,
-                                      "code": code_version()},),
+                history=d.history + ({"extended": time.time(), "from_n": d.n, "to_n": n_new, "code": code_version()},),
                 samples_sha256=samples_sha256(new),
                 provenance=d.provenance,
             )
@@ -565,4 +578,3 @@ def default_worker_count() -> int:
         return max(1, int(CPU_COUNT))
     except ImportError:  # pragma: no cover - dask is a dependency
         return max(1, os.cpu_count() or 1)
-

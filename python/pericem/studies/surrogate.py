@@ -90,11 +90,9 @@ def transform_values(y: np.ndarray, transform: str | None) -> np.ndarray:
     if transform is None:
         return y
     if transform not in TRANSFORMS:
-        raise ValueError(f"transform: {transform!r} is not one of None, "
-                         f"{', '.join(map(repr, TRANSFORMS))}")
+        raise ValueError(f"transform: {transform!r} is not one of None, {', '.join(map(repr, TRANSFORMS))}")
     if transform == "log" and not np.all(y > 0):
-        raise ValueError(f"transform='log' needs positive values "
-                         f"({int(np.sum(~(y > 0)))} of {y.size} are not)")
+        raise ValueError(f"transform='log' needs positive values ({int(np.sum(~(y > 0)))} of {y.size} are not)")
     return TRANSFORMS[transform][0](y)
 
 
@@ -230,8 +228,16 @@ class PCE:
         return {"S1": s1, "ST": st, "S2": s2}
 
 
-def fit_pce(x: np.ndarray, y: np.ndarray, table: InputTable, degree: int,
-            ridge: float = 0.0, *, transform: str | None = None, q: float = 1.0) -> PCE:
+def fit_pce(
+    x: np.ndarray,
+    y: np.ndarray,
+    table: InputTable,
+    degree: int,
+    ridge: float = 0.0,
+    *,
+    transform: str | None = None,
+    q: float = 1.0,
+) -> PCE:
     """Least-squares (or ridge) fit of a Legendre PCE of ``transform(y)``.
 
     ``y`` is in the QoI's units; the basis is the total-degree one (``q = 1``) or its
@@ -241,8 +247,10 @@ def fit_pce(x: np.ndarray, y: np.ndarray, table: InputTable, degree: int,
     y = transform_values(y, transform)
     alphas = hyperbolic_indices(len(table), degree, q)
     if ridge == 0.0 and x.shape[0] <= alphas.shape[0]:
-        raise ValueError(f"degree {degree} has {alphas.shape[0]} terms; least squares needs "
-                         f"more than that many runs (got {x.shape[0]})")
+        raise ValueError(
+            f"degree {degree} has {alphas.shape[0]} terms; least squares needs "
+            f"more than that many runs (got {x.shape[0]})"
+        )
     psi = legendre_design_matrix(2.0 * table.to_unit(x) - 1.0, alphas)
     if ridge == 0.0:
         q_, r = np.linalg.qr(psi)
@@ -263,10 +271,17 @@ def fit_pce(x: np.ndarray, y: np.ndarray, table: InputTable, degree: int,
     return PCE(table, alphas, coef, degree, x.shape[0], float(loo), ridge, transform, q)
 
 
-def fit_pce_select(x: np.ndarray, y: np.ndarray, table: InputTable,
-                   degrees: Sequence[int] = range(1, 16), ridge: float = 0.0,
-                   min_ratio: float = 1.5, *, transform: str | None = None,
-                   q: float | Sequence[float] = 1.0) -> PCE:
+def fit_pce_select(
+    x: np.ndarray,
+    y: np.ndarray,
+    table: InputTable,
+    degrees: Sequence[int] = range(1, 16),
+    ridge: float = 0.0,
+    min_ratio: float = 1.5,
+    *,
+    transform: str | None = None,
+    q: float | Sequence[float] = 1.0,
+) -> PCE:
     """Fit every admissible (degree, q) and keep the one with the smallest LOO error.
 
     A degree is admissible when its basis has at most ``n / min_ratio`` terms.  A
@@ -284,12 +299,10 @@ def fit_pce_select(x: np.ndarray, y: np.ndarray, table: InputTable,
                 continue
             fit = fit_pce(x, y, table, p, ridge, transform=transform, q=qv)
             first = first or fit
-            if math.isfinite(fit.loo_error) and (best is None
-                                                 or fit.loo_error < best.loo_error):
+            if math.isfinite(fit.loo_error) and (best is None or fit.loo_error < best.loo_error):
                 best = fit
     if first is None:
-        raise ValueError(f"{n} runs are too few for even degree {min(degrees)} "
-                         f"(needs {min_ratio} x terms)")
+        raise ValueError(f"{n} runs are too few for even degree {min(degrees)} (needs {min_ratio} x terms)")
     return best or first
 
 
@@ -301,6 +314,7 @@ def validate(pce: PCE, x_test: np.ndarray, y_test: np.ndarray) -> dict[str, floa
     transformed fit, ``r2_qoi`` and ``rel_rmse_qoi`` repeat them in the QoI's units after
     back-transforming the prediction.
     """
+
     def scores(obs: np.ndarray, pred: np.ndarray) -> tuple[float, float]:
         sse = float(np.sum((obs - pred) ** 2))
         sst = float(np.sum((obs - obs.mean()) ** 2))
@@ -325,8 +339,12 @@ class RunsNeeded:
     reference: pd.DataFrame | None = None  # the reference indices (study_runs_needed)
 
     def to_json(self) -> dict[str, Any]:
-        out = {"n_first": self.n_first, "n_stable": self.n_stable, "tol": self.tol,
-               "by_size": self.table.to_dict(orient="records")}
+        out = {
+            "n_first": self.n_first,
+            "n_stable": self.n_stable,
+            "tol": self.tol,
+            "by_size": self.table.to_dict(orient="records"),
+        }
         if self.reference is not None:
             out["reference"] = self.reference.to_dict(orient="records")
         return out
@@ -340,12 +358,22 @@ def default_sizes(n_pool: int, start: int = 50) -> list[int]:
     return sizes + [n_pool]
 
 
-def runs_needed(x_pool: np.ndarray, y_pool: np.ndarray, table: InputTable,
-                ref_S1: np.ndarray, ref_ST: np.ndarray, *, tol: float = 0.02,
-                x_test: np.ndarray | None = None, y_test: np.ndarray | None = None,
-                sizes: Sequence[int] | None = None, degrees: Sequence[int] = range(1, 16),
-                min_ratio: float = 1.5, transform: str | None = None,
-                q: float | Sequence[float] = 1.0) -> RunsNeeded:
+def runs_needed(
+    x_pool: np.ndarray,
+    y_pool: np.ndarray,
+    table: InputTable,
+    ref_S1: np.ndarray,
+    ref_ST: np.ndarray,
+    *,
+    tol: float = 0.02,
+    x_test: np.ndarray | None = None,
+    y_test: np.ndarray | None = None,
+    sizes: Sequence[int] | None = None,
+    degrees: Sequence[int] = range(1, 16),
+    min_ratio: float = 1.5,
+    transform: str | None = None,
+    q: float | Sequence[float] = 1.0,
+) -> RunsNeeded:
     """Smallest prefix of the pool whose PCE puts every S_i and S_Ti within ``tol``.
 
     ``y_pool`` / ``y_test`` are in the QoI's units; with ``transform`` the expansion (and
@@ -362,17 +390,23 @@ def runs_needed(x_pool: np.ndarray, y_pool: np.ndarray, table: InputTable,
     rows = []
     for n in sizes:
         try:
-            pce = fit_pce_select(x_pool[:n], y_pool[:n], table, degrees, min_ratio=min_ratio,
-                                 transform=transform, q=q)
+            pce = fit_pce_select(x_pool[:n], y_pool[:n], table, degrees, min_ratio=min_ratio, transform=transform, q=q)
         except ValueError:
             continue
         s = pce.sobol()
         e1 = np.abs(s["S1"] - ref_S1)
         eT = np.abs(s["ST"] - ref_ST)
-        row = {"n": n, "degree": pce.degree, "q": pce.q, "terms": int(pce.alphas.shape[0]),
-               "loo_error": pce.loo_error,
-               "max_err_S1": float(e1.max()), "worst_S1": names[int(e1.argmax())],
-               "max_err_ST": float(eT.max()), "worst_ST": names[int(eT.argmax())]}
+        row = {
+            "n": n,
+            "degree": pce.degree,
+            "q": pce.q,
+            "terms": int(pce.alphas.shape[0]),
+            "loo_error": pce.loo_error,
+            "max_err_S1": float(e1.max()),
+            "worst_S1": names[int(e1.argmax())],
+            "max_err_ST": float(eT.max()),
+            "worst_ST": names[int(eT.argmax())],
+        }
         if x_test is not None and y_test is not None:
             row.update({f"test_{k}": v for k, v in validate(pce, x_test, y_test).items()})
         row["within_tol"] = row["max_err_S1"] <= tol and row["max_err_ST"] <= tol
@@ -388,8 +422,7 @@ def runs_needed(x_pool: np.ndarray, y_pool: np.ndarray, table: InputTable,
     return RunsNeeded(n_first, n_stable, tol, table_)
 
 
-def _sobol_pool_rows(n_base: int, d: int, pool: str, holdout: float
-                     ) -> tuple[np.ndarray, np.ndarray]:
+def _sobol_pool_rows(n_base: int, d: int, pool: str, holdout: float) -> tuple[np.ndarray, np.ndarray]:
     """Row numbers (training pool in order, held out) of a Saltelli design."""
     step = 2 * d + 2
     rows = np.arange(sobol_rows(n_base, d))
@@ -400,11 +433,9 @@ def _sobol_pool_rows(n_base: int, d: int, pool: str, holdout: float
         raise ValueError(f"pool: must be 'A' or 'all' (got {pool!r})")
     n_test = int(round(holdout * n_base))
     if not 1 <= n_test < n_base:
-        raise ValueError(f"holdout={holdout} leaves no training or no test base point "
-                         f"(N = {n_base})")
+        raise ValueError(f"holdout={holdout} leaves no training or no test base point (N = {n_base})")
     train = base < n_base - n_test
-    order = np.r_[rows[train & (pos == 0)], rows[train & (pos == step - 1)],
-                  rows[train & (pos > 0) & (pos < step - 1)]]
+    order = np.r_[rows[train & (pos == 0)], rows[train & (pos == step - 1)], rows[train & (pos > 0) & (pos < step - 1)]]
     return order, rows[~train]
 
 
@@ -414,16 +445,15 @@ def _base_size(study: Any, n: int | None) -> int:
     if n is None:
         return int(study.definition.n)
     if study.definition.sampler != "sobol":
-        raise ValueError(f"n: only a Sobol' study has prefixes (this one is "
-                         f"{study.definition.sampler})")
+        raise ValueError(f"n: only a Sobol' study has prefixes (this one is {study.definition.sampler})")
     if not 2 <= n <= study.definition.n:
         raise ValueError(f"n: must be in [2, {study.definition.n}] (got {n})")
     return int(n)
 
 
-def pool_from_study(study: Any, qoi: str, factor: float = 1.0, *, pool: str = "A",
-                    holdout: float = 0.25, n: int | None = None
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def pool_from_study(
+    study: Any, qoi: str, factor: float = 1.0, *, pool: str = "A", holdout: float = 0.25, n: int | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Training pool and held-out set from a finished study (or, with ``n``, from the
     finished prefix of base size ``n`` of a Sobol' study): ``x, y, x_test, y_test``.
 
@@ -457,9 +487,16 @@ def pool_from_study(study: Any, qoi: str, factor: float = 1.0, *, pool: str = "A
     return x[:cut], y[:cut], x[cut:], y[cut:]
 
 
-def sobol_reference(study: Any, qoi: str, *, transform: str | None = None,
-                    factor: float = 1.0, num_resamples: int = 200,
-                    bootstrap_seed: int | None = None, n: int | None = None) -> Any:
+def sobol_reference(
+    study: Any,
+    qoi: str,
+    *,
+    transform: str | None = None,
+    factor: float = 1.0,
+    num_resamples: int = 200,
+    bootstrap_seed: int | None = None,
+    n: int | None = None,
+) -> Any:
     """Saltelli Monte-Carlo indices (:class:`~pericem.studies.analysis.SobolIndices`) of
     ``transform(qoi)`` on every run of a sobol study (or of its prefix of base size
     ``n``): the reference for S4.
@@ -468,36 +505,66 @@ def sobol_reference(study: Any, qoi: str, *, transform: str | None = None,
     :func:`~pericem.studies.analysis.sobol_indices` (which it equals for
     ``transform=None``); the outputs are transformed run by run before the estimators.
     """
-    from .analysis import (_complete_frame, _default_bootstrap_seed, _require_sobol,
-                           _t_max, qoi_values, sobol_from_outputs)
+    from .analysis import (
+        _complete_frame,
+        _default_bootstrap_seed,
+        _require_sobol,
+        _t_max,
+        qoi_values,
+        sobol_from_outputs,
+    )
 
     _require_sobol(study)
     df = _complete_frame(study, sobol_rows(_base_size(study, n), len(study.inputs)))
     y, cens = qoi_values(df, qoi, _t_max(study), factor)
     label = qoi if transform is None else f"{transform}({qoi})"
     return sobol_from_outputs(
-        study.inputs, transform_values(y, transform), qoi=label,
+        study.inputs,
+        transform_values(y, transform),
+        qoi=label,
         num_resamples=num_resamples,
         bootstrap_seed=bootstrap_seed or _default_bootstrap_seed(study),
-        censored_fraction=float(cens.mean()))
+        censored_fraction=float(cens.mean()),
+    )
 
 
-def study_runs_needed(study: Any, qoi: str, *, transform: str | None = None,
-                      q: float | Sequence[float] = 1.0, tol: float = 0.02,
-                      sizes: Sequence[int] | None = None, pool: str = "all",
-                      holdout: float = 0.25, factor: float = 1.0,
-                      degrees: Sequence[int] = range(1, 16), min_ratio: float = 1.5,
-                      num_resamples: int = 200, n: int | None = None) -> RunsNeeded:
+def study_runs_needed(
+    study: Any,
+    qoi: str,
+    *,
+    transform: str | None = None,
+    q: float | Sequence[float] = 1.0,
+    tol: float = 0.02,
+    sizes: Sequence[int] | None = None,
+    pool: str = "all",
+    holdout: float = 0.25,
+    factor: float = 1.0,
+    degrees: Sequence[int] = range(1, 16),
+    min_ratio: float = 1.5,
+    num_resamples: int = 200,
+    n: int | None = None,
+) -> RunsNeeded:
     """S4 on a finished sobol study (or on its finished prefix of base size ``n``):
     PCEs of ``transform(qoi)`` on growing prefixes of :func:`pool_from_study` against
     :func:`sobol_reference` of the same transformed QoI, validated on the held-out runs.
     ``.reference`` holds the reference with its CI half-widths (``S1_conf``,
     ``ST_conf``)."""
     x, y, xt, yt = pool_from_study(study, qoi, factor, pool=pool, holdout=holdout, n=n)
-    ref = sobol_reference(study, qoi, transform=transform, factor=factor,
-                          num_resamples=num_resamples, n=n)
-    r = runs_needed(x, y, study.inputs, ref.S1, ref.ST, tol=tol, x_test=xt, y_test=yt,
-                    sizes=sizes, degrees=degrees, min_ratio=min_ratio, transform=transform,
-                    q=q)
+    ref = sobol_reference(study, qoi, transform=transform, factor=factor, num_resamples=num_resamples, n=n)
+    r = runs_needed(
+        x,
+        y,
+        study.inputs,
+        ref.S1,
+        ref.ST,
+        tol=tol,
+        x_test=xt,
+        y_test=yt,
+        sizes=sizes,
+        degrees=degrees,
+        min_ratio=min_ratio,
+        transform=transform,
+        q=q,
+    )
     f = ref.frame()[["input", "S1", "S1_conf", "ST", "ST_conf"]]
     return RunsNeeded(r.n_first, r.n_stable, r.tol, r.table, f)

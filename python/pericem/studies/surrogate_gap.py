@@ -47,8 +47,7 @@ from .surrogate import PCE, fit_pce_select, transform_values
 __all__ = ["saltelli_parts", "jansen_total", "total_effect_split", "surrogate_gap"]
 
 
-def saltelli_parts(y: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                   np.ndarray]:
+def saltelli_parts(y: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``A, B, AB, BA`` of outputs in the order of a Saltelli design with second order
     (SALib's: per base point ``A, AB_1..AB_d, BA_1..BA_d, B``); ``AB``/``BA`` are N x d."""
     y = np.asarray(y, dtype=float)
@@ -56,7 +55,7 @@ def saltelli_parts(y: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray, np.nd
     if y.ndim != 1 or y.size % step:
         raise ValueError(f"y: {y.size} values are not whole blocks of 2d + 2 = {step}")
     blocks = y.reshape(-1, step)
-    return blocks[:, 0], blocks[:, -1], blocks[:, 1:d + 1], blocks[:, d + 1:2 * d + 1]
+    return blocks[:, 0], blocks[:, -1], blocks[:, 1 : d + 1], blocks[:, d + 1 : 2 * d + 1]
 
 
 def _variance(y: np.ndarray, d: int) -> float:
@@ -81,23 +80,35 @@ def total_effect_split(g: np.ndarray, r: np.ndarray, d: int) -> dict[str, np.nda
     v = _variance(y, d)
     ga, _, gab, _ = saltelli_parts(g, d)
     ra, _, rab, _ = saltelli_parts(r, d)
-    return {"T_y": jansen_total(y, d), "T_g": jansen_total(g, d, v),
-            "cross": np.mean((ga[:, None] - gab) * (ra[:, None] - rab), axis=0) / v,
-            "T_r": jansen_total(r, d, v), "var_y": np.float64(v)}
+    return {
+        "T_y": jansen_total(y, d),
+        "T_g": jansen_total(g, d, v),
+        "cross": np.mean((ga[:, None] - gab) * (ra[:, None] - rab), axis=0) / v,
+        "T_r": jansen_total(r, d, v),
+        "var_y": np.float64(v),
+    }
 
 
 def _predict_chunked(pce: PCE, x: np.ndarray, chunk: int) -> np.ndarray:
     """The PCE of the transformed QoI on ``x``, a chunk at a time (the design matrix of
     240,000 rows and 700 terms would be 1.3 GB at once)."""
-    return np.concatenate([pce.predict(x[k:k + chunk], transformed=True)
-                           for k in range(0, x.shape[0], chunk)])
+    return np.concatenate([pce.predict(x[k : k + chunk], transformed=True) for k in range(0, x.shape[0], chunk)])
 
 
-def surrogate_gap(study: Any, qoi: str, *, transform: str | None = "log",
-                  q: float | Sequence[float] = 0.5, size: int = 8192, holdout: float = 0.25,
-                  n: int | None = None, degrees: Sequence[int] = range(1, 16),
-                  min_ratio: float = 1.5, factor: float = 1.0, chunk: int = 20_000
-                  ) -> tuple[pd.DataFrame, dict[str, Any]]:
+def surrogate_gap(
+    study: Any,
+    qoi: str,
+    *,
+    transform: str | None = "log",
+    q: float | Sequence[float] = 0.5,
+    size: int = 8192,
+    holdout: float = 0.25,
+    n: int | None = None,
+    degrees: Sequence[int] = range(1, 16),
+    min_ratio: float = 1.5,
+    factor: float = 1.0,
+    chunk: int = 20_000,
+) -> tuple[pd.DataFrame, dict[str, Any]]:
     """Split the Monte-Carlo ``S_T`` of ``transform(qoi)`` on a Sobol' study (or its
     prefix of base size ``n``) into the part a PCE fitted on ``size`` runs holds and the
     part it does not (module docstring).
@@ -124,28 +135,42 @@ def surrogate_gap(study: Any, qoi: str, *, transform: str | None = "log",
     if not 2 <= size <= pool_rows.size:
         raise ValueError(f"size: must be in [2, {pool_rows.size}] (the training pool; got {size})")
     train_rows = pool_rows[:size]
-    pce = fit_pce_select(x[train_rows], y[train_rows], study.inputs, degrees,
-                         min_ratio=min_ratio, transform=transform, q=q)
+    pce = fit_pce_select(
+        x[train_rows], y[train_rows], study.inputs, degrees, min_ratio=min_ratio, transform=transform, q=q
+    )
     yt = transform_values(y, transform)
     g = _predict_chunked(pce, x, chunk)
     r = yt - g
     split = total_effect_split(g, r, d)
     st_pce = pce.sobol()["ST"]
     ya, _, yab, _ = saltelli_parts(yt, d)
-    frame = pd.DataFrame({
-        "input": list(study.inputs.names), "ST_mc": split["T_y"], "ST_pce": st_pce,
-        "ST_mc_of_pce": split["T_g"], "cross": split["cross"], "residual": split["T_r"],
-        "gap": split["T_y"] - st_pce, "changed": np.mean(yab != ya[:, None], axis=0)})
+    frame = pd.DataFrame(
+        {
+            "input": list(study.inputs.names),
+            "ST_mc": split["T_y"],
+            "ST_pce": st_pce,
+            "ST_mc_of_pce": split["T_g"],
+            "cross": split["cross"],
+            "residual": split["T_r"],
+            "gap": split["T_y"] - st_pce,
+            "changed": np.mean(yab != ya[:, None], axis=0),
+        }
+    )
     train_mask = np.zeros(x.shape[0], dtype=bool)
     train_mask[train_rows] = True
     var_y = float(np.var(yt))
     summary = {
-        "qoi": qoi if transform is None else f"{transform}({qoi})", "n": nb,
-        "runs": int(x.shape[0]), "censored_fraction": float(cens.mean()),
-        "size": size, "degree": pce.degree, "q": pce.q, "terms": int(pce.alphas.shape[0]),
+        "qoi": qoi if transform is None else f"{transform}({qoi})",
+        "n": nb,
+        "runs": int(x.shape[0]),
+        "censored_fraction": float(cens.mean()),
+        "size": size,
+        "degree": pce.degree,
+        "q": pce.q,
+        "terms": int(pce.alphas.shape[0]),
         "residual_var_train": float(np.mean(r[train_mask] ** 2) / var_y),
         "residual_var_other": float(np.mean(r[~train_mask] ** 2) / var_y),
-        "sum_ST_mc": float(split["T_y"].sum()), "sum_ST_pce": float(st_pce.sum()),
+        "sum_ST_mc": float(split["T_y"].sum()),
+        "sum_ST_pce": float(st_pce.sum()),
     }
     return frame, summary
-
