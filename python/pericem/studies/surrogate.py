@@ -285,7 +285,7 @@ def fit_pce_select(
     """Fit every admissible (degree, q) and keep the one with the smallest LOO error.
 
     A degree is admissible when its basis has at most ``n / min_ratio`` terms.  A
-    non-finite LOO error never wins (a NaN used to stick when it came first); if no
+    non-finite LOO error never wins (a plain `<` would keep a NaN that came first); if no
     admissible fit has a finite one (e.g. constant ``y``), the first admissible fit is
     returned.
     """
