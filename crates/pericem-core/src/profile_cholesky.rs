@@ -353,7 +353,7 @@ impl ProfileCholesky {
     }
 
     /// One column's forward pass (zero before `s0`) without the software pipelining:
-    /// the reference of the tests and of `examples/envelope_passes.rs`. Same bits as
+    /// the reference of the tests. Same bits as
     /// `forward`.
     #[doc(hidden)]
     pub fn forward_plain(&self, x: &mut [f64], s0: usize) {

@@ -1,5 +1,5 @@
-//! Small SPD test systems shared by the unit tests and the benchmark examples
-//! (`examples/envelope_passes.rs`); not part of the solver.
+//! Small SPD test systems shared by the unit and integration tests; not part of the
+//! solver.
 
 use crate::linear_solver::Pattern;
 
