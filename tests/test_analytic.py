@@ -99,9 +99,12 @@ def test_stress_intensity_3pb() -> None:
     F, a, H, l = 0.002, 1.0, 10.0, 64.0
     K = an.stress_intensity_3pb(F, a, H, l)
     assert K == pytest.approx(0.846963 / math.sqrt(10.0) * 6.4 * 0.002, rel=3e-6)
-    # inverting for the force that gives K_Ic = 2.8 MPa cm^1/2 = 0.0028 GPa cm^1/2
-    F_peak = 0.0028 / (an.senb_geometry_factor(0.1) / math.sqrt(10.0) * 6.4)
-    assert an.stress_intensity_3pb(F_peak, a, H, l) == pytest.approx(0.0028, rel=1e-12)
+    # the force that gives K_Ic = 2.8 MPa cm^1/2 = 0.0028 GPa cm^1/2, by hand:
+    # 0.0028 sqrt(10) / (0.846963 * 6.4) = 1.633479e-3 GPa cm
+    assert an.stress_intensity_3pb(1.633479e-3, a, H, l) == pytest.approx(0.0028, rel=3e-6)
+    # the scaling K = f(a/H) F l / H^(3/2) at another size (a/H = 0.1 kept, l/H = 6.4):
+    # doubling every length divides K by sqrt(2)
+    assert an.stress_intensity_3pb(F, 2 * a, 2 * H, 2 * l) == pytest.approx(K / math.sqrt(2.0), rel=1e-12)
 
 
 # ---------------------------------------------------------------------------------------

@@ -108,13 +108,23 @@ def test_bending_signs_and_beam_theory(fields) -> None:
         assert f[tip] > 0 and f[top] < 0
         assert f[bot20] > 0 and f[top20] < 0
         assert f[tip] == pytest.approx(f.max(), rel=1e-9)
-        # at x = 20 the beam is dry and pristine: bottom-fibre strain = 6 M / (E h^2),
-        # M = (F/2)(20 - 8) from the measured reaction
+        # at x = 20 the beam is dry and pristine: Euler-Bernoulli gives
+        # f11(y) = M (h/2 - y) / (E h^3 / 12), M = (F/2)(20 - 8) from the measured reaction
         assert s["w"][bot20] < 1e-3
         m = 0.5 * s["force"] * (20.0 - bending.SUPPORTS[0])
+        beam = [
+            f[_at(P, 20.0, y)] / (12 * m * (h / 2 - y) / (e * h**3)) for y in (1.0, 2.0, 3.0, 4.0, 6.0, 7.0, 8.0, 9.0)
+        ]
+        # interior fibres: within 6 % of beam theory at every height (measured 2-5 % low at
+        # s = 1: shear deformation 12 cm from the support and the discrete gradient)
+        assert np.all(np.abs(np.array(beam) - 1) < 0.06), beam
+        # neutral axis at mid-height
+        assert abs(f[_at(P, 20.0, 5.0)]) < 0.02 * abs(f[bot20])
         ratios.append(f[bot20] / (6 * m / (e * h**2)))
     ratios = np.array(ratios)
-    assert np.all((ratios > 0.7) & (ratios < 1.2)), ratios
+    # the surface fibre sits below the interior ones (the peridynamic surface effect: a
+    # face node misses half its family; measured 0.863), but not by more than 20 %
+    assert np.all((ratios > 0.8) & (ratios < 0.95)), ratios
     # linear elastic there: strain proportional to the reaction force at every snapshot
     assert np.ptp(ratios) < 0.02 * ratios.mean()
     # the first snapshot (U = 1/8 of the window) is small beside the last

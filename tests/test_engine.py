@@ -34,12 +34,18 @@ def test_a2_interior_moduli_match_the_lattice_tensor_within_1_percent():
     assert abs(lat["ratio"] - 2.86) < 0.01
 
 
-def test_a3_calibrated_slope_meets_timoshenko_within_2_percent():
+def test_a3_calibrated_c_k_meets_timoshenko_within_1_percent_on_other_lattices():
     rec = calibrate_c_k(0.5)
-    assert abs(rec["residual"]) < 0.02
-    # independent re-run with the calibrated value
-    r = bending.run(0.5, coefficients={"c_k": rec["value"], "c_t": 1.0, "c_c": 1.0, "c_d": 6.0})
-    assert abs(r["slope"] / r["slope_timoshenko"] - 1) < 0.02
+    # the record's residual is its check run at the rescaled C_k: the elastic slope is
+    # linear in C_k except for the supports' penalty (which does not scale), so it can
+    # only show that linearity (measured 2e-7), not the fit to Timoshenko
+    assert abs(rec["residual"]) < 1e-5
+    # independent runs with the calibrated value on the other lattices (s = 1 and 0.25),
+    # with the other coefficients changed (they must not enter the elastic slope): within
+    # 1 %, the resolution spread of the slope (next test; measured 0.2 % at both)
+    for s in (1.0, 0.25):
+        r = bending.run(s, coefficients={"c_k": rec["value"], "c_t": 1.0, "c_c": 1.0, "c_d": 6.0})
+        assert abs(r["slope"] / r["slope_timoshenko"] - 1) < 0.01, (s, r["slope"], r["slope_timoshenko"])
     # the published bending-only choice would give a different C_k (shear term ~8 %)
     assert rec["c_k_if_bending_only_with_E"] != pytest.approx(rec["value"], rel=1e-3)
 

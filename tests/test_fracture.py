@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from pericem.problem import solve_static
-from pericem.scenarios import compression, notched_bending
+from pericem.scenarios import bending, compression, notched_bending
 
 S = 0.5
 
@@ -34,11 +34,21 @@ def test_a4_calibrated_c_t_meets_k_ic_at_s_05(a4_calibration):
     rec, r = a4_calibration
     assert rec["calibrated"]
     assert rec["target"] == pytest.approx(2.8e-3, rel=1e-12)  # K_Ic in GPa cm^1/2
-    assert abs(rec["residual"]) <= 0.02
     assert r["c_t"] == rec["value"] and r["K_I"] == rec["achieved"]
     assert r["peak_resolution"] <= 1.0001e-5
     # the peak is the largest converged reaction of the run
     assert r["peak_force"] == pytest.approx(r["force"].max(), rel=1e-15)
+    # the record's residual is its own stopping rule (|residual| <= tolerance): check the
+    # value instead on an independent run at the calibrated C_t, from scratch on another
+    # load path (no fine window), with K_I from its peak by the SENB relation written out
+    # here. 1 %: the calibration tolerance (0.5 %) plus the peak resolution (1e-5 cm,
+    # 0.25 % of the peak displacement; the force is flat at the peak, so less in F)
+    fresh = notched_bending.run(S, coefficients=dict(r["spec"]["coefficients"]), refine=1)
+    assert fresh["c_t"] == rec["value"]
+    x = notched_bending.NOTCH_DEPTH / bending.HEIGHT
+    f_x = 3 * np.sqrt(x) * (1.99 - x * (1 - x) * (2.15 - 3.93 * x + 2.7 * x**2)) / (2 * (1 + 2 * x) * (1 - x) ** 1.5)
+    k_i = fresh["peak_force"] * bending.SPAN * f_x / bending.HEIGHT**1.5
+    assert k_i == pytest.approx(2.8e-3, rel=0.01), (k_i, fresh["peak_force"], r["peak_force"])
 
 
 def test_a4_peak_is_insensitive_to_the_breakage_schedule():
