@@ -106,6 +106,14 @@ def beam_demo_section(out: Path, quick: bool) -> list[str]:
     return lines
 
 
+def _record_lines(records, fmt: str = ".4g") -> list[str]:
+    """A verification case's records as report bullets: quantity, value, reference."""
+    return [
+        f"- {r.quantity}: {r.value:{fmt}}" + ("" if r.reference is None else f" (reference {r.reference:{fmt}})")
+        for r in records
+    ]
+
+
 def _yr(t: float | None) -> str:
     """A time of the column for the report: the cycle grid is 0.001 yr, so 3 decimals;
     no time (no breakage, or no failure, by t_max) is said in words."""
@@ -208,14 +216,7 @@ def _write_report(out: Path, quick: bool) -> None:
     )
     a2 = tension.run()
     tension.plot(a2, out / "A2_tension.png")
-    lines += (
-        ["## A2 tension", ""]
-        + [
-            f"- {r.quantity}: {r.value:.5g}" + ("" if r.reference is None else f" (reference {r.reference:.5g})")
-            for r in tension.records(a2)
-        ]
-        + [""]
-    )
+    lines += ["## A2 tension", "", *_record_lines(tension.records(a2), ".5g"), ""]
     lines += ["| N | C1111/C1122 | E45/E0 | nu axis | nu 45 |", "|---|---|---|---|---|"]
     lines += [
         f"| {r['N']} | {r['C1111/C1122']:.3f} | {r['E_45/E_axis']:.3f} | {r['nu_axis']:.3f} | {r['nu_45']:.3f} |"
@@ -241,24 +242,12 @@ def _write_report(out: Path, quick: bool) -> None:
 
     a7 = radial_diffusion.run()
     radial_diffusion.plot(a7, out / "A7_radial_diffusion.png")
-    lines += (
-        ["## A7 radial transient diffusion", ""]
-        + [
-            f"- {r.quantity}: {r.value:.4g}" + ("" if r.reference is None else f" (reference {r.reference:.4g})")
-            for r in radial_diffusion.records(a7)
-        ]
-        + ["", "![A7](A7_radial_diffusion.png)", ""]
-    )
+    lines += ["## A7 radial transient diffusion", "", *_record_lines(radial_diffusion.records(a7)), ""]
+    lines += ["![A7](A7_radial_diffusion.png)", ""]
     a8 = reaction_front.run()
     reaction_front.plot(a8, out / "A8_reaction_front.png")
-    lines += (
-        ["## A8 reaction-diffusion front", ""]
-        + [
-            f"- {r.quantity}: {r.value:.4g}" + ("" if r.reference is None else f" (reference {r.reference:.4g})")
-            for r in reaction_front.records(a8)
-        ]
-        + ["", "![A8](A8_reaction_front.png)", ""]
-    )
+    lines += ["## A8 reaction-diffusion front", "", *_record_lines(reaction_front.records(a8)), ""]
+    lines += ["![A8](A8_reaction_front.png)", ""]
     from .scenarios import fracture_figures
 
     figs = fracture_figures.make_all(out, spacings=(1.0, 0.5) if quick else (1.0, 0.5, 1 / 3, 0.25))
