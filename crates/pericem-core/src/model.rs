@@ -3,14 +3,14 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::body::{Body, BodySpec};
-use crate::bond_law::LinearBrittle;
-use crate::constraints::{Constraint, ConstraintSpec};
+use crate::discretization::body::{Body, BodySpec};
+use crate::discretization::geometry::Shape;
 use crate::error::{input_err, Result};
-use crate::geometry::Shape;
-use crate::mechanics::{Mechanics, SolverOptions};
 use crate::memory;
-use crate::properties::{Coefficients, Material};
+use crate::physics::bond_laws::LinearBrittle;
+use crate::physics::constraints::{Constraint, ConstraintSpec};
+use crate::physics::properties::{Coefficients, Material};
+use crate::solvers::mechanics::{Mechanics, SolverOptions};
 
 /// Sets the solid state c on the points of a region (later entries win).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -44,7 +44,7 @@ pub struct ProblemSpec {
     #[serde(default)]
     pub solver: SolverOptions,
     #[serde(default)]
-    pub breakage: crate::breakage::BreakageSchedule,
+    pub breakage: crate::solvers::breakage::BreakageSchedule,
 }
 
 fn yes() -> bool {
@@ -54,7 +54,7 @@ fn yes() -> bool {
 pub struct Model {
     /// Whether any fracture limit is active (the breakage schedule runs).
     pub fracture: bool,
-    pub spec_breakage: crate::breakage::BreakageSchedule,
+    pub spec_breakage: crate::solvers::breakage::BreakageSchedule,
     pub body: Body,
     pub c: Vec<f64>,
     pub mechanics: Mechanics<LinearBrittle>,

@@ -3,12 +3,12 @@
 //! solve ends in a converged equilibrium with no bond beyond its limit, and broken
 //! bonds stay broken and carry no force.
 
-use pericem_core::bond_law::BondLaw;
-use pericem_core::breakage::BreakageSchedule;
-use pericem_core::constraints::ConstraintKind;
-use pericem_core::geometry::Shape;
+use pericem_core::discretization::geometry::Shape;
 use pericem_core::model::Model;
-use pericem_core::stability::equilibrium;
+use pericem_core::physics::bond_laws::BondLaw;
+use pericem_core::physics::constraints::ConstraintKind;
+use pericem_core::solvers::breakage::BreakageSchedule;
+use pericem_core::solvers::stability::equilibrium;
 
 mod common;
 use common::{cs, rect, spec};
@@ -39,7 +39,7 @@ fn strip(linear_prediction: bool) -> Model {
             ),
         ],
     );
-    sp.body.slits = vec![pericem_core::geometry::Slit {
+    sp.body.slits = vec![pericem_core::discretization::geometry::Slit {
         a: [0.0, 1.0],
         b: [1.0, 1.0],
         width: 0.0125,
@@ -181,7 +181,13 @@ fn shared_scans_and_kept_forces_give_the_same_bits_as_the_plain_schedule() {
     let mut cascades = 0;
     for step in 1..=12 {
         let lambda = 2.5e-4 * step as f64;
-        let rep = pericem_core::breakage::solve_with_breakage(&mut fast.mechanics, &fast.body, lambda, &sched, &mut w1);
+        let rep = pericem_core::solvers::breakage::solve_with_breakage(
+            &mut fast.mechanics,
+            &fast.body,
+            lambda,
+            &sched,
+            &mut w1,
+        );
         let (rounds, predictions, newton, broken, failed) = reference_solve(&mut plain, lambda, &sched, &mut w2);
         assert_eq!(
             (

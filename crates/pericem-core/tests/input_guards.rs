@@ -7,13 +7,13 @@
 mod common;
 
 use common::{cs, rect, spec};
-use pericem_core::constraints::ConstraintKind;
-use pericem_core::coupling::{run_coupled, CoupledSpec};
+use pericem_core::discretization::geometry::Shape;
+use pericem_core::drivers::coupled::{run_coupled, CoupledSpec};
+use pericem_core::drivers::static_load::{run_static, StopRule};
 use pericem_core::error::PericemError;
-use pericem_core::geometry::Shape;
-use pericem_core::low_rank::LowRankUpdate;
 use pericem_core::model::{Model, ProblemSpec, StateRegion};
-use pericem_core::static_driver::{run_static, StopRule};
+use pericem_core::physics::constraints::ConstraintKind;
+use pericem_core::solvers::linalg::low_rank::LowRankUpdate;
 
 /// A small fixed bar (8 x 2 cm, s = 0.5 cm).
 fn bar() -> ProblemSpec {

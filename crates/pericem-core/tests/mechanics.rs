@@ -1,11 +1,11 @@
 //! Mechanics checks against independent references: finite-difference tangent, rigid
 //! motions, the lattice's exact homogeneous response, and penalty insensitivity.
 
-use pericem_core::constraints::ConstraintKind;
-use pericem_core::geometry::Shape;
-use pericem_core::measures::{deformation_gradient, lattice_stiffness};
+use pericem_core::discretization::geometry::Shape;
+use pericem_core::drivers::static_load::run_static;
 use pericem_core::model::{Model, StateRegion};
-use pericem_core::static_driver::run_static;
+use pericem_core::physics::constraints::ConstraintKind;
+use pericem_core::physics::measures::{deformation_gradient, lattice_stiffness};
 
 mod common;
 use common::{cs, rect, spec};
@@ -117,7 +117,7 @@ fn rigid_motions_produce_no_bond_force() {
     m.mechanics.options.detached_spring = 0.0;
     let r = m.mechanics.residual(&m.body, 0.0);
     let fmax = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    let k = pericem_core::bond_law::BondLaw::stiffness_scale(&m.mechanics.law);
+    let k = pericem_core::physics::bond_laws::BondLaw::stiffness_scale(&m.mechanics.law);
     assert!(fmax < 1e-12 * k * m.body.dv, "{fmax}");
 }
 

@@ -4,7 +4,7 @@
 //! same bits. Without the feature about a tenth of such values in [0.01, 0.1) came back
 //! one ulp off, so this test fails on a build without it.
 
-use pericem_core::properties::Linear;
+use pericem_core::physics::properties::Linear;
 
 /// SplitMix64: a fixed, dependency-free stream of test values.
 fn splitmix(state: &mut u64) -> u64 {

@@ -1,11 +1,11 @@
 //! The lowest-mode analysis (stability.rs) against Euler's buckling load of a slender
 //! pinned-pinned column, and the classification of a structural loss of stability.
 
-use pericem_core::constraints::ConstraintKind;
-use pericem_core::geometry::Shape;
-use pericem_core::mechanics::SolveFailure;
+use pericem_core::discretization::geometry::Shape;
 use pericem_core::model::Model;
-use pericem_core::stability::{equilibrium, lowest_mode};
+use pericem_core::physics::constraints::ConstraintKind;
+use pericem_core::solvers::mechanics::SolveFailure;
+use pericem_core::solvers::stability::{equilibrium, lowest_mode};
 
 mod common;
 use common::{cs, rect, spec};
@@ -63,7 +63,7 @@ fn euler_load(l: f64) -> f64 {
 
 /// The lowest mode in equilibrium under the force `p` (the slider force is a dead load,
 /// not scaled by the load factor).
-fn mode_at(p: f64, l: f64) -> pericem_core::stability::SoftMode {
+fn mode_at(p: f64, l: f64) -> pericem_core::solvers::stability::SoftMode {
     let mut m = column(p, l);
     let r = m.mechanics.solve(&m.body, 1.0);
     assert!(r.failure.is_none(), "{:?}", r.failure);
@@ -73,7 +73,7 @@ fn mode_at(p: f64, l: f64) -> pericem_core::stability::SoftMode {
 /// Buckling load over Euler's for a column of length l, from the zero of the lowest
 /// eigenvalue (which falls linearly with the axial force through the geometric
 /// stiffness), with the mode at half the Euler load.
-fn buckling_ratio(l: f64) -> (f64, pericem_core::stability::SoftMode, f64) {
+fn buckling_ratio(l: f64) -> (f64, pericem_core::solvers::stability::SoftMode, f64) {
     let pe = euler_load(l);
     let (l1, l2) = (0.1, 0.5);
     let a = mode_at(l1 * pe, l);

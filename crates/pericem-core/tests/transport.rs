@@ -2,12 +2,13 @@
 //! reaction (P11), each against a reference that does not come from the code under test:
 //! conservation laws, exact solutions, hand-derived lattice sums, symmetry.
 
-use pericem_core::body::{Body, BodySpec};
+use pericem_core::discretization::body::{Body, BodySpec};
+use pericem_core::discretization::geometry::Shape;
 use pericem_core::error::PericemError;
-use pericem_core::geometry::Shape;
-use pericem_core::properties::Linear;
-use pericem_core::reaction::{Reaction, StepTrigger};
-use pericem_core::transport::{lattice_diffusivity_factor, SteppingPolicy, Transport};
+use pericem_core::physics::properties::Linear;
+use pericem_core::physics::reaction::Reaction;
+use pericem_core::physics::reaction_laws::StepTrigger;
+use pericem_core::physics::transport::{lattice_diffusivity_factor, SteppingPolicy, Transport};
 
 const S: f64 = 0.5;
 

@@ -14,8 +14,11 @@ use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use pericem_core::discretization::{body, horizon};
+use pericem_core::drivers::{coupled as coupling, static_load as static_driver};
 use pericem_core::error::PericemError;
-use pericem_core::{body, coupling, horizon, measures, memory, model, static_driver};
+use pericem_core::physics::measures;
+use pericem_core::{memory, model};
 
 mod timings;
 mod transport_api;

@@ -44,13 +44,14 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde::Deserialize;
 
-use pericem_core::body::{Body, BodySpec};
+use pericem_core::discretization::body::{Body, BodySpec};
+use pericem_core::discretization::geometry::Shape;
 use pericem_core::error::PericemError;
-use pericem_core::geometry::Shape;
 use pericem_core::memory;
-use pericem_core::properties::{Coefficients, Material};
-use pericem_core::reaction::{Reaction, StepTrigger};
-use pericem_core::transport::{SteppingPolicy, Transport};
+use pericem_core::physics::properties::{Coefficients, Material};
+use pericem_core::physics::reaction::Reaction;
+use pericem_core::physics::reaction_laws::StepTrigger;
+use pericem_core::physics::transport::{SteppingPolicy, Transport};
 
 use crate::{flat2, guarded, parse};
 

@@ -1,11 +1,11 @@
 //! Problem builders shared by the integration tests.
 #![allow(dead_code)]
 
-use pericem_core::body::BodySpec;
-use pericem_core::constraints::{ConstraintKind, ConstraintSpec};
-use pericem_core::geometry::Shape;
+use pericem_core::discretization::body::BodySpec;
+use pericem_core::discretization::geometry::Shape;
 use pericem_core::model::ProblemSpec;
-use pericem_core::properties::{Coefficients, Material};
+use pericem_core::physics::constraints::{ConstraintKind, ConstraintSpec};
+use pericem_core::physics::properties::{Coefficients, Material};
 
 /// Nominal material, continuum coefficients, 20 neighbours, no limits, no slits.
 pub fn spec(shape: Shape, spacing: f64, constraints: Vec<ConstraintSpec>) -> ProblemSpec {

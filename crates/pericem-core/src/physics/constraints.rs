@@ -8,8 +8,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::discretization::geometry::{check_point, Shape, P2};
 use crate::error::{input_err, Result};
-use crate::geometry::{check_point, Shape, P2};
 
 /// The kind of condition and its prescribed values (per unit load factor).
 #[derive(Clone, Debug, Serialize, Deserialize)]

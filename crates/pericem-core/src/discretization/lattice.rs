@@ -7,8 +7,8 @@
 //! through its point columns and rows, so anchoring at the centre is what makes a
 //! rectangle's point set mirror-symmetric about both of its centre lines.
 
+use crate::discretization::geometry::{Shape, Slit, P2};
 use crate::error::{input_err, Result};
-use crate::geometry::{Shape, Slit, P2};
 use crate::memory;
 
 /// Lattice points of `shape`, minus those within `width/2` of a slit, in row-major

@@ -27,9 +27,9 @@ use faer::{Conj, MatMut, Par, Side};
 
 use crate::error::{PericemError, Result};
 use crate::memory;
-use crate::profile_cholesky::{envelope_size, ProfileCholesky};
-use crate::supernodal_factor::SupernodalFactor;
-use crate::supernodal_solve::SupernodalSolve;
+use crate::solvers::linalg::envelope::{envelope_size, ProfileCholesky};
+use crate::solvers::linalg::supernodal_factor::SupernodalFactor;
+use crate::solvers::linalg::supernodal_solve::SupernodalSolve;
 
 /// Upper-triangular CSC pattern of a symmetric matrix.
 #[derive(Clone, Debug)]
@@ -711,7 +711,7 @@ mod tests {
     #[test]
     fn paired_symmetric_product_gives_the_bits_of_the_column_by_column_product() {
         for (nx, ny, reach) in [(9, 12, 2), (3, 5, 1)] {
-            let (p0, _) = crate::test_systems::grid_system(nx, ny, reach, 3);
+            let (p0, _) = crate::solvers::linalg::test_systems::grid_system(nx, ny, reach, 3);
             let n = p0.n + 1;
             let mut e: Vec<(usize, usize)> = Vec::new();
             for c in 0..p0.n {

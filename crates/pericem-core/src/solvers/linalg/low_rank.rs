@@ -24,8 +24,8 @@
 //! with partial pivoting. A (near-)singular S, a full rank budget, or a factor without
 //! the split passes (simplicial) makes it refuse; the caller then refactorizes.
 
-use crate::linear_solver::SparseCholesky;
-use crate::supernodal_solve::dot;
+use crate::solvers::linalg::sparse_cholesky::SparseCholesky;
+use crate::solvers::linalg::supernodal_solve::dot;
 
 /// One column of U with its sigma, as `push_many` takes it: up to four (row, value)
 /// entries, how many of them are used, and sigma.
@@ -519,7 +519,7 @@ fn dots<const P: usize, const Q: usize>(a: [&[f64]; P], b: [&[f64]; Q]) -> [[f64
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::linear_solver::Pattern;
+    use crate::solvers::linalg::sparse_cholesky::Pattern;
 
     /// A spring chain; removing and adding springs through the update must equal a
     /// fresh factorization of the changed matrix.
@@ -607,7 +607,7 @@ mod tests {
     #[test]
     fn v_columns_started_at_their_first_row_block_equal_a_fresh_factorization() {
         let band = |p: &Pattern| {
-            let c = crate::linear_solver::OrderingCandidates {
+            let c = crate::solvers::linalg::sparse_cholesky::OrderingCandidates {
                 custom: vec![(0..p.n).collect()],
             };
             SparseCholesky::with_orderings(p.clone(), true, &c).unwrap()
@@ -617,8 +617,8 @@ mod tests {
 
     /// The 9 x 40 grid system factorized in its band (natural) order: (unknowns, factor).
     fn band_factorized_grid() -> (usize, SparseCholesky) {
-        let (p, v) = crate::test_systems::grid_system(9, 40, 2, 5);
-        let band = crate::linear_solver::OrderingCandidates {
+        let (p, v) = crate::solvers::linalg::test_systems::grid_system(9, 40, 2, 5);
+        let band = crate::solvers::linalg::sparse_cholesky::OrderingCandidates {
             custom: vec![(0..p.n).collect()],
         };
         let mut base = SparseCholesky::with_orderings(p.clone(), true, &band).unwrap();
@@ -852,7 +852,7 @@ mod tests {
     }
 
     fn v_columns_started_late_equal_a_fresh_factorization(make: &dyn Fn(&Pattern) -> SparseCholesky, profile: bool) {
-        let (p, mut v) = crate::test_systems::grid_system(9, 40, 2, 5);
+        let (p, mut v) = crate::solvers::linalg::test_systems::grid_system(9, 40, 2, 5);
         let n = p.n;
         let mut base = make(&p);
         base.factorize(&v).unwrap();

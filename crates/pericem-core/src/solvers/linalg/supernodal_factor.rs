@@ -23,9 +23,9 @@
 //! factors agree to rounding (unit tests compare them). A pivot that is not positive
 //! (or not finite) is reported like faer's, as not positive definite.
 
-use crate::linear_solver::Pattern;
 use crate::memory;
-use crate::supernodal_solve::SupernodalSolve;
+use crate::solvers::linalg::sparse_cholesky::Pattern;
+use crate::solvers::linalg::supernodal_solve::SupernodalSolve;
 
 /// Precomputed maps for one sparsity pattern and one supernodal structure.
 #[derive(Clone, Debug)]
@@ -260,12 +260,12 @@ impl SupernodalFactor {
 
 #[cfg(test)]
 mod tests {
-    use crate::linear_solver::SparseCholesky;
+    use crate::solvers::linalg::sparse_cholesky::SparseCholesky;
 
     #[test]
     fn own_factor_equals_faers_to_round_off_and_reports_a_non_positive_pivot() {
         for (nx, ny, reach) in [(9, 40, 2), (5, 7, 1), (1, 30, 3), (17, 30, 2)] {
-            let (p, v) = crate::test_systems::grid_system(nx, ny, reach, 11 + ny as u64);
+            let (p, v) = crate::solvers::linalg::test_systems::grid_system(nx, ny, reach, 11 + ny as u64);
             let mut own = SparseCholesky::new(p.clone(), true).unwrap();
             let mut reference = SparseCholesky::new(p.clone(), true).unwrap();
             reference.use_faer_factorization(true);

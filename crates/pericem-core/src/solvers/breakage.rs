@@ -10,10 +10,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::body::Body;
-use crate::bond_law::BondLaw;
+use crate::discretization::body::Body;
 use crate::error::{input_err, Result};
-use crate::mechanics::{Mechanics, SolveFailure};
+use crate::physics::bond_laws::BondLaw;
+use crate::solvers::mechanics::{Mechanics, SolveFailure};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -144,7 +144,7 @@ pub struct EquilibriumReport {
     pub local_modes: usize,
     pub stabilized_points: usize,
     /// The soft mode of a loss of positive definiteness that was judged structural.
-    pub soft_mode: Option<crate::stability::SoftMode>,
+    pub soft_mode: Option<crate::solvers::stability::SoftMode>,
 }
 
 impl EquilibriumReport {

@@ -4,11 +4,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::breakage::{BreakageSchedule, EquilibriumReport};
+use crate::discretization::geometry::P2;
 use crate::error::{input_err, Result};
-use crate::geometry::P2;
 use crate::model::Model;
-use crate::stability::equilibrium;
+use crate::solvers::breakage::{BreakageSchedule, EquilibriumReport};
+use crate::solvers::stability::equilibrium;
 
 #[derive(Clone, Debug, Serialize)]
 pub struct StepRecord {

@@ -37,8 +37,8 @@
 //! rounding differs from any other exact Cholesky of the same matrix; the unit tests
 //! compare with faer's supernodal factorization on the same ordering.
 
-use crate::linear_solver::Pattern;
 use crate::memory;
+use crate::solvers::linalg::sparse_cholesky::Pattern;
 
 /// Rows per block (the dot products computed together).
 const ROWS: usize = 4;
@@ -137,7 +137,7 @@ impl ProfileCholesky {
             a_to_l,
             inv_diag: memory::filled("the envelope factor's diagonal", n, 0.0)?,
             x: memory::filled("the envelope solve's work space", work, 0.0)?,
-            avx2_fma: crate::supernodal_solve::cpu_has_avx2_fma(),
+            avx2_fma: crate::solvers::linalg::supernodal_solve::cpu_has_avx2_fma(),
         })
     }
 
@@ -592,7 +592,8 @@ impl ProfileCholesky {
             s = dot4::<SIMD>(self.block_rows(i0, lo - fb, i0 - fb), &x[lo..i0]);
         } else {
             for i in i0..i1 {
-                s[i - i0] = crate::supernodal_solve::dot(&l[ptr[i] + lo - fb..ptr[i] + i0 - fb], &x[lo..i0]);
+                s[i - i0] =
+                    crate::solvers::linalg::supernodal_solve::dot(&l[ptr[i] + lo - fb..ptr[i] + i0 - fb], &x[lo..i0]);
             }
         }
         // the block's triangle, written back as one block (the next block's
@@ -891,7 +892,7 @@ fn block_dots<const SIMD: bool>(l: &[f64], rows: [usize; 4], cols: [usize; 4], m
     let mut s = [[0.0; 4]; 4];
     for r in 0..4 {
         for c in 0..4 {
-            s[r][c] = crate::supernodal_solve::dot(&l[rows[r]..rows[r] + m], &l[cols[c]..cols[c] + m]);
+            s[r][c] = crate::solvers::linalg::supernodal_solve::dot(&l[rows[r]..rows[r] + m], &l[cols[c]..cols[c] + m]);
         }
     }
     s
@@ -1022,8 +1023,8 @@ unsafe fn hsum(v: std::arch::x86_64::__m256d) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::linear_solver::SparseCholesky;
-    use crate::test_systems::grid_system;
+    use crate::solvers::linalg::sparse_cholesky::SparseCholesky;
+    use crate::solvers::linalg::test_systems::grid_system;
 
     fn bits(v: &[f64]) -> Vec<u64> {
         v.iter().map(|x| x.to_bits()).collect()

@@ -68,11 +68,11 @@
 //! front speed gives the lattice D to within 1.5 %; the offset is a fixed shift of the
 //! effective boundary, not a change of diffusivity.
 
-use crate::body::Body;
+use crate::discretization::body::Body;
+use crate::discretization::horizon::horizon_over_s;
 use crate::error::{input_err, PericemError, Result};
-use crate::horizon::horizon_over_s;
 use crate::memory;
-use crate::properties::{Coefficients, Linear, Material};
+use crate::physics::properties::{Coefficients, Linear, Material};
 
 /// Most forward-Euler steps one [`Transport::advance`] call may take (steps times
 /// substeps): a guard against a subcycled step many orders of magnitude above the stable
@@ -595,8 +595,8 @@ pub fn lattice_diffusivity_factor(neighbours: usize) -> Result<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::body::BodySpec;
-    use crate::geometry::Shape;
+    use crate::discretization::body::BodySpec;
+    use crate::discretization::geometry::Shape;
 
     fn rect(w: f64, h: f64) -> Body {
         Body::build(&BodySpec {

@@ -23,11 +23,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::body::Body;
-use crate::bond_law::BondLaw;
-use crate::breakage::{solve_with_breakage, BreakageSchedule, EquilibriumReport};
-use crate::geometry::P2;
-use crate::mechanics::{Mechanics, SolveFailure};
+use crate::discretization::body::Body;
+use crate::discretization::geometry::P2;
+use crate::physics::bond_laws::BondLaw;
+use crate::solvers::breakage::{solve_with_breakage, BreakageSchedule, EquilibriumReport};
+use crate::solvers::mechanics::{Mechanics, SolveFailure};
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct SoftMode {

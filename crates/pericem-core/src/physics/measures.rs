@@ -1,10 +1,10 @@
 //! Derived outputs: non-local deformation gradient (P8), damage, and the exact
 //! homogeneous stiffness tensor of the lattice (SCENARIOS.md A2).
 
-use crate::body::Body;
+use crate::discretization::body::Body;
+use crate::discretization::geometry::P2;
+use crate::discretization::horizon::horizon_over_s;
 use crate::error::{input_err, Result};
-use crate::geometry::P2;
-use crate::horizon::horizon_over_s;
 
 /// F_I = [sum_J (x_J - x_I) (x) Xi dV] [sum_J Xi (x) Xi dV]^-1 over all bonds of the
 /// body's bond list (intact or broken). Row-major 2x2 per point.
@@ -113,8 +113,8 @@ pub fn lattice_stiffness(neighbours: usize, spacing: f64) -> Result<[f64; 5]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::body::BodySpec;
-    use crate::geometry::Shape;
+    use crate::discretization::body::BodySpec;
+    use crate::discretization::geometry::Shape;
 
     #[test]
     fn deformation_gradient_is_exact_for_affine_motion() {

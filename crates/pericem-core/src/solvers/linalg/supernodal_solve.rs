@@ -398,9 +398,9 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 #[cfg(test)]
 pub(crate) mod tests {
-    use crate::linear_solver::SparseCholesky;
+    use crate::solvers::linalg::sparse_cholesky::SparseCholesky;
 
-    use crate::test_systems::grid_system;
+    use crate::solvers::linalg::test_systems::grid_system;
 
     fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         a.iter().zip(b.iter()).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
@@ -418,7 +418,7 @@ pub(crate) mod tests {
             own.factorize(&v).unwrap();
             reference.factorize(&v).unwrap();
             // several columns at once (more than one pass of MAX_RHS), and one at a time
-            let k = crate::linear_solver::MAX_RHS + 3;
+            let k = crate::solvers::linalg::sparse_cholesky::MAX_RHS + 3;
             let x_true: Vec<f64> = (0..n * k).map(|i| (i * 37 % 101) as f64 / 50.0 - 1.0).collect();
             let mut b = vec![0.0; n * k];
             for c in 0..k {

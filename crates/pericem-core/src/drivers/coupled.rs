@@ -21,15 +21,16 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::breakage::EquilibriumReport;
+use crate::discretization::geometry::{Shape, P2};
 use crate::error::{input_err, PericemError, Result};
-use crate::geometry::{Shape, P2};
-use crate::mechanics::SolveFailure;
 use crate::memory;
 use crate::model::{Model, ProblemSpec};
-use crate::reaction::{Reaction, StepTrigger};
-use crate::stability::{equilibrium, SoftMode};
-use crate::transport::{SteppingPolicy, Transport};
+use crate::physics::reaction::Reaction;
+use crate::physics::reaction_laws::StepTrigger;
+use crate::physics::transport::{SteppingPolicy, Transport};
+use crate::solvers::breakage::EquilibriumReport;
+use crate::solvers::mechanics::SolveFailure;
+use crate::solvers::stability::{equilibrium, SoftMode};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -416,7 +417,7 @@ impl Coupled {
     /// Properties from c, equilibrium with breakage, infiltration, current lengths.
     fn solve(&mut self, lambda: f64) -> Result<EquilibriumReport> {
         let m = &mut self.model;
-        crate::bond_law::BondLaw::update(&mut m.mechanics.law, &m.body.bonds, m.body.horizon, &m.c);
+        crate::physics::bond_laws::BondLaw::update(&mut m.mechanics.law, &m.body.bonds, m.body.horizon, &m.c);
         self.transport.update_properties(&m.body, &m.c)?;
         let before = m.mechanics.broken_count();
         let rep = equilibrium(
@@ -436,7 +437,7 @@ impl Coupled {
                     self.intact_buf[b.j[k] as usize] += 1;
                 }
             }
-            for p in crate::reaction::exposed_points(&self.intact_buf, &self.initial_bonds)? {
+            for p in crate::physics::reaction::exposed_points(&self.intact_buf, &self.initial_bonds)? {
                 if !self.transport.is_held(p as usize) {
                     self.transport.hold(p as usize)?;
                 }

@@ -28,14 +28,14 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::body::Body;
-use crate::bond_law::BondLaw;
-use crate::constraints::Constraint;
+use crate::discretization::body::Body;
+use crate::discretization::geometry::P2;
 use crate::error::{PericemError, Result};
-use crate::geometry::P2;
-use crate::linear_solver::{OrderingCandidates, Pattern, SparseCholesky};
-use crate::low_rank::{LowRankUpdate, UpdateColumn};
 use crate::memory;
+use crate::physics::bond_laws::BondLaw;
+use crate::physics::constraints::Constraint;
+use crate::solvers::linalg::low_rank::{LowRankUpdate, UpdateColumn};
+use crate::solvers::linalg::sparse_cholesky::{OrderingCandidates, Pattern, SparseCholesky};
 
 mod assembly;
 mod breaks;
@@ -895,7 +895,7 @@ impl<L: BondLaw> Mechanics<L> {
     }
     /// The linear solver (ordering, factor, kernels), for benchmarks that time its
     /// kernels on this system.
-    pub fn linear_solver_mut(&mut self) -> &mut crate::linear_solver::SparseCholesky {
+    pub fn linear_solver_mut(&mut self) -> &mut crate::solvers::linalg::sparse_cholesky::SparseCholesky {
         &mut self.solver
     }
     /// The assembled tangent (upper CSC) and residual.
@@ -959,11 +959,11 @@ impl<L: BondLaw> Mechanics<L> {
 
 #[cfg(test)]
 mod tests {
-    use crate::body::BodySpec;
-    use crate::bond_law::BondLaw;
-    use crate::geometry::Shape;
+    use crate::discretization::body::BodySpec;
+    use crate::discretization::geometry::Shape;
     use crate::model::{Model, ProblemSpec};
-    use crate::properties::{Coefficients, Material};
+    use crate::physics::bond_laws::BondLaw;
+    use crate::physics::properties::{Coefficients, Material};
 
     /// The bond loop keeps a point's gradient entries and diagonal block in registers
     /// over its run of bonds. It must give the bits of the plain loop, which adds every

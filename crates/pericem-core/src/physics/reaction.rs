@@ -24,87 +24,8 @@
 //!   not paste) keep their `c`.
 
 use crate::error::{input_err, Result};
-use crate::properties::{Linear, Material};
+use crate::physics::reaction_laws::{ReactionLaw, StepTrigger};
 
-/// A local reaction law: the first-order rate coefficient `r(c, w) >= 0` [1/yr] with
-/// `dc/dt = -r(c, w) c`.
-pub trait ReactionLaw {
-    fn rate(&self, c: f64, w: f64) -> f64;
-
-    /// Whether a point in state (c, w) reacts now: the coupled driver asks this to
-    /// decide whether a half cycle changed the solid, and so whether the next
-    /// equilibrium solve may be skipped. The default is a positive rate on solid that
-    /// is left; a law with a trigger of its own says so here, so the driver never
-    /// skips a solve the law needs.
-    #[inline]
-    fn reacting(&self, c: f64, w: f64) -> bool {
-        c > 0.0 && self.rate(c, w) > 0.0
-    }
-}
-
-impl<T: ReactionLaw + ?Sized> ReactionLaw for Box<T> {
-    #[inline]
-    fn rate(&self, c: f64, w: f64) -> f64 {
-        (**self).rate(c, w)
-    }
-
-    #[inline]
-    fn reacting(&self, c: f64, w: f64) -> bool {
-        (**self).reacting(c, w)
-    }
-}
-
-impl<T: ReactionLaw + ?Sized> ReactionLaw for &T {
-    #[inline]
-    fn rate(&self, c: f64, w: f64) -> f64 {
-        (**self).rate(c, w)
-    }
-
-    #[inline]
-    fn reacting(&self, c: f64, w: f64) -> bool {
-        (**self).reacting(c, w)
-    }
-}
-
-/// The law of (P11): `r = K(c)` where `w >= threshold` (default 1/2), else 0.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StepTrigger {
-    /// K(c) = pristine + change (1 - c) [1/yr].
-    pub rate: Linear,
-    /// Trigger level of w; reacts when `w >= threshold`.
-    pub threshold: f64,
-}
-
-impl StepTrigger {
-    pub fn new(rate: Linear) -> StepTrigger {
-        StepTrigger { rate, threshold: 0.5 }
-    }
-
-    pub fn from_material(material: &Material) -> StepTrigger {
-        StepTrigger::new(material.reaction_rate)
-    }
-}
-
-impl ReactionLaw for StepTrigger {
-    #[inline]
-    fn rate(&self, c: f64, w: f64) -> f64 {
-        if w >= self.threshold {
-            self.rate.at(c)
-        } else {
-            0.0
-        }
-    }
-
-    /// Wet (w at or above the trigger) solid that is left reacts, whatever K(c): the
-    /// trigger of (P11) decides, so a zero rate still counts as reacting (the driver
-    /// then solves, as it must where K(c) becomes positive later in a study's range).
-    #[inline]
-    fn reacting(&self, c: f64, w: f64) -> bool {
-        w >= self.threshold && c > 0.0
-    }
-}
-
-/// The reaction driver: a law and the per-point reacting flags.
 #[derive(Clone, Debug)]
 pub struct Reaction<L: ReactionLaw = StepTrigger> {
     law: L,
@@ -218,6 +139,7 @@ pub fn exposed_points(intact: &[u32], initial: &[u32]) -> Result<Vec<u32>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::physics::properties::Linear;
 
     /// A law with another trigger: reacts only from w = 0.8 on, at a constant rate.
     struct LateTrigger;

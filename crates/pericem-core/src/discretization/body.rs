@@ -6,10 +6,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::discretization::geometry::{check_point, Shape, Slit, P2};
+use crate::discretization::horizon::horizon_over_s;
+use crate::discretization::lattice::lattice_points;
 use crate::error::{input_err, PericemError, Result};
-use crate::geometry::{check_point, Shape, Slit, P2};
-use crate::horizon::horizon_over_s;
-use crate::lattice::lattice_points;
 use crate::memory;
 
 /// Most lattice points a body may have: the estimate of [`BodySpec::estimated_points`]
