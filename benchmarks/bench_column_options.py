@@ -1,7 +1,7 @@
 """Benchmark: what a set of column options costs per run, on the rows of a study design.
 
 Runs the first ``--rows`` samples of a column study's design (by default the S2 design of
-``studies/s2_sobol``) with the column's default options and with the options given by
+``data/studies/s2_sobol``) with the column's default options and with the options given by
 ``--set KEY=VALUE`` (``pericem study create --set``'s parser and option check), interleaved
 A, B, A, B, ... in one process, ``--repeats`` times. It prints, per setting, the median
 over the repeats of the total time over the rows, and the ratio B / A from the same run,
@@ -40,7 +40,7 @@ def _total(rows: list[dict], options: dict) -> tuple[float, list]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--study", default="studies/s2_sobol", help="column study whose design rows are run")
+    ap.add_argument("--study", default="data/studies/s2_sobol", help="column study whose design rows are run")
     ap.add_argument("--rows", type=int, default=48)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument(

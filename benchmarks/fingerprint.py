@@ -54,7 +54,7 @@ def fingerprint(study_dir: str | None, n_samples: int) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    found = sorted(glob.glob("studies/s2_*"))
+    found = sorted(glob.glob("data/studies/s2_*"))
     ap.add_argument("--study", default=found[0] if found else None, help="S2 study directory (its sample matrix)")
     ap.add_argument("--samples", type=int, default=32)
     ap.add_argument("--out", help="write the fingerprint here")

@@ -9,7 +9,7 @@ from pericem.coupled import run_coupled
 from pericem.deck import parse
 from pericem.scenarios import column
 
-#: An S2 input (sample 53 of studies/s2_sobol, to 4 digits) where the one-step
+#: An S2 input (sample 53 of data/studies/s2_sobol, to 4 digits) where the one-step
 #: prediction fails 21 % before the exact path.
 CASCADE = {
     "E": 32.67,

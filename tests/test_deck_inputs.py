@@ -92,7 +92,15 @@ def test_the_test_hook_models_keep_their_json_options(tmp_path):
     assert parse_set(['a="x"', "b=[1, 2]"]) == {"a": "x", "b": [1, 2]}  # no model: JSON as before
 
 
-@pytest.mark.parametrize("path", sorted(glob.glob(str(REPO / "studies" / "*" / "study.json"))))
+STORED_STUDIES = sorted(glob.glob(str(REPO / "data" / "studies" / "*" / "study.json")))
+
+
+def test_the_stored_studies_are_found():
+    # an empty glob (a moved folder) would leave the next test with no cases, passing vacuously
+    assert len(STORED_STUDIES) >= 5
+
+
+@pytest.mark.parametrize("path", STORED_STUDIES)
 def test_the_stored_studies_options_still_validate_unchanged(path):
     """Reruns stay bit-identical: a stored option validates to the same value and type."""
     d = json.loads(Path(path).read_text())
