@@ -50,17 +50,29 @@ def a8(calibration):
 # --- A7 ---------------------------------------------------------------------------------
 
 
-def test_a7_calibrated_c_d_meets_the_target_at_every_time(calibration, a7):
+def test_a7_calibration_record_describes_the_run_at_its_value(calibration, a7):
+    # bookkeeping only: the residual is the calibration's own objective at its optimum,
+    # so it is no evidence that C_d is right (the next tests check that)
     assert calibration["calibrated"] is True
     assert not calibration["bracket_edge"]
-    assert calibration["residual"] < A7.TOLERANCE
-    assert np.all(a7["max_error"] < A7.TOLERANCE), a7["max_error"]
     assert set(A7.TIMES) <= set(a7["times"].tolist())
-    # the residual is the max error of a rerun at the calibrated value (same computation)
     compared = np.isin(a7["times"], A7.TIMES)
     assert a7["max_error"][compared].max() == pytest.approx(calibration["residual"], rel=1e-9)
     # the judged set is most of the annulus, not a token few points
     assert a7["judged"].sum() > 0.7 * a7["free"].sum()
+
+
+#: Times the calibration never saw, between and beyond its own (A7.TIMES).
+HELD_OUT_TIMES = (0.75, 1.5, 3.0, 7.0, 20.0)
+
+
+def test_a7_calibrated_c_d_predicts_the_bessel_series_at_times_it_was_not_fitted_to(calibration):
+    assert not set(HELD_OUT_TIMES) & set(A7.TIMES)
+    r = A7.run(calibration["value"], problem=A7._Problem(S, 20, HELD_OUT_TIMES))
+    assert r["times"].tolist() == list(HELD_OUT_TIMES)
+    assert np.all(r["max_error"] < A7.TOLERANCE), r["max_error"]
+    # one parameter, no overfit: the unseen times are no worse than the fitted ones
+    assert r["max_error"].max() <= 1.1 * calibration["residual"], (r["max_error"], calibration["residual"])
 
 
 def test_a7_calibrated_c_d_is_the_bulk_lattice_value(calibration):

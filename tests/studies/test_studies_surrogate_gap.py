@@ -67,10 +67,20 @@ def test_surrogate_gap_finds_a_step_the_polynomial_cannot_hold():
     xp, yp, _, _ = pool_from_study(study, "y", pool="all")
     ref = fit_pce_select(xp[:600], yp[:600], UVW, range(1, 5), q=1.0)
     np.testing.assert_array_equal(t["ST_pce"], ref.sobol()["ST"])
-    # a jump keeps part of its variance beyond degree 4 (its Legendre coefficients
-    # decay like 1/k): the residual is a sizeable share of the step's own variance
+    # a jump keeps part of its variance beyond the PCE's degree (its Legendre
+    # coefficients decay like 1/k): on the runs it was not fitted to, the PCE misses what
+    # the L2 projection of the step onto degree <= p misses, by hand from
+    # int_a^1 P_k = (P_{k-1}(a) - P_{k+1}(a)) / (2k + 1), E[P_k^2] = 1 / (2k + 1) on U(-1, 1),
+    # plus the regression's excess, about terms / size on unseen points
     step = 0.2 * (x[:, 2] > 0.3)
-    assert 0.05 < summary["residual_var_other"] * np.var(f(x)) / np.var(step) < 1.0
+    share = summary["residual_var_other"] * np.var(f(x)) / np.var(step)
+    leg = np.polynomial.legendre.legval
+    a, p_deg = 0.3, summary["degree"]
+    c = [0.2 * (leg(a, np.eye(k + 2)[k - 1]) - leg(a, np.eye(k + 2)[k + 1])) / 2 for k in range(1, p_deg + 1)]
+    held = sum(ck**2 / (2 * k + 1) for k, ck in enumerate(c, 1)) / (0.04 * 0.35 * 0.65)
+    missed = 1.0 - held  # 0.1203 at degree 4 (0.185 at degree 3)
+    assert p_deg == 4
+    assert 0.98 * missed <= share <= missed * (1 + 2 * summary["terms"] / summary["size"]), (share, missed)
     assert t.loc["w", "residual"] > 20 * max(t.loc["u", "residual"], t.loc["v", "residual"])
     # changing u or v always changes the output; changing w only when it crosses 0.3
     a, b = x[0::8], x[7::8]
