@@ -3,6 +3,10 @@ Latin hypercube, through Dask, with their analyses and figures."""
 
 from __future__ import annotations
 
+import numpy as np
+import pytest
+from scipy import stats
+
 from pericem.studies import (
     Study,
     analyze_study,
@@ -39,8 +43,26 @@ def test_a_column_study_reports_the_flaw_its_options_select():
 def test_s3_column_small_latin_hypercube(tmp_path):
     s = Study.create(tmp_path / "s3", model="column", sampler="lhs", n=24, seed=3, options={"t_max": 1.0})
     run_study(s, workers=2, progress=False)
+    df = s.dataframe()
+    # each stored row is its own sample's run: fresh in-process runs (no Dask) of a few
+    # rows, a censored one among them, give the same bits
+    x, names = s.samples(), s.inputs.names
+    column = get_model("column").load()
+    for i in (0, 11, 23):
+        fresh = column(dict(zip(names, map(float, x[i]))), dict(s.definition.options))
+        row = df[df["sample"] == i].iloc[0]
+        assert [row[k] for k in names] == x[i].tolist()
+        assert (row["criterion"], bool(row["censored"])) == (fresh["criterion"], fresh["censored"]), i
+        np.testing.assert_array_equal([row["t_f"], row["t_F"]], [fresh["t_f"], fresh["t_F"]])
+    # physics: the first break comes before failure, and it is set by wetting, so its
+    # rank order follows D (t_f ~ 1/D; censored rows, the slowest, at t_max)
+    done = ~df["censored"].to_numpy(bool)
+    assert done.sum() >= 12
+    assert np.all(df["t_f"][done] < df["t_F"][done])
+    t_f = np.where(done, df["t_f"], 1.0)
+    assert stats.spearmanr(df["D"], t_f)[0] < -0.9
     summ = uncertainty_summary(s)
     assert summ["n"] == 24
     q = summ["quantities"]
-    assert set(q) >= {"t_f", "t_F"}
+    assert q["t_F"]["censored_fraction"] == pytest.approx(1 - done.mean())
     assert plot_study(s, "joint", tmp_path / "joint.png").stat().st_size > 1000
