@@ -36,9 +36,12 @@ def test_a7_held_edges_at_half_the_lattice_spacing_would_miss_at_n44(monkeypatch
 
 
 def test_a7_spec_lattice_is_unchanged_by_the_held_edge_rule():
-    # at s = 0.5 the edge in cm and s/2 are the same number, so N = 20's calibration stands
+    # at s = 0.5 the edge in cm and s/2 are the same number, so N = 20's calibration
+    # stands: a fresh calibration finds the packaged C_d again (to the search's xatol)
     assert a7.HELD_EDGE == 0.5 / 2
-    assert a7.default_bracket(20) == a7.BRACKET
+    packaged = coefficients.load(coefficients.DEFAULT_PATH)["c_d"]
+    assert packaged["calibrated"] and "s = 0.5, N = 20" in packaged["scenario"]
+    assert abs(a7.calibrate_c_d(0.5, 20)["value"] - packaged["value"]) <= 1e-3
 
 
 def test_a7_calibration_on_the_bracket_edge_is_not_called_calibrated():

@@ -22,6 +22,7 @@ from pericem.studies.analysis import (
     lognormal_fit,
     minimum_warning_time,
     qoi_values,
+    sobol_from_outputs,
     uncertainty_summary,
 )
 from pericem.studies.execution import run_study
@@ -131,7 +132,15 @@ def test_uncertainty_summary_with_censoring(studies):
 
 def test_censoring_effect_is_reported_and_zero_without_censoring(studies):
     ce = censoring_effect(studies["sobol"], "t_F", factors=(1.0, 2.0), num_resamples=20)
-    assert ce.attrs["censored_fraction"] > 0
+    df = studies["sobol"].dataframe().sort_values("sample")
+    cens = df["censored"].to_numpy(bool)
+    assert ce.attrs["censored_fraction"] == pytest.approx(cens.mean()) and 0 < cens.mean() < 1
+    # the indices under each rule are those of the outputs with f t_max put in by hand
+    t_F = df["t_F"].to_numpy(float)
+    st = [sobol_from_outputs(COLUMN_INPUTS, np.where(cens, f * T_MAX, t_F), num_resamples=20).ST for f in (1, 2)]
+    np.testing.assert_allclose(ce["ST@1tmax"], st[0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(ce["ST@2tmax"], st[1], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(ce["max_abs_dST"], np.abs(st[1] - st[0]), rtol=1e-12, atol=1e-15)
     assert ce.set_index("input").loc["D", "max_abs_dST"] > 0
     none = censoring_effect(studies["sobol_nocens"], "t_F", num_resamples=20)
     assert none.attrs["censored_fraction"] == 0
