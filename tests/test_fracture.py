@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pericem import coefficients as _coefficients
 from pericem.problem import solve_static
 from pericem.scenarios import bending, compression, notched_bending
 
@@ -142,8 +143,15 @@ def test_a5_c_c_calibration_meets_sigma_c_or_says_why_not(a5_calibration):
         assert rec["peak_cap_without_compressive_limit"] < sigma_c
         assert rec["achieved"] <= rec["peak_cap_without_compressive_limit"] * (1 + 1e-9)
         assert abs(rec["residual"] - (rec["achieved"] / sigma_c - 1)) < 1e-12
-        # the value returned gives sigma_c in the specimen that cannot split
-        assert abs(rec["residual_without_splitting"]) <= 0.02
+        # the value returned gives sigma_c in the specimen that cannot split. Its own
+        # residual there is the secant's stopping rule, so check it by runs the secant
+        # never made: without splitting the peak is set by the compressive bond limit
+        # alone and is proportional to C_c, so 0.8 and 1.25 times the value give 0.8 and
+        # 1.25 sigma_c (to the calibration's 0.2 %; measured 1e-5 and 3e-4)
+        base = _coefficients.values()
+        for f in (0.8, 1.25):
+            r = compression.run(S, dict(base, c_c=f * rec["value"]), tension_limit=False)
+            assert r["peak_stress"] / (f * sigma_c) == pytest.approx(1.0, abs=2e-3), (f, r["peak_stress"])
 
 
 def test_a5_splits_before_the_peak_and_ends_in_a_classified_failure():
