@@ -265,13 +265,20 @@ def test_an_unstable_transport_step_is_refused_in_the_specs_terms():
         column.run(dt=0.05, t_max=2.0)
 
 
-def test_subcycling_is_exact_below_the_bound_and_completes_above_it():
+def test_subcycling_is_exact_below_the_bound_and_converges_above_it():
     a, b = column.run(t_max=0.6), column.run(t_max=0.6, subcycle=True)
     assert (a.t_f, a.t_F, a.criterion) == (b.t_f, b.t_F, b.criterion)
     counts = lambda r: {k: v for k, v in r.stats.items() if not k.endswith("_s")}  # noqa: E731
     assert counts(a) == counts(b)
-    c = column.run(dt=0.05, t_max=2.0, subcycle=True)
-    assert c.t_f is not None and c.t_F is not None
+    # above the bound (dt = 0.05 and 0.025; the plain run refuses both, the bound falls
+    # to 0.016 by t = 0.5) the subcycled run completes and converges to the fine-step run
+    # `a` (dt = 0.001): t_f within one step, t_F within three, its error falling at about
+    # first order as dt halves (measured 0.125 -> 0.050)
+    coarse, finer = (column.run(dt=dt, t_max=2.0, subcycle=True) for dt in (0.05, 0.025))
+    assert abs(coarse.t_f - a.t_f) <= 0.05 and abs(finer.t_f - a.t_f) <= 0.025
+    err_coarse, err_finer = abs(coarse.t_F - a.t_F), abs(finer.t_F - a.t_F)
+    assert err_coarse <= 3 * 0.05 and err_finer <= 3 * 0.025, (coarse.t_F, finer.t_F, a.t_F)
+    assert err_finer < 0.6 * err_coarse, (coarse.t_F, finer.t_F, a.t_F)
 
 
 def test_cli_reports_an_unstable_step_once_and_writes_nothing(tmp_path):
