@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from pericem import calibrate, coefficients
-from pericem.scenarios import column
+from pericem.scenarios import bending, column
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -74,10 +74,17 @@ def test_a_calibration_for_another_n_starts_from_the_continuum(tmp_path):
 
 def test_calibrate_c_k_at_another_neighbour_count_meets_timoshenko():
     # the slope is linear in C_k (every stiffness scales with it), so the check run at the
-    # result must meet the Timoshenko slope to round-off, whatever the lattice
+    # result meets the Timoshenko slope to round-off whatever the lattice: that shows the
+    # linearity only, the fit is its own target
     rec = calibrate.calibrate_c_k(0.5, 36, dict(coefficients.CONTINUUM))
     assert abs(rec["residual"]) < 1e-6
     assert "N = 36" in rec["scenario"]
+    # independent runs with the value at N = 36 on two other resolutions: within 2 %, the
+    # slope's resolution spread on this lattice (measured -1.5 % at s = 1, +1.2 % at 0.25;
+    # a C_k 3 % off fails at one of them)
+    for s in (1.0, 0.25):
+        r = bending.run(s, 36, coefficients=dict(coefficients.CONTINUUM, c_k=rec["value"]))
+        assert abs(r["slope"] / r["slope_timoshenko"] - 1) < 0.02, (s, r["slope"], r["slope_timoshenko"])
     rec20 = calibrate.calibrate_c_k(0.5, 20, dict(coefficients.CONTINUUM))
     assert rec["value"] != pytest.approx(rec20["value"], rel=1e-3)  # the coefficient depends on N
 
