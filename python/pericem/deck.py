@@ -336,7 +336,7 @@ class Deck:
 def _body(scenario: str) -> tuple[tuple[float, ...], str, str]:
     """The lengths a spacing must divide for `scenario`'s lattice to fit its body, the
     body in words, and what goes wrong otherwise (the lattice is anchored at the body's
-    centre, lattice.rs)."""
+    centre, discretization/lattice.rs)."""
     short = "so the lattice would stop short of its edges"
     if scenario == "column":
         WIDTH, HEIGHT = geometry.COLUMN_WIDTH, geometry.COLUMN_HEIGHT

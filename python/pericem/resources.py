@@ -1,15 +1,15 @@
 """A run's size, memory and time, estimated from its lattice before any is built.
 
-A lattice of spacing s has two points per s x s cell (lattice.rs), so a W x H rectangle
-holds ((2W/s + 1)(2H/s + 1) + 1) / 2 points when s divides it. The horizon holds N
-neighbours, so h = s sqrt(N / (2 pi)) (horizon.rs: pi h^2 * 2/s^2 = N), and a point
-within h of the boundary misses the neighbours outside: of the N/2 bonds per point a
-fraction (2 / (3 pi)) h P / A is lost (P the perimeter, A the area; the continuum
-count of pairs within h in a rectangle). The stiffness is factored in a band ordering
-along the body's long axis (mechanics.rs, profile_cholesky.rs): every row of the
-factor reaches back over the unknowns of a strip h high across the short side w, so
-the factor holds about ENVELOPE_FILL * unknowns * 4 w m / s entries (m = h/s, 2
-unknowns a point).
+A lattice of spacing s has two points per s x s cell (discretization/lattice.rs), so a
+W x H rectangle holds ((2W/s + 1)(2H/s + 1) + 1) / 2 points when s divides it. The
+horizon holds N neighbours, so h = s sqrt(N / (2 pi)) (discretization/horizon.rs:
+pi h^2 * 2/s^2 = N), and a point within h of the boundary misses the neighbours
+outside: of the N/2 bonds per point a fraction (2 / (3 pi)) h P / A is lost (P the
+perimeter, A the area; the continuum count of pairs within h in a rectangle). The
+stiffness is factored in a band ordering along the body's long axis (mechanics.rs,
+profile_cholesky.rs): every row of the factor reaches back over the unknowns of a strip
+h high across the short side w, so the factor holds about
+ENVELOPE_FILL * unknowns * 4 w m / s entries (m = h/s, 2 unknowns a point).
 
 Measured (2-core AMD EPYC VM, 2026-12-22, the core built that day; the column to
 failure with subcycle = true; memory: the peak RSS (VmHWM) over the run less the peak
@@ -110,13 +110,13 @@ def _seconds(t: float) -> str:
 
 def rectangle_points(width: float, height: float, spacing: float) -> int:
     """Points of the two-points-per-cell lattice of a `width` x `height` rectangle
-    whose sides `spacing` divides (exact; lattice.rs)."""
+    whose sides `spacing` divides (exact; discretization/lattice.rs)."""
     a, b = round(2 * width / spacing) + 1, round(2 * height / spacing) + 1
     return (a * b + 1) // 2
 
 
 def horizon_ratio(neighbours: int) -> float:
-    """m = h / s of an N-neighbour horizon: pi m^2 s^2 * 2 / s^2 = N (horizon.rs)."""
+    """m = h / s of an N-neighbour horizon: pi m^2 s^2 * 2 / s^2 = N (discretization/horizon.rs)."""
     return math.sqrt(neighbours / (2.0 * math.pi))
 
 

@@ -11,7 +11,7 @@ Decisions (documented, measured at s = 0.5, N = 20):
 - Width 4 cm (8 cells). A bar conducts less than the bulk along its axis: its surface
   points miss the bonds that would cross the surface. The bar's own diffusivity is the
   cross-section mean of (dV / (2 V_h)) kappa sum_J Xi_x^2 / |Xi| (continuum limit of
-  (P9), ``transport.rs``), which this module computes from the body's bonds
+  (P9), ``physics/transport.rs``), which this module computes from the body's bonds
   (:func:`bar_factor`, independently of the transport code): relative to the bulk it is
   0.767, 0.833, 0.870, 0.910, 0.931, 0.965 for widths 1, 1.5, 2, 3, 4, 8 cm. The front
   scales with the square root: at width 2 it would run 6.7 % (0.75 cm at 100 yr) behind
