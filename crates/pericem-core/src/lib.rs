@@ -25,6 +25,7 @@ pub mod discretization {
 pub mod physics {
     pub mod bond_laws;
     pub mod constraints;
+    pub mod fields;
     pub mod measures;
     pub mod properties;
     pub mod reaction;
@@ -41,7 +42,9 @@ pub mod solvers {
 
 pub mod drivers {
     pub mod coupled;
+    pub mod reactive_transport;
     pub mod static_load;
+    pub mod transport_only;
 }
 
 pub mod error;

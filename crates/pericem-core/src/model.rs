@@ -8,7 +8,9 @@ use crate::discretization::geometry::Shape;
 use crate::error::{input_err, Result};
 use crate::memory;
 use crate::physics::bond_laws::LinearBrittle;
+use crate::physics::bond_laws::{BondLaw, BondLawInputs, BondLawName, FromInputs};
 use crate::physics::constraints::{Constraint, ConstraintSpec};
+use crate::physics::fields::PointFields;
 use crate::physics::properties::{Coefficients, Material};
 use crate::solvers::mechanics::{Mechanics, SolverOptions};
 
@@ -24,6 +26,9 @@ pub struct StateRegion {
 #[serde(deny_unknown_fields)]
 pub struct ProblemSpec {
     pub body: BodySpec,
+    /// The bond law by name (default: the published linear brittle law).
+    #[serde(default)]
+    pub bond_law: BondLawName,
     pub material: Material,
     pub coefficients: Coefficients,
     #[serde(default)]
@@ -51,18 +56,44 @@ fn yes() -> bool {
     true
 }
 
-pub struct Model {
+/// A mechanical problem with bond law `L` (by default the published linear brittle law).
+pub struct Model<L: BondLaw = LinearBrittle> {
     /// Whether any fracture limit is active (the breakage schedule runs).
     pub fracture: bool,
     pub spec_breakage: crate::solvers::breakage::BreakageSchedule,
     pub body: Body,
     pub c: Vec<f64>,
-    pub mechanics: Mechanics<LinearBrittle>,
+    pub mechanics: Mechanics<L>,
 }
 
-impl Model {
-    /// The model of a specification ([`ProblemSpec::validate`] first).
-    pub fn build(spec: &ProblemSpec) -> Result<Model> {
+impl Model<LinearBrittle> {
+    /// The model of a specification with the published law ([`ProblemSpec::validate`]
+    /// first). A specification that names another law is refused here: build it with
+    /// [`Model::named`] for that law's type, or run it through a driver, which
+    /// dispatches on the name.
+    pub fn build(spec: &ProblemSpec) -> Result<Model<LinearBrittle>> {
+        if spec.bond_law != BondLawName::LinearBrittle {
+            return input_err(
+                "bond_law",
+                format!("names {:?}; Model::build builds the linear brittle law", spec.bond_law),
+            );
+        }
+        Self::named(spec)
+    }
+}
+
+impl<L: FromInputs> Model<L> {
+    /// The model of a specification with law `L` built from the specification.
+    pub fn named(spec: &ProblemSpec) -> Result<Model<L>> {
+        Self::with_law(spec, L::from_inputs)
+    }
+}
+
+impl<L: BondLaw> Model<L> {
+    /// The model of a specification with a law that `make_law` builds from the
+    /// specification's inputs (how code outside the crate runs a law of its own;
+    /// [`ProblemSpec::validate`] first).
+    pub fn with_law(spec: &ProblemSpec, make_law: impl FnOnce(&BondLawInputs) -> Result<L>) -> Result<Model<L>> {
         spec.validate()?;
         let body = Body::build(&spec.body)?;
         let n = body.n_points();
@@ -99,15 +130,15 @@ impl Model {
                 slider: None,
             })
             .collect();
-        let law = LinearBrittle::try_with_limits(
-            spec.material,
-            spec.coefficients,
-            &body.bonds,
-            body.horizon,
-            &c,
-            spec.tension_limit,
-            spec.compression_limit,
-        )?;
+        let law = make_law(&BondLawInputs {
+            material: &spec.material,
+            coefficients: &spec.coefficients,
+            tension_limit: spec.tension_limit,
+            compression_limit: spec.compression_limit,
+            bonds: &body.bonds,
+            horizon: body.horizon,
+            fields: PointFields::solid(&c),
+        })?;
         let mechanics = Mechanics::new(&body, law, constraints, mech, unbreakable, spec.solver.clone())?;
         Ok(Model {
             fracture: spec.tension_limit || spec.compression_limit,
@@ -116,6 +147,31 @@ impl Model {
             c,
             mechanics,
         })
+    }
+
+    /// Recomputes the bond parameters from the point fields (`species` empty where no
+    /// transport runs).
+    pub fn update_bond_law(&mut self, species: &[&[f64]]) {
+        let fields = PointFields::new(&self.c, species);
+        self.mechanics.law.update(&self.body.bonds, self.body.horizon, &fields);
+    }
+
+    /// Advances the bond law's history to the current (accepted) equilibrium; nothing
+    /// for a law without history ([`BondLaw::HAS_HISTORY`]).
+    pub fn accept_equilibrium(&mut self) {
+        if !L::HAS_HISTORY {
+            return;
+        }
+        let b = &self.body.bonds;
+        let u = &self.mechanics.u;
+        let lengths: Vec<f64> = (0..b.len())
+            .map(|k| {
+                let (i, j) = (b.i[k] as usize, b.j[k] as usize);
+                let d = [b.xi0[k][0] + u[j][0] - u[i][0], b.xi0[k][1] + u[j][1] - u[i][1]];
+                d[0].hypot(d[1])
+            })
+            .collect();
+        self.mechanics.law.accept(&lengths, &self.mechanics.intact);
     }
 }
 

@@ -117,49 +117,34 @@ fn solve_static<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let spec: String = problem_json.to_string();
     let stop: Option<String> = stop_rule_json.map(|s| s.to_string());
-    let (m, recs, wall) = guarded(py, move || {
+    let out = guarded(py, move || {
         let s: model::ProblemSpec = parse(&spec)?;
         let stop: Option<static_driver::StopRule> = match stop {
             Some(j) => Some(parse(&j)?),
             None => None,
         };
-        let t0 = std::time::Instant::now();
-        let mut m = model::Model::build(&s)?;
-        let recs = static_driver::run_static(&mut m, &load_factors, &s.breakage, stop.as_ref())?;
-        Ok((m, recs, t0.elapsed().as_secs_f64()))
+        static_driver::run_static_spec(&s, &load_factors, stop.as_ref())
     })?;
+    let recs = &out.records;
+    let bools = |v: &[bool]| v.iter().map(|&b| b as u8).collect::<Vec<u8>>();
     let d = PyDict::new(py);
-    let body = &m.body;
-    let mech = &m.mechanics;
-    d.set_item("points", PyArray1::from_vec(py, flat2(&body.points)?))?;
-    d.set_item("u", PyArray1::from_vec(py, flat2(&mech.u)?))?;
-    let f = measures::deformation_gradient(body, &mech.u);
+    d.set_item("points", PyArray1::from_vec(py, flat2(&out.points)?))?;
+    d.set_item("u", PyArray1::from_vec(py, flat2(&out.u)?))?;
     d.set_item(
         "F",
         PyArray1::from_vec(
             py,
-            f.iter()
+            out.deformation_gradient
+                .iter()
                 .flat_map(|x| [x[0][0], x[0][1], x[1][0], x[1][1]])
                 .collect::<Vec<f64>>(),
         ),
     )?;
-    d.set_item(
-        "damage",
-        PyArray1::from_vec(py, measures::damage(body, &mech.mech_bond, &mech.intact)),
-    )?;
-    d.set_item(
-        "intact",
-        PyArray1::from_vec(py, mech.intact.iter().map(|&b| b as u8).collect::<Vec<u8>>()),
-    )?;
-    d.set_item("c", PyArray1::from_vec(py, m.c.clone()))?;
-    d.set_item(
-        "mechanical",
-        PyArray1::from_vec(py, mech.mech.iter().map(|&b| b as u8).collect::<Vec<u8>>()),
-    )?;
-    d.set_item(
-        "detached",
-        PyArray1::from_vec(py, mech.detached.iter().map(|&b| b as u8).collect::<Vec<u8>>()),
-    )?;
+    d.set_item("damage", PyArray1::from_vec(py, out.damage.clone()))?;
+    d.set_item("intact", PyArray1::from_vec(py, bools(&out.intact)))?;
+    d.set_item("c", PyArray1::from_vec(py, out.c.clone()))?;
+    d.set_item("mechanical", PyArray1::from_vec(py, bools(&out.mechanical)))?;
+    d.set_item("detached", PyArray1::from_vec(py, bools(&out.detached)))?;
     d.set_item(
         "load_factor",
         PyArray1::from_vec(py, recs.iter().map(|r| r.load_factor).collect::<Vec<f64>>()),
@@ -216,18 +201,15 @@ fn solve_static<'py>(
         })
         .collect();
     d.set_item("failures", failures)?;
-    d.set_item(
-        "constraint_names",
-        mech.constraints.iter().map(|c| c.name.clone()).collect::<Vec<String>>(),
-    )?;
-    d.set_item("n_unknowns", mech.n_unknowns())?;
-    d.set_item("pattern_nnz", mech.pattern_nnz())?;
-    d.set_item("factor_nnz", mech.factor_nnz())?;
-    d.set_item("n_factorizations", mech.n_factorizations())?;
-    d.set_item("penalty_eps", mech.penalty_eps())?;
-    d.set_item("horizon", body.horizon)?;
-    d.set_item("dv", body.dv)?;
-    d.set_item("wall_s", wall)?;
+    d.set_item("constraint_names", out.constraint_names.clone())?;
+    d.set_item("n_unknowns", out.n_unknowns)?;
+    d.set_item("pattern_nnz", out.pattern_nnz)?;
+    d.set_item("factor_nnz", out.factor_nnz)?;
+    d.set_item("n_factorizations", out.n_factorizations)?;
+    d.set_item("penalty_eps", out.penalty_eps)?;
+    d.set_item("horizon", out.horizon)?;
+    d.set_item("dv", out.dv)?;
+    d.set_item("wall_s", out.wall_s)?;
     Ok(d)
 }
 

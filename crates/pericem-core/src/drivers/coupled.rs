@@ -22,11 +22,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::discretization::geometry::{Shape, P2};
+use crate::drivers::reactive_transport::{Conductances, ReactiveTransport};
 use crate::error::{input_err, PericemError, Result};
 use crate::memory;
 use crate::model::{Model, ProblemSpec};
+use crate::physics::bond_laws::{BondLaw, BondLawInputs, FromInputs, LinearBrittle, WithBondLaw};
 use crate::physics::reaction::Reaction;
-use crate::physics::reaction_laws::StepTrigger;
+use crate::physics::reaction_laws::{FromMaterial, ReactionLaw, ReactionLawName, StepTrigger, WithReactionLaw};
 use crate::physics::transport::{SteppingPolicy, Transport};
 use crate::solvers::breakage::EquilibriumReport;
 use crate::solvers::mechanics::SolveFailure;
@@ -51,6 +53,9 @@ pub struct TransportOptions {
     /// Subcycle a dt above the stable bound (true) or refuse it (false).
     #[serde(default)]
     pub subcycle: bool,
+    /// The reaction law by name (default: the published step trigger at w = 1/2).
+    #[serde(default)]
+    pub reaction_law: ReactionLawName,
 }
 
 fn yes() -> bool {
@@ -315,11 +320,12 @@ pub struct CoupledOutcome {
     pub failure_mode: Option<SoftMode>,
 }
 
-/// A coupled simulation: model, transport and reaction state, and the clock.
-pub struct Coupled {
-    pub model: Model,
-    pub transport: Transport,
-    pub reaction: Reaction<StepTrigger>,
+/// A coupled simulation with bond law `L` and reaction law `R`: the model, the transport
+/// and reaction state (advanced by the fractional step that transport-only runs take
+/// too), and the clock.
+pub struct Coupled<L: BondLaw = LinearBrittle, R: ReactionLaw = StepTrigger> {
+    pub model: Model<L>,
+    pub reactive: ReactiveTransport<R>,
     pub time: f64,
     opts: TransportOptions,
     initial_bonds: Vec<u32>,
@@ -329,18 +335,32 @@ pub struct Coupled {
     reaction_pending: bool,
 }
 
-impl Coupled {
-    /// The simulation of a specification ([`CoupledSpec::validate`] first).
-    pub fn build(spec: &CoupledSpec) -> Result<Coupled> {
+impl<L: FromInputs, R: FromMaterial> Coupled<L, R> {
+    /// The simulation of a specification with laws `L` and `R` built from it.
+    pub fn named(spec: &CoupledSpec) -> Result<Coupled<L, R>> {
+        let reaction_law = R::from_material(&spec.problem.material)?;
+        Self::with_laws(spec, L::from_inputs, reaction_law)
+    }
+}
+
+impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
+    /// The simulation of a specification with a bond law that `make_law` builds from
+    /// the specification's inputs and the given reaction law (how code outside the
+    /// crate runs laws of its own; [`CoupledSpec::validate`] first).
+    pub fn with_laws(
+        spec: &CoupledSpec,
+        make_law: impl FnOnce(&BondLawInputs) -> Result<L>,
+        reaction_law: R,
+    ) -> Result<Coupled<L, R>> {
         spec.validate()?;
         let t = &spec.transport;
-        let model = Model::build(&spec.problem)?;
+        let model = Model::with_law(&spec.problem, make_law)?;
         let body = &model.body;
         let mut transport = Transport::from_material(body, &spec.problem.material, &spec.problem.coefficients)?;
         if t.subcycle {
             transport.set_policy(SteppingPolicy::Subcycle { safety: 1.0 })?;
         }
-        let mut reaction = Reaction::new(StepTrigger::from_material(&spec.problem.material), body.n_points());
+        let mut reaction = Reaction::new(reaction_law, body.n_points());
         for s in &t.sources {
             for p in body.select(s) {
                 transport.hold(p as usize)?;
@@ -362,8 +382,7 @@ impl Coupled {
         let n = body.n_points();
         Ok(Coupled {
             model,
-            transport,
-            reaction,
+            reactive: ReactiveTransport::new(transport, Some(reaction), Conductances::AtSolve),
             time: 0.0,
             opts: t.clone(),
             initial_bonds,
@@ -379,7 +398,7 @@ impl Coupled {
     fn unstable_step(&self, e: PericemError, h: f64) -> PericemError {
         match e {
             PericemError::Input { ref field, .. } if field == "dt" => {
-                let bound = self.transport.stable_dt();
+                let bound = self.reactive.transport.stable_dt();
                 PericemError::Input {
                     field: "transport.dt".into(),
                     message: format!(
@@ -403,12 +422,10 @@ impl Coupled {
         let h = 0.5 * self.opts.dt;
         let mut reacted = false;
         for _ in 0..self.opts.half_steps {
-            if let Err(e) = self.transport.advance(h, 1) {
-                return Err(self.unstable_step(e, h));
+            match self.reactive.step(&self.model.body, h, &mut self.model.c) {
+                Ok(step) => reacted |= step.reacted,
+                Err(e) => return Err(self.unstable_step(e, h)),
             }
-            // the law's trigger, on the state the step starts from
-            reacted = reacted || self.reaction.any_reacting(self.transport.w(), &self.model.c);
-            self.reaction.advance(h, self.transport.w(), &mut self.model.c)?;
             self.time += h;
         }
         Ok(reacted)
@@ -417,8 +434,8 @@ impl Coupled {
     /// Properties from c, equilibrium with breakage, infiltration, current lengths.
     fn solve(&mut self, lambda: f64) -> Result<EquilibriumReport> {
         let m = &mut self.model;
-        crate::physics::bond_laws::BondLaw::update(&mut m.mechanics.law, &m.body.bonds, m.body.horizon, &m.c);
-        self.transport.update_properties(&m.body, &m.c)?;
+        m.update_bond_law(&[self.reactive.transport.w()]);
+        self.reactive.refresh_conductances(&m.body, &m.c)?;
         let before = m.mechanics.broken_count();
         let rep = equilibrium(
             &mut m.mechanics,
@@ -438,13 +455,14 @@ impl Coupled {
                 }
             }
             for p in crate::physics::reaction::exposed_points(&self.intact_buf, &self.initial_bonds)? {
-                if !self.transport.is_held(p as usize) {
-                    self.transport.hold(p as usize)?;
+                if !self.reactive.transport.is_held(p as usize) {
+                    self.reactive.transport.hold(p as usize)?;
                 }
             }
         }
         if rep.failure.is_none() {
-            self.transport.set_lengths(&m.body, &m.mechanics.u)?;
+            m.accept_equilibrium();
+            self.reactive.transport.set_lengths(&m.body, &m.mechanics.u)?;
         }
         Ok(rep)
     }
@@ -457,17 +475,56 @@ impl Coupled {
             label: label.to_string(),
             time: self.time,
             u: memory::collect(what, self.model.mechanics.u.iter().copied())?,
-            w: memory::collect(what, self.transport.w().iter().copied())?,
+            w: memory::collect(what, self.reactive.transport.w().iter().copied())?,
             c: memory::collect(what, self.model.c.iter().copied())?,
             intact: memory::collect(what, self.model.mechanics.intact.iter().copied())?,
         })
     }
 }
 
-/// Runs a coupled simulation to t_max, failure or the cycle limit.
+/// Runs a coupled simulation to t_max, failure or the cycle limit, with the bond and
+/// reaction laws the specification names.
 pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
-    let t0 = std::time::Instant::now();
-    let mut sim = Coupled::build(spec)?;
+    spec.problem.bond_law.with(WithBond { spec })
+}
+
+struct WithBond<'a> {
+    spec: &'a CoupledSpec,
+}
+
+impl WithBondLaw for WithBond<'_> {
+    type Output = Result<CoupledOutcome>;
+    fn call<L: FromInputs>(self) -> Self::Output {
+        self.spec.transport.reaction_law.with(WithBoth::<L> {
+            spec: self.spec,
+            bond_law: std::marker::PhantomData,
+        })
+    }
+}
+
+struct WithBoth<'a, L> {
+    spec: &'a CoupledSpec,
+    bond_law: std::marker::PhantomData<L>,
+}
+
+impl<L: FromInputs> WithReactionLaw for WithBoth<'_, L> {
+    type Output = Result<CoupledOutcome>;
+    fn call<R: FromMaterial>(self) -> Self::Output {
+        let t0 = std::time::Instant::now();
+        run(Coupled::<L, R>::named(self.spec)?, self.spec, t0)
+    }
+}
+
+/// Runs a built simulation of `spec` (any laws) to t_max, failure or the cycle limit.
+pub fn run_built<L: BondLaw, R: ReactionLaw>(sim: Coupled<L, R>, spec: &CoupledSpec) -> Result<CoupledOutcome> {
+    run(sim, spec, std::time::Instant::now())
+}
+
+fn run<L: BondLaw, R: ReactionLaw>(
+    mut sim: Coupled<L, R>,
+    spec: &CoupledSpec,
+    t0: std::time::Instant,
+) -> Result<CoupledOutcome> {
     let ro = &spec.run;
     let mut stats = RunStats::default();
     let mut out = CoupledOutcome {

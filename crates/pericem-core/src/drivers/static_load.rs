@@ -6,7 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::discretization::geometry::P2;
 use crate::error::{input_err, Result};
-use crate::model::Model;
+use crate::model::{Model, ProblemSpec};
+use crate::physics::bond_laws::{BondLaw, FromInputs, WithBondLaw};
+use crate::physics::measures;
 use crate::solvers::breakage::{BreakageSchedule, EquilibriumReport};
 use crate::solvers::stability::equilibrium;
 
@@ -75,8 +77,8 @@ pub fn validate_load_factors(load_factors: &[f64]) -> Result<()> {
 /// Stops at the first failed solve (the failure is in its record) or by the stop rule.
 /// The load factors and the rule are checked first ([`validate_load_factors`],
 /// [`StopRule::validate`]); the schedule was checked with the model's specification.
-pub fn run_static(
-    model: &mut Model,
+pub fn run_static<L: BondLaw>(
+    model: &mut Model<L>,
     load_factors: &[f64],
     schedule: &BreakageSchedule,
     stop: Option<&StopRule>,
@@ -92,6 +94,9 @@ pub fn run_static(
     for &lf in load_factors {
         let report = equilibrium(&mut model.mechanics, &model.body, lf, fracture, schedule, &mut work);
         let failed = report.failure.is_some();
+        if !failed {
+            model.accept_equilibrium();
+        }
         let reactions = model.mechanics.constraint_forces(&model.body, lf);
         let done = match stop {
             Some(s) => {
@@ -113,4 +118,76 @@ pub fn run_static(
         }
     }
     Ok(out)
+}
+
+/// A static run's records and its final state.
+#[derive(Clone, Debug, Serialize)]
+pub struct StaticOutcome {
+    /// One record per load factor solved.
+    pub records: Vec<StepRecord>,
+    pub points: Vec<P2>,
+    /// Final displacements, deformation gradients (row-major 2 x 2) and damage.
+    pub u: Vec<P2>,
+    pub deformation_gradient: Vec<[[f64; 2]; 2]>,
+    pub damage: Vec<f64>,
+    pub intact: Vec<bool>,
+    pub c: Vec<f64>,
+    /// Whether each point takes part in mechanics, and whether it is detached.
+    pub mechanical: Vec<bool>,
+    pub detached: Vec<bool>,
+    pub constraint_names: Vec<String>,
+    pub n_unknowns: usize,
+    pub pattern_nnz: usize,
+    pub factor_nnz: usize,
+    pub n_factorizations: usize,
+    pub penalty_eps: f64,
+    pub horizon: f64,
+    pub dv: f64,
+    pub wall_s: f64,
+}
+
+/// Builds the model of `spec` with the bond law it names, runs [`run_static`] on it with
+/// the specification's breakage schedule, and returns the records and the final state.
+pub fn run_static_spec(spec: &ProblemSpec, load_factors: &[f64], stop: Option<&StopRule>) -> Result<StaticOutcome> {
+    spec.bond_law.with(StaticRun {
+        spec,
+        load_factors,
+        stop,
+    })
+}
+
+struct StaticRun<'a> {
+    spec: &'a ProblemSpec,
+    load_factors: &'a [f64],
+    stop: Option<&'a StopRule>,
+}
+
+impl WithBondLaw for StaticRun<'_> {
+    type Output = Result<StaticOutcome>;
+    fn call<L: FromInputs>(self) -> Self::Output {
+        let t0 = std::time::Instant::now();
+        let mut m = Model::<L>::named(self.spec)?;
+        let records = run_static(&mut m, self.load_factors, &self.spec.breakage, self.stop)?;
+        let (body, mech) = (&m.body, &m.mechanics);
+        Ok(StaticOutcome {
+            records,
+            points: body.points.clone(),
+            u: mech.u.clone(),
+            deformation_gradient: measures::deformation_gradient(body, &mech.u),
+            damage: measures::damage(body, &mech.mech_bond, &mech.intact),
+            intact: mech.intact.clone(),
+            c: m.c.clone(),
+            mechanical: mech.mech.clone(),
+            detached: mech.detached.clone(),
+            constraint_names: mech.constraints.iter().map(|c| c.name.clone()).collect(),
+            n_unknowns: mech.n_unknowns(),
+            pattern_nnz: mech.pattern_nnz(),
+            factor_nnz: mech.factor_nnz(),
+            n_factorizations: mech.n_factorizations(),
+            penalty_eps: mech.penalty_eps(),
+            horizon: body.horizon,
+            dv: body.dv,
+            wall_s: t0.elapsed().as_secs_f64(),
+        })
+    }
 }

@@ -972,6 +972,7 @@ mod tests {
     #[test]
     fn run_accumulation_gives_the_bits_of_per_bond_accumulation() {
         let mut sp = ProblemSpec {
+            bond_law: Default::default(),
             body: BodySpec {
                 shape: Shape::Rectangle {
                     min: [0.0, 0.0],

@@ -10,6 +10,7 @@ use pericem_core::physics::properties::{Coefficients, Material};
 /// Nominal material, continuum coefficients, 20 neighbours, no limits, no slits.
 pub fn spec(shape: Shape, spacing: f64, constraints: Vec<ConstraintSpec>) -> ProblemSpec {
     ProblemSpec {
+        bond_law: Default::default(),
         body: BodySpec {
             shape,
             spacing,

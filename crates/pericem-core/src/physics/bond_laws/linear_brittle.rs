@@ -1,7 +1,8 @@
 //! The linear elastic, brittle bond of MODEL.md (P2)-(P6).
 
-use super::BondLaw;
+use super::{BondLaw, BondLawInputs, FromInputs};
 use crate::discretization::body::Bonds;
+use crate::physics::fields::PointFields;
 use crate::physics::properties::{Coefficients, Material};
 
 /// The per-bond parameters of `LinearBrittle`.
@@ -82,7 +83,7 @@ impl LinearBrittle {
             params: crate::memory::filled("the bond parameters", n, LinearBond::default())?,
             scale: coefficients.c_k * material.youngs_modulus.pristine / horizon,
         };
-        law.update(bonds, horizon, c);
+        law.update(bonds, horizon, &PointFields::solid(c));
         Ok(law)
     }
 }
@@ -90,7 +91,8 @@ impl LinearBrittle {
 impl BondLaw for LinearBrittle {
     type Bond = LinearBond;
 
-    fn update(&mut self, bonds: &Bonds, horizon: f64, c: &[f64]) {
+    fn update(&mut self, bonds: &Bonds, horizon: f64, fields: &PointFields) {
+        let c = fields.c;
         let m = &self.material;
         let cf = &self.coefficients;
         let sh = horizon.sqrt();
@@ -144,5 +146,19 @@ impl BondLaw for LinearBrittle {
 
     fn stiffness_scale(&self) -> f64 {
         self.scale
+    }
+}
+
+impl FromInputs for LinearBrittle {
+    fn from_inputs(inputs: &BondLawInputs) -> crate::error::Result<Self> {
+        LinearBrittle::try_with_limits(
+            *inputs.material,
+            *inputs.coefficients,
+            inputs.bonds,
+            inputs.horizon,
+            inputs.fields.c,
+            inputs.tension_limit,
+            inputs.compression_limit,
+        )
     }
 }

@@ -1,10 +1,17 @@
 //! Reaction laws: the local rate `r(c, w) >= 0` [1/yr] of `dc/dt = -r c` and the law's
-//! own trigger. A new law is a new file here implementing [`ReactionLaw`]; the driver
-//! ([`crate::physics::reaction::Reaction`]) integrates any law, so it needs no change.
+//! own trigger. A new law is a new file here implementing [`ReactionLaw`] and
+//! [`FromMaterial`], plus its name in [`ReactionLawName`] and one arm in
+//! [`ReactionLawName::with`]; the integrator ([`crate::physics::reaction::Reaction`]) and
+//! the drivers take any law, so they need no change.
 
 mod step_trigger;
 
 pub use step_trigger::StepTrigger;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::Result;
+use crate::physics::properties::Material;
 
 /// A local reaction law: the first-order rate coefficient `r(c, w) >= 0` [1/yr] with
 /// `dc/dt = -r(c, w) c`.
@@ -43,5 +50,34 @@ impl<T: ReactionLaw + ?Sized> ReactionLaw for &T {
     #[inline]
     fn reacting(&self, c: f64, w: f64) -> bool {
         (**self).reacting(c, w)
+    }
+}
+
+/// A reaction law a specification can name and build from its material.
+pub trait FromMaterial: ReactionLaw + Sized + 'static {
+    fn from_material(material: &Material) -> Result<Self>;
+}
+
+/// The reaction laws a specification can name (the transport's `"reaction_law"`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReactionLawName {
+    /// The published law (P11): K(c) where w >= 1/2.
+    #[default]
+    StepTrigger,
+}
+
+/// Code generic over the reaction law, to be run with the law a specification names.
+pub trait WithReactionLaw {
+    type Output;
+    fn call<R: FromMaterial>(self) -> Self::Output;
+}
+
+impl ReactionLawName {
+    /// Runs `code` with the named law's type: the one place a name becomes a type.
+    pub fn with<V: WithReactionLaw>(self, code: V) -> V::Output {
+        match self {
+            ReactionLawName::StepTrigger => code.call::<StepTrigger>(),
+        }
     }
 }

@@ -2,7 +2,7 @@
 //! (`H(0) = 1`, so a point exactly on the diffusion front reacts and the reaction front
 //! `c = 1/2` stays on the diffusion front `w = 1/2`).
 
-use super::ReactionLaw;
+use super::{FromMaterial, ReactionLaw};
 use crate::physics::properties::{Linear, Material};
 
 /// The law of (P11): `r = K(c)` where `w >= threshold` (default 1/2), else 0.
@@ -40,5 +40,11 @@ impl ReactionLaw for StepTrigger {
     #[inline]
     fn reacting(&self, c: f64, w: f64) -> bool {
         w >= self.threshold && c > 0.0
+    }
+}
+
+impl FromMaterial for StepTrigger {
+    fn from_material(material: &Material) -> crate::error::Result<Self> {
+        Ok(StepTrigger::from_material(material))
     }
 }

@@ -1,0 +1,104 @@
+//! The transport-only driver (A7, A8) takes the coupled column's own fractional step
+//! (`drivers::reactive_transport`). References: the exact solution of (P11) under a
+//! constant rate, water conservation against the recorded inflow, and the step-for-step
+//! equality of the driver with a hand-written loop over `ReactiveTransport::step`.
+
+use pericem_core::discretization::body::Body;
+use pericem_core::drivers::reactive_transport::{Conductances, ReactiveTransport};
+use pericem_core::drivers::transport_only::{run_transport, run_transport_with, TransportSpec};
+use pericem_core::physics::properties::Linear;
+use pericem_core::physics::reaction::Reaction;
+use pericem_core::physics::reaction_laws::StepTrigger;
+use pericem_core::physics::transport::Transport;
+
+/// A 4 x 2 cm bar, wetted from its left edge, nominal material, 20 neighbours.
+fn bar(reaction: bool) -> TransportSpec {
+    serde_json::from_value(serde_json::json!({
+        "body": {"shape": {"kind": "rectangle", "min": [0.0, 0.0], "max": [4.0, 2.0]},
+                 "spacing": 0.5, "neighbours": 20},
+        "material": {"youngs_modulus": {"pristine": 30.0, "change": -19.0},
+                     "toughness": {"pristine": 0.0028, "change": -0.00075},
+                     "compressive_strength": {"pristine": 0.035, "change": -0.0085},
+                     "diffusivity": {"pristine": 1.4, "change": 15.3},
+                     "reaction_rate": {"pristine": 22.0, "change": 31.0},
+                     "shrinkage": 0.002},
+        "coefficients": {"c_k": 9.0, "c_t": 0.96, "c_c": 1.19, "c_d": 5.7},
+        "sources": [{"region": {"kind": "rectangle", "min": [-0.1, -0.1], "max": [0.1, 2.1]}}],
+        "dt": 1.0e-3,
+        "times": [0.05, 0.1, 0.2],
+        "reaction": reaction,
+        "policy": "subcycle",
+    }))
+    .unwrap()
+}
+
+#[test]
+fn a_constant_rate_on_held_water_gives_the_exact_exponential() {
+    let mut spec = bar(true);
+    spec.material.reaction_rate = Linear::constant(22.0);
+    // every point held wet: w = 1 everywhere, so c = exp(-K t) at every point
+    spec.sources[0].region =
+        serde_json::from_value(serde_json::json!({"kind": "rectangle", "min": [-1.0, -1.0], "max": [5.0, 3.0]}))
+            .unwrap();
+    let out = run_transport(&spec).unwrap();
+    let n = out.points.len();
+    for (k, &t) in spec.times.iter().enumerate() {
+        let exact = (-22.0 * t).exp();
+        for &c in &out.c[k * n..(k + 1) * n] {
+            assert!((c - exact).abs() <= 1e-12 * exact, "t = {t}: c = {c}, exact {exact}");
+        }
+    }
+}
+
+#[test]
+fn water_is_conserved_against_the_inflow_of_the_held_points() {
+    let out = run_transport(&bar(true)).unwrap();
+    for k in 0..out.total_water.len() {
+        let change = out.total_water[k] - out.total_water0;
+        assert!(out.inflow[k] > 0.0);
+        assert!(
+            (change - out.inflow[k]).abs() <= 1e-12 * out.inflow[k],
+            "time {k}: change {change}, inflow {}",
+            out.inflow[k]
+        );
+    }
+}
+
+#[test]
+fn the_driver_is_the_fractional_step_of_the_coupled_column() {
+    // the driver's run, against a loop over the same `ReactiveTransport::step` that
+    // `Coupled` takes, with the conductances refreshed every step (D depends on c)
+    let spec = bar(true);
+    let out = run_transport(&spec).unwrap();
+    let body = Body::build(&spec.body).unwrap();
+    let n = body.n_points();
+    let mut t = Transport::from_material(&body, &spec.material, &spec.coefficients).unwrap();
+    for p in body.select(&spec.sources[0].region) {
+        t.hold_value(p as usize, 1.0).unwrap();
+    }
+    t.set_policy(pericem_core::physics::transport::SteppingPolicy::Subcycle { safety: 1.0 })
+        .unwrap();
+    let reaction = Reaction::new(StepTrigger::from_material(&spec.material), n);
+    let mut split = ReactiveTransport::new(t, Some(reaction), Conductances::EveryStep);
+    let mut c = vec![1.0; n];
+    let mut time = 0.0;
+    for (k, &target) in spec.times.iter().enumerate() {
+        let m = out.steps[k] as usize;
+        let h = (target - time) / m as f64;
+        for _ in 0..m {
+            split.step(&body, h, &mut c).unwrap();
+        }
+        time = target;
+        assert_eq!(&out.w[k * n..(k + 1) * n], split.transport.w());
+        assert_eq!(&out.c[k * n..(k + 1) * n], &c[..]);
+    }
+    // and the reaction moved: the wet end leached, the dry end did not
+    assert!(c.iter().any(|&x| x < 0.5) && c.contains(&1.0));
+}
+
+#[test]
+fn without_a_reaction_the_solid_stays_pristine() {
+    let out = run_transport_with::<StepTrigger>(&bar(true), None).unwrap();
+    assert!(out.c.iter().all(|&x| x == 1.0));
+    assert!(out.w.iter().any(|&x| x > 0.0 && x < 1.0));
+}
