@@ -89,7 +89,7 @@ fn the_driver_is_the_fractional_step_of_the_coupled_column() {
             split.step(&body, h, &mut c).unwrap();
         }
         time = target;
-        assert_eq!(&out.w[k * n..(k + 1) * n], split.transport.w());
+        assert_eq!(&out.w[k * n..(k + 1) * n], split.water().w());
         assert_eq!(&out.c[k * n..(k + 1) * n], &c[..]);
     }
     // and the reaction moved: the wet end leached, the dry end did not
@@ -101,4 +101,39 @@ fn without_a_reaction_the_solid_stays_pristine() {
     let out = run_transport_with::<StepTrigger>(&bar(true), None).unwrap();
     assert!(out.c.iter().all(|&x| x == 1.0));
     assert!(out.w.iter().any(|&x| x > 0.0 && x < 1.0));
+}
+
+#[test]
+fn a_second_species_leaves_the_water_unchanged_and_a_copy_of_water_follows_it_exactly() {
+    let spec = bar(true);
+    let body = Body::build(&spec.body).unwrap();
+    let n = body.n_points();
+    let wetted = || {
+        let mut t = Transport::from_material(&body, &spec.material, &spec.coefficients).unwrap();
+        for p in body.select(&spec.sources[0].region) {
+            t.hold_value(p as usize, 1.0).unwrap();
+        }
+        t.set_policy(pericem_core::physics::transport::SteppingPolicy::Subcycle { safety: 1.0 })
+            .unwrap();
+        t
+    };
+    let law = || Some(Reaction::new(StepTrigger::from_material(&spec.material), n));
+    let mut one = ReactiveTransport::new(wetted(), law(), Conductances::EveryStep);
+    let mut two = ReactiveTransport::new(wetted(), law(), Conductances::EveryStep);
+    assert_eq!(two.add_species(wetted()).unwrap(), 1);
+    let (mut c1, mut c2) = (vec![1.0; n], vec![1.0; n]);
+    for _ in 0..200 {
+        one.step(&body, 1.0e-3, &mut c1).unwrap();
+        two.step(&body, 1.0e-3, &mut c2).unwrap();
+    }
+    assert_eq!(one.water().w(), two.water().w());
+    assert_eq!(c1, c2);
+    assert_eq!(two.species()[1].w(), two.water().w());
+    assert_eq!(two.values().len(), 2);
+    // a species on another body is refused
+    let mut finer = bar(true).body;
+    finer.spacing = 0.25;
+    let other = Body::build(&finer).unwrap();
+    let foreign = Transport::from_material(&other, &spec.material, &spec.coefficients).unwrap();
+    assert!(two.add_species(foreign).is_err());
 }

@@ -398,7 +398,7 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
     fn unstable_step(&self, e: PericemError, h: f64) -> PericemError {
         match e {
             PericemError::Input { ref field, .. } if field == "dt" => {
-                let bound = self.reactive.transport.stable_dt();
+                let bound = self.reactive.water().stable_dt();
                 PericemError::Input {
                     field: "transport.dt".into(),
                     message: format!(
@@ -434,7 +434,7 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
     /// Properties from c, equilibrium with breakage, infiltration, current lengths.
     fn solve(&mut self, lambda: f64) -> Result<EquilibriumReport> {
         let m = &mut self.model;
-        m.update_bond_law(&[self.reactive.transport.w()]);
+        m.update_bond_law(&self.reactive.values());
         self.reactive.refresh_conductances(&m.body, &m.c)?;
         let before = m.mechanics.broken_count();
         let rep = equilibrium(
@@ -455,14 +455,16 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
                 }
             }
             for p in crate::physics::reaction::exposed_points(&self.intact_buf, &self.initial_bonds)? {
-                if !self.reactive.transport.is_held(p as usize) {
-                    self.reactive.transport.hold(p as usize)?;
+                if !self.reactive.water().is_held(p as usize) {
+                    self.reactive.water_mut().hold(p as usize)?;
                 }
             }
         }
         if rep.failure.is_none() {
             m.accept_equilibrium();
-            self.reactive.transport.set_lengths(&m.body, &m.mechanics.u)?;
+            for t in self.reactive.species_mut() {
+                t.set_lengths(&m.body, &m.mechanics.u)?;
+            }
         }
         Ok(rep)
     }
@@ -475,7 +477,7 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
             label: label.to_string(),
             time: self.time,
             u: memory::collect(what, self.model.mechanics.u.iter().copied())?,
-            w: memory::collect(what, self.reactive.transport.w().iter().copied())?,
+            w: memory::collect(what, self.reactive.water().w().iter().copied())?,
             c: memory::collect(what, self.model.c.iter().copied())?,
             intact: memory::collect(what, self.model.mechanics.intact.iter().copied())?,
         })

@@ -13,6 +13,12 @@
 //!    of `c` is below 2.2e-308;
 //! 3. with [`Conductances::EveryStep`], the conductances from the new `c` (P10).
 //!
+//! Transport holds a list of species, each a [`Transport`] on the same body with its
+//! own diffusivity, held points and values; species 0 is the water saturation w of
+//! (P9), the one the reaction's trigger reads and fracture-driven infiltration holds.
+//! Every species takes step 1 in turn, in list order, so a species added to the list
+//! leaves the others' arithmetic unchanged.
+//!
 //! When the conductances follow `c` is the one difference between the drivers, and it
 //! is explicit: the column refreshes them at each mechanical solve, together with the
 //! bond properties (MODEL.md section 7, step (2)), so [`Conductances::AtSolve`]; a
@@ -39,50 +45,92 @@ pub enum Conductances {
 pub struct StepReport {
     /// Whether any point reacted by the law's own trigger, on the state after transport.
     pub reacted: bool,
-    /// Transport substeps taken in this step (1 unless subcycling).
+    /// Most transport substeps a species took in this step (1 unless subcycling).
     pub substeps: usize,
 }
 
-/// Transport with an optional reaction, advanced by the fractional step.
+/// The transported species with an optional reaction, advanced by the fractional step.
 #[derive(Clone, Debug)]
 pub struct ReactiveTransport<R: ReactionLaw> {
-    pub transport: Transport,
-    /// The reaction (None: water diffusion only).
+    /// The transported species; species 0 is water (module docs).
+    species: Vec<Transport>,
+    /// The reaction (None: transport only).
     pub reaction: Option<Reaction<R>>,
     conductances: Conductances,
 }
 
 impl<R: ReactionLaw> ReactiveTransport<R> {
-    pub fn new(transport: Transport, reaction: Option<Reaction<R>>, conductances: Conductances) -> Self {
+    /// Water transport alone, with the reaction (if any).
+    pub fn new(water: Transport, reaction: Option<Reaction<R>>, conductances: Conductances) -> Self {
         ReactiveTransport {
-            transport,
+            species: vec![water],
             reaction,
             conductances,
         }
     }
 
+    /// Adds a transported species (after the ones already there); returns its index.
+    /// It must be built on the same body as the water.
+    pub fn add_species(&mut self, species: Transport) -> Result<usize> {
+        let water = &self.species[0];
+        if species.n_points() != water.n_points() || species.step_cost_bonds() != water.step_cost_bonds() {
+            return crate::error::input_err("species", "is not transported on the body of the water");
+        }
+        self.species.push(species);
+        Ok(self.species.len() - 1)
+    }
+
+    /// Species 0, the water saturation w.
+    pub fn water(&self) -> &Transport {
+        &self.species[0]
+    }
+
+    pub fn water_mut(&mut self) -> &mut Transport {
+        &mut self.species[0]
+    }
+
+    /// Every transported species, water first.
+    pub fn species(&self) -> &[Transport] {
+        &self.species
+    }
+
+    /// Every transported species, mutable (the list itself is fixed by `add_species`).
+    pub fn species_mut(&mut self) -> &mut [Transport] {
+        &mut self.species
+    }
+
+    /// The values of every species, water first: the `species` of a law's
+    /// [`crate::physics::fields::PointFields`].
+    pub fn values(&self) -> Vec<&[f64]> {
+        self.species.iter().map(|t| t.w()).collect()
+    }
+
     /// One fractional step of length `h` on the solid state `c` (module docs). An error
     /// of the transport (a step above the stable bound) leaves `c` unchanged.
     pub fn step(&mut self, body: &Body, h: f64, c: &mut [f64]) -> Result<StepReport> {
-        let r = self.transport.advance(h, 1)?;
+        let mut substeps = 0;
+        for t in &mut self.species {
+            substeps = substeps.max(t.advance(h, 1)?.substeps_per_step);
+        }
         let mut reacted = false;
         if let Some(re) = &self.reaction {
-            reacted = re.any_reacting(self.transport.w(), c);
-            re.advance(h, self.transport.w(), c)?;
+            let w = self.species[0].w();
+            reacted = re.any_reacting(w, c);
+            re.advance(h, w, c)?;
             flush_subnormal(c);
             if self.conductances == Conductances::EveryStep {
-                self.transport.update_properties(body, c)?;
+                self.refresh_conductances(body, c)?;
             }
         }
-        Ok(StepReport {
-            reacted,
-            substeps: r.substeps_per_step,
-        })
+        Ok(StepReport { reacted, substeps })
     }
 
-    /// Recomputes the conductances from `c` (P10).
+    /// Recomputes every species' conductances from `c` (P10).
     pub fn refresh_conductances(&mut self, body: &Body, c: &[f64]) -> Result<()> {
-        self.transport.update_properties(body, c)
+        for t in &mut self.species {
+            t.update_properties(body, c)?;
+        }
+        Ok(())
     }
 }
 

@@ -384,7 +384,7 @@ pub fn run_transport_with<R: crate::physics::reaction_laws::ReactionLaw>(
             }
         }
         time = target;
-        let t = &split.transport;
+        let t = split.water();
         out.steps.push(m as u64);
         out.substeps.push(most_sub);
         out.w.extend_from_slice(t.w());
