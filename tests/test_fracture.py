@@ -166,3 +166,20 @@ def test_a5_splits_before_the_peak_and_ends_in_a_classified_failure():
     assert len(fails) == 1 and past.failures[-1] in notched_bending.FAILURES
     assert past.load_factor[-1] < 0.03
     assert compression.barrelling(r) > 0.0  # the free sides bulged outward
+
+
+@pytest.mark.parametrize("tension_limit", [False, True])
+def test_a5_secant_out_of_runs_returns_a_c_c_that_was_run_with_its_own_run(tension_limit):
+    # A tolerance no run meets forces the exit by max_runs. The C_c returned must be one
+    # of the runs made (the next secant candidate was never run), the nearest to the
+    # target, and its peak must be what a fresh run at that C_c gives.
+    base = _coefficients.values()
+    target = 35e-3
+    c, r, hist = compression._secant_c_c(S, base, target, tension_limit, 1e-12, 2)
+    assert len(hist) == 2 and all(abs(h["peak_stress"] / target - 1) > 1e-12 for h in hist)
+    assert c in [h["c_c"] for h in hist]
+    assert abs(r["peak_stress"] / target - 1) == min(abs(h["peak_stress"] / target - 1) for h in hist)
+    fresh = compression.run(S, dict(base, c_c=c), tension_limit=tension_limit)
+    assert fresh["peak_stress"] == r["peak_stress"]
+    with pytest.raises(ValueError):
+        compression._secant_c_c(S, base, target, tension_limit, 1e-12, 0)

@@ -272,13 +272,24 @@ def _secant_c_c(
     max_runs: int,
     neighbours: int = 20,
 ):
+    """Secant iteration on C_c for the peak mean stress `target`, at most `max_runs` runs.
+
+    Returns (C_c, its run, the history of runs). The C_c returned is always one that was
+    run, with that run: the converged one, or, when `max_runs` ran out first, the run
+    whose peak is nearest the target (the next secant candidate was never run, so it is
+    not returned)."""
+    if max_runs < 1:
+        raise ValueError(f"max_runs must be at least 1, got {max_runs}")
     c = _coefficients.CONTINUUM["c_c"]
     hist = []
-    r = None
+    best = None
     for _ in range(max_runs):
         r = run(spacing, dict(base, c_c=c), tension_limit=tension_limit, neighbours=neighbours)
         hist.append({"c_c": c, "peak_stress": r["peak_stress"]})
-        if abs(r["peak_stress"] / target - 1.0) <= tolerance:
+        miss = abs(r["peak_stress"] / target - 1.0)
+        if best is None or miss < best[0]:
+            best = (miss, c, r)
+        if miss <= tolerance:
             break
         if len(hist) == 1:
             c_new = c * target / r["peak_stress"]
@@ -289,6 +300,7 @@ def _secant_c_c(
                 b["c_c"] + (target - b["peak_stress"]) / slope if slope > 0 else b["c_c"] * target / b["peak_stress"]
             )
         c = c_new
+    _, c, r = best
     return c, r, hist
 
 
