@@ -154,8 +154,19 @@ mod tests {
         let c = lattice_stiffness(20, 0.5).unwrap();
         assert!((c[0] - c[2]).abs() < 1e-12 * c[0]);
         assert!(c[3].abs() < 1e-12 * c[0] && c[4].abs() < 1e-12 * c[0]);
+        // by hand from the N = 20 shells (radius r in units of s; per shell the sums of
+        // n_x^4 and n_x^2 n_y^2): 4 at 1/sqrt2 (1, 1), 4 at 1 (2, 0), 4 at sqrt2 (1, 1),
+        // 8 at sqrt(10)/2 (4 (1 + 81)/100, 8 * 9/100); weight r, factor s dV / (2 V_h)
+        // with dV = s^2/2, V_h = pi h^2 = 10 s^2
+        let (r1, r3, r4) = (0.5f64.sqrt(), 2f64.sqrt(), 10f64.sqrt() / 2.0);
+        let c1111 = r1 + 2.0 + r3 + 3.28 * r4;
+        let c1122 = r1 + r3 + 0.72 * r4;
+        let s = 0.5;
+        let f = s * (s * s / 2.0) / (2.0 * 10.0 * s * s);
+        assert!((c[0] - f * c1111).abs() < 1e-12 * c[0], "{} vs {}", c[0], f * c1111);
+        assert!((c[1] - f * c1122).abs() < 1e-12 * c[1], "{} vs {}", c[1], f * c1122);
         // SCENARIOS.md A2: C1111/C1122 = 2.86 for N = 20 (3 would be isotropic)
-        assert!((c[0] / c[1] - 2.86).abs() < 0.01, "{}", c[0] / c[1]);
+        assert!((c[0] / c[1] - 2.86).abs() < 0.005, "{}", c[0] / c[1]);
     }
 
     #[test]
