@@ -152,7 +152,12 @@ mod tests {
     #[test]
     fn admissible_pairs_satisfy_their_definition() {
         let t = admissible_horizons(4.5).unwrap();
-        assert!(!t.is_empty());
+        // by hand from the shells (cumulative 4, 8, 12, 20, 24, 28, 36 at r/s = 1/sqrt2, 1,
+        // sqrt2, sqrt(10)/2, 2, 3/sqrt2, sqrt5, then 44 at sqrt(26)/2): h/s = sqrt(N / 2 pi)
+        // lies in its shell window for N = 4, 8, 20, 36 only (N = 12: 1.382 < sqrt2;
+        // 24: 1.954 < 2; 28: 2.111 < 3/sqrt2)
+        let first: Vec<usize> = t.iter().take(4).map(|(n, _)| *n).collect();
+        assert_eq!(first, vec![4, 8, 20, 36]);
         for (n, h) in &t {
             // zero quadrature error at h, and N(h) = n
             assert!(quadrature_error(*h).unwrap().abs() < 1e-12, "N={n} h={h}");
