@@ -211,7 +211,7 @@ mod tests {
         let mut c = [1.0, 0.7];
         r.advance(0.05, &[1.0, 1.0], &mut c).unwrap();
         assert_eq!(c[1], 0.7);
-        assert!(c[0] < 1.0);
+        assert!((c[0] - (-22.0f64 * 0.05).exp()).abs() < 1e-15); // the reacting one: exact exponential
         assert!(r.set_non_reacting(2).is_err());
         assert!(r.advance(0.05, &[1.0], &mut c).is_err());
         assert!(r.advance(f64::NAN, &[1.0, 1.0], &mut c).is_err());
