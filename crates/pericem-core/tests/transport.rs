@@ -441,9 +441,30 @@ fn front_in_a_narrow_bar_follows_erfc_with_the_bar_diffusivity() {
         (d_slope / d_bar - 1.0).abs() < 0.02,
         "D from the front speed {d_slope} vs D_bar {d_bar}"
     );
-    // the narrow bar conducts 0.833 of the bulk
+    // D_bar by hand from the lattice's definition, not from the body's bond list: the
+    // bar's 7 rows y = 0.75 + b s/2 (b = -3..3) each hold one point of the period; a
+    // point's bonds are the offsets (a, b') s/2 with a + b' even, within h, whose row
+    // stays in the bar (no x end within h of x = 8)
+    let h = (10.0 / std::f64::consts::PI).sqrt() * S;
+    let mut total = 0.0;
+    for row in -3i64..=3 {
+        for a in -6i64..=6 {
+            for db in -6i64..=6 {
+                if (a + db).rem_euclid(2) != 0 || (a == 0 && db == 0) || (row + db).abs() > 3 {
+                    continue;
+                }
+                let r = 0.5 * S * ((a * a + db * db) as f64).sqrt();
+                if r <= h * (1.0 + 1e-9) {
+                    total += (0.5 * S * a as f64).powi(2) / r;
+                }
+            }
+        }
+    }
+    let by_hand = 6.0 * 1.4 / h * (S * S / 2.0) / (2.0 * 10.0 * S * S) * total / 7.0;
+    assert!((d_bar - by_hand).abs() < 1e-12 * by_hand, "{d_bar} vs {by_hand}");
+    // the narrow bar conducts 0.833 of the bulk (0.83335)
     let ratio = d_bar / (6.0 * 1.4 * lattice_diffusivity_factor(20).unwrap());
-    assert!((ratio - 0.833).abs() < 0.005, "{ratio}");
+    assert!((ratio - 0.833).abs() < 0.0005, "{ratio}");
 }
 
 /// Test 5b: A wide strip 20 x 8: on its centre line the front follows 0.954 sqrt(D_eff t) with
