@@ -135,6 +135,12 @@ impl ReactionLaw for Inert {
     }
 }
 
+/// Cycles of a run that reaches t_max: a cycle is `half_steps` transport steps of `dt`
+/// (0.5 yr in cycles of 0.002 yr: 250).
+fn cycles_to_t_max(spec: &CoupledSpec) -> usize {
+    (spec.run.t_max / (spec.transport.half_steps as f64 * spec.transport.dt)).round() as usize
+}
+
 fn run<R: ReactionLaw>(spec: &CoupledSpec, breakable: bool, reaction: R) -> CoupledOutcome {
     let sim = Coupled::with_laws(spec, |i| OutsideLinear::build(i, breakable), reaction).unwrap();
     run_built(sim, spec).unwrap()
@@ -170,6 +176,10 @@ fn an_unbreakable_law_breaks_no_bond() {
     let out = run(&spec, false, StepTrigger::from_material(&spec.problem.material));
     assert_eq!(out.stats.bonds_broken, 0);
     assert_eq!(out.t_f, None);
+    // not by stopping early: the run reaches t_max with no failure, far past the
+    // breakable law's first break (0.419 yr)
+    assert!(out.censored && out.t_failure.is_none());
+    assert_eq!(out.stats.cycles, cycles_to_t_max(&spec));
 }
 
 #[test]
@@ -180,7 +190,7 @@ fn a_law_that_never_reacts_skips_every_solve_after_the_preload() {
     assert!(out.censored);
     assert_eq!(out.t_f, None);
     assert_eq!(out.stats.bonds_broken, 0);
-    assert!(out.stats.cycles > 50);
+    assert_eq!(out.stats.cycles, cycles_to_t_max(&spec));
     // the constant load and an unchanged solid leave nothing to solve after the preload
     assert_eq!(out.stats.skipped_solves, out.stats.cycles);
 }
