@@ -424,6 +424,30 @@ mod tests {
         }
         let full = Body::build(&BodySpec { slits: vec![], ..spec }).unwrap();
         assert!(b.bonds.len() < full.bonds.len());
+        // and only those: the bonds are exactly the uncut bonds of the body without the
+        // slit between the points both bodies have (the slit's width removes the points
+        // on x = 3, y <= 1). Points by their lattice indices (multiples of s/2 = 0.25).
+        let key = |p: P2| ((p[0] * 4.0).round() as i64, (p[1] * 4.0).round() as i64);
+        let kept: std::collections::HashSet<_> = b.points.iter().map(|&p| key(p)).collect();
+        assert_eq!(kept.len(), b.n_points());
+        assert!(!kept.contains(&key([3.0, 0.5])) && kept.contains(&key([3.0, 1.5])));
+        let pairs = |body: &Body, keep: &dyn Fn(P2, P2) -> bool| -> std::collections::BTreeSet<_> {
+            (0..body.bonds.len())
+                .map(|k| {
+                    (
+                        body.points[body.bonds.i[k] as usize],
+                        body.points[body.bonds.j[k] as usize],
+                    )
+                })
+                .filter(|&(p, q)| keep(p, q))
+                .map(|(p, q)| (key(p), key(q)))
+                .collect()
+        };
+        let want = pairs(&full, &|p, q| {
+            kept.contains(&key(p)) && kept.contains(&key(q)) && !slit.cuts(p, q)
+        });
+        assert_eq!(pairs(&b, &|_, _| true), want);
+        assert_eq!(want.len(), b.bonds.len());
     }
 
     fn spec(spacing: f64, neighbours: usize) -> BodySpec {
