@@ -193,7 +193,15 @@ mod tests {
             let m = field_of(quadrature_error(v).unwrap_err());
             assert!(m.starts_with("h_over_s: must be a finite ratio in (0, 64]"), "{m}");
         }
-        assert!(quadrature_error(MAX_H_OVER_S).unwrap().abs() < 1e-2);
+        // at the largest ratio: the lattice sites (a, b) s/2, a + b even, within 64 s,
+        // counted here with integers (a^2 + b^2 <= 128^2), not through the shells
+        let n = (-128i64..=128)
+            .flat_map(|a| (-128i64..=128).map(move |b| (a, b)))
+            .filter(|&(a, b)| (a + b).rem_euclid(2) == 0 && (a, b) != (0, 0) && a * a + b * b <= 128 * 128)
+            .count() as f64;
+        let area = std::f64::consts::PI * MAX_H_OVER_S * MAX_H_OVER_S;
+        let want = (0.5 * n - area) / area;
+        assert!((quadrature_error(MAX_H_OVER_S).unwrap() - want).abs() < 1e-15, "{want}");
     }
 
     #[test]
