@@ -183,3 +183,15 @@ def test_a5_secant_out_of_runs_returns_a_c_c_that_was_run_with_its_own_run(tensi
     assert fresh["peak_stress"] == r["peak_stress"]
     with pytest.raises(ValueError):
         compression._secant_c_c(S, base, target, tension_limit, 1e-12, 0)
+
+
+def test_a4_secant_out_of_runs_returns_a_c_t_that_was_run_with_its_own_run():
+    # as for C_c: a tolerance no run meets forces the exit by max_runs; the record's value
+    # is the C_t of the run returned with it, the one of the runs made nearest K_Ic
+    rec, r = notched_bending.calibration_runs(1.0, tolerance=1e-12, max_runs=2, refine=1)
+    assert rec["runs"] == 2 and not rec["calibrated"]
+    assert r["c_t"] == rec["value"] and r["K_I"] == rec["achieved"]
+    first = rec["K_I_at_continuum_c_t"]
+    assert abs(rec["residual"]) <= abs(first / rec["target"] - 1)
+    with pytest.raises(ValueError):
+        notched_bending.calibration_runs(1.0, max_runs=0)

@@ -416,16 +416,25 @@ def calibration_runs(
     coefficients: dict | None = None,
     neighbours: int = 20,
 ) -> tuple[dict, dict]:
-    """`calibrate_c_t`'s record and its last run (the run at the returned value)."""
+    """`calibrate_c_t`'s record and the run at the returned value.
+
+    The value returned is always one that was run: the converged one, or, when `max_runs`
+    ran out first, the run whose K_I is nearest K_Ic (the next secant candidate was never
+    run, so it is not returned)."""
+    if max_runs < 1:
+        raise ValueError(f"max_runs must be at least 1, got {max_runs}")
     base = dict(coefficients or _coefficients.values(neighbours=neighbours))
     c = _coefficients.CONTINUUM["c_t"]
     history = []
     window = None
-    r = None
+    best = None
     for _ in range(max_runs):
         r = run(spacing, coefficients=dict(base, c_t=c), refine=refine, window=window, neighbours=neighbours)
         history.append((c, r["K_I"]))
-        if abs(r["K_I"] / r["K_Ic_target"] - 1.0) <= tolerance:
+        miss = abs(r["K_I"] / r["K_Ic_target"] - 1.0)
+        if best is None or miss < best[0]:
+            best = (miss, c, r)
+        if miss <= tolerance:
             break
         if len(history) == 1:
             c_new = c * r["K_Ic_target"] / r["K_I"]
@@ -436,6 +445,7 @@ def calibration_runs(
         u_pred = r["peak_displacement"] * c_new / c
         window = (u_pred - 3e-4, u_pred + 2e-4)
         c = c_new
+    _, c, r = best
     residual = r["K_I"] / r["K_Ic_target"] - 1.0
     calibrated = bool(abs(residual) <= tolerance)
     rec = {
