@@ -89,6 +89,28 @@ def test_calibrate_c_k_at_another_neighbour_count_meets_timoshenko():
     assert rec["value"] != pytest.approx(rec20["value"], rel=1e-3)  # the coefficient depends on N
 
 
+def test_c_k_is_uncalibrated_when_its_check_run_misses_the_slope(monkeypatch):
+    # a stand-in A3 whose slope is not linear in C_k (slope ~ sqrt(C_k)): the rescaled
+    # value then misses the target, and the record must say so instead of claiming it
+    def fake_run(spacing, neighbours, coefficients):
+        slope = 2.0 * coefficients["c_k"] ** 0.5
+        return {"slope": slope, "slope_timoshenko": 10.0, "slope_bending_only": 11.0}
+
+    monkeypatch.setattr(calibrate.bending, "run", fake_run)
+    rec = calibrate.calibrate_c_k(0.5, 20, dict(coefficients.CONTINUUM))
+    assert not rec["calibrated"]
+    assert abs(rec["residual"]) > calibrate.C_K_TOLERANCE
+    assert "misses the slope" in rec["why_uncalibrated"]
+    # and with a linear stand-in it is calibrated, to round-off
+    monkeypatch.setattr(
+        calibrate.bending,
+        "run",
+        lambda s, n, coefficients: {**fake_run(s, n, coefficients), "slope": 0.7 * coefficients["c_k"]},
+    )
+    rec = calibrate.calibrate_c_k(0.5, 20, dict(coefficients.CONTINUUM))
+    assert rec["calibrated"] and abs(rec["residual"]) < 1e-12 and "why_uncalibrated" not in rec
+
+
 @pytest.mark.parametrize(
     "args, needle",
     [

@@ -34,6 +34,13 @@ from .scenarios import bending
 DEFAULT_SPACING = 0.5
 
 
+# The elastic slope is linear in C_k (DECISIONS.md "C_k is exactly linear"), so the check
+# run meets the Timoshenko slope to the elastic solve's tolerance (measured |residual| <=
+# 9.2e-8 on the four packaged lattices); a residual above this means the linearity failed
+# and the value is not calibrated.
+C_K_TOLERANCE = 1e-5
+
+
 def calibrate_c_k(spacing: float = DEFAULT_SPACING, neighbours: int = 20, coefficients: dict | None = None) -> dict:
     trial = dict(coefficients or _coefficients.values(neighbours=neighbours))
     trial["c_k"] = _coefficients.CONTINUUM["c_k"]
@@ -43,9 +50,12 @@ def calibrate_c_k(spacing: float = DEFAULT_SPACING, neighbours: int = 20, coeffi
     r1 = bending.run(spacing, neighbours, coefficients=check)
     residual = r1["slope"] / r1["slope_timoshenko"] - 1.0
     c_k_published = trial["c_k"] * r0["slope_bending_only"] / r0["slope"]
+    met = abs(residual) <= C_K_TOLERANCE
+    why = {} if met else {"why_uncalibrated": f"the check run misses the slope by {residual:.3e} > {C_K_TOLERANCE:g}"}
     return {
         "value": c_k,
-        "calibrated": True,
+        "calibrated": met,
+        **why,
         "scenario": f"A3 un-notched three-point bending, s = {spacing}, N = {neighbours}, elastic slope vs Timoshenko",
         "target": r1["slope_timoshenko"],
         "achieved": r1["slope"],
