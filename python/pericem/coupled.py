@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
+from ._results import columns, rows
 
 
 @dataclass
@@ -30,74 +31,36 @@ class CoupledResult:
 
 
 def run_coupled(spec: dict) -> CoupledResult:
+    # the core's CoupledOutcome, field for field (every RunStats field is in stats)
     d = _core.run_coupled(json.dumps(spec))
-    stats = {
-        k: d[k]
-        for k in (
-            "cycles",
-            "solves",
-            "skipped_solves",
-            "newton_iterations",
-            "breakage_rounds",
-            "bonds_broken",
-            "factorizations",
-            "pcg_iterations",
-            "weak_holds",
-            "local_modes",
-            "stabilized_points",
-            "transport_s",
-            "mechanics_s",
-            "wall_s",
-            "evaluations",
-            "hessian_evaluations",
-            "assembly_s",
-            "factorization_s",
-            "triangular_solves",
-            "solve_columns",
-            "solve_s",
-            "factor_nnz",
-            "unknowns",
-            "bonds",
-        )
-    }
     cycles = {}
-    if "cycle_time" in d:
-        nt = d["cycle_time"].size
+    c = columns(d["cycles"])
+    if c:
+        nt = c["time"].size
+        # reactions and sliders per cycle; the other CycleRecord fields as they are
         cycles = {
-            "time": d["cycle_time"],
-            "load": d["cycle_load"],
-            "reactions": d["cycle_reactions"].reshape(nt, -1, 2),
-            "sliders": d["cycle_sliders"].reshape(nt, -1) if d["cycle_sliders"].size else np.zeros((nt, 0)),
-            "broken": d["cycle_broken"],
-            # the equilibrium work of each cycle (0 where the solve was skipped)
-            "rounds": d["cycle_rounds"],
-            "predictions": d["cycle_predictions"],
-            "solves": d["cycle_solves"],
-            "newton_iterations": d["cycle_newton_iterations"],
-        }
-    points = d["points"].reshape(-1, 2) if "points" in d else None
+            "time": c["time"],
+            "load": c["load_factor"],
+            "reactions": np.asarray(c["reactions"], dtype=float).reshape(nt, -1, 2),
+            "sliders": np.asarray(c["sliders"], dtype=float).reshape(nt, -1),
+        } | {k: v for k, v in c.items() if k not in ("time", "load_factor", "reactions", "sliders")}
+    points = d["points"].reshape(-1, 2) if d["points"] is not None else None
     snaps = []
-    for s in d.get("snapshots", []):
-        snaps.append(
-            {
-                "label": s["label"],
-                "time": s["time"],
-                "u": s["u"].reshape(-1, 2),
-                "w": s["w"],
-                "c": s["c"],
-                "intact": s["intact"].astype(bool),
-            }
-        )
-    mode = d.get("failure_mode")
-    if mode is not None and "shape" in mode:
-        mode["shape"] = mode["shape"].reshape(-1, 2)
+    for s in rows(d["snapshots"]):
+        s["time"] = float(s["time"])
+        s["u"] = s["u"].reshape(-1, 2)
+        s["intact"] = s["intact"].astype(bool)
+        snaps.append(s)
+    mode = d["failure_mode"]
+    if mode is not None and d["mode_shape"] is not None:
+        mode["shape"] = d["mode_shape"].reshape(-1, 2)
     return CoupledResult(
         d["t_f"],
-        d["t_F"],
+        d["t_failure"],
         d["criterion"],
-        bool(d["censored"]),
-        int(d["preload_broken"]),
-        stats,
+        d["censored"],
+        d["preload_broken"],
+        d["stats"],
         cycles,
         points,
         snaps,

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core, coefficients as _coefficients
+from ._results import columns
 from .materials import NOMINAL, MaterialInputs
 
 
@@ -127,14 +128,20 @@ def solve_static(spec: dict, load_factors, stop_after_drop: tuple[str, int, floa
         stop = json.dumps({"constraint": idx, "component": comp, "fraction": frac})
     d = _core.solve_static(json.dumps(spec), [float(x) for x in load_factors], stop)
     n = d["points"].size // 2
-    steps = d["load_factor"].size
     names = list(d["constraint_names"])
-    info = {"intact": d["intact"].astype(bool)} | {
+    # one column per StepRecord field; none at all without steps
+    steps = columns(d["steps"])
+    report = steps.get("report", {})
+    counts = np.zeros(0, dtype=np.uint32)
+    load_factor = steps.get("load_factor", np.zeros(0))
+    info = {
+        "intact": d["intact"].astype(bool),
+        "solves": report.get("solves", counts),
+        "broken": steps.get("broken_total", counts),
+        "stages_broken": [np.asarray(s).tolist() for s in report.get("broken_per_stage", [])],
+    } | {
         k: d[k]
         for k in (
-            "solves",
-            "broken",
-            "stages_broken",
             "n_unknowns",
             "pattern_nnz",
             "factor_nnz",
@@ -145,6 +152,8 @@ def solve_static(spec: dict, load_factors, stop_after_drop: tuple[str, int, floa
             "wall_s",
         )
     }
+    # every EquilibriumReport field per step, as columns
+    info["report"] = report
     return StaticResult(
         points=d["points"].reshape(n, 2),
         u=d["u"].reshape(n, 2),
@@ -153,10 +162,10 @@ def solve_static(spec: dict, load_factors, stop_after_drop: tuple[str, int, floa
         c=d["c"],
         mechanical=d["mechanical"].astype(bool),
         detached=d["detached"].astype(bool),
-        load_factor=d["load_factor"],
-        reactions=d["reactions"].reshape(steps, len(names), 2),
-        iterations=d["iterations"],
-        failures=list(d["failures"]),
+        load_factor=load_factor,
+        reactions=np.asarray(steps.get("reactions", []), dtype=float).reshape(load_factor.size, len(names), 2),
+        iterations=report.get("newton_iterations", counts),
+        failures=list(report.get("failure", [])),
         constraint_names=names,
         info=info,
     )
