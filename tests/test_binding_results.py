@@ -30,6 +30,7 @@ SOURCES = [
     "crates/pericem-core/src/solvers/stability.rs",
     "crates/pericem-core/src/solvers/mechanics.rs",
     "crates/pericem-py/src/lib.rs",
+    "crates/pericem-py/src/timings.rs",
 ]
 # fixed-size arrays behind type aliases of the core
 ALIASES = {"P2": "[f64; 2]"}
@@ -274,3 +275,13 @@ def test_build_body_gives_points_bonds_and_constants():
     d = _core.build_body(json.dumps(column.spec()["problem"]["body"]))
     check_struct("BodyOut", d, "build_body")
     assert d["bonds"].max() < d["points"].size // 2
+
+
+def test_the_timing_helpers_give_every_field():
+    problem = json.dumps(column.spec()["problem"])
+    d = _core.newton_iteration_timings(problem, 1.0, 2)
+    check_struct("NewtonTimings", d, "newton_iteration_timings")
+    assert d["assembly_s"].size == 2 and d["col_ptr"].dtype == np.int64
+    d = _core.linear_kernel_timings(problem, 1.0, 2)
+    check_struct("KernelTimings", d, "linear_kernel_timings")
+    assert d["solve_faer_s"].size == 2

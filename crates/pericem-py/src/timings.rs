@@ -2,14 +2,13 @@
 //! Newton iteration's parts (`benchmarks/bench_newton_iteration.py`) and of the linear
 //! kernels against faer's on one tangent (`benchmarks/bench_linear_kernels.py`).
 
-use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use serde::Serialize;
 
 use pericem_core::error::PericemError;
 use pericem_core::model;
 
-use crate::{guarded, parse};
+use crate::{convert, guarded, parse};
 
 /// Most repetitions of a timing helper (`newton_iteration_timings`,
 /// `linear_kernel_timings`).
@@ -33,6 +32,22 @@ fn check_timing_args(load_factor: f64, repeats: usize) -> Result<(), PericemErro
     Ok(())
 }
 
+/// newton_iteration_timings' result: seconds per repetition of each part, the assembled
+/// tangent (upper CSC) and residual, the Newton step, and sizes.
+#[derive(Serialize)]
+struct NewtonTimings<'a> {
+    assembly_s: Vec<f64>,
+    factorization_s: Vec<f64>,
+    solve_s: Vec<f64>,
+    col_ptr: Vec<i64>,
+    row_idx: Vec<i64>,
+    values: &'a [f64],
+    residual: &'a [f64],
+    step: Vec<f64>,
+    factor_nnz: usize,
+    n_bonds: usize,
+}
+
 /// Times the parts of one Newton iteration (assembly, numeric factorization, solve),
 /// `repeats` times each, at the initial state of the problem; returns the times and
 /// the assembled matrix (upper CSC) and residual for a baseline on the same matrix.
@@ -42,7 +57,7 @@ fn newton_iteration_timings<'py>(
     problem_json: &str,
     load_factor: f64,
     repeats: usize,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<Bound<'py, PyAny>> {
     let spec: String = problem_json.to_string();
     let (m, ta, tf, ts, step) = guarded(py, move || {
         check_timing_args(load_factor, repeats)?;
@@ -63,25 +78,38 @@ fn newton_iteration_timings<'py>(
         }
         Ok((m, ta, tf, ts, step))
     })?;
-    let (cp, ri, v, g) = m.mechanics.tangent_csc();
-    let d = PyDict::new(py);
-    d.set_item("assembly_s", ta)?;
-    d.set_item("factorization_s", tf)?;
-    d.set_item("solve_s", ts)?;
-    d.set_item(
-        "col_ptr",
-        PyArray1::from_vec(py, cp.iter().map(|&x| x as i64).collect::<Vec<i64>>()),
-    )?;
-    d.set_item(
-        "row_idx",
-        PyArray1::from_vec(py, ri.iter().map(|&x| x as i64).collect::<Vec<i64>>()),
-    )?;
-    d.set_item("values", PyArray1::from_vec(py, v.to_vec()))?;
-    d.set_item("residual", PyArray1::from_vec(py, g.to_vec()))?;
-    d.set_item("step", PyArray1::from_vec(py, step))?;
-    d.set_item("factor_nnz", m.mechanics.factor_nnz())?;
-    d.set_item("n_bonds", m.body.bonds.len())?;
-    Ok(d)
+    let (cp, ri, values, residual) = m.mechanics.tangent_csc();
+    let out = NewtonTimings {
+        assembly_s: ta,
+        factorization_s: tf,
+        solve_s: ts,
+        col_ptr: cp.iter().map(|&x| x as i64).collect(),
+        row_idx: ri.iter().map(|&x| x as i64).collect(),
+        values,
+        residual,
+        step,
+        factor_nnz: m.mechanics.factor_nnz(),
+        n_bonds: m.body.bonds.len(),
+    };
+    convert(py, &out)
+}
+
+/// linear_kernel_timings' result: seconds per call of each kernel (envelope, own
+/// supernodal, faer), the solutions' largest differences from faer's, and sizes.
+#[derive(Serialize)]
+struct KernelTimings {
+    factorization_profile_s: Vec<f64>,
+    factorization_own_s: Vec<f64>,
+    factorization_faer_s: Vec<f64>,
+    solve_profile_s: Vec<f64>,
+    solve_own_s: Vec<f64>,
+    solve_faer_s: Vec<f64>,
+    solution_difference_profile: f64,
+    solution_difference: f64,
+    profile_nnz: usize,
+    factor_nnz: usize,
+    unknowns: usize,
+    supernodes: usize,
 }
 
 /// Times pericem's numeric factorization and triangular solves against faer's on the
@@ -94,7 +122,7 @@ fn linear_kernel_timings<'py>(
     problem_json: &str,
     load_factor: f64,
     repeats: usize,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<Bound<'py, PyAny>> {
     let spec: String = problem_json.to_string();
     // kernels: 0 the envelope factorization (profile_cholesky.rs), 1 the own
     // supernodal one (supernodal_factor.rs, supernodal_solve.rs), 2 faer's (reference)
@@ -142,21 +170,22 @@ fn linear_kernel_timings<'py>(
         let ns = solver.own_solve_structure().map(|st| st.n_supernodes()).unwrap_or(0);
         Ok((times, diffs, nnz, solver.pattern().n(), ns))
     })?;
-    let d = PyDict::new(py);
     let [fp, fo, ff, sp, so, sf] = times;
-    d.set_item("factorization_profile_s", fp)?;
-    d.set_item("factorization_own_s", fo)?;
-    d.set_item("factorization_faer_s", ff)?;
-    d.set_item("solve_profile_s", sp)?;
-    d.set_item("solve_own_s", so)?;
-    d.set_item("solve_faer_s", sf)?;
-    d.set_item("solution_difference_profile", diffs[0])?;
-    d.set_item("solution_difference", diffs[1])?;
-    d.set_item("profile_nnz", nnz[0])?;
-    d.set_item("factor_nnz", nnz[2])?;
-    d.set_item("unknowns", n)?;
-    d.set_item("supernodes", ns)?;
-    Ok(d)
+    let out = KernelTimings {
+        factorization_profile_s: fp,
+        factorization_own_s: fo,
+        factorization_faer_s: ff,
+        solve_profile_s: sp,
+        solve_own_s: so,
+        solve_faer_s: sf,
+        solution_difference_profile: diffs[0],
+        solution_difference: diffs[1],
+        profile_nnz: nnz[0],
+        factor_nnz: nnz[2],
+        unknowns: n,
+        supernodes: ns,
+    };
+    convert(py, &out)
 }
 
 /// Adds the timing entry points to the module `_core`.
