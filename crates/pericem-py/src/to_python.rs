@@ -147,19 +147,15 @@ enum Scalar {
 #[derive(Default)]
 struct Flat {
     nums: Option<Numbers>,
+    /// How many values `nums` holds (kept here: the per-value path reads it).
+    values: usize,
     per_element: Option<usize>,
 }
 
 impl Flat {
+    #[inline]
     fn len(&self) -> usize {
-        match &self.nums {
-            None => 0,
-            Some(Numbers::F64(v)) => v.len(),
-            Some(Numbers::U32(v)) => v.len(),
-            Some(Numbers::U64(v)) => v.len(),
-            Some(Numbers::I64(v)) => v.len(),
-            Some(Numbers::Bool(v)) => v.len(),
-        }
+        self.values
     }
 
     fn reserve(&mut self, extra: usize) -> Result<(), Error> {
@@ -175,7 +171,27 @@ impl Flat {
     }
 
     /// Appends `s`; `NotFlat` when its kind differs from the values so far.
+    #[inline]
     fn push(&mut self, s: Scalar) -> Result<(), Error> {
+        // the per-value path: room reserved, the kind of the values so far
+        match (&mut self.nums, s) {
+            (Some(Numbers::F64(v)), Scalar::F(x)) if v.len() < v.capacity() => {
+                v.push(x);
+                self.values += 1;
+                return Ok(());
+            }
+            (Some(Numbers::Bool(v)), Scalar::B(x)) if v.len() < v.capacity() => {
+                v.push(u8::from(x));
+                self.values += 1;
+                return Ok(());
+            }
+            _ => {}
+        }
+        self.push_slow(s)
+    }
+
+    #[cold]
+    fn push_slow(&mut self, s: Scalar) -> Result<(), Error> {
         if self.nums.is_none() {
             self.nums = Some(match s {
                 Scalar::F(_) => Numbers::F64(Vec::new()),
@@ -199,18 +215,27 @@ impl Flat {
             (Numbers::Bool(v), Scalar::B(x)) => memory::push(v, WHAT, u8::from(x))?,
             _ => return Err(Error::NotFlat),
         }
+        self.values += 1;
         Ok(())
     }
 
     /// Records that an element gave `n` values (all elements must give as many); the
     /// first one reserves room for the `rest` elements still to come.
+    #[inline]
     fn element_done(&mut self, n: usize, rest: usize) -> Result<(), Error> {
+        if self.per_element == Some(n) {
+            return Ok(());
+        }
+        self.first_element(n, rest)
+    }
+
+    #[cold]
+    fn first_element(&mut self, n: usize, rest: usize) -> Result<(), Error> {
         match self.per_element {
             None => {
                 self.per_element = Some(n);
                 self.reserve(rest.saturating_mul(n))
             }
-            Some(p) if p == n => Ok(()),
             Some(_) => Err(Error::Msg(
                 "a sequence whose elements flatten to different lengths".into(),
             )),
@@ -301,39 +326,51 @@ impl<'a> ser::Serializer for FlatSer<'a> {
     type SerializeStruct = Impossible<(), Error>;
     type SerializeStructVariant = Impossible<(), Error>;
 
+    #[inline]
     fn serialize_bool(self, v: bool) -> Result<(), Error> {
         self.0.push(Scalar::B(v))
     }
+    #[inline]
     fn serialize_i8(self, v: i8) -> Result<(), Error> {
         self.0.push(Scalar::I(v.into()))
     }
+    #[inline]
     fn serialize_i16(self, v: i16) -> Result<(), Error> {
         self.0.push(Scalar::I(v.into()))
     }
+    #[inline]
     fn serialize_i32(self, v: i32) -> Result<(), Error> {
         self.0.push(Scalar::I(v.into()))
     }
+    #[inline]
     fn serialize_i64(self, v: i64) -> Result<(), Error> {
         self.0.push(Scalar::I(v))
     }
+    #[inline]
     fn serialize_u8(self, v: u8) -> Result<(), Error> {
         self.0.push(Scalar::U(v.into()))
     }
+    #[inline]
     fn serialize_u16(self, v: u16) -> Result<(), Error> {
         self.0.push(Scalar::U(v.into()))
     }
+    #[inline]
     fn serialize_u32(self, v: u32) -> Result<(), Error> {
         self.0.push(Scalar::U(v.into()))
     }
+    #[inline]
     fn serialize_u64(self, v: u64) -> Result<(), Error> {
         self.0.push(Scalar::U(v))
     }
+    #[inline]
     fn serialize_f32(self, v: f32) -> Result<(), Error> {
         self.0.push(Scalar::F(v.into()))
     }
+    #[inline]
     fn serialize_f64(self, v: f64) -> Result<(), Error> {
         self.0.push(Scalar::F(v))
     }
+    #[inline]
     fn serialize_tuple(self, _len: usize) -> Result<Self, Error> {
         Ok(self)
     }
@@ -398,6 +435,7 @@ impl<'a> ser::Serializer for FlatSer<'a> {
 impl ser::SerializeTuple for FlatSer<'_> {
     type Ok = ();
     type Error = Error;
+    #[inline]
     fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Error> {
         v.serialize(FlatSer(&mut *self.0))
     }
@@ -418,6 +456,7 @@ struct SeqBuilder {
 impl ser::SerializeSeq for SeqBuilder {
     type Ok = Node;
     type Error = Error;
+    #[inline]
     fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Error> {
         if let Some(flat) = &mut self.flat {
             let before = flat.len();
