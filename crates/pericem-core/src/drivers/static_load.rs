@@ -124,10 +124,12 @@ pub fn run_static<L: BondLaw>(
 #[derive(Clone, Debug, Serialize)]
 pub struct StaticOutcome {
     /// One record per load factor solved.
+    #[serde(rename = "steps")]
     pub records: Vec<StepRecord>,
     pub points: Vec<P2>,
     /// Final displacements, deformation gradients (row-major 2 x 2) and damage.
     pub u: Vec<P2>,
+    #[serde(rename = "F")]
     pub deformation_gradient: Vec<[[f64; 2]; 2]>,
     pub damage: Vec<f64>,
     pub intact: Vec<bool>,
