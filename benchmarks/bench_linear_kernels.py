@@ -1,18 +1,19 @@
-"""Benchmark: pericem's two Cholesky kernels against faer's on the nominal column's
-tangent (SCENARIOS.md C, s = 0.5).
+"""Benchmark: the two linear-solver backends on one assembled tangent.
 
-- envelope: `profile_cholesky.rs`, on the band ordering (the column's default);
-- supernodal: `supernodal_factor.rs` and `supernodal_solve.rs` on faer's symbolic
-  analysis (same ordering, structure and layout as faer's);
-- faer: faer's numeric supernodal factorization and solve (the reference).
+- envelope: pericem's envelope factorization (`linalg/envelope.rs`) on the best band
+  ordering;
+- faer: faer's supernodal factorization and solve (`linalg/faer_llt.rs`) on the
+  ordering with the fewest factor entries (AMD or a band ordering).
 
-All three run on the same assembled matrix, alternating call by call so that the
-machine's drift hits them alike. Prints the medians, the ratios faer / kernel, the
-flop-count bound of one factorization at the dgemm rate measured here
-(nnz^2 / n flops, exact for a uniform band), and the rounding difference of each
-solution from faer's.
+Problems: the nominal column (SCENARIOS.md C, s = 0.5; the envelope is its backend)
+or a square plate in three-point bending (`--plate L`, side L cm, spacing `--spacing`;
+no band ordering wins there and faer's is the backend). Both backends run on the same
+matrix, alternating call by call so that the machine's drift hits them alike. Prints
+the medians, the ratio faer / envelope, the flop-count bound of one envelope
+factorization at the dgemm rate measured here (nnz^2 / n flops, exact for a uniform
+band), and the rounding difference of the two solutions.
 
-    python benchmarks/bench_linear_kernels.py [--repeats 41]
+    python benchmarks/bench_linear_kernels.py [--repeats 41] [--plate 20 --spacing 0.5]
 """
 
 from __future__ import annotations
@@ -29,56 +30,59 @@ import statistics
 
 from bench_column import dgemm_rate
 from pericem import _core
-from pericem.scenarios import column
+from pericem.scenarios import bending, column
+
+
+def plate(side: float, spacing: float) -> dict:
+    """A side x side plate on two slider pins at 0.1 and 0.9 side, loaded at the top
+    centre (the bending scenario's supports on a square body)."""
+    prob = bending.spec(spacing, displacement=1e-4)
+    prob["body"]["shape"]["max"] = [side, side]
+    for c, x in zip(prob["constraints"], ([0.1 * side, 0.0], [0.9 * side, 0.0], [0.5 * side, side])):
+        c["region"]["centre"] = x
+        c["centre"] = x
+    return prob
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=41)
+    ap.add_argument("--plate", type=float, help="side of a square plate [cm] instead of the column")
+    ap.add_argument("--spacing", type=float, default=0.5)
     a = ap.parse_args()
-    prob = column.spec()["problem"]
+    prob = plate(a.plate, a.spacing) if a.plate else column.spec()["problem"]
     d = _core.linear_kernel_timings(json.dumps(prob), 1.0, a.repeats)
-    kinds = ("profile", "own", "faer")
+    kinds = ("envelope", "faer")
     med = {f"{p}_{k}_s": statistics.median(d[f"{p}_{k}_s"]) for p in ("factorization", "solve") for k in kinds}
     flops = dgemm_rate()
     n = d["unknowns"]
-    bound = {k: (d[nk] ** 2 / n) / flops for k, nk in (("profile", "profile_nnz"), ("own", "factor_nnz"))}
+    bound = (d["envelope_nnz"] ** 2 / n) / flops
     out = {
+        "problem": f"plate {a.plate} cm, s = {a.spacing}" if a.plate else "nominal column, s = 0.5",
         "unknowns": n,
-        "factor_nnz": {"envelope": d["profile_nnz"], "supernodal": d["factor_nnz"]},
-        "supernodes": d["supernodes"],
+        "backend": d["backend"],
+        "factor_nnz": {k: d[f"{k}_nnz"] for k in kinds},
         "median_s": med,
-        "ratio_faer_over": {
-            f"{p}_{k}": med[f"{p}_faer_s"] / med[f"{p}_{k}_s"]
-            for p in ("factorization", "solve")
-            for k in ("profile", "own")
-        },
-        "factorization_flop_bound_s": bound,
-        "factorization_over_bound": {k: med[f"factorization_{k}_s"] / bound[k] for k in bound},
+        "ratio_faer_over_envelope": {p: med[f"{p}_faer_s"] / med[f"{p}_envelope_s"] for p in ("factorization", "solve")},
+        "envelope_factorization_flop_bound_s": bound,
+        "envelope_factorization_over_bound": med["factorization_envelope_s"] / bound,
         "measured_dgemm_gflops": flops / 1e9,
-        "solution_difference_relative": {
-            "envelope": d["solution_difference_profile"],
-            "supernodal": d["solution_difference"],
-        },
+        "solution_difference_relative": d["solution_difference"],
         "repeats": a.repeats,
         "machine": f"{platform.machine()} {platform.system()}, {os.cpu_count()} cores",
         "date": datetime.date.today().isoformat(),
     }
     print(json.dumps(out, indent=1))
-    names = {"profile": "envelope", "own": "supernodal", "faer": "faer"}
-    for p, unit in (("factorization", 1e3), ("solve", 1e3)):
+    for p in ("factorization", "solve"):
         print(
             f"\n{p}: "
-            + ", ".join(f"{names[k]} {unit * med[f'{p}_{k}_s']:.3f} ms" for k in kinds)
-            + "; faer / envelope = "
-            + f"{out['ratio_faer_over'][p + '_profile']:.2f}"
-            + ", faer / supernodal = "
-            + f"{out['ratio_faer_over'][p + '_own']:.2f}"
+            + ", ".join(f"{k} {1e3 * med[f'{p}_{k}_s']:.3f} ms" for k in kinds)
+            + f"; faer / envelope = {out['ratio_faer_over_envelope'][p]:.2f}"
         )
     print(
-        f"flop bound of the envelope factorization {1e3 * bound['profile']:.3f} ms (measured / bound "
-        f"{out['factorization_over_bound']['profile']:.1f}); solutions differ from faer's by "
-        f"{d['solution_difference_profile']:.1e} (envelope), {d['solution_difference']:.1e} (supernodal)"
+        f"backend of a run: {d['backend']}; flop bound of the envelope factorization {1e3 * bound:.3f} ms "
+        f"(measured / bound {out['envelope_factorization_over_bound']:.1f}); the solutions differ by "
+        f"{d['solution_difference']:.1e}"
     )
 
 

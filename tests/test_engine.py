@@ -146,19 +146,17 @@ def test_verify_json_lists_records(tmp_path):
     assert {"case", "quantity", "value", "reference", "tolerance", "passed"} <= set(recs[0])
 
 
-def test_own_factorizations_and_solves_agree_with_faers_on_the_column_tangent():
-    """pericem's envelope factorization (profile_cholesky.rs, the column's default) and
-    its supernodal one with its triangular passes (supernodal_factor.rs,
-    supernodal_solve.rs) against faer's on the same assembled column tangent: the
-    solutions differ by rounding only. The tangent carries stiff penalties (condition
-    number ~1e8), hence the 1e-9 bound. The envelope of the band ordering stores fewer
-    entries than the supernodal factor (that is why it is chosen)."""
+def test_envelope_factorization_and_solve_agree_with_faers_on_the_column_tangent():
+    """pericem's envelope factorization (linalg/envelope.rs, the column's backend)
+    against faer's supernodal one on the same assembled column tangent: the solutions
+    differ by rounding only. The tangent carries stiff penalties (condition number
+    ~1e8), hence the 1e-9 bound. The envelope of the band ordering stores fewer entries
+    than faer's factor (that is why it is chosen)."""
     from pericem.scenarios import column
 
     d = _core.linear_kernel_timings(json.dumps(column.spec()["problem"]), 1.0, 2)
-    assert d["unknowns"] == 1639 and d["supernodes"] > 0
+    assert d["unknowns"] == 1639 and d["backend"] == "envelope"
     assert 0.0 < d["solution_difference"] < 1e-9
-    assert 0.0 < d["solution_difference_profile"] < 1e-9
-    assert 0 < d["profile_nnz"] < d["factor_nnz"]
-    keys = [f"{p}_{k}_s" for p in ("factorization", "solve") for k in ("profile", "own", "faer")]
+    assert 0 < d["envelope_nnz"] < d["faer_nnz"]
+    keys = [f"{p}_{k}_s" for p in ("factorization", "solve") for k in ("envelope", "faer")]
     assert all(len(d[k]) == 2 for k in keys)

@@ -1,6 +1,6 @@
 //! Benchmark-only entry points, apart from the API a run uses: the timings of one
-//! Newton iteration's parts (`benchmarks/bench_newton_iteration.py`) and of the linear
-//! kernels against faer's on one tangent (`benchmarks/bench_linear_kernels.py`).
+//! Newton iteration's parts (`benchmarks/bench_newton_iteration.py`) and of the two
+//! linear-solver backends on one tangent (`benchmarks/bench_linear_kernels.py`).
 
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -8,6 +8,7 @@ use pyo3::types::PyDict;
 
 use pericem_core::error::PericemError;
 use pericem_core::model;
+use pericem_core::solvers::linalg::factor::Backend;
 
 use crate::{guarded, parse};
 
@@ -84,10 +85,12 @@ fn newton_iteration_timings<'py>(
     Ok(d)
 }
 
-/// Times pericem's numeric factorization and triangular solves against faer's on the
-/// same assembled tangent, the same ordering and the same factor layout, alternating
-/// kernel by kernel (`repeats` each): seconds per call, and the largest difference of
-/// the two solutions relative to the largest entry (rounding only).
+/// Times the two linear-solver backends (`linalg/factor.rs`: the envelope
+/// factorization on the best band ordering, and faer's supernodal one on the ordering
+/// with the fewest entries) on the same assembled tangent, alternating call by call
+/// (`repeats` each): seconds per numeric factorization and per solve, the factors'
+/// sizes, the backend a run picks, and the largest difference of the two solutions
+/// relative to the largest entry (rounding only).
 #[pyfunction]
 fn linear_kernel_timings<'py>(
     py: Python<'py>,
@@ -96,9 +99,7 @@ fn linear_kernel_timings<'py>(
     repeats: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let spec: String = problem_json.to_string();
-    // kernels: 0 the envelope factorization (profile_cholesky.rs), 1 the own
-    // supernodal one (supernodal_factor.rs, supernodal_solve.rs), 2 faer's (reference)
-    let (times, diffs, nnz, n, ns) = guarded(py, move || {
+    let (times, diff, nnz, n, chosen) = guarded(py, move || {
         check_timing_args(load_factor, repeats)?;
         let s: model::ProblemSpec = parse(&spec)?;
         let mut m = model::Model::build(&s)?;
@@ -106,56 +107,47 @@ fn linear_kernel_timings<'py>(
         let values = m.mechanics.tangent_values().to_vec();
         let (_, _, _, g) = m.mechanics.tangent_csc();
         let rhs: Vec<f64> = g.iter().map(|v| -v).collect();
-        let solver = m.mechanics.linear_solver_mut();
-        let mut times: [Vec<f64>; 6] = Default::default();
-        let mut x = [rhs.clone(), rhs.clone(), rhs.clone()];
-        let mut nnz = [0usize; 3];
+        let mut solvers = [
+            m.mechanics.linear_solver_with(&m.body, Backend::Envelope)?,
+            m.mechanics.linear_solver_with(&m.body, Backend::Faer)?,
+        ];
+        let mut times: [Vec<f64>; 4] = Default::default();
+        let mut x = [rhs.clone(), rhs.clone()];
         for _ in 0..repeats {
-            for k in 0..3 {
-                solver.use_profile(k == 0);
-                solver.use_faer_factorization(k == 2);
-                solver.use_faer_solves(k == 2);
-                if k == 0 && !solver.profile_active() {
-                    continue;
-                }
+            for (k, solver) in solvers.iter_mut().enumerate() {
                 let t = std::time::Instant::now();
                 solver.factorize(&values)?;
                 times[k].push(t.elapsed().as_secs_f64());
                 x[k].copy_from_slice(&rhs);
                 let t = std::time::Instant::now();
                 solver.solve_in_place(&mut x[k]);
-                times[3 + k].push(t.elapsed().as_secs_f64());
-                nnz[k] = solver.factor_nnz();
+                times[2 + k].push(t.elapsed().as_secs_f64());
             }
         }
-        solver.use_profile(true);
-        solver.use_faer_factorization(false);
-        solver.use_faer_solves(false);
-        let scale = x[2].iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let diff = |k: usize| {
-            x[k].iter()
-                .zip(x[2].iter())
-                .fold(0.0f64, |a, (p, q)| a.max((p - q).abs()))
-                / scale
+        let scale = x[1].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let diff = x[0]
+            .iter()
+            .zip(x[1].iter())
+            .fold(0.0f64, |a, (p, q)| a.max((p - q).abs()))
+            / scale;
+        let nnz = [solvers[0].factor_nnz(), solvers[1].factor_nnz()];
+        let chosen = match m.mechanics.linear_backend() {
+            Backend::Envelope => "envelope",
+            Backend::Faer => "faer",
         };
-        let diffs = [diff(0), diff(1)];
-        let ns = solver.own_solve_structure().map(|st| st.n_supernodes()).unwrap_or(0);
-        Ok((times, diffs, nnz, solver.pattern().n(), ns))
+        Ok((times, diff, nnz, solvers[0].pattern().n(), chosen))
     })?;
     let d = PyDict::new(py);
-    let [fp, fo, ff, sp, so, sf] = times;
-    d.set_item("factorization_profile_s", fp)?;
-    d.set_item("factorization_own_s", fo)?;
+    let [fe, ff, se, sf] = times;
+    d.set_item("factorization_envelope_s", fe)?;
     d.set_item("factorization_faer_s", ff)?;
-    d.set_item("solve_profile_s", sp)?;
-    d.set_item("solve_own_s", so)?;
+    d.set_item("solve_envelope_s", se)?;
     d.set_item("solve_faer_s", sf)?;
-    d.set_item("solution_difference_profile", diffs[0])?;
-    d.set_item("solution_difference", diffs[1])?;
-    d.set_item("profile_nnz", nnz[0])?;
-    d.set_item("factor_nnz", nnz[2])?;
+    d.set_item("solution_difference", diff)?;
+    d.set_item("envelope_nnz", nnz[0])?;
+    d.set_item("faer_nnz", nnz[1])?;
     d.set_item("unknowns", n)?;
-    d.set_item("supernodes", ns)?;
+    d.set_item("backend", chosen)?;
     Ok(d)
 }
 

@@ -34,8 +34,10 @@ use crate::error::{PericemError, Result};
 use crate::memory;
 use crate::physics::bond_laws::BondLaw;
 use crate::physics::constraints::Constraint;
+use crate::solvers::linalg::factor::Backend;
 use crate::solvers::linalg::low_rank::{LowRankUpdate, UpdateColumn};
-use crate::solvers::linalg::sparse_cholesky::{OrderingCandidates, Pattern, SparseCholesky};
+use crate::solvers::linalg::pattern::Pattern;
+use crate::solvers::linalg::sparse_cholesky::{OrderingCandidates, SparseCholesky};
 
 mod assembly;
 mod breaks;
@@ -57,7 +59,8 @@ pub struct SolverOptions {
     pub utol: f64,
     pub max_iterations: usize,
     pub max_cutbacks: usize,
-    pub force_supernodal: bool,
+    /// The linear solver's backend (`linalg/factor.rs`); None chooses per pattern.
+    pub linear_solver: Option<Backend>,
     pub stabilization: f64,
     pub detached_spring: f64,
     /// A point left by breakage with at most this many intact bonds (but at least one)
@@ -141,7 +144,7 @@ impl Default for SolverOptions {
             utol: 1e-9,
             max_iterations: 40,
             max_cutbacks: 12,
-            force_supernodal: true,
+            linear_solver: None,
             stabilization: 1e-10,
             detached_spring: 1e-6,
             weak_point_bonds: 2,
@@ -585,8 +588,8 @@ impl<L: BondLaw> Mechanics<L> {
         let eps = options.penalty_beta * k / h;
         let solver = SparseCholesky::with_orderings(
             pattern.try_clone()?,
-            options.force_supernodal,
             &band_orderings(body, &dof, n_dof, n_total)?,
+            options.linear_solver,
         )?;
         let nnz = pattern.nnz();
         let options_low_rank_max = options.low_rank_max;
@@ -706,20 +709,20 @@ impl<L: BondLaw> Mechanics<L> {
     /// (seconds in factorizations, triangular solve pairs, seconds in them, factor entries)
     pub fn solver_profile(&self) -> (f64, usize, f64, usize) {
         (
-            self.solver.factor_s,
-            self.solver.n_solves,
-            self.solver.solve_s,
+            self.solver.factor_seconds(),
+            self.solver.n_solves(),
+            self.solver.solve_seconds(),
             self.solver.factor_nnz(),
         )
     }
 
     /// Right-hand-side columns solved so far (every column of a multi-column pass).
     pub fn n_solve_columns(&self) -> usize {
-        self.solver.n_solve_columns
+        self.solver.n_solve_columns()
     }
 
     pub fn n_factorizations(&self) -> usize {
-        self.solver.n_factorizations
+        self.solver.n_factorizations()
     }
 
     /// Reclassify fragments after bonds broke: union-find over intact mechanical bonds;
@@ -893,10 +896,19 @@ impl<L: BondLaw> Mechanics<L> {
         self.solver.solve_in_place(&mut self.step);
         &self.step
     }
-    /// The linear solver (ordering, factor, kernels), for benchmarks that time its
-    /// kernels on this system.
-    pub fn linear_solver_mut(&mut self) -> &mut crate::solvers::linalg::sparse_cholesky::SparseCholesky {
-        &mut self.solver
+    /// The linear solver's backend.
+    pub fn linear_backend(&self) -> Backend {
+        self.solver.backend()
+    }
+    /// A new linear solver for this system's tangent with the given backend, on the
+    /// same candidate orderings, for benchmarks that time the backends on one matrix.
+    pub fn linear_solver_with(&self, body: &Body, backend: Backend) -> Result<SparseCholesky> {
+        let p = self.solver.pattern();
+        SparseCholesky::with_orderings(
+            p.try_clone()?,
+            &band_orderings(body, &self.dof, self.n_dof, p.n())?,
+            Some(backend),
+        )
     }
     /// The assembled tangent (upper CSC) and residual.
     pub fn tangent_csc(&self) -> (&[usize], &[usize], &[f64], &[f64]) {

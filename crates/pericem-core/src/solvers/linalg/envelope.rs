@@ -9,7 +9,7 @@
 //! with no index lists, no gathers and no per-supernode set-up. On the column, faer's
 //! supernodal structure of the same ordering has 100 supernodes and 27 % more stored
 //! entries (110,517 against 87,252: explicit zeros of relaxed supernodes), and its
-//! passes are latency-bound by the per-supernode work (BENCHMARKS.md, "Linear kernels on the column's tangent").
+//! passes are latency-bound by the per-supernode work (BENCHMARKS.md, "Linear kernels: the two backends").
 //!
 //! Rows are taken in blocks of `ROWS` (4) that share one first column: the smallest of
 //! the block's, rounded down to a multiple of 4 (the few entries this adds are explicit
@@ -35,10 +35,12 @@
 //! the sums over the rows' common envelope. The passes: forward L y = P b by rows (a dot
 //! per row), backward L^T x = y by rows read as columns (an axpy per row). Only the
 //! rounding differs from any other exact Cholesky of the same matrix; the unit tests
-//! compare with faer's supernodal factorization on the same ordering.
+//! compare with faer's supernodal factorization.
 
 use crate::memory;
-use crate::solvers::linalg::sparse_cholesky::Pattern;
+use crate::solvers::linalg::factor::Factor;
+use crate::solvers::linalg::kernels::cpu_has_avx2_fma;
+use crate::solvers::linalg::pattern::Pattern;
 
 /// Rows per block (the dot products computed together).
 const ROWS: usize = 4;
@@ -137,7 +139,7 @@ impl ProfileCholesky {
             a_to_l,
             inv_diag: memory::filled("the envelope factor's diagonal", n, 0.0)?,
             x: memory::filled("the envelope solve's work space", work, 0.0)?,
-            avx2_fma: crate::solvers::linalg::supernodal_solve::cpu_has_avx2_fma(),
+            avx2_fma: cpu_has_avx2_fma(),
         })
     }
 
@@ -592,8 +594,7 @@ impl ProfileCholesky {
             s = dot4::<SIMD>(self.block_rows(i0, lo - fb, i0 - fb), &x[lo..i0]);
         } else {
             for i in i0..i1 {
-                s[i - i0] =
-                    crate::solvers::linalg::supernodal_solve::dot(&l[ptr[i] + lo - fb..ptr[i] + i0 - fb], &x[lo..i0]);
+                s[i - i0] = crate::solvers::linalg::kernels::dot(&l[ptr[i] + lo - fb..ptr[i] + i0 - fb], &x[lo..i0]);
             }
         }
         // the block's triangle, written back as one block (the next block's
@@ -892,7 +893,7 @@ fn block_dots<const SIMD: bool>(l: &[f64], rows: [usize; 4], cols: [usize; 4], m
     let mut s = [[0.0; 4]; 4];
     for r in 0..4 {
         for c in 0..4 {
-            s[r][c] = crate::solvers::linalg::supernodal_solve::dot(&l[rows[r]..rows[r] + m], &l[cols[c]..cols[c] + m]);
+            s[r][c] = crate::solvers::linalg::kernels::dot(&l[rows[r]..rows[r] + m], &l[cols[c]..cols[c] + m]);
         }
     }
     s
@@ -932,7 +933,7 @@ unsafe fn block_dots_avx2_fma(l: &[f64], rows: [usize; 4], cols: [usize; 4], m: 
 }
 
 /// Four dot products of the rows `a` with the same vector `b` (all of b's length),
-/// with four partial sums each (the grouping of `supernodal_solve::dot`). With SIMD
+/// with four partial sums each (the grouping of `kernels::dot`). With SIMD
 /// (only inside the AVX2/FMA builds) each row's partial sums are one vector register.
 #[inline(always)]
 fn dot4<const SIMD: bool>(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
@@ -1020,10 +1021,40 @@ unsafe fn hsum(v: std::arch::x86_64::__m256d) -> f64 {
     _mm_cvtsd_f64(_mm_add_sd(p, _mm_unpackhi_pd(p, p)))
 }
 
+impl Factor for ProfileCholesky {
+    fn factorize(&mut self, _pattern: &Pattern, values: &[f64]) -> Result<(), usize> {
+        ProfileCholesky::factorize(self, values)
+    }
+    fn forward(&mut self, x: &mut [f64], k: usize, start: Option<&[usize]>) {
+        ProfileCholesky::forward(self, x, k, start)
+    }
+    fn backward(&mut self, x: &mut [f64], k: usize) {
+        ProfileCholesky::backward(self, x, k)
+    }
+    fn solve(&mut self, rhs: &mut [f64], k: usize) {
+        self.solve_in_place(rhs, k)
+    }
+    fn permuted(&self, i: usize) -> usize {
+        ProfileCholesky::permuted(self, i)
+    }
+    fn pass_start(&self, p: usize) -> usize {
+        ProfileCholesky::pass_start(self, p)
+    }
+    fn permute(&self, b: &[f64], xp: &mut [f64]) {
+        ProfileCholesky::to_permuted(self, b, xp)
+    }
+    fn unpermute(&self, xp: &[f64], b: &mut [f64]) {
+        ProfileCholesky::from_permuted(self, xp, b)
+    }
+    fn nnz(&self) -> usize {
+        ProfileCholesky::nnz(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solvers::linalg::sparse_cholesky::SparseCholesky;
+    use crate::solvers::linalg::faer_llt::FaerLlt;
     use crate::solvers::linalg::test_systems::grid_system;
 
     fn bits(v: &[f64]) -> Vec<u64> {
@@ -1087,15 +1118,13 @@ mod tests {
             let fwd = band_order(nx, ny);
             let mut pc = ProfileCholesky::new(&p, &fwd, 4);
             pc.factorize(&v).unwrap();
-            let mut faer = SparseCholesky::new(p.clone(), true).unwrap();
-            faer.use_faer_factorization(true);
-            faer.use_faer_solves(true);
-            faer.factorize(&v).unwrap();
+            let mut faer = FaerLlt::amd(&p);
+            Factor::factorize(&mut faer, &p, &v).unwrap();
             let b: Vec<f64> = (0..2 * n).map(|i| ((i * 7 + 3) as f64).sin()).collect();
             let mut x1 = b.clone();
             pc.solve_in_place(&mut x1, 2);
             let mut x2 = b.clone();
-            faer.solve_columns_in_place(&mut x2, 2);
+            faer.solve(&mut x2, 2);
             let scale = x2.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             let diff = x1.iter().zip(&x2).fold(0.0f64, |a, (p, q)| a.max((p - q).abs()));
             assert!(diff < 1e-12 * scale, "solutions differ by {diff:e} (scale {scale:e})");

@@ -11,9 +11,10 @@
 //! ```
 //!
 //! so one application costs the two triangular passes, with r dots and r axpys between
-//! them and one r x r solve. A column of V costs one forward pass only, and only from
-//! the supernode of its first nonzero: every row before it stays exactly zero
-//! (`SupernodalSolve::supernode_start`), so the dots and axpys start there too. (The form
+//! them and one r x r solve. A column of V costs one forward pass only, and the envelope
+//! factor's pass starts at the row block of its first nonzero: every row before it
+//! stays exactly zero (`Factor::pass_start`), so the dots and axpys start there too
+//! (faer's passes cover every row, and the dots start at the first nonzero). (The form
 //! Z = K^-1 U would pay a forward and a backward pass over the whole
 //! factor per column: with the column's band ordering along its length, about four
 //! times the work.) Newton uses it as the PCG preconditioner between factorizations:
@@ -21,11 +22,11 @@
 //! broken), and only the smooth drift of the other bonds' tangents is left for PCG.
 //!
 //! S is symmetric but may be indefinite (D has both signs), so it is factorized by LU
-//! with partial pivoting. A (near-)singular S, a full rank budget, or a factor without
-//! the split passes (simplicial) makes it refuse; the caller then refactorizes.
+//! with partial pivoting. A (near-)singular S or a full rank budget makes it refuse; the
+//! caller then refactorizes.
 
+use crate::solvers::linalg::kernels::dot;
 use crate::solvers::linalg::sparse_cholesky::SparseCholesky;
-use crate::solvers::linalg::supernodal_solve::dot;
 
 /// One column of U with its sigma, as `push_many` takes it: up to four (row, value)
 /// entries, how many of them are used, and sigma.
@@ -40,8 +41,7 @@ pub struct LowRankUpdate {
     /// V = L^-1 P U, column-major n x (max_rank + 1) in the factor's order (the spare
     /// column carries a right-hand side through the columns' forward pass).
     v: Vec<f64>,
-    /// First row of column k that can be nonzero: the start of the supernode of its
-    /// first nonzero.
+    /// First row of column k that can be nonzero: the `pass_start` of its first nonzero.
     start: Vec<usize>,
     /// S (row-major max_rank x max_rank, leading r x r used) and its LU.
     s: Vec<f64>,
@@ -133,7 +133,7 @@ impl LowRankUpdate {
         rhs: Option<&mut [f64]>,
     ) -> bool {
         let m = new.iter().filter(|c| c.2 != 0.0 && c.1 > 0).count();
-        if self.rank + m > self.max_rank || (m > 0 && !solver.has_split_passes()) {
+        if self.rank + m > self.max_rank {
             self.exhausted = true;
             return false;
         }
@@ -519,7 +519,8 @@ fn dots<const P: usize, const Q: usize>(a: [&[f64]; P], b: [&[f64]; Q]) -> [[f64
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solvers::linalg::sparse_cholesky::Pattern;
+    use crate::solvers::linalg::factor::Backend;
+    use crate::solvers::linalg::pattern::Pattern;
 
     /// A spring chain; removing and adding springs through the update must equal a
     /// fresh factorization of the changed matrix.
@@ -546,14 +547,14 @@ mod tests {
             }
             v
         };
-        let mut base = SparseCholesky::new(p.clone(), true).unwrap();
+        let mut base = SparseCholesky::new(p.clone()).unwrap();
         base.factorize(&assemble(&[], &[])).unwrap();
         let mut lr = LowRankUpdate::new(n, 8);
         for &b in &[5usize, 6, 30] {
             assert!(lr.push(&mut base, &[(b, 1.0), (b + 1, -1.0)], -k(b)));
         }
         assert!(lr.push(&mut base, &[(17, 1.0)], 0.5));
-        let mut fresh = SparseCholesky::new(p.clone(), true).unwrap();
+        let mut fresh = SparseCholesky::new(p.clone()).unwrap();
         fresh.factorize(&assemble(&[5, 6, 30], &[(17, 0.5)])).unwrap();
         let rhs: Vec<f64> = (0..n).map(|i| (0.3 * i as f64).cos()).collect();
         let mut a = rhs.clone();
@@ -589,19 +590,19 @@ mod tests {
         assert!(small.exhausted);
     }
 
-    /// On a lattice-like system (multi-column supernodes, a fill-reducing ordering):
-    /// bond-like columns anywhere in the matrix, added over several pushes (each V
-    /// column starting at its own supernode), equal a fresh factorization of the
-    /// changed matrix.
+    /// On a lattice-like system with faer's factor (multi-column supernodes, a
+    /// fill-reducing ordering): bond-like columns anywhere in the matrix, added over
+    /// several pushes (each V column's dots starting at its first nonzero), equal a
+    /// fresh factorization of the changed matrix.
     #[test]
-    fn v_columns_started_at_their_first_supernode_equal_a_fresh_factorization() {
+    fn v_columns_started_at_their_first_nonzero_equal_a_fresh_factorization() {
         v_columns_started_late_equal_a_fresh_factorization(
-            &|p: &Pattern| SparseCholesky::new(p.clone(), true).unwrap(),
+            &|p: &Pattern| SparseCholesky::new(p.clone()).unwrap(),
             false,
         );
     }
 
-    /// The same with the envelope factorization (`profile_cholesky.rs`), each V column
+    /// The same with the envelope factorization (`envelope.rs`), each V column
     /// starting at its own row block. The grid's natural order (row by row) is its band
     /// ordering.
     #[test]
@@ -610,7 +611,7 @@ mod tests {
             let c = crate::solvers::linalg::sparse_cholesky::OrderingCandidates {
                 custom: vec![(0..p.n).collect()],
             };
-            SparseCholesky::with_orderings(p.clone(), true, &c).unwrap()
+            SparseCholesky::with_orderings(p.clone(), &c, None).unwrap()
         };
         v_columns_started_late_equal_a_fresh_factorization(&band, true);
     }
@@ -621,7 +622,7 @@ mod tests {
         let band = crate::solvers::linalg::sparse_cholesky::OrderingCandidates {
             custom: vec![(0..p.n).collect()],
         };
-        let mut base = SparseCholesky::with_orderings(p.clone(), true, &band).unwrap();
+        let mut base = SparseCholesky::with_orderings(p.clone(), &band, None).unwrap();
         base.factorize(&v).unwrap();
         (p.n, base)
     }
@@ -856,8 +857,7 @@ mod tests {
         let n = p.n;
         let mut base = make(&p);
         base.factorize(&v).unwrap();
-        assert!(base.has_split_passes());
-        assert_eq!(base.profile_active(), profile);
+        assert_eq!(base.backend() == Backend::Envelope, profile);
         // "bonds" between unknown a and the same component of the node above (a + 2 nx),
         // stiffness -0.3 (removed) or +0.2 (added), spread over the whole matrix
         let pairs: Vec<(usize, usize, f64)> = (0..12)
@@ -900,7 +900,7 @@ mod tests {
         check(&v9, &x_mid);
         add(&mut v, 12);
         check(&v, &x);
-        // the columns did start late: most V columns skip leading supernodes (row blocks)
+        // the columns did start late: most V columns skip leading rows
         assert!(lr.start[..lr.rank()].iter().filter(|&&s| s > 0).count() >= lr.rank() / 2);
     }
 }

@@ -1,7 +1,7 @@
 //! Small SPD test systems shared by the unit and integration tests; not part of the
 //! solver.
 
-use crate::solvers::linalg::sparse_cholesky::Pattern;
+use crate::solvers::linalg::pattern::Pattern;
 
 /// A 2-unknown-per-node grid with couplings to every node within `reach` cells, and
 /// random SPD values (diagonally dominant): supernodes of several columns with
