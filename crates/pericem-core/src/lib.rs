@@ -36,6 +36,7 @@ pub mod solvers {
     pub mod breakage;
     pub mod linalg;
     pub mod mechanics;
+    pub mod soft_mode;
     pub mod stability;
 }
 

@@ -14,6 +14,7 @@ use crate::discretization::body::Body;
 use crate::error::{input_err, Result};
 use crate::physics::bond_laws::BondLaw;
 use crate::solvers::mechanics::{Mechanics, SolveFailure};
+use crate::solvers::soft_mode::SoftMode;
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -144,7 +145,7 @@ pub struct EquilibriumReport {
     pub local_modes: usize,
     pub stabilized_points: usize,
     /// The soft mode of a loss of positive definiteness that was judged structural.
-    pub soft_mode: Option<crate::solvers::stability::SoftMode>,
+    pub soft_mode: Option<SoftMode>,
 }
 
 impl EquilibriumReport {

@@ -21,33 +21,11 @@
 //! of points in the mode is (sum a_p)^2 / sum a_p^2 (1 for a single point, n for a mode
 //! spread evenly over n points).
 
-use serde::{Deserialize, Serialize};
-
 use crate::discretization::body::Body;
-use crate::discretization::geometry::P2;
 use crate::physics::bond_laws::BondLaw;
 use crate::solvers::breakage::{solve_with_breakage, BreakageSchedule, EquilibriumReport};
 use crate::solvers::mechanics::{Mechanics, SolveFailure};
-
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct SoftMode {
-    /// Lowest eigenvalue of the tangent, relative to the point stiffness scale dV k / h.
-    pub eigenvalue: f64,
-    /// Effective number of points taking part in the mode.
-    pub participation: f64,
-    /// Amplitude-weighted centre of the mode [cm].
-    pub centre: P2,
-    /// The point with the largest amplitude.
-    pub peak_point: u32,
-    /// Share of the mode's norm on the sliders (load points).
-    pub slider_share: f64,
-    /// Inverse iterations used, and whether the eigen-residual met the tolerance.
-    pub iterations: usize,
-    pub converged: bool,
-    /// The mode itself: displacement per point (0 off the mechanical system), normalised.
-    #[serde(skip)]
-    pub shape: Vec<P2>,
-}
+pub use crate::solvers::soft_mode::SoftMode;
 
 /// Equilibrium at load factor `lambda` (with the staged breakage schedule when
 /// `fracture`), telling a local lattice mechanism from a loss of equilibrium of the
