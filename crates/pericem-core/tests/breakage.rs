@@ -131,18 +131,18 @@ fn reference_solve(
             // the plain scan, independent of `Mechanics::overstrained`
             work.clear();
             for b in 0..body.bonds.len() {
-                if !mech.intact[b] || mech.unbreakable[b] {
+                if !mech.intact()[b] || mech.unbreakable()[b] {
                     continue;
                 }
                 let (i, j) = (body.bonds.i[b] as usize, body.bonds.j[b] as usize);
                 let xi0 = body.bonds.xi0[b];
                 let xi = [
-                    xi0[0] + mech.u[j][0] - mech.u[i][0],
-                    xi0[1] + mech.u[j][1] - mech.u[i][1],
+                    xi0[0] + mech.u()[j][0] - mech.u()[i][0],
+                    xi0[1] + mech.u()[j][1] - mech.u()[i][1],
                 ];
                 let o = mech
-                    .law
-                    .overstrain(&mech.law.bonds()[b], (xi[0] * xi[0] + xi[1] * xi[1]).sqrt());
+                    .law()
+                    .overstrain(&mech.law().bonds()[b], (xi[0] * xi[0] + xi[1] * xi[1]).sqrt());
                 if o > g {
                     work.push((o, b as u32));
                 }
@@ -201,11 +201,11 @@ fn shared_scans_and_kept_forces_give_the_same_bits_as_the_plain_schedule() {
             "step {step}"
         );
         assert!(
-            fast.mechanics.intact == plain.mechanics.intact,
+            fast.mechanics.intact() == plain.mechanics.intact(),
             "step {step}: broken bonds differ"
         );
         assert!(
-            fast.mechanics.u == plain.mechanics.u,
+            fast.mechanics.u() == plain.mechanics.u(),
             "step {step}: displacements differ (bitwise)"
         );
         // a second prediction in one solve follows a scan of a predicted state: the
@@ -241,7 +241,7 @@ fn a_converged_prediction_is_an_equilibrium_of_the_newton_test() {
         work.len()
     );
     let mut newton = strip_converged();
-    newton.mechanics.u.clone_from(&m.mechanics.u);
+    newton.mechanics.u_mut().copy_from_slice(m.mechanics.u());
     for mech in [&mut m.mechanics, &mut newton.mechanics] {
         for &(_, b) in &work[..3] {
             mech.break_bond(&m.body, b as usize);
@@ -260,14 +260,14 @@ fn a_converged_prediction_is_an_equilibrium_of_the_newton_test() {
     assert!(rn <= 1e-6 * reaction, "residual {rn} against the reaction {reaction}");
     let umax = newton
         .mechanics
-        .u
+        .u()
         .iter()
         .fold(0.0f64, |a, p| a.max(p[0].abs()).max(p[1].abs()));
     let dmax = m
         .mechanics
-        .u
+        .u()
         .iter()
-        .zip(&newton.mechanics.u)
+        .zip(newton.mechanics.u())
         .fold(0.0f64, |a, (p, q)| a.max((p[0] - q[0]).abs()).max((p[1] - q[1]).abs()));
     assert!(
         dmax <= 1e-6 * umax,
@@ -297,7 +297,7 @@ fn the_converged_prediction_takes_the_exact_paths_break_decisions() {
             "step {step}"
         );
         assert!(
-            fast.mechanics.intact == exact.mechanics.intact,
+            fast.mechanics.intact() == exact.mechanics.intact(),
             "step {step}: broken bonds differ"
         );
         predictions += a.predictions;

@@ -229,7 +229,7 @@ fn static_load_factors_and_the_stop_rule_are_checked_before_any_solve() {
     assert!(refusal(run_static(&mut m, &[1.0], &Default::default(), Some(&bad)))
         .starts_with("stop_rule.fraction: must be in [0, 1]"));
     // nothing was solved: the displacements are still zero
-    assert!(m.mechanics.u.iter().all(|u| u[0] == 0.0 && u[1] == 0.0));
+    assert!(m.mechanics.u().iter().all(|u| u[0] == 0.0 && u[1] == 0.0));
 }
 
 /// A coupled spec on the bar from JSON (the binding's path), with `transport` and

@@ -68,14 +68,14 @@ fn tangent_matches_finite_difference_of_residual() {
     // pin groups stretched radially outward (g > 0), where the pin tangent is exact
     // (for g < 0 its indefinite transverse part is dropped by design: constraints.rs)
     for (c, ctr) in [(0usize, [0.0, 0.0]), (1usize, [2.0, 1.5])] {
-        let pts = m.mechanics.constraints[c].points.clone();
+        let pts = m.mechanics.constraints()[c].points.clone();
         for p in pts {
             let x = m.body.points[p as usize];
             let d = [x[0] - ctr[0], x[1] - ctr[1]];
             let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
             if l > 0.0 {
-                let u = m.mechanics.u[p as usize];
-                m.mechanics.u[p as usize] = [u[0] + 0.05 * d[0] / l, u[1] + 0.05 * d[1] / l];
+                let u = m.mechanics.u()[p as usize];
+                m.mechanics.u_mut()[p as usize] = [u[0] + 0.05 * d[0] / l, u[1] + 0.05 * d[1] / l];
             }
         }
     }
@@ -101,23 +101,23 @@ fn tangent_matches_finite_difference_of_residual() {
 
 #[test]
 fn rigid_motions_produce_no_bond_force() {
-    let sp = spec(rect(3.0, 2.0), 0.5, vec![]);
+    let mut sp = spec(rect(3.0, 2.0), 0.5, vec![]);
+    // free body: switch off the (tiny, documented) stabilization and hold springs
+    sp.solver.stabilization = 0.0;
+    sp.solver.detached_spring = 0.0;
     let mut m = Model::build(&sp).unwrap();
     let th: f64 = 0.3;
     let (cth, sth) = (th.cos(), th.sin());
     for p in 0..m.body.n_points() {
         let x = m.body.points[p];
-        m.mechanics.u[p] = [
+        m.mechanics.u_mut()[p] = [
             cth * x[0] - sth * x[1] + 0.7 - x[0],
             sth * x[0] + cth * x[1] - 0.2 - x[1],
         ];
     }
-    // free body: switch off the (tiny, documented) stabilization and hold springs
-    m.mechanics.options.stabilization = 0.0;
-    m.mechanics.options.detached_spring = 0.0;
     let r = m.mechanics.residual(&m.body, 0.0);
     let fmax = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    let k = pericem_core::physics::bond_laws::BondLaw::stiffness_scale(&m.mechanics.law);
+    let k = pericem_core::physics::bond_laws::BondLaw::stiffness_scale(m.mechanics.law());
     assert!(fmax < 1e-12 * k * m.body.dv, "{fmax}");
 }
 
@@ -171,7 +171,7 @@ fn tension(beta: f64, spacing: f64) -> (f64, f64) {
     let mut m = Model::build(&sp).unwrap();
     let rec = run_static(&mut m, &[1.0], &Default::default(), None).unwrap();
     assert!(rec[0].report.failure.is_none());
-    let f = deformation_gradient(&m.body, &m.mechanics.u);
+    let f = deformation_gradient(&m.body, m.mechanics.u());
     // central region, away from penalty layers and free surfaces
     let mut e11 = 0.0;
     let mut e22 = 0.0;
@@ -258,18 +258,18 @@ fn connectivity_shortcut_equals_the_full_update() {
             fast.mechanics.break_bond(&fast.body, b);
             full.mechanics.break_bond(&full.body, b);
         }
-        let before = fast.mechanics.detached.clone();
+        let before = fast.mechanics.detached().to_vec();
         fast.mechanics.update_detached_after_breaks(&fast.body);
         full.mechanics.update_detached(&full.body);
-        assert_eq!(fast.mechanics.detached, full.mechanics.detached);
-        rounds_with_change += (fast.mechanics.detached != before) as usize;
+        assert_eq!(fast.mechanics.detached(), full.mechanics.detached());
+        rounds_with_change += (fast.mechanics.detached() != before.as_slice()) as usize;
     }
     // the corner did come off (and maybe single points cut by the scattered breaks)
     let corner = (0..fast.body.n_points()).filter(|&p| side(fast.body.points[p])).count();
     assert!(corner > 10);
     assert!((0..fast.body.n_points())
         .filter(|&p| side(fast.body.points[p]))
-        .all(|p| fast.mechanics.detached[p]));
+        .all(|p| fast.mechanics.detached()[p]));
     assert!(rounds_with_change >= 1);
 }
 
@@ -282,7 +282,7 @@ fn strip_point(m: &mut Model, p: usize, keep: usize) -> Vec<bool> {
     let mut held_after = Vec::new();
     for &b in &bonds[..bonds.len() - keep] {
         m.mechanics.break_bond(&m.body, b);
-        held_after.push(m.mechanics.held[p]);
+        held_after.push(m.mechanics.held()[p]);
     }
     held_after
 }
@@ -314,13 +314,13 @@ fn a_point_left_with_two_bonds_is_held_by_the_detached_spring() {
     // held exactly when the third-last bond breaks (two left), not before
     let held = strip_point(&mut m, p, 2);
     assert!(held[..held.len() - 1].iter().all(|h| !h) && held[held.len() - 1]);
-    assert!(m.mechanics.detached[p]);
-    assert_eq!(m.mechanics.n_weak_holds, 1);
+    assert!(m.mechanics.detached()[p]);
+    assert_eq!(m.mechanics.n_weak_holds(), 1);
     // its neighbours lost one bond each: not weak
-    assert_eq!((0..m.body.n_points()).filter(|&q| m.mechanics.held[q]).count(), 1);
+    assert_eq!((0..m.body.n_points()).filter(|&q| m.mechanics.held()[q]).count(), 1);
     // the connectivity update keeps it held (it is still bonded to the structure)
     m.mechanics.update_detached(&m.body);
-    assert!(m.mechanics.detached[p]);
+    assert!(m.mechanics.detached()[p]);
     // the stretched equilibrium converges with the point on its spring
     let r = m.mechanics.solve(&m.body, 1.0);
     assert!(r.failure.is_none(), "{:?}", r.failure);
@@ -330,7 +330,7 @@ fn a_point_left_with_two_bonds_is_held_by_the_detached_spring() {
     sp0.solver.weak_point_bonds = 0;
     let mut m0 = Model::build(&sp0).unwrap();
     assert!(strip_point(&mut m0, p, 2).iter().all(|h| !h));
-    assert_eq!(m0.mechanics.n_weak_holds, 0);
+    assert_eq!(m0.mechanics.n_weak_holds(), 0);
     let r0 = m0.mechanics.solve(&m0.body, 1.0);
     assert!(r0.failure.is_none(), "{:?}", r0.failure);
     // the spring (1e-6 of the point stiffness, anchored where the point was: here at
@@ -343,12 +343,13 @@ fn a_point_left_with_two_bonds_is_held_by_the_detached_spring() {
     // of a full family's stiffness.
     let umax = m0
         .mechanics
-        .u
+        .u()
         .iter()
         .fold(0.0f64, |a, v| a.max(v[0].abs()).max(v[1].abs()));
     assert!(umax > 1e-3);
-    let diff =
-        |q: usize| (m.mechanics.u[q][0] - m0.mechanics.u[q][0]).hypot(m.mechanics.u[q][1] - m0.mechanics.u[q][1]);
+    let diff = |q: usize| {
+        (m.mechanics.u()[q][0] - m0.mechanics.u()[q][0]).hypot(m.mechanics.u()[q][1] - m0.mechanics.u()[q][1])
+    };
     let rest = (0..m.body.n_points())
         .filter(|&q| q != p)
         .map(diff)
@@ -357,7 +358,7 @@ fn a_point_left_with_two_bonds_is_held_by_the_detached_spring() {
         rest <= 1e-5 * umax,
         "the held point moves the rest of the plate by {rest} (u max {umax})"
     );
-    let up = m0.mechanics.u[p][0].hypot(m0.mechanics.u[p][1]);
+    let up = m0.mechanics.u()[p][0].hypot(m0.mechanics.u()[p][1]);
     assert!(
         up > 1e-4 && diff(p) <= 1e-3 * up,
         "the held point moves by {} of its {up}",
@@ -366,8 +367,8 @@ fn a_point_left_with_two_bonds_is_held_by_the_detached_spring() {
     // a point stripped of every bond is detached by connectivity, not counted as weak
     let mut m1 = Model::build(&sp).unwrap();
     let held = strip_point(&mut m1, p, 0);
-    assert_eq!(m1.mechanics.n_weak_holds, 1); // held on the way, at two bonds left
+    assert_eq!(m1.mechanics.n_weak_holds(), 1); // held on the way, at two bonds left
     assert!(held[held.len() - 1]);
     m1.mechanics.update_detached(&m1.body);
-    assert!(m1.mechanics.detached[p]);
+    assert!(m1.mechanics.detached()[p]);
 }

@@ -55,7 +55,7 @@ fn euler_load(l: f64) -> f64 {
     let mut m = column(p0, l);
     let r = m.mechanics.solve(&m.body, 1.0);
     assert!(r.failure.is_none(), "{r:?}");
-    let delta = m.mechanics.sliders[0];
+    let delta = m.mechanics.sliders()[0];
     assert!(delta > 0.0, "the top moves down: {delta}");
     let e = p0 * l / (W * delta);
     std::f64::consts::PI.powi(2) * e * W.powi(3) / 12.0 / (l * l)
@@ -119,7 +119,7 @@ fn beyond_the_euler_load_the_failure_is_structural_not_stabilized() {
     // slightly so that Newton meets the indefinite tangent
     for p in 0..m.body.n_points() {
         let y = m.body.points[p][1];
-        m.mechanics.u[p][0] = 1e-4 * (std::f64::consts::PI * y / l).sin();
+        m.mechanics.u_mut()[p][0] = 1e-4 * (std::f64::consts::PI * y / l).sin();
     }
     let mut work = Vec::new();
     let rep = equilibrium(&mut m.mechanics, &m.body, 1.0, false, &Default::default(), &mut work);

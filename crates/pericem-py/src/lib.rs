@@ -132,8 +132,8 @@ fn solve_static<'py>(
     let body = &m.body;
     let mech = &m.mechanics;
     d.set_item("points", PyArray1::from_vec(py, flat2(&body.points)?))?;
-    d.set_item("u", PyArray1::from_vec(py, flat2(&mech.u)?))?;
-    let f = measures::deformation_gradient(body, &mech.u);
+    d.set_item("u", PyArray1::from_vec(py, flat2(mech.u())?))?;
+    let f = measures::deformation_gradient(body, mech.u());
     d.set_item(
         "F",
         PyArray1::from_vec(
@@ -145,20 +145,20 @@ fn solve_static<'py>(
     )?;
     d.set_item(
         "damage",
-        PyArray1::from_vec(py, measures::damage(body, &mech.mech_bond, &mech.intact)),
+        PyArray1::from_vec(py, measures::damage(body, mech.mech_bond(), mech.intact())),
     )?;
     d.set_item(
         "intact",
-        PyArray1::from_vec(py, mech.intact.iter().map(|&b| b as u8).collect::<Vec<u8>>()),
+        PyArray1::from_vec(py, mech.intact().iter().map(|&b| b as u8).collect::<Vec<u8>>()),
     )?;
     d.set_item("c", PyArray1::from_vec(py, m.c.clone()))?;
     d.set_item(
         "mechanical",
-        PyArray1::from_vec(py, mech.mech.iter().map(|&b| b as u8).collect::<Vec<u8>>()),
+        PyArray1::from_vec(py, mech.mech().iter().map(|&b| b as u8).collect::<Vec<u8>>()),
     )?;
     d.set_item(
         "detached",
-        PyArray1::from_vec(py, mech.detached.iter().map(|&b| b as u8).collect::<Vec<u8>>()),
+        PyArray1::from_vec(py, mech.detached().iter().map(|&b| b as u8).collect::<Vec<u8>>()),
     )?;
     d.set_item(
         "load_factor",
@@ -218,7 +218,10 @@ fn solve_static<'py>(
     d.set_item("failures", failures)?;
     d.set_item(
         "constraint_names",
-        mech.constraints.iter().map(|c| c.name.clone()).collect::<Vec<String>>(),
+        mech.constraints()
+            .iter()
+            .map(|c| c.name.clone())
+            .collect::<Vec<String>>(),
     )?;
     d.set_item("n_unknowns", mech.n_unknowns())?;
     d.set_item("pattern_nnz", mech.pattern_nnz())?;

@@ -354,7 +354,7 @@ impl Coupled {
         transport.update_properties(body, &model.c)?;
         let mut initial_bonds = vec![0u32; body.n_points()];
         for b in 0..body.bonds.len() {
-            if model.mechanics.mech_bond[b] {
+            if model.mechanics.mech_bond()[b] {
                 initial_bonds[body.bonds.i[b] as usize] += 1;
                 initial_bonds[body.bonds.j[b] as usize] += 1;
             }
@@ -417,7 +417,7 @@ impl Coupled {
     /// Properties from c, equilibrium with breakage, infiltration, current lengths.
     fn solve(&mut self, lambda: f64) -> Result<EquilibriumReport> {
         let m = &mut self.model;
-        crate::physics::bond_laws::BondLaw::update(&mut m.mechanics.law, &m.body.bonds, m.body.horizon, &m.c);
+        crate::physics::bond_laws::BondLaw::update(m.mechanics.law_mut(), &m.body.bonds, m.body.horizon, &m.c);
         self.transport.update_properties(&m.body, &m.c)?;
         let before = m.mechanics.broken_count();
         let rep = equilibrium(
@@ -432,7 +432,7 @@ impl Coupled {
             self.intact_buf.iter_mut().for_each(|v| *v = 0);
             let b = &m.body.bonds;
             for k in 0..b.len() {
-                if m.mechanics.intact[k] {
+                if m.mechanics.intact()[k] {
                     self.intact_buf[b.i[k] as usize] += 1;
                     self.intact_buf[b.j[k] as usize] += 1;
                 }
@@ -444,7 +444,7 @@ impl Coupled {
             }
         }
         if rep.failure.is_none() {
-            self.transport.set_lengths(&m.body, &m.mechanics.u)?;
+            self.transport.set_lengths(&m.body, m.mechanics.u())?;
         }
         Ok(rep)
     }
@@ -456,10 +456,10 @@ impl Coupled {
         Ok(Snapshot {
             label: label.to_string(),
             time: self.time,
-            u: memory::collect(what, self.model.mechanics.u.iter().copied())?,
+            u: memory::collect(what, self.model.mechanics.u().iter().copied())?,
             w: memory::collect(what, self.transport.w().iter().copied())?,
             c: memory::collect(what, self.model.c.iter().copied())?,
-            intact: memory::collect(what, self.model.mechanics.intact.iter().copied())?,
+            intact: memory::collect(what, self.model.mechanics.intact().iter().copied())?,
         })
     }
 }
@@ -561,7 +561,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
                     )?;
                 }
             }
-            let runaway = sim.model.mechanics.sliders.iter().any(|s| s.abs() > ro.slider_bound);
+            let runaway = sim.model.mechanics.sliders().iter().any(|s| s.abs() > ro.slider_bound);
             let failure = rep.failure.map(FailureCriterion::from).or(if runaway {
                 Some(FailureCriterion::SliderRunaway)
             } else {
@@ -596,7 +596,7 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
                 time: sim.time,
                 load_factor: lambda,
                 reactions: sim.model.mechanics.constraint_forces(&sim.model.body, lambda),
-                sliders: sim.model.mechanics.sliders.clone(),
+                sliders: sim.model.mechanics.sliders().to_vec(),
                 broken: sim.model.mechanics.broken_count(),
                 rounds: work.0,
                 predictions: work.1,
@@ -631,14 +631,14 @@ pub fn run_coupled(spec: &CoupledSpec) -> Result<CoupledOutcome> {
     stats.cycles = cycle;
     stats.bonds_broken = sim.model.mechanics.broken_count();
     stats.factorizations = sim.model.mechanics.n_factorizations();
-    stats.pcg_iterations = sim.model.mechanics.n_pcg_iterations;
-    stats.weak_holds = sim.model.mechanics.n_weak_holds;
+    stats.pcg_iterations = sim.model.mechanics.n_pcg_iterations();
+    stats.weak_holds = sim.model.mechanics.n_weak_holds();
     {
         let m = &sim.model.mechanics;
         let (fs, ns, ss, nnz) = m.solver_profile();
-        stats.evaluations = m.n_evaluations;
-        stats.hessian_evaluations = m.n_hessian_evaluations;
-        stats.assembly_s = m.assembly_s;
+        stats.evaluations = m.n_evaluations();
+        stats.hessian_evaluations = m.n_hessian_evaluations();
+        stats.assembly_s = m.assembly_seconds();
         stats.factorization_s = fs;
         stats.triangular_solves = ns;
         stats.solve_columns = m.n_solve_columns();

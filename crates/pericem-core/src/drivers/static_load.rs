@@ -83,7 +83,7 @@ pub fn run_static(
 ) -> Result<Vec<StepRecord>> {
     validate_load_factors(load_factors)?;
     if let Some(s) = stop {
-        s.validate(model.mechanics.constraints.len())?;
+        s.validate(model.mechanics.constraints().len())?;
     }
     let mut out = Vec::with_capacity(load_factors.len());
     let mut work = Vec::new();
@@ -104,7 +104,7 @@ pub fn run_static(
         out.push(StepRecord {
             load_factor: lf,
             reactions,
-            sliders: model.mechanics.sliders.clone(),
+            sliders: model.mechanics.sliders().to_vec(),
             broken_total: model.mechanics.broken_count(),
             report,
         });

@@ -36,12 +36,19 @@ use crate::physics::bond_laws::BondLaw;
 use crate::physics::constraints::Constraint;
 use crate::solvers::linalg::factor::Backend;
 use crate::solvers::linalg::low_rank::{LowRankUpdate, UpdateColumn};
-use crate::solvers::linalg::pattern::Pattern;
-use crate::solvers::linalg::sparse_cholesky::{OrderingCandidates, SparseCholesky};
+use crate::solvers::linalg::sparse_cholesky::SparseCholesky;
 
 mod assembly;
 mod breaks;
+mod connectivity;
+mod layout;
 mod newton;
+mod state;
+
+use connectivity::ConnectivityTracker;
+use layout::TangentLayout;
+use newton::NewtonSolver;
+use state::MechanicalState;
 
 const NONE: u32 = u32::MAX;
 
@@ -272,32 +279,6 @@ impl SolverOptions {
     }
 }
 
-/// Points searched at most when checking that a broken bond's ends stay connected.
-const CONNECTIVITY_SEARCH_POINTS: usize = 64;
-
-/// The bonds of each point, as CSR (pointers, bond ids).
-fn point_bonds(body: &Body) -> Result<(Vec<u32>, Vec<u32>)> {
-    let n = body.n_points();
-    let what = "the point-to-bond lists";
-    let mut count = memory::filled(what, n + 1, 0u32)?;
-    for b in 0..body.bonds.len() {
-        count[body.bonds.i[b] as usize + 1] += 1;
-        count[body.bonds.j[b] as usize + 1] += 1;
-    }
-    for p in 0..n {
-        count[p + 1] += count[p];
-    }
-    let mut next = memory::collect(what, count.iter().copied())?;
-    let mut adj = memory::filled(what, count[n] as usize, 0u32)?;
-    for b in 0..body.bonds.len() {
-        for p in [body.bonds.i[b], body.bonds.j[b]] {
-            adj[next[p as usize] as usize] = b as u32;
-            next[p as usize] += 1;
-        }
-    }
-    Ok((count, adj))
-}
-
 /// Why an equilibrium solve failed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -319,98 +300,17 @@ pub struct NewtonReport {
     pub failure: Option<SolveFailure>,
 }
 
-/// The mechanical system of one body: fixed pattern, state, and work arrays.
+/// The mechanical system of one body: the bond law, the options and constraints, the
+/// tangent's layout (built once), the state, the connectivity tracker of the detached
+/// fragments, and the Newton solver's linear solver and work arrays.
 pub struct Mechanics<L: BondLaw> {
-    pub law: L,
-    pub options: SolverOptions,
-    /// Point takes part in mechanics.
-    pub mech: Vec<bool>,
-    /// Bond is mechanical (both ends mechanical).
-    pub mech_bond: Vec<bool>,
-    /// Intact flag mu of each bond (false for non-mechanical bonds).
-    pub intact: Vec<bool>,
-    pub unbreakable: Vec<bool>,
-    pub constraints: Vec<Constraint>,
-    /// Displacement of every point (0 for non-mechanical points).
-    pub u: Vec<P2>,
-    /// Slider positions.
-    pub sliders: Vec<f64>,
-    /// Points held as detached fragments, with their hold positions.
-    pub detached: Vec<bool>,
-    /// Points whose compressed bonds carry no initial-stress term in the Newton matrix
-    /// (members of a local mechanism, see `SolverOptions::local_mode_points`).
-    pub stabilized: Vec<bool>,
-    /// Points of a local mechanism that had no equilibrium: held by the detached
-    /// fragments' spring (`stability::equilibrium`).
-    pub held: Vec<bool>,
-    /// Intact mechanical bonds of each point.
-    intact_count: Vec<u32>,
-    /// Points held because breakage left them weakly bonded (`weak_point_bonds`).
-    pub n_weak_holds: usize,
-    hold: Vec<P2>,
-    dof: Vec<u32>,
-    n_dof: usize,
-    eps: f64,
-    bond_weight: f64,
-    point_scale: f64,
-    /// Positions in `values` of each bond's tangent entries other than its first end's
-    /// diagonal block (that one is `diag_pos[i]`): the second end's diagonal block,
-    /// then the off-diagonal block (u32: half the memory traffic of usize).
-    bond_pos: Vec<[u32; 7]>,
-    /// The bonds of point p are `first_bond[p]..first_bond[p + 1]` (bonds are sorted by
-    /// their first end).
-    first_bond: Vec<u32>,
-    /// Each bond's second end j and its first unknown (0 for a non-mechanical bond),
-    /// checked in `new` (j < n points, unknown + 1 < n_dof): the bond loops index the
-    /// points and the gradient with them unchecked.
-    bond_end: Vec<[u32; 2]>,
-    diag_pos: Vec<[usize; 3]>,
-    slider_pos: Vec<Vec<[usize; 2]>>,
-    slider_diag: Vec<usize>,
-    /// Position of every unknown's diagonal entry in the pattern.
-    diag_all: Vec<usize>,
-    constrained: Vec<bool>,
-    solver: SparseCholesky,
-    values: Vec<f64>,
-    /// The tangent of a speculative trial state (`SolverOptions::speculative_tangent_ratio`),
-    /// moved into `values` only when that state becomes the next iteration's.
-    values_trial: Vec<f64>,
-    grad: Vec<f64>,
-    step: Vec<f64>,
-    u_trial: Vec<P2>,
-    s_trial: Vec<f64>,
-    pcg: [Vec<f64>; 4],
-    low_rank: LowRankUpdate,
-    /// Bonds broken and points detached since the last factorization, not yet in
-    /// `low_rank`.
-    pending_bonds: Vec<u32>,
-    pending_points: Vec<u32>,
-    pub n_solves: usize,
-    pub n_pcg_iterations: usize,
-    /// Bond-loop evaluations (energy, gradient, and with `hessian` the tangent) and the
-    /// seconds spent in them.
-    pub n_evaluations: usize,
-    pub n_hessian_evaluations: usize,
-    pub assembly_s: f64,
-    /// Scratch: low-rank columns of the pending breaks (no allocation per flush).
-    lr_cols: Vec<UpdateColumn>,
-    /// Scratch of `update_detached` (union-find parents, anchored roots).
-    uf_parent: Vec<u32>,
-    uf_anchored: Vec<bool>,
-    /// Bonds broken since the last connectivity update (`update_detached_after_breaks`).
-    broken_since_check: Vec<u32>,
-    /// Bonds of each point (CSR over bond ids) and the bounded search's scratch.
-    adj_ptr: Vec<u32>,
-    adj: Vec<u32>,
-    seen: Vec<u32>,
-    seen_stamp: u32,
-    queue: Vec<u32>,
-    /// Forces w t e of the intact bonds at the current state, from the last
-    /// `overstrained_keeping_forces` scan, while `scan_forces_valid`: the next
-    /// gradient-only evaluation reads them instead of recomputing them (the same
-    /// expressions, so the same bits). Every evaluation clears the flag.
-    scan_forces: Vec<[f64; 2]>,
-    scan_forces_valid: bool,
+    law: L,
+    options: SolverOptions,
+    constraints: Vec<Constraint>,
+    layout: TangentLayout,
+    state: MechanicalState,
+    connectivity: ConnectivityTracker,
+    newton: NewtonSolver,
 }
 
 impl<L: BondLaw> Mechanics<L> {
@@ -426,16 +326,6 @@ impl<L: BondLaw> Mechanics<L> {
         options: SolverOptions,
     ) -> Result<Self> {
         options.validate()?;
-        let n = body.n_points();
-        let nb = body.bonds.len();
-        let mut dof = memory::filled("the unknowns' numbering", n, NONE)?;
-        let mut n_dof = 0usize;
-        for p in 0..n {
-            if mech[p] {
-                dof[p] = n_dof as u32;
-                n_dof += 2;
-            }
-        }
         let mut n_slider = 0;
         for c in constraints.iter_mut() {
             c.points.retain(|&p| mech[p as usize]);
@@ -467,326 +357,82 @@ impl<L: BondLaw> Mechanics<L> {
                 })
                 .collect();
         }
-        let n_total = n_dof + n_slider;
-        let mech_bond: Vec<bool> = memory::collect(
-            "the mechanical-bond flags",
-            (0..nb).map(|b| mech[body.bonds.i[b] as usize] && mech[body.bonds.j[b] as usize]),
-        )?;
-        let mut intact_count = memory::filled("the intact-bond counts", n, 0u32)?;
-        for b in 0..nb {
-            if mech_bond[b] {
-                intact_count[body.bonds.i[b] as usize] += 1;
-                intact_count[body.bonds.j[b] as usize] += 1;
-            }
-        }
-        // pattern
-        // exactly the entries pushed below: 3 per point, 4 per bond, 1 + 2 per slider point
-        let n_entries = 3 * (n_dof / 2)
-            + 4 * mech_bond.iter().filter(|&&m| m).count()
-            + constraints
-                .iter()
-                .filter(|c| c.slider.is_some())
-                .map(|c| 1 + 2 * c.points.len())
-                .sum::<usize>();
-        let mut entries: Vec<(usize, usize)> = memory::with_capacity("the tangent's pattern entries", n_entries)?;
-        for &dp in dof.iter() {
-            if dp != NONE {
-                let d = dp as usize;
-                entries.extend_from_slice(&[(d, d), (d, d + 1), (d + 1, d + 1)]);
-            }
-        }
-        for b in 0..nb {
-            if mech_bond[b] {
-                let di = dof[body.bonds.i[b] as usize] as usize;
-                let dj = dof[body.bonds.j[b] as usize] as usize;
-                entries.extend_from_slice(&[(di, dj), (di, dj + 1), (di + 1, dj), (di + 1, dj + 1)]);
-            }
-        }
-        for c in &constraints {
-            if let Some(k) = c.slider {
-                let sd = n_dof + k;
-                entries.push((sd, sd));
-                for &p in &c.points {
-                    let d = dof[p as usize] as usize;
-                    entries.extend_from_slice(&[(d, sd), (d + 1, sd)]);
-                }
-            }
-        }
-        let pattern = Pattern::try_from_entries(n_total, &mut entries)?;
-        drop(entries);
-        let diag_pos: Vec<[usize; 3]> = memory::collect(
-            "the diagonal positions",
-            (0..n).map(|p| {
-                if dof[p] == NONE {
-                    [0; 3]
-                } else {
-                    let d = dof[p] as usize;
-                    [
-                        pattern.position(d, d),
-                        pattern.position(d, d + 1),
-                        pattern.position(d + 1, d + 1),
-                    ]
-                }
-            }),
-        )?;
-        if pattern.nnz() >= u32::MAX as usize {
-            return crate::error::input_err(
-                "body",
-                format!("its tangent has {} entries; positions are u32, at most {} (use a coarser spacing or a smaller body)", pattern.nnz(), u32::MAX - 1),
-            );
-        }
-        let bond_pos: Vec<[u32; 7]> = memory::collect(
-            "the bonds' tangent positions",
-            (0..nb).map(|b| {
-                if !mech_bond[b] {
-                    return [0; 7];
-                }
-                let i = body.bonds.i[b] as usize;
-                let j = body.bonds.j[b] as usize;
-                let di = dof[i] as usize;
-                let dj = dof[j] as usize;
-                let c = diag_pos[j];
-                [
-                    c[0],
-                    c[1],
-                    c[2],
-                    pattern.position(di, dj),
-                    pattern.position(di, dj + 1),
-                    pattern.position(di + 1, dj),
-                    pattern.position(di + 1, dj + 1),
-                ]
-                .map(|x| x as u32)
-            }),
-        )?;
-        let mut slider_pos = Vec::new();
-        let mut slider_diag = Vec::new();
-        for c in &constraints {
-            if let Some(k) = c.slider {
-                let sd = n_dof + k;
-                slider_diag.push(pattern.position(sd, sd));
-                slider_pos.push(
-                    c.points
-                        .iter()
-                        .map(|&p| {
-                            let d = dof[p as usize] as usize;
-                            [pattern.position(d, sd), pattern.position(d + 1, sd)]
-                        })
-                        .collect(),
-                );
-            }
-        }
-        let diag_all: Vec<usize> =
-            memory::collect("the diagonal positions", (0..n_total).map(|d| pattern.position(d, d)))?;
-        let mut constrained = memory::filled("the constrained flags", n, false)?;
-        for c in &constraints {
-            for &p in &c.points {
-                constrained[p as usize] = true;
-            }
-        }
         let k = law.stiffness_scale();
-        let h = body.horizon;
-        let eps = options.penalty_beta * k / h;
-        let solver = SparseCholesky::with_orderings(
-            pattern.try_clone()?,
-            &band_orderings(body, &dof, n_dof, n_total)?,
-            options.linear_solver,
-        )?;
-        let nnz = pattern.nnz();
-        let options_low_rank_max = options.low_rank_max;
-        let (adj_ptr, adj) = point_bonds(body)?;
-        let mut first_bond = memory::filled("the first-bond offsets", n + 1, 0u32)?;
-        for b in 0..nb {
-            let i = body.bonds.i[b] as usize;
-            assert!(
-                b == 0 || body.bonds.i[b - 1] as usize <= i,
-                "bonds must be sorted by their first end"
-            );
-            first_bond[i + 1] += 1;
-        }
-        for p in 0..n {
-            first_bond[p + 1] += first_bond[p];
-        }
-        let bond_end: Vec<[u32; 2]> = memory::collect(
-            "the bonds' far ends",
-            (0..nb).map(|b| {
-                let j = body.bonds.j[b];
-                [j, if mech_bond[b] { dof[j as usize] } else { 0 }]
-            }),
-        )?;
-        // the bond loops' unchecked indices (with n_dof = 0 they skip every bond)
-        assert!(
-            bond_end
-                .iter()
-                .all(|e| (e[0] as usize) < n && (n_dof == 0 || e[1] as usize + 1 < n_dof)),
-            "bond ends out of range"
-        );
-        assert!(
-            nnz == 0 || bond_pos.iter().all(|p| p.iter().all(|&x| (x as usize) < nnz)),
-            "tangent positions out of range"
-        );
+        let (layout, pattern) =
+            TangentLayout::new(body, mech, unbreakable, &constraints, n_slider, k, options.penalty_beta)?;
+        let n_total = layout.n_dof + n_slider;
+        let orderings = layout.band_orderings(body, n_total)?;
+        let solver = SparseCholesky::with_orderings(pattern, &orderings, options.linear_solver)?;
+        let state = MechanicalState::new(body, &layout, n_slider)?;
+        let connectivity = ConnectivityTracker::new(body)?;
+        let newton = NewtonSolver::new(solver, body, n_slider, options.low_rank_max)?;
         let mut m = Mechanics {
             law,
             options,
-            intact: memory::collect("the intact-bond flags", mech_bond.iter().copied())?,
-            mech_bond,
-            mech,
-            unbreakable,
             constraints,
-            u: memory::filled("the displacements", n, [0.0; 2])?,
-            sliders: vec![0.0; n_slider],
-            detached: memory::filled("the point flags", n, false)?,
-            stabilized: memory::filled("the point flags", n, false)?,
-            held: memory::filled("the point flags", n, false)?,
-            intact_count,
-            n_weak_holds: 0,
-            hold: memory::filled("the hold positions", n, [0.0; 2])?,
-            dof,
-            n_dof,
-            eps,
-            bond_weight: body.dv * body.dv / body.vh,
-            point_scale: body.dv * k / h,
-            bond_pos,
-            first_bond,
-            bond_end,
-            diag_pos,
-            slider_pos,
-            slider_diag,
-            diag_all,
-            constrained,
-            solver,
-            values: memory::filled("the tangent's values", nnz, 0.0)?,
-            values_trial: memory::filled("the tangent's values", nnz, 0.0)?,
-            grad: memory::filled("the Newton vectors", n_total, 0.0)?,
-            step: memory::filled("the Newton vectors", n_total, 0.0)?,
-            u_trial: memory::filled("the displacements", n, [0.0; 2])?,
-            s_trial: vec![0.0; n_slider],
-            pcg: [
-                memory::filled("the PCG vectors", n_total, 0.0)?,
-                memory::filled("the PCG vectors", n_total, 0.0)?,
-                memory::filled("the PCG vectors", n_total, 0.0)?,
-                memory::filled("the PCG vectors", n_total, 0.0)?,
-            ],
-            low_rank: LowRankUpdate::try_new(n_total, options_low_rank_max)?,
-            pending_bonds: Vec::new(),
-            pending_points: Vec::new(),
-            n_solves: 0,
-            n_pcg_iterations: 0,
-            n_evaluations: 0,
-            n_hessian_evaluations: 0,
-            assembly_s: 0.0,
-            lr_cols: Vec::new(),
-            uf_parent: Vec::new(),
-            uf_anchored: Vec::new(),
-            broken_since_check: Vec::new(),
-            adj_ptr,
-            adj,
-            seen: memory::filled("the connectivity marks", body.n_points(), 0)?,
-            seen_stamp: 0,
-            queue: Vec::with_capacity(CONNECTIVITY_SEARCH_POINTS),
-            scan_forces: memory::filled("the scan's bond forces", nb, [0.0; 2])?,
-            scan_forces_valid: false,
+            layout,
+            state,
+            connectivity,
+            newton,
         };
         m.update_detached(body);
         Ok(m)
     }
 
     pub fn n_unknowns(&self) -> usize {
-        self.grad.len()
+        self.newton.grad.len()
     }
 
     pub fn penalty_eps(&self) -> f64 {
-        self.eps
+        self.layout.eps
     }
 
     pub fn pattern_nnz(&self) -> usize {
-        self.values.len()
+        self.newton.values.len()
     }
 
     pub fn factor_nnz(&self) -> usize {
-        self.solver.factor_nnz()
+        self.newton.solver.factor_nnz()
     }
 
     /// (seconds in factorizations, triangular solve pairs, seconds in them, factor entries)
     pub fn solver_profile(&self) -> (f64, usize, f64, usize) {
         (
-            self.solver.factor_seconds(),
-            self.solver.n_solves(),
-            self.solver.solve_seconds(),
-            self.solver.factor_nnz(),
+            self.newton.solver.factor_seconds(),
+            self.newton.solver.n_solves(),
+            self.newton.solver.solve_seconds(),
+            self.newton.solver.factor_nnz(),
         )
     }
 
     /// Right-hand-side columns solved so far (every column of a multi-column pass).
     pub fn n_solve_columns(&self) -> usize {
-        self.solver.n_solve_columns()
+        self.newton.solver.n_solve_columns()
     }
 
     pub fn n_factorizations(&self) -> usize {
-        self.solver.n_factorizations()
+        self.newton.solver.n_factorizations()
     }
 
     /// Reclassify fragments after bonds broke: union-find over intact mechanical bonds;
     /// components with no constrained point are held (see the module docs).
     pub fn update_detached(&mut self, body: &Body) {
-        self.broken_since_check.clear();
-        let n = body.n_points();
-        // scratch kept between calls: no allocation per breakage round
-        let mut parent = std::mem::take(&mut self.uf_parent);
-        let mut anchored = std::mem::take(&mut self.uf_anchored);
-        parent.clear();
-        parent.extend(0..n as u32);
-        anchored.clear();
-        anchored.resize(n, false);
-        fn find(parent: &mut [u32], mut x: u32) -> u32 {
-            while parent[x as usize] != x {
-                parent[x as usize] = parent[parent[x as usize] as usize];
-                x = parent[x as usize];
-            }
-            x
-        }
-        for b in 0..body.bonds.len() {
-            if self.intact[b] {
-                let a = find(&mut parent, body.bonds.i[b]);
-                let c = find(&mut parent, body.bonds.j[b]);
-                if a != c {
-                    parent[a.max(c) as usize] = a.min(c);
-                }
-            }
-        }
-        for p in 0..n {
-            if self.mech[p] && self.constrained[p] {
-                let r = find(&mut parent, p as u32) as usize;
-                anchored[r] = true;
-            }
-        }
-        for p in 0..n {
-            if !self.mech[p] {
-                continue;
-            }
-            let r = find(&mut parent, p as u32) as usize;
-            let det = !anchored[r] || self.held[p];
-            if det && !self.detached[p] {
-                self.hold[p] = self.u[p];
-                self.pending_points.push(p as u32);
-            }
-            self.detached[p] = det;
-        }
-        self.uf_parent = parent;
-        self.uf_anchored = anchored;
+        self.connectivity
+            .update(body, &self.layout, &mut self.state, &mut self.newton.pending_points);
     }
 
     /// Force applied to the body by each constraint, summed over its group, at the
     /// current state.
     pub fn constraint_forces(&self, body: &Body, lambda: f64) -> Vec<P2> {
-        let wp = body.dv * self.eps;
+        let wp = body.dv * self.layout.eps;
         self.constraints
             .iter()
             .map(|c| {
-                let sv = c.slider.map(|k| self.sliders[k]).unwrap_or(0.0);
+                let sv = c.slider.map(|k| self.state.sliders[k]).unwrap_or(0.0);
                 let mut f = [0.0; 2];
                 for (k, &p) in c.points.iter().enumerate() {
                     let p = p as usize;
-                    let t = c.point_term(k, body.points[p], self.u[p], lambda, sv, wp);
+                    let t = c.point_term(k, body.points[p], self.state.u[p], lambda, sv, wp);
                     f[0] -= t.grad[0];
                     f[1] -= t.grad[1];
                 }
@@ -798,17 +444,20 @@ impl<L: BondLaw> Mechanics<L> {
     /// Residual (energy gradient) at the current state, for tests and diagnostics.
     pub fn residual(&mut self, body: &Body, lambda: f64) -> Vec<f64> {
         self.evaluate(body, false, lambda, false);
-        self.grad.clone()
+        self.newton.grad.clone()
     }
 
     /// Dense copy of the tangent at the current state (tests only: O(n^2) memory).
     pub fn dense_tangent(&mut self, body: &Body, lambda: f64) -> Vec<Vec<f64>> {
         self.evaluate(body, false, lambda, true);
-        let n = self.grad.len();
+        let n = self.newton.grad.len();
         let mut a = vec![vec![0.0; n]; n];
-        let p = self.solver.pattern();
+        let p = self.newton.solver.pattern();
         for (c, col) in p.col_ptr.windows(2).enumerate() {
-            for (&r, &v) in p.row_idx[col[0]..col[1]].iter().zip(&self.values[col[0]..col[1]]) {
+            for (&r, &v) in p.row_idx[col[0]..col[1]]
+                .iter()
+                .zip(&self.newton.values[col[0]..col[1]])
+            {
                 a[r][c] = v;
                 a[c][r] = v;
             }
@@ -818,47 +467,22 @@ impl<L: BondLaw> Mechanics<L> {
 
     /// Sets unknown `k` (in solver order) to `v`; tests use it to perturb the state.
     pub fn set_unknown(&mut self, k: usize, v: f64) {
-        if k >= self.n_dof {
-            self.sliders[k - self.n_dof] = v;
+        if k >= self.layout.n_dof {
+            self.state.sliders[k - self.layout.n_dof] = v;
             return;
         }
-        let p = self.dof.iter().position(|&d| d as usize == k - k % 2).unwrap();
-        self.u[p][k % 2] = v;
-        self.scan_forces_valid = false;
+        let p = self.layout.dof.iter().position(|&d| d as usize == k - k % 2).unwrap();
+        self.state.u[p][k % 2] = v;
+        self.newton.scan_forces_valid = false;
     }
 
     pub fn get_unknown(&self, k: usize) -> f64 {
-        if k >= self.n_dof {
-            return self.sliders[k - self.n_dof];
+        if k >= self.layout.n_dof {
+            return self.state.sliders[k - self.layout.n_dof];
         }
-        let p = self.dof.iter().position(|&d| d as usize == k - k % 2).unwrap();
-        self.u[p][k % 2]
+        let p = self.layout.dof.iter().position(|&d| d as usize == k - k % 2).unwrap();
+        self.state.u[p][k % 2]
     }
-}
-
-/// Banded orderings along each axis: unknowns sorted by the point's coordinate along
-/// the axis (then across it), sliders last. For a slender body (the column) a band
-/// along its length has less fill than AMD; the solver keeps whichever is smallest.
-fn band_orderings(body: &Body, dof: &[u32], n_dof: usize, n_total: usize) -> Result<OrderingCandidates> {
-    let what = "the band orderings";
-    let mut pts: Vec<usize> = memory::with_capacity(what, n_dof / 2)?;
-    pts.extend((0..dof.len()).filter(|&p| dof[p] != NONE));
-    let mut custom = Vec::new();
-    for axis in 0..2 {
-        let mut order = memory::collect(what, pts.iter().copied())?;
-        order.sort_by(|&a, &b| {
-            let (xa, xb) = (body.points[a], body.points[b]);
-            (xa[axis], xa[1 - axis]).partial_cmp(&(xb[axis], xb[1 - axis])).unwrap()
-        });
-        let mut fwd = memory::with_capacity(what, n_total)?;
-        for p in order {
-            fwd.push(dof[p] as usize);
-            fwd.push(dof[p] as usize + 1);
-        }
-        fwd.extend(n_dof..n_total);
-        custom.push(fwd);
-    }
-    Ok(OrderingCandidates { custom })
 }
 
 /// A bond's current length r and direction e = xi / r, xi = Xi0 + u_j - u_i: the one
@@ -875,6 +499,100 @@ fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
+/// Read access to the system. The fields are private: the state changes only through
+/// the solver's operations (solve, predict, break_bond, update_detached, the stability
+/// marks) and `u_mut`/`set_unknown`.
+impl<L: BondLaw> Mechanics<L> {
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+    /// The bond law, to update its bond properties between solves (the bonds stay the
+    /// body's: the layout is fixed).
+    pub fn law_mut(&mut self) -> &mut L {
+        &mut self.law
+    }
+    pub fn options(&self) -> &SolverOptions {
+        &self.options
+    }
+    /// The constraints, their groups restricted to mechanical points, sliders numbered.
+    pub fn constraints(&self) -> &[Constraint] {
+        &self.constraints
+    }
+    /// Point takes part in mechanics.
+    pub fn mech(&self) -> &[bool] {
+        &self.layout.mech
+    }
+    /// Bond is mechanical (both ends mechanical).
+    pub fn mech_bond(&self) -> &[bool] {
+        &self.layout.mech_bond
+    }
+    pub fn unbreakable(&self) -> &[bool] {
+        &self.layout.unbreakable
+    }
+    /// Intact flag mu of each bond (false for non-mechanical bonds).
+    pub fn intact(&self) -> &[bool] {
+        &self.state.intact
+    }
+    /// Displacement of every point (0 for non-mechanical points).
+    pub fn u(&self) -> &[P2] {
+        &self.state.u
+    }
+    /// The displacements, to set a state (tests, restarts); forgets the forces kept by
+    /// the last scan.
+    pub fn u_mut(&mut self) -> &mut [P2] {
+        self.newton.scan_forces_valid = false;
+        &mut self.state.u
+    }
+    /// Slider positions.
+    pub fn sliders(&self) -> &[f64] {
+        &self.state.sliders
+    }
+    /// Points held as detached fragments (or held points).
+    pub fn detached(&self) -> &[bool] {
+        &self.state.detached
+    }
+    /// Points whose compressed bonds carry no initial-stress term in the Newton matrix.
+    pub fn stabilized(&self) -> &[bool] {
+        &self.state.stabilized
+    }
+    /// Points of a local mechanism held by the detached fragments' spring.
+    pub fn held(&self) -> &[bool] {
+        &self.state.held
+    }
+    /// Points held because breakage left them weakly bonded (`weak_point_bonds`).
+    pub fn n_weak_holds(&self) -> usize {
+        self.state.n_weak_holds
+    }
+    /// Newton solves, PCG iterations, bond-loop evaluations (all, and with the tangent)
+    /// and the seconds in them.
+    pub fn n_solves(&self) -> usize {
+        self.newton.n_solves
+    }
+    pub fn n_pcg_iterations(&self) -> usize {
+        self.newton.n_pcg_iterations
+    }
+    pub fn n_evaluations(&self) -> usize {
+        self.newton.n_evaluations
+    }
+    pub fn n_hessian_evaluations(&self) -> usize {
+        self.newton.n_hessian_evaluations
+    }
+    pub fn assembly_seconds(&self) -> f64 {
+        self.newton.assembly_s
+    }
+    /// Marks point `p` stabilized (`stability::equilibrium`); whether it was not yet.
+    pub fn stabilize_point(&mut self, p: usize) -> bool {
+        !std::mem::replace(&mut self.state.stabilized[p], true)
+    }
+    /// Marks point `p` held and stabilized (`stability::equilibrium`); whether it was
+    /// not yet held. The hold takes effect at the next `update_detached`.
+    pub fn hold_point(&mut self, p: usize) -> bool {
+        let newly = !std::mem::replace(&mut self.state.held[p], true);
+        self.state.stabilized[p] = true;
+        newly
+    }
+}
+
 /// Timing hooks for the benchmark: the three parts of one Newton iteration.
 impl<L: BondLaw> Mechanics<L> {
     /// Assembles residual and tangent at the current state.
@@ -883,37 +601,31 @@ impl<L: BondLaw> Mechanics<L> {
     }
     /// Numeric factorization of the last assembled tangent.
     pub fn factorize_tangent(&mut self) -> Result<()> {
-        self.low_rank.clear();
-        self.pending_bonds.clear();
-        self.pending_points.clear();
-        self.solver.factorize(&self.values)
+        self.newton.forget_corrections();
+        self.newton.solver.factorize(&self.newton.values)
     }
     /// Solves tangent * step = -residual with the last factorization; returns the step.
     pub fn solve_step(&mut self) -> &[f64] {
-        for (s, g) in self.step.iter_mut().zip(self.grad.iter()) {
+        for (s, g) in self.newton.step.iter_mut().zip(self.newton.grad.iter()) {
             *s = -g;
         }
-        self.solver.solve_in_place(&mut self.step);
-        &self.step
+        self.newton.solver.solve_in_place(&mut self.newton.step);
+        &self.newton.step
     }
     /// The linear solver's backend.
     pub fn linear_backend(&self) -> Backend {
-        self.solver.backend()
+        self.newton.solver.backend()
     }
     /// A new linear solver for this system's tangent with the given backend, on the
     /// same candidate orderings, for benchmarks that time the backends on one matrix.
     pub fn linear_solver_with(&self, body: &Body, backend: Backend) -> Result<SparseCholesky> {
-        let p = self.solver.pattern();
-        SparseCholesky::with_orderings(
-            p.try_clone()?,
-            &band_orderings(body, &self.dof, self.n_dof, p.n())?,
-            Some(backend),
-        )
+        let p = self.newton.solver.pattern();
+        SparseCholesky::with_orderings(p.try_clone()?, &self.layout.band_orderings(body, p.n())?, Some(backend))
     }
     /// The assembled tangent (upper CSC) and residual.
     pub fn tangent_csc(&self) -> (&[usize], &[usize], &[f64], &[f64]) {
-        let p = self.solver.pattern();
-        (&p.col_ptr, &p.row_idx, &self.values, &self.grad)
+        let p = self.newton.solver.pattern();
+        (&p.col_ptr, &p.row_idx, &self.newton.values, &self.newton.grad)
     }
 }
 
@@ -922,33 +634,31 @@ impl<L: BondLaw> Mechanics<L> {
 impl<L: BondLaw> Mechanics<L> {
     /// Point stiffness scale dV k / h [GPa cm of thickness... nodal stiffness units].
     pub fn point_stiffness_scale(&self) -> f64 {
-        self.point_scale
+        self.layout.point_scale
     }
     /// Upper-triangle values of the last assembled tangent.
     pub fn tangent_values(&self) -> &[f64] {
-        &self.values
+        &self.newton.values
     }
     pub fn diagonal_positions(&self) -> &[usize] {
-        &self.diag_all
+        &self.layout.diag_all
     }
     /// Factorizes a matrix with the tangent's pattern (replaces the preconditioner).
     pub fn factorize_values(&mut self, values: &[f64]) -> Result<()> {
-        self.low_rank.clear();
-        self.pending_bonds.clear();
-        self.pending_points.clear();
-        self.solver.factorize(values)
+        self.newton.forget_corrections();
+        self.newton.solver.factorize(values)
     }
     pub fn solve_values_in_place(&mut self, rhs: &mut [f64]) {
-        self.solver.solve_in_place(rhs)
+        self.newton.solver.solve_in_place(rhs)
     }
     pub fn tangent_matvec(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
-        self.solver.pattern().sym_matvec(values, x, y)
+        self.newton.solver.pattern().sym_matvec(values, x, y)
     }
     /// Per-point displacement view of a vector of unknowns (0 off the mechanical system).
     /// Zeroes the unknowns of detached (or held) points in `v`.
     pub fn zero_detached(&self, v: &mut [f64]) {
-        for (p, &d) in self.dof.iter().enumerate() {
-            if d != NONE && self.detached[p] {
+        for (p, &d) in self.layout.dof.iter().enumerate() {
+            if d != NONE && self.state.detached[p] {
                 v[d as usize] = 0.0;
                 v[d as usize + 1] = 0.0;
             }
@@ -956,7 +666,8 @@ impl<L: BondLaw> Mechanics<L> {
     }
 
     pub fn unknowns_to_points(&self, v: &[f64]) -> Vec<P2> {
-        self.dof
+        self.layout
+            .dof
             .iter()
             .map(|&d| {
                 if d == NONE {
@@ -1013,39 +724,44 @@ mod tests {
         sp.solver.detached_spring = 0.0;
         let mut m = Model::build(&sp).unwrap();
         let mech = &mut m.mechanics;
-        assert!(mech.dof.contains(&super::NONE), "the test needs a non-mechanical point");
+        assert!(
+            mech.layout.dof.contains(&super::NONE),
+            "the test needs a non-mechanical point"
+        );
         for k in 0..mech.n_unknowns() {
             mech.set_unknown(k, 2e-2 * ((k as f64) * 1.3).sin());
         }
-        for b in (3..mech.intact.len()).step_by(11) {
-            mech.intact[b] = false;
+        for b in (3..mech.state.intact.len()).step_by(11) {
+            mech.state.intact[b] = false;
         }
-        for p in (0..mech.stabilized.len()).step_by(5) {
-            mech.stabilized[p] = true;
+        for p in (0..mech.state.stabilized.len()).step_by(5) {
+            mech.state.stabilized[p] = true;
         }
         mech.evaluate(&m.body, false, 1.0, true);
-        let (grad, values) = (mech.grad.clone(), mech.values.clone());
+        let (grad, values) = (mech.newton.grad.clone(), mech.newton.values.clone());
 
         let mut g = vec![0.0; grad.len()];
         let mut v = vec![0.0; values.len()];
-        let w = mech.bond_weight;
+        let w = mech.layout.bond_weight;
         let bonds = &m.body.bonds;
         for b in 0..bonds.len() {
-            if !mech.intact[b] {
+            if !mech.state.intact[b] {
                 continue;
             }
             let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
-            let (r, e) = super::bond_length_direction(&bonds.xi0[b], &mech.u[i], &mech.u[j]);
+            let (r, e) = super::bond_length_direction(&bonds.xi0[b], &mech.state.u[i], &mech.state.u[j]);
             let (t, dt) = mech.law.force(&mech.law.bonds()[b], r);
             let f = [w * t * e[0], w * t * e[1]];
-            let (di, dj) = (mech.dof[i] as usize, mech.dof[j] as usize);
+            let (di, dj) = (mech.layout.dof[i] as usize, mech.layout.dof[j] as usize);
             g[di] -= f[0];
             g[di + 1] -= f[1];
             g[dj] += f[0];
             g[dj + 1] += f[1];
             let a = w * dt;
             let c = if t < 0.0
-                && (mech.options.drop_compressive_geometric_stiffness || mech.stabilized[i] || mech.stabilized[j])
+                && (mech.options.drop_compressive_geometric_stiffness
+                    || mech.state.stabilized[i]
+                    || mech.state.stabilized[j])
             {
                 0.0
             } else {
@@ -1054,8 +770,8 @@ mod tests {
             let kxx = a * e[0] * e[0] + c * (1.0 - e[0] * e[0]);
             let kxy = (a - c) * e[0] * e[1];
             let kyy = a * e[1] * e[1] + c * (1.0 - e[1] * e[1]);
-            let (pi, pj) = (mech.diag_pos[i], mech.diag_pos[j]);
-            let pat = mech.solver.pattern();
+            let (pi, pj) = (mech.layout.diag_pos[i], mech.layout.diag_pos[j]);
+            let pat = mech.newton.solver.pattern();
             for (pos, val) in [
                 (pi[0], kxx),
                 (pi[1], kxy),

@@ -56,7 +56,7 @@ pub fn equilibrium<L: BondLaw>(
     work: &mut Vec<(f64, u32)>,
 ) -> EquilibriumReport {
     let mut total = EquilibriumReport::default();
-    let local_limit = mech.options.local_mode_points.unwrap_or_else(|| body.family_points());
+    let local_limit = mech.options().local_mode_points.unwrap_or_else(|| body.family_points());
     loop {
         let rep = if fracture {
             solve_with_breakage(mech, body, lambda, schedule, work)
@@ -83,7 +83,7 @@ pub fn equilibrium<L: BondLaw>(
         // structure, so the iteration is kept off them
         let mode = lowest_mode(mech, body, failure == SolveFailure::NoConvergence);
         let local = match &mode {
-            Some(m) => m.participation <= local_limit && total.local_modes < mech.options.max_local_modes,
+            Some(m) => m.participation <= local_limit && total.local_modes < mech.options().max_local_modes,
             None => false,
         };
         let mut newly = 0;
@@ -93,17 +93,14 @@ pub fn equilibrium<L: BondLaw>(
             let in_mode = |p: usize| m.shape[p][0] * m.shape[p][0] + m.shape[p][1] * m.shape[p][1] >= 1e-2 * amax;
             if failure == SolveFailure::NotPositiveDefinite {
                 for p in 0..m.shape.len() {
-                    if in_mode(p) && !mech.stabilized[p] {
-                        mech.stabilized[p] = true;
+                    if in_mode(p) && mech.stabilize_point(p) {
                         newly += 1;
                     }
                 }
             }
             if newly == 0 {
                 for p in 0..m.shape.len() {
-                    if in_mode(p) && !mech.held[p] {
-                        mech.held[p] = true;
-                        mech.stabilized[p] = true;
+                    if in_mode(p) && mech.hold_point(p) {
                         newly += 1;
                     }
                 }

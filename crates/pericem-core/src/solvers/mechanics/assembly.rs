@@ -5,22 +5,22 @@
 use super::*;
 
 impl<L: BondLaw> Mechanics<L> {
-    /// Gradient of the total potential into `self.grad`, and (if `hessian`) the tangent
-    /// into `self.values`, at displacement `u`, sliders `s`, load factor `lambda`.
+    /// Gradient of the total potential into `self.newton.grad`, and (if `hessian`) the tangent
+    /// into `self.newton.values`, at displacement `u`, sliders `s`, load factor `lambda`.
     /// Returns the force scale of the convergence test. (The energy itself is not
     /// formed: no decision uses it; the line search works on the residual norm.)
     pub(super) fn evaluate(&mut self, body: &Body, use_trial: bool, lambda: f64, hessian: bool) -> f64 {
         let t0 = std::time::Instant::now();
-        let cached = self.scan_forces_valid && !use_trial && !hessian;
-        self.scan_forces_valid = false;
+        let cached = self.newton.scan_forces_valid && !use_trial && !hessian;
+        self.newton.scan_forces_valid = false;
         let r = match (hessian, cached) {
             (true, _) => self.evaluate_untimed::<true, false>(body, use_trial, lambda),
             (false, false) => self.evaluate_untimed::<false, false>(body, use_trial, lambda),
             (false, true) => self.evaluate_untimed::<false, true>(body, use_trial, lambda),
         };
-        self.assembly_s += t0.elapsed().as_secs_f64();
-        self.n_evaluations += 1;
-        self.n_hessian_evaluations += hessian as usize;
+        self.newton.assembly_s += t0.elapsed().as_secs_f64();
+        self.newton.n_evaluations += 1;
+        self.newton.n_hessian_evaluations += hessian as usize;
         r
     }
 
@@ -32,20 +32,19 @@ impl<L: BondLaw> Mechanics<L> {
         use_trial: bool,
         lambda: f64,
     ) -> f64 {
-        self.check_loop_lengths(body, if use_trial { self.u_trial.len() } else { self.u.len() });
         let (u, s) = if use_trial {
-            (&self.u_trial, &self.s_trial)
+            (&self.newton.u_trial, &self.newton.s_trial)
         } else {
-            (&self.u, &self.sliders)
+            (&self.state.u, &self.state.sliders)
         };
-        let grad = &mut self.grad;
-        let values = &mut self.values;
+        let grad = &mut self.newton.grad;
+        let values = &mut self.newton.values;
         grad.iter_mut().for_each(|g| *g = 0.0);
         if HESSIAN {
             values.iter_mut().for_each(|v| *v = 0.0);
         }
         let mut scale2 = 0.0;
-        let w = self.bond_weight;
+        let w = self.layout.bond_weight;
         let drop_geo = self.options.drop_compressive_geometric_stiffness;
         let bonds = &body.bonds;
         let params = self.law.bonds();
@@ -55,16 +54,19 @@ impl<L: BondLaw> Mechanics<L> {
         // j' < i sits in j''s earlier run), so every entry receives the same additions
         // in the same order as with a read-modify-write per bond: the same bits.
         for i in 0..u.len() {
-            let (b0, b1) = (self.first_bond[i] as usize, self.first_bond[i + 1] as usize);
+            let (b0, b1) = (
+                self.layout.first_bond[i] as usize,
+                self.layout.first_bond[i + 1] as usize,
+            );
             // a non-mechanical point has no intact bond
-            if b0 == b1 || self.dof[i] == NONE || self.n_dof == 0 {
+            if b0 == b1 || self.layout.dof[i] == NONE || self.layout.n_dof == 0 {
                 continue;
             }
-            let di = self.dof[i] as usize;
+            let di = self.layout.dof[i] as usize;
             let ui = u[i];
-            let stab_i = self.stabilized[i];
+            let stab_i = self.state.stabilized[i];
             let mut gi = [grad[di], grad[di + 1]];
-            let dpi = self.diag_pos[i];
+            let dpi = self.layout.diag_pos[i];
             let mut kii = if HESSIAN {
                 [values[dpi[0]], values[dpi[1]], values[dpi[2]]]
             } else {
@@ -72,19 +74,21 @@ impl<L: BondLaw> Mechanics<L> {
             };
             let run = bonds.xi0[b0..b1]
                 .iter()
-                .zip(&self.bond_end[b0..b1])
-                .zip(&self.intact[b0..b1])
+                .zip(&self.layout.bond_end[b0..b1])
+                .zip(&self.state.intact[b0..b1])
                 .zip(&params[b0..b1])
-                .zip(&self.bond_pos[b0..b1])
-                .zip(&self.scan_forces[b0..b1]);
+                .zip(&self.layout.bond_pos[b0..b1])
+                .zip(&self.newton.scan_forces[b0..b1]);
             for (((((xi0, end), &intact), prm), pos), kept) in run {
                 if !intact {
                     continue;
                 }
                 let (j, dj) = (end[0] as usize, end[1] as usize);
-                // SAFETY (here and below): `new` checked j < n points and dj + 1 < n_dof
-                // for every bond, and the positions in `bond_pos` against `values`;
-                // `check_loop_lengths` checked u, `stabilized` and the bond arrays.
+                // SAFETY (here and below): `TangentLayout::new` checked j < n points and
+                // dj + 1 < n_dof for every bond, and the positions in `bond_pos` against
+                // the pattern; u, u_trial and `stabilized` hold n points, `grad` n_total
+                // >= n_dof unknowns and `values` the pattern's entries, all private and
+                // sized at construction.
                 let (r, e, t, dt) = if CACHED {
                     (0.0, [0.0; 2], 0.0, 0.0)
                 } else {
@@ -103,7 +107,7 @@ impl<L: BondLaw> Mechanics<L> {
                 // (CACHED is gradient-only: `evaluate` never combines it with HESSIAN)
                 if HESSIAN && !CACHED {
                     let a = w * dt;
-                    let c = if t < 0.0 && (drop_geo || stab_i || unsafe { *self.stabilized.get_unchecked(j) }) {
+                    let c = if t < 0.0 && (drop_geo || stab_i || unsafe { *self.state.stabilized.get_unchecked(j) }) {
                         0.0
                     } else {
                         w * t / r
@@ -135,29 +139,29 @@ impl<L: BondLaw> Mechanics<L> {
             }
         }
         // stabilization and detached-fragment springs
-        let stab = self.options.stabilization * self.point_scale;
-        let det = self.options.detached_spring * self.point_scale;
+        let stab = self.options.stabilization * self.layout.point_scale;
+        let det = self.options.detached_spring * self.layout.point_scale;
         for p in 0..u.len() {
-            if self.dof[p] == NONE {
+            if self.layout.dof[p] == NONE {
                 continue;
             }
-            let d = self.dof[p] as usize;
+            let d = self.layout.dof[p] as usize;
             let mut kk = stab;
-            if self.detached[p] {
+            if self.state.detached[p] {
                 kk += det;
-                let g = [u[p][0] - self.hold[p][0], u[p][1] - self.hold[p][1]];
+                let g = [u[p][0] - self.state.hold[p][0], u[p][1] - self.state.hold[p][1]];
                 grad[d] += det * g[0];
                 grad[d + 1] += det * g[1];
             }
             grad[d] += stab * u[p][0];
             grad[d + 1] += stab * u[p][1];
             if HESSIAN {
-                values[self.diag_pos[p][0]] += kk;
-                values[self.diag_pos[p][2]] += kk;
+                values[self.layout.diag_pos[p][0]] += kk;
+                values[self.layout.diag_pos[p][2]] += kk;
             }
         }
         // penalties
-        let wp = body.dv * self.eps;
+        let wp = body.dv * self.layout.eps;
         let mut pen2 = 0.0;
         for c in self.constraints.iter() {
             let sv = c.slider.map(|k| s[k]).unwrap_or(0.0);
@@ -168,13 +172,13 @@ impl<L: BondLaw> Mechanics<L> {
             for (k, &p) in c.points.iter().enumerate() {
                 let p = p as usize;
                 let t = c.point_term(k, body.points[p], u[p], lambda, sv, wp);
-                let d = self.dof[p] as usize;
+                let d = self.layout.dof[p] as usize;
                 grad[d] += t.grad[0];
                 grad[d + 1] += t.grad[1];
                 fsum[0] += t.grad[0];
                 fsum[1] += t.grad[1];
                 if HESSIAN {
-                    let q = self.diag_pos[p];
+                    let q = self.layout.diag_pos[p];
                     values[q[0]] += t.hess[0][0];
                     values[q[1]] += t.hess[0][1];
                     values[q[2]] += t.hess[1][1];
@@ -188,7 +192,7 @@ impl<L: BondLaw> Mechanics<L> {
                     ];
                     hss += dv[0] * hd[0] + dv[1] * hd[1];
                     if HESSIAN {
-                        let sp = self.slider_pos[c.slider.unwrap()][k];
+                        let sp = self.layout.slider_pos[c.slider.unwrap()][k];
                         values[sp[0]] -= hd[0];
                         values[sp[1]] -= hd[1];
                     }
@@ -199,27 +203,12 @@ impl<L: BondLaw> Mechanics<L> {
                 let f = c.slider_force();
                 gs -= f;
                 pen2 += f * f;
-                grad[self.n_dof + k] += gs;
+                grad[self.layout.n_dof + k] += gs;
                 if HESSIAN {
-                    values[self.slider_diag[k]] += hss;
+                    values[self.layout.slider_diag[k]] += hss;
                 }
             }
         }
         scale2.sqrt() + pen2.sqrt()
-    }
-
-    /// The lengths the bond loops' unchecked indexing relies on beyond what `new` checked
-    /// (public fields a caller could have resized, and the body passed in).
-    pub(super) fn check_loop_lengths(&self, body: &Body, n_u: usize) {
-        let n = self.first_bond.len() - 1;
-        let nb = self.bond_end.len();
-        assert!(
-            n_u == n
-                && self.stabilized.len() == n
-                && body.bonds.len() == nb
-                && self.intact.len() == nb
-                && self.law.bonds().len() == nb,
-            "mechanics state does not match its body"
-        );
     }
 }

@@ -22,29 +22,22 @@ impl<L: BondLaw> Mechanics<L> {
     /// caller makes a full solve instead.
     pub fn predict(&mut self, body: &Body, lambda: f64) -> std::result::Result<(), SolveFailure> {
         self.evaluate(body, false, lambda, false);
-        if !self.grad.iter().all(|g| g.is_finite()) {
+        if !self.newton.grad.iter().all(|g| g.is_finite()) {
             return Err(SolveFailure::NonFinite);
         }
-        let usable = self.solver.is_factorized() && {
-            let st = std::mem::take(&mut self.step);
+        let usable = self.newton.solver.is_factorized() && {
+            let st = std::mem::take(&mut self.newton.step);
             let (st, ok) = self.flush_pending_solving_minus_gradient(body, st);
-            self.step = st;
+            self.newton.step = st;
             ok
         };
         if usable {
             return self.take_predicted_step(body);
         }
         self.evaluate(body, false, lambda, true);
-        self.low_rank.clear();
-        self.pending_bonds.clear();
-        self.pending_points.clear();
-        if self.solver.factorize(&self.values).is_err() {
+        if !self.newton.factorized_step() {
             return Err(SolveFailure::NotPositiveDefinite);
         }
-        for (s, g) in self.step.iter_mut().zip(self.grad.iter()) {
-            *s = -g;
-        }
-        self.solver.solve_in_place(&mut self.step);
         self.take_predicted_step(body)
     }
 
@@ -67,13 +60,13 @@ impl<L: BondLaw> Mechanics<L> {
         tolerance: f64,
     ) -> std::result::Result<usize, SolveFailure> {
         self.predict(body, lambda)?;
-        let floor = 1e-13 * self.point_scale * body.horizon;
+        let floor = 1e-13 * self.layout.point_scale * body.horizon;
         let mut last = f64::INFINITY;
         // the residual before the step just taken (PCG's buffers are idle here)
-        self.pcg[0].copy_from_slice(&self.grad);
+        self.newton.pcg[0].copy_from_slice(&self.newton.grad);
         for k in 1..=max_steps {
             let scale = self.evaluate(body, false, lambda, false);
-            let rn = norm(&self.grad);
+            let rn = norm(&self.newton.grad);
             if !rn.is_finite() {
                 return Err(SolveFailure::NonFinite);
             }
@@ -86,7 +79,13 @@ impl<L: BondLaw> Mechanics<L> {
             // along d is where a local mechanism or a structural limit may be near, and
             // a full Newton solve (with its definiteness checks) decides there
             let (mut dk, mut dm) = (0.0, 0.0);
-            for ((d, r1), r0) in self.step.iter().zip(self.grad.iter()).zip(self.pcg[0].iter()) {
+            for ((d, r1), r0) in self
+                .newton
+                .step
+                .iter()
+                .zip(self.newton.grad.iter())
+                .zip(self.newton.pcg[0].iter())
+            {
                 dk += d * (r1 - r0);
                 dm -= d * r0;
             }
@@ -98,10 +97,10 @@ impl<L: BondLaw> Mechanics<L> {
                 break;
             }
             last = rn;
-            self.pcg[0].copy_from_slice(&self.grad);
-            let st = std::mem::take(&mut self.step);
+            self.newton.pcg[0].copy_from_slice(&self.newton.grad);
+            let st = std::mem::take(&mut self.newton.step);
             let (st, ok) = self.flush_pending_solving_minus_gradient(body, st);
-            self.step = st;
+            self.newton.step = st;
             if !ok {
                 break;
             }
@@ -111,7 +110,7 @@ impl<L: BondLaw> Mechanics<L> {
     }
 
     pub(super) fn take_predicted_step(&mut self, body: &Body) -> std::result::Result<(), SolveFailure> {
-        let big = self.step.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let big = self.newton.step.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         if !big.is_finite() {
             return Err(SolveFailure::NonFinite);
         }
@@ -119,99 +118,45 @@ impl<L: BondLaw> Mechanics<L> {
             return Err(SolveFailure::NoConvergence);
         }
         self.set_trial(1.0);
-        std::mem::swap(&mut self.u, &mut self.u_trial);
-        std::mem::swap(&mut self.sliders, &mut self.s_trial);
+        self.accept_trial();
         Ok(())
     }
 
     /// Breaks bond `b` (permanently), queues it for the low-rank correction, and holds
     /// an end it leaves weakly bonded (`SolverOptions::weak_point_bonds`).
     pub fn break_bond(&mut self, body: &Body, b: usize) {
-        if self.intact[b] {
-            self.intact[b] = false;
-            self.pending_bonds.push(b as u32);
-            self.broken_since_check.push(b as u32);
+        if self.state.intact[b] {
+            self.state.intact[b] = false;
+            self.newton.pending_bonds.push(b as u32);
+            self.connectivity.note_break(b as u32);
             let weak = self.options.weak_point_bonds as u32;
             for p in [body.bonds.i[b] as usize, body.bonds.j[b] as usize] {
-                self.intact_count[p] -= 1;
-                let c = self.intact_count[p];
-                if weak > 0 && c > 0 && c <= weak && !self.held[p] && self.dof[p] != NONE {
-                    self.held[p] = true;
-                    self.n_weak_holds += 1;
-                    if !self.detached[p] {
-                        self.detached[p] = true;
-                        self.hold[p] = self.u[p];
-                        self.pending_points.push(p as u32);
+                self.state.intact_count[p] -= 1;
+                let c = self.state.intact_count[p];
+                if weak > 0 && c > 0 && c <= weak && !self.state.held[p] && self.layout.dof[p] != NONE {
+                    self.state.held[p] = true;
+                    self.state.n_weak_holds += 1;
+                    if !self.state.detached[p] {
+                        self.state.detached[p] = true;
+                        self.state.hold[p] = self.state.u[p];
+                        self.newton.pending_points.push(p as u32);
                     }
                 }
             }
         }
     }
 
-    /// `update_detached` after bonds broke, skipped when it provably changes nothing:
-    /// if the two ends of every bond broken since the last update are still connected
-    /// by intact bonds, every path through a broken bond can be rerouted, so the
-    /// connected components, hence the anchored and detached points, are unchanged.
-    /// Each such check is a breadth-first search from one end, bounded to
-    /// `CONNECTIVITY_SEARCH_POINTS` points (a neighbour is usually found among the
-    /// common neighbours); an unfinished search falls back to the full update.
+    /// `update_detached` after bonds broke, skipped when it provably changes nothing
+    /// (`ConnectivityTracker::update_after_breaks`).
     pub fn update_detached_after_breaks(&mut self, body: &Body) {
-        let mut all_connected = true;
-        for k in 0..self.broken_since_check.len() {
-            let b = self.broken_since_check[k] as usize;
-            if !self.connected_nearby(body, body.bonds.i[b], body.bonds.j[b]) {
-                all_connected = false;
-                break;
-            }
-        }
-        if all_connected {
-            self.broken_since_check.clear();
-        } else {
-            self.update_detached(body);
-        }
-    }
-
-    /// Whether `a` reaches `b` through intact bonds within the bounded search.
-    pub(super) fn connected_nearby(&mut self, body: &Body, a: u32, b: u32) -> bool {
-        self.seen_stamp = self.seen_stamp.wrapping_add(1);
-        if self.seen_stamp == 0 {
-            self.seen.iter_mut().for_each(|v| *v = 0);
-            self.seen_stamp = 1;
-        }
-        let stamp = self.seen_stamp;
-        self.queue.clear();
-        self.queue.push(a);
-        self.seen[a as usize] = stamp;
-        let mut head = 0;
-        while head < self.queue.len() {
-            let p = self.queue[head] as usize;
-            head += 1;
-            for &bond in &self.adj[self.adj_ptr[p] as usize..self.adj_ptr[p + 1] as usize] {
-                let bond = bond as usize;
-                if !self.intact[bond] {
-                    continue;
-                }
-                let (i, j) = (body.bonds.i[bond], body.bonds.j[bond]);
-                let q = if i as usize == p { j } else { i };
-                if q == b {
-                    return true;
-                }
-                if self.seen[q as usize] != stamp {
-                    if self.queue.len() >= CONNECTIVITY_SEARCH_POINTS {
-                        return false;
-                    }
-                    self.seen[q as usize] = stamp;
-                    self.queue.push(q);
-                }
-            }
-        }
-        false
+        self.connectivity
+            .update_after_breaks(body, &self.layout, &mut self.state, &mut self.newton.pending_points);
     }
 
     /// `flush_pending_solving` with the right-hand side -grad, in the buffer `out`
     /// (taken from and handed back to the caller's field); the flag as there.
     pub(super) fn flush_pending_solving_minus_gradient(&mut self, body: &Body, mut out: Vec<f64>) -> (Vec<f64>, bool) {
-        for (o, g) in out.iter_mut().zip(self.grad.iter()) {
+        for (o, g) in out.iter_mut().zip(self.newton.grad.iter()) {
             *o = -g;
         }
         let ok = self.flush_pending_solving(body, &mut out);
@@ -226,47 +171,51 @@ impl<L: BondLaw> Mechanics<L> {
     /// to M^-1 rhs, M the corrected factorization, with its forward pass shared with
     /// the new columns'.
     pub(super) fn flush_pending_solving(&mut self, body: &Body, rhs: &mut [f64]) -> bool {
-        if self.pending_bonds.is_empty() && self.pending_points.is_empty() {
-            if self.low_rank.exhausted {
+        if self.newton.pending_bonds.is_empty() && self.newton.pending_points.is_empty() {
+            if self.newton.low_rank.exhausted {
                 return false;
             }
-            return self.low_rank.apply(&mut self.solver, rhs);
+            return self.newton.low_rank.apply(&mut self.newton.solver, rhs);
         }
         if self.options.low_rank_max == 0 {
             return false;
         }
-        let w = self.bond_weight;
+        let w = self.layout.bond_weight;
         let drop_geo = self.options.drop_compressive_geometric_stiffness;
         let bonds = &body.bonds;
-        let cols = &mut self.lr_cols;
+        let cols = &mut self.newton.lr_cols;
         cols.clear();
-        for k in 0..self.pending_bonds.len() {
-            let b = self.pending_bonds[k] as usize;
+        for k in 0..self.newton.pending_bonds.len() {
+            let b = self.newton.pending_bonds[k] as usize;
             let (i, j) = (bonds.i[b] as usize, bonds.j[b] as usize);
-            let (r, e) = bond_length_direction(&bonds.xi0[b], &self.u[i], &self.u[j]);
+            let (r, e) = bond_length_direction(&bonds.xi0[b], &self.state.u[i], &self.state.u[j]);
             let (t, dt) = self.law.force(&self.law.bonds()[b], r);
             let a = w * dt;
-            let c = if t < 0.0 && (drop_geo || self.stabilized[i] || self.stabilized[j]) {
+            let c = if t < 0.0 && (drop_geo || self.state.stabilized[i] || self.state.stabilized[j]) {
                 0.0
             } else {
                 w * t / r
             };
-            let (di, dj) = (self.dof[i] as usize, self.dof[j] as usize);
+            let (di, dj) = (self.layout.dof[i] as usize, self.layout.dof[j] as usize);
             let n = [-e[1], e[0]];
             cols.push(([(di, -e[0]), (di + 1, -e[1]), (dj, e[0]), (dj + 1, e[1])], 4, -a));
             cols.push(([(di, -n[0]), (di + 1, -n[1]), (dj, n[0]), (dj + 1, n[1])], 4, -c));
         }
-        let det = self.options.detached_spring * self.point_scale;
-        for k in 0..self.pending_points.len() {
-            let d = self.dof[self.pending_points[k] as usize] as usize;
+        let det = self.options.detached_spring * self.layout.point_scale;
+        for k in 0..self.newton.pending_points.len() {
+            let d = self.layout.dof[self.newton.pending_points[k] as usize] as usize;
             cols.push(([(d, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, det));
             cols.push(([(d + 1, 1.0), (0, 0.0), (0, 0.0), (0, 0.0)], 1, det));
         }
-        if !self.low_rank.push_many_solving(&mut self.solver, cols, Some(rhs)) {
+        if !self
+            .newton
+            .low_rank
+            .push_many_solving(&mut self.newton.solver, cols, Some(rhs))
+        {
             return false;
         }
-        self.pending_bonds.clear();
-        self.pending_points.clear();
+        self.newton.pending_bonds.clear();
+        self.newton.pending_points.clear();
         true
     }
 
@@ -280,10 +229,10 @@ impl<L: BondLaw> Mechanics<L> {
     /// the residual of the same state, less the broken bonds. Each force is computed by
     /// the evaluation's own expressions, so the evaluation's sums are the same bits.
     pub(crate) fn overstrained_keeping_forces(&mut self, body: &Body, inflation: f64, out: &mut Vec<(f64, u32)>) {
-        let mut kept = std::mem::take(&mut self.scan_forces);
+        let mut kept = std::mem::take(&mut self.newton.scan_forces);
         self.scan::<true>(body, inflation, out, &mut kept);
-        self.scan_forces = kept;
-        self.scan_forces_valid = true;
+        self.newton.scan_forces = kept;
+        self.newton.scan_forces_valid = true;
     }
 
     /// The overstrain scan, by runs of bonds with the same first end (as the bond loop of
@@ -296,32 +245,34 @@ impl<L: BondLaw> Mechanics<L> {
         kept: &mut [[f64; 2]],
     ) {
         out.clear();
-        self.check_loop_lengths(body, self.u.len());
         let bonds = &body.bonds;
         let params = self.law.bonds();
-        let w = self.bond_weight;
-        let u = &self.u;
+        let w = self.layout.bond_weight;
+        let u = &self.state.u;
         let nb = bonds.len();
         let mut none: [[f64; 2]; 0] = [];
         let kept: &mut [[f64; 2]] = if KEEP { &mut kept[..nb] } else { &mut none };
         for i in 0..u.len() {
-            let (b0, b1) = (self.first_bond[i] as usize, self.first_bond[i + 1] as usize);
+            let (b0, b1) = (
+                self.layout.first_bond[i] as usize,
+                self.layout.first_bond[i + 1] as usize,
+            );
             if b0 == b1 {
                 continue;
             }
             let ui = u[i];
             let run = bonds.xi0[b0..b1]
                 .iter()
-                .zip(&self.bond_end[b0..b1])
-                .zip(&self.intact[b0..b1])
-                .zip(&self.unbreakable[b0..b1])
+                .zip(&self.layout.bond_end[b0..b1])
+                .zip(&self.state.intact[b0..b1])
+                .zip(&self.layout.unbreakable[b0..b1])
                 .zip(&params[b0..b1]);
             for (k, ((((xi0, end), &intact), &unbreakable), prm)) in run.enumerate() {
                 if !intact || (!KEEP && unbreakable) {
                     continue;
                 }
                 let b = b0 + k;
-                // SAFETY: j < n points, checked in `new`; u's length by `check_loop_lengths`
+                // SAFETY: j < n points, checked in `TangentLayout::new`; u holds n points
                 let (r, e) = bond_length_direction(xi0, &ui, unsafe { u.get_unchecked(end[0] as usize) });
                 if KEEP {
                     let (t, _) = self.law.force(prm, r);
@@ -340,13 +291,14 @@ impl<L: BondLaw> Mechanics<L> {
 
     /// Forgets the forces kept by `overstrained_keeping_forces`.
     pub(crate) fn drop_scan_forces(&mut self) {
-        self.scan_forces_valid = false;
+        self.newton.scan_forces_valid = false;
     }
 
     pub fn broken_count(&self) -> usize {
-        self.mech_bond
+        self.layout
+            .mech_bond
             .iter()
-            .zip(self.intact.iter())
+            .zip(self.state.intact.iter())
             .filter(|(m, i)| **m && !**i)
             .count()
     }
