@@ -52,44 +52,75 @@ use state::MechanicalState;
 
 const NONE: u32 = u32::MAX;
 
+/// The options of the mechanical solve. Each says what it does and, where measured,
+/// what it does to the nominal column's time and QoIs (BENCHMARKS.md, "Solver
+/// settings"; docs/DECISIONS.md for the reasons).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverOptions {
-    /// Penalty factor beta: eps = beta k / h.
+    /// Penalty factor beta of the constraints: eps = beta k / h, beta times a bond's
+    /// stiffness scale. Default 1e3; with it the residual's round-off floor can exceed
+    /// rtol (see `utol`).
     pub penalty_beta: f64,
-    /// Relative residual tolerance ||R|| <= rtol * force scale.
+    /// Relative residual tolerance: converged when ||R|| <= rtol * force scale (the norm
+    /// of the bond and penalty forces plus the slider loads), with an absolute floor of
+    /// 1e-13 dV k/h * h. Default 1e-8; 1e-9 changes no t_f, and t_F in 1 of the first
+    /// 60 S2 samples (by 0.3 %) and in 4 of 41 S3 inputs (by up to 21.7 %)
+    /// (docs/STUDIES.md).
     pub rtol: f64,
     /// Displacement-increment tolerance, relative to the largest displacement (with a
     /// floor of 1e-9 h): a negligible increment with a residual below 100 rtol also
     /// counts as converged (the residual's round-off floor can exceed rtol when stiff
     /// penalties are present).
     pub utol: f64,
+    /// Newton iterations per solve (the stagnation test usually stops a hopeless solve
+    /// long before).
     pub max_iterations: usize,
+    /// Step halvings per line search before the solve gives up (or, within 1e3
+    /// tolerances, counts as converged at the round-off floor).
     pub max_cutbacks: usize,
-    /// The linear solver's backend (`linalg/factor.rs`); None chooses per pattern.
+    /// The linear solver's backend (`linalg/factor.rs`). None (the default) chooses per
+    /// pattern: the envelope factorization when its envelope stores no more entries
+    /// than faer's supernodal factor (the column: 2.8x faster factorizations, 2.6x
+    /// faster solves than faer's), else faer's. The backends differ in rounding only.
     pub linear_solver: Option<Backend>,
+    /// Stabilizing spring on every unknown, in units of the point stiffness dV k/h:
+    /// removes the hinge modes of dangling points (a point left with one bond has no
+    /// stiffness across it). Default 1e-10, far below the Newton tolerance (`tests`
+    /// bound its effect on the equilibrium).
     pub stabilization: f64,
+    /// Spring holding detached points (fragments no constraint reaches, held points)
+    /// toward their position at detachment, in units of dV k/h. Default 1e-6.
     pub detached_spring: f64,
     /// A point left by breakage with at most this many intact bonds (but at least one)
     /// is held by the detached fragments' spring (`detached_spring`) at its position
     /// then. Two points each hanging by two bonds form a linkage whose only stiffness
     /// is the bonds' initial stress: Newton's steps then swing it by a large fraction
     /// of the horizon for a residual below 1e-8, and the solve stalls in line-search
-    /// cut-backs at a state that the tolerance does not determine (BENCHMARKS.md,
-    /// "Solver settings"). 0 disables.
+    /// cut-backs at a state that the tolerance does not determine. Default 2: against
+    /// 0 (off), the same nominal t_f, t_F and broken bonds in 88 instead of 97
+    /// factorizations; 1.31x faster on the first 60 S2 samples, 2.1x on the slowest
+    /// ones; 3 changes t_F in 13 of 41 S3 inputs (a physical change).
     pub weak_point_bonds: usize,
-    /// Reuse the last factorization as a preconditioner (PCG) while it still works;
-    /// refactorize when PCG needs more than `pcg_max_iterations` or meets a direction
-    /// of non-positive curvature.
+    /// Reuse the last factorization as a preconditioner (PCG, with the Woodbury
+    /// correction of the bonds broken since) while it still works; refactorize when PCG
+    /// needs more than `pcg_max_iterations`, falls behind its pace or meets a direction
+    /// of non-positive curvature. The equilibrium meets the same residual test: the
+    /// nominal column's t_f, t_F and criterion are identical without reuse (tested).
     pub reuse_factorization: bool,
+    /// PCG iterations before a refactorization. Default 5; 8, 12 or 20 save 37 to 47 of
+    /// the nominal run's 88 factorizations for 0.83-1.01 of its time, and 8 and 20 move
+    /// t_F from 0.525 to 0.523 yr.
     pub pcg_max_iterations: usize,
-    /// PCG tolerance relative to the right-hand side (the Newton step's accuracy).
+    /// PCG tolerance relative to the right-hand side (the Newton step's accuracy), the
+    /// tightest it is asked for (`pcg_target_fraction`). Default 1e-10.
     pub pcg_rtol: f64,
     /// Drop the (negative) initial-stress term t/r (I - e e^T) of compressed bonds from
     /// the Newton matrix. The residual, hence the equilibrium, is unchanged; the matrix
     /// stays positive definite through local instabilities of isolated points held by
     /// compressed bonds in a shattered zone, at the price of not detecting a genuine
     /// geometric (buckling) instability by a pivot: use it under displacement control.
+    /// Default off.
     pub drop_compressive_geometric_stiffness: bool,
     /// A loss of positive definiteness whose soft mode spreads over at most this many
     /// points (participation, `stability.rs`) is a local lattice mechanism, not a failure
@@ -97,17 +128,22 @@ pub struct SolverOptions {
     /// those points is dropped from the Newton matrix and the solve goes on. 0 disables.
     /// Default (None): one point's family on the body's lattice, `Body::family_points`
     /// = N + 1 (21 at N = 20). That is the horizon disk, pi h^2 / dV + 1 points, so at a
-    /// fixed horizon the limit is a fixed area whatever the spacing.
+    /// fixed horizon the limit is a fixed area whatever the spacing. The column's
+    /// structural modes have 180-370 points, its local ones 1-2.
     pub local_mode_points: Option<f64>,
-    /// Cap on such local stabilizations per equilibrium solve.
+    /// Cap on such local stabilizations per equilibrium solve (default 50; the nominal
+    /// run uses 2).
     pub max_local_modes: usize,
     /// Rank budget of the Woodbury correction of the reused factorization for bonds
     /// broken and points detached since it was computed (`low_rank.rs`; two columns per
-    /// bond, two per point). 0 disables the correction.
+    /// bond, two per point); a push beyond it refactorizes. 0 disables the correction.
+    /// Default 96; 48 or 64 take 0.98 and 0.96 of the time on 41 S3 inputs (noise) and
+    /// change t_F in 1 of 41 by 0.5 %; 48, 160 or 256 give no measurable gain on the
+    /// nominal run (75-85 factorizations against 88).
     pub low_rank_max: usize,
     /// A linear prediction (`BreakageSchedule::linear_prediction`) whose largest
     /// displacement change exceeds this fraction of the horizon is rejected and a full
-    /// Newton solve is made instead.
+    /// Newton solve is made instead. Default 0.05.
     pub prediction_step_cap: f64,
     /// Stagnation test: Newton stops (no convergence) when the residual norm has not
     /// fallen below `stagnation_ratio` times its value `stagnation_window` iterations
@@ -116,7 +152,9 @@ pub struct SolverOptions {
     /// fraction of a per cent per iteration and `max_iterations` would be spent for
     /// nothing; a converging solve (quadratic, or a damped start followed by it) falls
     /// by far more than 2 over any 8 iterations. 0 disables (only `max_iterations`).
-    /// At most 32.
+    /// At most 32. Default 8 with ratio 0.5: over 40 S3 inputs t_f and t_F are the
+    /// same as without it; a window of 4 or 6 takes 0.95 of the time and changes t_F in
+    /// 2 and 1 of 41 inputs, by up to 10 and 22 %.
     pub stagnation_window: usize,
     pub stagnation_ratio: f64,
     /// PCG gives up (and the step comes from a fresh factorization) as soon as its
@@ -124,22 +162,25 @@ pub struct SolverOptions {
     /// its tolerance within `pcg_max_iterations` (after i of m iterations: above
     /// slack * tol^(i/m) of the start). A stale preconditioner shows in the first
     /// iterations; without the test the budget is spent before the refactorization
-    /// anyway. 0 disables.
+    /// anyway. Default 1; 0 disables.
     pub pcg_pace_slack: f64,
     /// The PCG tolerance may be loosened to this fraction of the Newton convergence
     /// target relative to the current residual (never tighter than `pcg_rtol`): the
     /// linear error then stays below a thousandth of what the convergence test accepts,
-    /// so the step is the exact one for the test's purposes. 0 keeps `pcg_rtol`.
+    /// so the step is the exact one for the test's purposes. Default 1e-3; 0 keeps
+    /// `pcg_rtol` (which asks the confirming solves after a break for 1e-10 of a 1e-4
+    /// residual, six orders below what the test accepts).
     pub pcg_target_fraction: f64,
     /// The line search's first trial state also assembles the tangent when the
     /// residual is above this multiple of the convergence target: a trial accepted
     /// without converging is then the next iteration's state, and its gradient and
     /// tangent are not evaluated a second time. The results are the same bits for any
-    /// value (the same evaluation of the same state, made once instead of twice); only
-    /// the work changes. A tangent costs about two gradients (the scatter into the
-    /// matrix), so this pays only where the trial is unlikely to converge: 1e5 (the
-    /// residual above 1e-3 of the force scale) measured best on the nominal column
-    /// (BENCHMARKS.md, "Solver settings: time and QoIs"). 0 never assembles at the trial.
+    /// value (tested); only the work changes. A tangent costs about two gradients (the
+    /// scatter into the matrix), so this pays only where the trial is unlikely to
+    /// converge. Default 1e5 (the residual above 1e-3 of the force scale): assembly /
+    /// (factorization + solves) of the nominal column 0.763 against 0.800 off, 0.853
+    /// at 1e3 and 0.788 at 1e6; 894 against 971 evaluations. 0 never assembles at the
+    /// trial.
     pub speculative_tangent_ratio: f64,
 }
 
