@@ -1,7 +1,8 @@
 """Benchmark: one Newton iteration of the un-notched 80 x 10 beam at s = 0.5.
 
-Times assembly, numeric factorization and solve of the Rust core (faer supernodal
-Cholesky, symbolic analysis reused) and, in the same run, a plain NumPy/SciPy baseline
+Times assembly, numeric factorization and solve of the Rust core (the backend a run
+picks, `linalg/factor.rs`: on the beam the envelope factorization of its band ordering;
+symbolic analysis reused) and, in the same run, a plain NumPy/SciPy baseline
 on the same problem: vectorised NumPy assembly of the bond tangent (COO -> CSC) and
 `scipy.sparse.linalg.splu` on the core's assembled matrix. Prints JSON and a table of
 medians over the repeats and the ratios baseline/core.
