@@ -8,6 +8,14 @@
 //! the energy gradient in nodal force units [GPa cm^2 per cm of thickness... i.e. force
 //! density times dV]: bond weight w = dV^2 / V_h, penalty weight dV eps.
 //!
+//! Structure: `Mechanics` owns the bond law, the options and the constraints, and four
+//! parts with private fields: the tangent's layout (`layout.rs`: numbering, pattern
+//! positions, bond runs; built once), the state (`state.rs`), the connectivity tracker
+//! of detached fragments (`connectivity.rs`) and the Newton solver's linear solver and
+//! work arrays (`newton.rs`, which also holds the iteration). The bond loop is
+//! `assembly.rs`; bond breaks, the overstrain scan and the linear prediction are
+//! `breaks.rs`.
+//!
 //! Decisions:
 //! - The sparsity pattern holds every mechanical bond, intact or broken, so breakage and
 //!   degradation never change it and the symbolic factorization is computed once.

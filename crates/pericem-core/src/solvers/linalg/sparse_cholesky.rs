@@ -302,4 +302,37 @@ mod tests {
         }
         assert!(solver.factorize(&v).is_err());
     }
+
+    /// The automatic choice: the envelope where its band ordering's envelope stores no
+    /// more entries than faer's factor (a slender grid in its natural, banded order),
+    /// faer's where it stores more (a square grid) or where no band ordering is
+    /// offered; the two backends solve the same system to rounding.
+    #[test]
+    fn the_envelope_is_chosen_only_where_it_stores_no_more_than_faers_factor() {
+        use crate::solvers::linalg::test_systems::grid_system;
+        let band = |p: &Pattern| OrderingCandidates {
+            custom: vec![(0..p.n).collect()],
+        };
+        let (p, v) = grid_system(9, 40, 2, 5);
+        let mut env = SparseCholesky::with_orderings(p.clone(), &band(&p), None).unwrap();
+        let mut faer = SparseCholesky::with_orderings(p.clone(), &band(&p), Some(Backend::Faer)).unwrap();
+        assert_eq!((env.backend(), faer.backend()), (Backend::Envelope, Backend::Faer));
+        assert!(env.factor_nnz() <= faer.factor_nnz());
+        env.factorize(&v).unwrap();
+        faer.factorize(&v).unwrap();
+        let b: Vec<f64> = (0..p.n).map(|i| (0.3 * i as f64).sin()).collect();
+        let (mut x, mut y) = (b.clone(), b.clone());
+        env.solve_in_place(&mut x);
+        faer.solve_in_place(&mut y);
+        let scale = y.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+        assert!(x.iter().zip(&y).all(|(a, c)| (a - c).abs() <= 1e-12 * scale));
+        let (q, _) = grid_system(30, 30, 2, 6);
+        let square = SparseCholesky::with_orderings(q.clone(), &band(&q), None).unwrap();
+        assert_eq!(square.backend(), Backend::Faer);
+        let forced = SparseCholesky::with_orderings(q.clone(), &band(&q), Some(Backend::Envelope)).unwrap();
+        assert!(forced.factor_nnz() > square.factor_nnz());
+        let none = SparseCholesky::with_orderings(p.clone(), &OrderingCandidates::default(), None).unwrap();
+        assert_eq!(none.backend(), Backend::Faer);
+        assert!(SparseCholesky::with_orderings(p, &OrderingCandidates::default(), Some(Backend::Envelope)).is_err());
+    }
 }
