@@ -54,11 +54,9 @@ mod newton;
 mod state;
 
 use connectivity::ConnectivityTracker;
-use layout::TangentLayout;
+use layout::{TangentLayout, NONE};
 use newton::NewtonSolver;
 use state::MechanicalState;
-
-const NONE: u32 = u32::MAX;
 
 /// The options of the mechanical solve. Each says what it does and, where measured,
 /// what it does to the nominal column's time and QoIs (BENCHMARKS.md, "Solver

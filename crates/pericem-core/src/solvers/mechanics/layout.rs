@@ -10,7 +10,8 @@ use crate::physics::constraints::Constraint;
 use crate::solvers::linalg::pattern::Pattern;
 use crate::solvers::linalg::sparse_cholesky::OrderingCandidates;
 
-use super::NONE;
+/// The unknown number of a point off the mechanical system.
+pub(super) const NONE: u32 = u32::MAX;
 
 /// Numbering, pattern positions and scales of one body's mechanical system.
 pub(crate) struct TangentLayout {
