@@ -52,7 +52,7 @@ pub struct LowRankUpdate {
     /// Row permutation scratch of `extend_lu`.
     perm: Vec<usize>,
     /// Set when a column could not be added (budget) or S is singular.
-    pub exhausted: bool,
+    exhausted: bool,
     t: Vec<f64>,
     /// A right-hand side in the factor's order.
     w: Vec<f64>,
@@ -94,6 +94,12 @@ impl LowRankUpdate {
 
     pub fn rank(&self) -> usize {
         self.rank
+    }
+
+    /// Whether a column could not be added (budget) or S is singular since the last
+    /// `clear`: the correction is unusable until then.
+    pub fn is_exhausted(&self) -> bool {
+        self.exhausted
     }
 
     /// Forget every correction (after a fresh factorization).

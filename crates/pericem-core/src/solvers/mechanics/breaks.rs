@@ -172,7 +172,7 @@ impl<L: BondLaw> Mechanics<L> {
     /// the new columns'.
     pub(super) fn flush_pending_solving(&mut self, body: &Body, rhs: &mut [f64]) -> bool {
         if self.newton.pending_bonds.is_empty() && self.newton.pending_points.is_empty() {
-            if self.newton.low_rank.exhausted {
+            if self.newton.low_rank.is_exhausted() {
                 return false;
             }
             return self.newton.low_rank.apply(&mut self.newton.solver, rhs);
