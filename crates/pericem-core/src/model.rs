@@ -153,7 +153,9 @@ impl<L: BondLaw> Model<L> {
     /// transport runs).
     pub fn update_bond_law(&mut self, species: &[&[f64]]) {
         let fields = PointFields::new(&self.c, species);
-        self.mechanics.law.update(&self.body.bonds, self.body.horizon, &fields);
+        self.mechanics
+            .law_mut()
+            .update(&self.body.bonds, self.body.horizon, &fields);
     }
 
     /// Advances the bond law's history to the current (accepted) equilibrium; nothing
@@ -163,7 +165,7 @@ impl<L: BondLaw> Model<L> {
             return;
         }
         let b = &self.body.bonds;
-        let u = &self.mechanics.u;
+        let u = self.mechanics.u();
         let lengths: Vec<f64> = (0..b.len())
             .map(|k| {
                 let (i, j) = (b.i[k] as usize, b.j[k] as usize);
@@ -171,7 +173,8 @@ impl<L: BondLaw> Model<L> {
                 d[0].hypot(d[1])
             })
             .collect();
-        self.mechanics.law.accept(&lengths, &self.mechanics.intact);
+        let intact = self.mechanics.intact().to_vec();
+        self.mechanics.law_mut().accept(&lengths, &intact);
     }
 }
 

@@ -85,7 +85,7 @@ pub fn run_static<L: BondLaw>(
 ) -> Result<Vec<StepRecord>> {
     validate_load_factors(load_factors)?;
     if let Some(s) = stop {
-        s.validate(model.mechanics.constraints.len())?;
+        s.validate(model.mechanics.constraints().len())?;
     }
     let mut out = Vec::with_capacity(load_factors.len());
     let mut work = Vec::new();
@@ -109,7 +109,7 @@ pub fn run_static<L: BondLaw>(
         out.push(StepRecord {
             load_factor: lf,
             reactions,
-            sliders: model.mechanics.sliders.clone(),
+            sliders: model.mechanics.sliders().to_vec(),
             broken_total: model.mechanics.broken_count(),
             report,
         });
@@ -174,14 +174,14 @@ impl WithBondLaw for StaticRun<'_> {
         Ok(StaticOutcome {
             records,
             points: body.points.clone(),
-            u: mech.u.clone(),
-            deformation_gradient: measures::deformation_gradient(body, &mech.u),
-            damage: measures::damage(body, &mech.mech_bond, &mech.intact),
-            intact: mech.intact.clone(),
+            u: mech.u().to_vec(),
+            deformation_gradient: measures::deformation_gradient(body, mech.u()),
+            damage: measures::damage(body, mech.mech_bond(), mech.intact()),
+            intact: mech.intact().to_vec(),
             c: m.c.clone(),
-            mechanical: mech.mech.clone(),
-            detached: mech.detached.clone(),
-            constraint_names: mech.constraints.iter().map(|c| c.name.clone()).collect(),
+            mechanical: mech.mech().to_vec(),
+            detached: mech.detached().to_vec(),
+            constraint_names: mech.constraints().iter().map(|c| c.name.clone()).collect(),
             n_unknowns: mech.n_unknowns(),
             pattern_nnz: mech.pattern_nnz(),
             factor_nnz: mech.factor_nnz(),
