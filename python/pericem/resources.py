@@ -6,8 +6,8 @@ horizon holds N neighbours, so h = s sqrt(N / (2 pi)) (discretization/horizon.rs
 pi h^2 * 2/s^2 = N), and a point within h of the boundary misses the neighbours
 outside: of the N/2 bonds per point a fraction (2 / (3 pi)) h P / A is lost (P the
 perimeter, A the area; the continuum count of pairs within h in a rectangle). The
-stiffness is factored in a band ordering along the body's long axis (mechanics.rs,
-profile_cholesky.rs): every row of the factor reaches back over the unknowns of a strip
+stiffness is factored in a band ordering along the body's long axis (solvers/mechanics.rs,
+solvers/linalg/envelope.rs): every row of the factor reaches back over the unknowns of a strip
 h high across the short side w, so the factor holds about
 ENVELOPE_FILL * unknowns * 4 w m / s entries (m = h/s, 2 unknowns a point).
 
@@ -27,7 +27,8 @@ bonds, 3,216,889 entries, 152.5 MB; N = 80, s = 0.25: 70.0 MB; N = 20, s = 0.1: 
 bonds, 8,755,123 entries, 191.8 MB, 47 s. The predicted bonds are within 3 % of these
 and the factor entries within 15 % (the band ordering's fill is 0.79 to 1.00 of the
 envelope estimate). Memory, a least-squares fit to the five runs to failure: 18 bytes
-a factor entry (the envelope factor and the supernodal structure it was chosen over),
+a factor entry (fitted with faer's factor storage allocated beside the envelope factor;
+the solver now allocates only the backend it uses, so this term errs high),
 400 bytes a bond and 1,500 bytes an unknown (work vectors and the low-rank columns of
 the broken bonds). From the predicted sizes this gives 0.97-1.04 of the measured
 memory of the runs to failure and 1.07-1.57 of the shorter runs.
