@@ -30,6 +30,7 @@ SOURCES = [
     "crates/pericem-py/src/transport_api.rs",
     "crates/pericem-core/src/solvers/breakage.rs",
     "crates/pericem-core/src/solvers/stability.rs",
+    "crates/pericem-core/src/solvers/soft_mode.rs",
     "crates/pericem-core/src/solvers/mechanics.rs",
     "crates/pericem-py/src/lib.rs",
     "crates/pericem-py/src/timings.rs",
