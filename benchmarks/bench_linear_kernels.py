@@ -63,7 +63,9 @@ def main() -> None:
         "backend": d["backend"],
         "factor_nnz": {k: d[f"{k}_nnz"] for k in kinds},
         "median_s": med,
-        "ratio_faer_over_envelope": {p: med[f"{p}_faer_s"] / med[f"{p}_envelope_s"] for p in ("factorization", "solve")},
+        "ratio_faer_over_envelope": {
+            p: med[f"{p}_faer_s"] / med[f"{p}_envelope_s"] for p in ("factorization", "solve")
+        },
         "envelope_factorization_flop_bound_s": bound,
         "envelope_factorization_over_bound": med["factorization_envelope_s"] / bound,
         "measured_dgemm_gflops": flops / 1e9,
