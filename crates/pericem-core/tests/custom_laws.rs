@@ -206,3 +206,26 @@ fn a_later_trigger_delays_the_first_break() {
     assert_eq!(t0, 0.4190000000000003);
     assert!(t1 > t0, "t_f with the trigger at w = 0.7: {t1} yr, at 0.5: {t0} yr");
 }
+
+#[test]
+fn the_spec_names_its_laws_and_refuses_an_unknown_name() {
+    let mut json: serde_json::Value = serde_json::to_value(nominal()).unwrap();
+    // the defaults are written out by name
+    assert_eq!(json["problem"]["bond_law"], "linear_brittle");
+    assert_eq!(json["transport"]["reaction_law"], "step_trigger");
+    json["problem"]["bond_law"] = "softening".into();
+    let e = serde_json::from_value::<CoupledSpec>(json.clone())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("unknown variant `softening`") && e.contains("linear_brittle"),
+        "{e}"
+    );
+    json["problem"]["bond_law"] = "linear_brittle".into();
+    json["transport"]["reaction_law"] = "none".into();
+    let e = serde_json::from_value::<CoupledSpec>(json).unwrap_err().to_string();
+    assert!(
+        e.contains("unknown variant `none`") && e.contains("step_trigger"),
+        "{e}"
+    );
+}
