@@ -6,7 +6,12 @@
 //! new c, the load of this cycle, and one equilibrium solve with the breakage schedule;
 //! fracture-driven infiltration holds points that lost half of their bonds at w = 1;
 //! transport then uses the new current bond lengths; (3) m more half steps. m = 0 is a
-//! purely mechanical load step.
+//! purely mechanical load step. Each half step is [`ReactiveTransport::step`], the one
+//! fractional step the transport-only runs take too.
+//!
+//! The driver is generic over the bond law and the reaction law (`Coupled<L, R>`):
+//! [`run_coupled`] builds the laws the specification names; [`Coupled::with_laws`] and
+//! [`run_built`] run laws defined elsewhere (`tests/custom_laws.rs`).
 //!
 //! Decisions:
 //! - A solve is skipped when it provably changes nothing: no point reacted since the
