@@ -6,22 +6,17 @@
 use pericem_core::discretization::body::Body;
 use pericem_core::drivers::reactive_transport::{Conductances, ReactiveTransport};
 use pericem_core::drivers::transport_only::{run_transport, run_transport_with, TransportSpec};
-use pericem_core::physics::properties::Linear;
+use pericem_core::physics::properties::{Linear, Material};
 use pericem_core::physics::reaction::Reaction;
 use pericem_core::physics::reaction_laws::StepTrigger;
-use pericem_core::physics::transport::Transport;
+use pericem_core::physics::transport::{SteppingPolicy, Transport};
 
 /// A 4 x 2 cm bar, wetted from its left edge, nominal material, 20 neighbours.
 fn bar(reaction: bool) -> TransportSpec {
     serde_json::from_value(serde_json::json!({
         "body": {"shape": {"kind": "rectangle", "min": [0.0, 0.0], "max": [4.0, 2.0]},
                  "spacing": 0.5, "neighbours": 20},
-        "material": {"youngs_modulus": {"pristine": 30.0, "change": -19.0},
-                     "toughness": {"pristine": 0.0028, "change": -0.00075},
-                     "compressive_strength": {"pristine": 0.035, "change": -0.0085},
-                     "diffusivity": {"pristine": 1.4, "change": 15.3},
-                     "reaction_rate": {"pristine": 22.0, "change": 31.0},
-                     "shrinkage": 0.002},
+        "material": Material::nominal(),
         "coefficients": {"c_k": 9.0, "c_t": 0.96, "c_c": 1.19, "c_d": 5.7},
         "sources": [{"region": {"kind": "rectangle", "min": [-0.1, -0.1], "max": [0.1, 2.1]}}],
         "dt": 1.0e-3,
@@ -30,6 +25,17 @@ fn bar(reaction: bool) -> TransportSpec {
         "policy": "subcycle",
     }))
     .unwrap()
+}
+
+/// Water transport on `body` as the driver builds it for `bar`: its source held at 1,
+/// subcycling.
+fn wetted(body: &Body, spec: &TransportSpec) -> Transport {
+    let mut t = Transport::from_material(body, &spec.material, &spec.coefficients).unwrap();
+    for p in body.select(&spec.sources[0].region) {
+        t.hold_value(p as usize, 1.0).unwrap();
+    }
+    t.set_policy(SteppingPolicy::Subcycle { safety: 1.0 }).unwrap();
+    t
 }
 
 #[test]
@@ -72,14 +78,8 @@ fn the_driver_is_the_fractional_step_of_the_coupled_column() {
     let out = run_transport(&spec).unwrap();
     let body = Body::build(&spec.body).unwrap();
     let n = body.n_points();
-    let mut t = Transport::from_material(&body, &spec.material, &spec.coefficients).unwrap();
-    for p in body.select(&spec.sources[0].region) {
-        t.hold_value(p as usize, 1.0).unwrap();
-    }
-    t.set_policy(pericem_core::physics::transport::SteppingPolicy::Subcycle { safety: 1.0 })
-        .unwrap();
     let reaction = Reaction::new(StepTrigger::from_material(&spec.material), n);
-    let mut split = ReactiveTransport::new(t, Some(reaction), Conductances::EveryStep);
+    let mut split = ReactiveTransport::new(wetted(&body, &spec), Some(reaction), Conductances::EveryStep);
     let mut c = vec![1.0; n];
     let mut time = 0.0;
     for (k, &target) in spec.times.iter().enumerate() {
@@ -108,19 +108,11 @@ fn a_second_species_leaves_the_water_unchanged_and_a_copy_of_water_follows_it_ex
     let spec = bar(true);
     let body = Body::build(&spec.body).unwrap();
     let n = body.n_points();
-    let wetted = || {
-        let mut t = Transport::from_material(&body, &spec.material, &spec.coefficients).unwrap();
-        for p in body.select(&spec.sources[0].region) {
-            t.hold_value(p as usize, 1.0).unwrap();
-        }
-        t.set_policy(pericem_core::physics::transport::SteppingPolicy::Subcycle { safety: 1.0 })
-            .unwrap();
-        t
-    };
+    let water = || wetted(&body, &spec);
     let law = || Some(Reaction::new(StepTrigger::from_material(&spec.material), n));
-    let mut one = ReactiveTransport::new(wetted(), law(), Conductances::EveryStep);
-    let mut two = ReactiveTransport::new(wetted(), law(), Conductances::EveryStep);
-    assert_eq!(two.add_species(wetted()).unwrap(), 1);
+    let mut one = ReactiveTransport::new(water(), law(), Conductances::EveryStep);
+    let mut two = ReactiveTransport::new(water(), law(), Conductances::EveryStep);
+    assert_eq!(two.add_species(water()).unwrap(), 1);
     let (mut c1, mut c2) = (vec![1.0; n], vec![1.0; n]);
     for _ in 0..200 {
         one.step(&body, 1.0e-3, &mut c1).unwrap();
