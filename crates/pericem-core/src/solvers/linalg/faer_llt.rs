@@ -107,6 +107,26 @@ fn supernodal(symbolic: &SymbolicCholesky<usize>) -> &SymbolicSupernodalCholesky
     }
 }
 
+impl FaerLlt {
+    /// The L pass (`transpose` false) or the L^T pass on the `k` columns of `x`, in
+    /// chunks of at most `MAX_RHS` columns (the work space's size).
+    fn pass(&mut self, x: &mut [f64], k: usize, transpose: bool) {
+        assert_eq!(x.len(), self.n * k);
+        let n = self.n;
+        let llt = SupernodalLltRef::<'_, usize, f64>::new(supernodal(&self.symbolic), &self.l_values);
+        for chunk in x.chunks_mut(n * MAX_RHS) {
+            let kc = chunk.len() / n;
+            let stack = MemStack::new(&mut self.solve_mem);
+            let rhs = MatMut::from_column_major_slice_mut(chunk, n, kc);
+            if transpose {
+                llt.l_transpose_solve_with_conj(Conj::No, rhs, Par::Seq, stack);
+            } else {
+                llt.l_solve_with_conj(Conj::No, rhs, Par::Seq, stack);
+            }
+        }
+    }
+}
+
 impl Factor for FaerLlt {
     fn factorize(&mut self, pattern: &Pattern, values: &[f64]) -> std::result::Result<(), usize> {
         let a = SparseColMatRef::new(pattern.faer_symbolic(), values);
@@ -128,35 +148,11 @@ impl Factor for FaerLlt {
     /// faer's passes cover every row; `start` only promises zeros, which stay exact
     /// zeros through them.
     fn forward(&mut self, x: &mut [f64], k: usize, _start: Option<&[usize]>) {
-        assert_eq!(x.len(), self.n * k);
-        let n = self.n;
-        let llt = SupernodalLltRef::<'_, usize, f64>::new(supernodal(&self.symbolic), &self.l_values);
-        for chunk in x.chunks_mut(n * MAX_RHS) {
-            let kc = chunk.len() / n;
-            let stack = MemStack::new(&mut self.solve_mem);
-            llt.l_solve_with_conj(
-                Conj::No,
-                MatMut::from_column_major_slice_mut(chunk, n, kc),
-                Par::Seq,
-                stack,
-            );
-        }
+        self.pass(x, k, false);
     }
 
     fn backward(&mut self, x: &mut [f64], k: usize) {
-        assert_eq!(x.len(), self.n * k);
-        let n = self.n;
-        let llt = SupernodalLltRef::<'_, usize, f64>::new(supernodal(&self.symbolic), &self.l_values);
-        for chunk in x.chunks_mut(n * MAX_RHS) {
-            let kc = chunk.len() / n;
-            let stack = MemStack::new(&mut self.solve_mem);
-            llt.l_transpose_solve_with_conj(
-                Conj::No,
-                MatMut::from_column_major_slice_mut(chunk, n, kc),
-                Par::Seq,
-                stack,
-            );
-        }
+        self.pass(x, k, true);
     }
 
     fn solve(&mut self, rhs: &mut [f64], k: usize) {
