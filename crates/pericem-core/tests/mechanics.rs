@@ -121,9 +121,9 @@ fn rigid_motions_produce_no_bond_force() {
     assert!(fmax < 1e-12 * k * m.body.dv, "{fmax}");
 }
 
-/// Plane-strain tension (SCENARIOS.md A2): interior moduli against the lattice's exact
-/// homogeneous response.
-fn tension(beta: f64, spacing: f64) -> (f64, f64) {
+/// The A2 tension specimen (4 x 8 cm, clamped layers 0.6 cm) at a strain of 1e-4 per unit
+/// load factor.
+fn tension_spec(beta: f64, spacing: f64) -> pericem_core::model::ProblemSpec {
     let w = 4.0;
     let hgt = 8.0;
     let strain = 1e-4;
@@ -168,7 +168,14 @@ fn tension(beta: f64, spacing: f64) -> (f64, f64) {
         ],
     );
     sp.solver.penalty_beta = beta;
-    let mut m = Model::build(&sp).unwrap();
+    sp
+}
+
+/// Plane-strain tension (SCENARIOS.md A2): interior moduli against the lattice's exact
+/// homogeneous response.
+fn tension(beta: f64, spacing: f64) -> (f64, f64) {
+    let (w, hgt) = (4.0, 8.0);
+    let mut m = Model::build(&tension_spec(beta, spacing)).unwrap();
     let rec = run_static(&mut m, &[1.0], &Default::default(), None).unwrap();
     assert!(rec[0].report.failure.is_none());
     let f = deformation_gradient(&m.body, m.mechanics.u());
@@ -371,4 +378,39 @@ fn a_point_left_with_two_bonds_is_held_by_the_detached_spring() {
     assert!(held[held.len() - 1]);
     m1.mechanics.update_detached(&m1.body);
     assert!(m1.mechanics.detached()[p]);
+}
+
+/// The load-step predictor (`SolverOptions::load_step_predictor`) changes where Newton
+/// starts, not the equilibrium: over eight equal steps of the elastic tension specimen
+/// the reactions with and without it agree to well within the residual tolerance, and
+/// from the third step on (two smooth steps to extrapolate from) Newton takes fewer
+/// iterations with it.
+#[test]
+fn load_step_predictor_reaches_the_same_equilibria_in_fewer_iterations() {
+    let steps: Vec<f64> = (1..=8).map(|k| k as f64 * 5.0).collect();
+    let run = |predict: bool| {
+        let mut sp = tension_spec(1e3, 0.5);
+        sp.solver.load_step_predictor = predict;
+        let mut m = Model::build(&sp).unwrap();
+        run_static(&mut m, &steps, &Default::default(), None).unwrap()
+    };
+    let (on, off) = (run(true), run(false));
+    assert_eq!(on.len(), steps.len());
+    for (a, b) in on.iter().zip(&off) {
+        assert!(a.report.failure.is_none() && b.report.failure.is_none());
+        let (fa, fb) = (a.reactions[1][1], b.reactions[1][1]);
+        assert!(
+            (fa - fb).abs() <= 1e-6 * fb.abs(),
+            "step {}: {fa} vs {fb}",
+            a.load_factor
+        );
+    }
+    let its = |r: &[pericem_core::drivers::static_load::StepRecord]| -> usize {
+        r[2..].iter().map(|s| s.report.newton_iterations).sum()
+    };
+    assert!(its(&on) < its(&off), "{} vs {}", its(&on), its(&off));
+    // the first two steps have nothing to extrapolate from: the same iterations
+    for k in 0..2 {
+        assert_eq!(on[k].report.newton_iterations, off[k].report.newton_iterations);
+    }
 }

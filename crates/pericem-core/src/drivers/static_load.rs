@@ -91,11 +91,17 @@ pub fn run_static<L: BondLaw>(
     let mut work = Vec::new();
     let fracture = model.fracture;
     let mut peak = 0.0f64;
+    let mut predictor = SecantPredictor::default();
+    let predict = model.mechanics.options().load_step_predictor;
     for &lf in load_factors {
+        if predict {
+            predictor.apply(&mut model.mechanics, lf);
+        }
         let report = equilibrium(&mut model.mechanics, &model.body, lf, fracture, schedule, &mut work);
         let failed = report.failure.is_some();
         if !failed {
             model.accept_equilibrium();
+            predictor.record(&model.mechanics, lf, report.broken == 0);
         }
         let reactions = model.mechanics.constraint_forces(&model.body, lf);
         let done = match stop {
@@ -121,6 +127,59 @@ pub fn run_static<L: BondLaw>(
 }
 
 /// A static run's records and its final state.
+/// The secant start of the next load step (`SolverOptions::load_step_predictor`): the
+/// last two converged states, each with its load factor, kept while no bond broke.
+#[derive(Default)]
+struct SecantPredictor {
+    /// (load factor, displacements, sliders) of the last converged steps, newest last;
+    /// emptied by a step that broke a bond.
+    states: Vec<(f64, Vec<P2>, Vec<f64>)>,
+}
+
+impl SecantPredictor {
+    /// Keeps the converged state of the step at `lf`; `smooth`: the step broke no bond.
+    fn record<L: BondLaw>(&mut self, mech: &crate::solvers::mechanics::Mechanics<L>, lf: f64, smooth: bool) {
+        if !smooth {
+            self.states.clear();
+        }
+        if self.states.len() == 2 {
+            let mut oldest = self.states.remove(0);
+            oldest.0 = lf;
+            oldest.1.copy_from_slice(mech.u());
+            oldest.2.copy_from_slice(mech.sliders());
+            self.states.push(oldest);
+        } else {
+            self.states.push((lf, mech.u().to_vec(), mech.sliders().to_vec()));
+        }
+    }
+
+    /// Moves the state to the extrapolation at `lf`, when two smooth steps with distinct
+    /// load factors are known and `lf` lies beyond the newest by at most twice their
+    /// spacing (a longer reach is not extrapolated: the path may curve).
+    fn apply<L: BondLaw>(&self, mech: &mut crate::solvers::mechanics::Mechanics<L>, lf: f64) {
+        let [(l0, u0, s0), (l1, u1, s1)] = match self.states.as_slice() {
+            [a, b] => [a, b],
+            _ => return,
+        };
+        let span = l1 - l0;
+        if span == 0.0 || !span.is_finite() {
+            return;
+        }
+        let rho = (lf - l1) / span;
+        if !(rho > 0.0 && rho <= 2.0) {
+            return;
+        }
+        // the current state is the newest converged one (u1, s1)
+        for (u, (a, b)) in mech.u_mut().iter_mut().zip(u0.iter().zip(u1.iter())) {
+            u[0] = b[0] + rho * (b[0] - a[0]);
+            u[1] = b[1] + rho * (b[1] - a[1]);
+        }
+        for (s, (a, b)) in mech.sliders_mut().iter_mut().zip(s0.iter().zip(s1.iter())) {
+            *s = b + rho * (b - a);
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct StaticOutcome {
     /// One record per load factor solved.

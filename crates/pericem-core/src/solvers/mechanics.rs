@@ -188,6 +188,16 @@ pub struct SolverOptions {
     /// at 1e3 and 0.788 at 1e6; 894 against 971 evaluations. 0 never assembles at the
     /// trial.
     pub speculative_tangent_ratio: f64,
+    /// Load stepping (`drivers/static_load.rs`) only: each step's Newton solve starts
+    /// from the secant extrapolation of the last two converged steps,
+    /// u_k + (lambda - lambda_k) / (lambda_k - lambda_(k-1)) (u_k - u_(k-1)), instead of
+    /// from u_k, when neither of them broke a bond (an extrapolation across a crack
+    /// advance would carry the jump on). On a nearly linear path the start is then
+    /// within the step's curvature of the equilibrium, so Newton needs fewer iterations
+    /// and its first PCG solve starts close. The equilibrium meets the same residual
+    /// test. The coupled (column) driver does not step a load and ignores it.
+    /// Default on.
+    pub load_step_predictor: bool,
 }
 
 impl Default for SolverOptions {
@@ -215,6 +225,7 @@ impl Default for SolverOptions {
             pcg_pace_slack: 1.0,
             pcg_target_fraction: 1e-3,
             speculative_tangent_ratio: 1e5,
+            load_step_predictor: true,
         }
     }
 }
@@ -593,6 +604,11 @@ impl<L: BondLaw> Mechanics<L> {
     /// Slider positions.
     pub fn sliders(&self) -> &[f64] {
         &self.state.sliders
+    }
+    /// The slider positions, to set a state (as `u_mut`).
+    pub fn sliders_mut(&mut self) -> &mut [f64] {
+        self.newton.scan_forces_valid = false;
+        &mut self.state.sliders
     }
     /// Points held as detached fragments (or held points).
     pub fn detached(&self) -> &[bool] {
