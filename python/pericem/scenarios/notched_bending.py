@@ -258,13 +258,17 @@ def run(
     refine_factor: int = 10,
     window: tuple[float, float] | None = None,
     neighbours: int = 20,
+    solver: dict | None = None,
 ) -> dict:
     """The A4 force-displacement curve with its peak resolved to increment/refine_factor**refine.
 
     `force`, `displacement`, `broken`: converged steps of the last pass (force per
     thickness [GPa cm] pushed by the pin; displacement [cm]). `wall_s`: all passes;
-    `wall_last_pass_s`: the last pass alone (one curve)."""
+    `wall_last_pass_s`: the last pass alone (one curve). `solver`: solver options laid
+    over the scenario's (`SolverOptions` fields, e.g. ``{"load_step_predictor": False}``)."""
     sp = spec(spacing, coefficients, no_fail_radius, breakage, neighbours=neighbours)
+    if solver:
+        sp["solver"] = dict(sp.get("solver") or {}, **solver)
     out = run_to_peak(sp, "load", 1, increment, max_displacement, stop_fraction, refine, refine_factor, window)
     res = out["result"]
     f_peak = out["peak"]

@@ -201,6 +201,17 @@ pub struct StaticOutcome {
     pub pattern_nnz: usize,
     pub factor_nnz: usize,
     pub n_factorizations: usize,
+    /// Work counts of the whole run, for cost models (`benchmarks/bench_fine_lattices.py`):
+    /// triangular solve passes (forward and backward pairs), bond-loop evaluations
+    /// (gradient only, and with the tangent), intact and broken bonds, and the seconds
+    /// in factorizations, solves and bond loops.
+    pub triangular_solves: usize,
+    pub evaluations: usize,
+    pub hessian_evaluations: usize,
+    pub bonds: usize,
+    pub factorization_s: f64,
+    pub solve_s: f64,
+    pub assembly_s: f64,
     pub penalty_eps: f64,
     pub horizon: f64,
     pub dv: f64,
@@ -245,6 +256,13 @@ impl WithBondLaw for StaticRun<'_> {
             pattern_nnz: mech.pattern_nnz(),
             factor_nnz: mech.factor_nnz(),
             n_factorizations: mech.n_factorizations(),
+            triangular_solves: mech.solver_profile().1,
+            evaluations: mech.n_evaluations(),
+            hessian_evaluations: mech.n_hessian_evaluations(),
+            bonds: body.bonds.len(),
+            factorization_s: mech.solver_profile().0,
+            solve_s: mech.solver_profile().2,
+            assembly_s: mech.assembly_seconds(),
             penalty_eps: mech.penalty_eps(),
             horizon: body.horizon,
             dv: body.dv,
