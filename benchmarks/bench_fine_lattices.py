@@ -38,7 +38,6 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_column import cache_copy_bandwidth, dgemm_rate, lower_bound  # noqa: E402
-
 from pericem.scenarios import column, notched_bending  # noqa: E402
 
 COLUMN_LATTICES = ((20, 0.5), (44, 1.0 / 3.0), (80, 0.25), (120, 0.2))
