@@ -5,11 +5,16 @@
 //! Ordering: faer's symbolic analysis of AMD and of each caller-supplied ordering (the
 //! band orderings of a slender body); the one with the fewest factor entries wins.
 //! Backend: the envelope factorization (`envelope.rs`) on the best band ordering when
-//! its envelope stores no more entries than faer's supernodal factor of the winning
-//! ordering, else faer's (`faer_llt.rs`). On the column's tangent the envelope stores
-//! 87,252 entries against faer's 110,517, and its factorization is 2.8x and its solve
-//! 2.6x faster than faer's; on a square plate the envelope stores more entries and
-//! faer's factor is used (BENCHMARKS.md, "Linear kernels: the two backends"). A
+//! its envelope stores at most `ENVELOPE_ENTRY_RATIO` (1.4) times the entries of faer's
+//! supernodal factor of the winning ordering, else faer's (`faer_llt.rs`). The
+//! envelope's kernels are contiguous dots and axpys, faer's gathers and scatters per
+//! supernode: per entry the envelope is the faster. On the column's tangent it stores
+//! 87,252 entries against faer's 110,517 and factorizes 2.8x and solves 2.6x faster; on
+//! plates of 10 and 20 cm (1.06 and 1.36 times faer's entries) it factorizes 2.0x and
+//! 1.0x and solves 1.7x and 2.9x faster, and the A4 curve at s = 0.25 (1.09 times) runs
+//! 1.15x faster with it (BENCHMARKS.md, "Linear kernels: the two backends"). Beyond 1.4
+//! (a 20 cm plate at s = 0.25 stores 1.83 times, a 40 cm one 2.6 times) nothing was
+//! measured and faer's factor, whose fill grows more slowly, is used. A
 //! non-positive pivot is reported as `NotPositiveDefinite`, which the mechanics
 //! classifies as a loss of stability.
 
@@ -38,6 +43,10 @@ fn symbolic_error(e: faer::sparse::FaerError) -> PericemError {
     }
 }
 
+/// The envelope backend is chosen where it stores at most this many times the entries of
+/// faer's factor (module docs).
+pub const ENVELOPE_ENTRY_RATIO: f64 = 1.4;
+
 /// Candidate fill-reducing orderings: AMD, plus any caller-supplied permutations (for
 /// example banded orderings along each axis of a slender body). `with_orderings` keeps
 /// the one with the fewest factor entries.
@@ -60,6 +69,22 @@ pub struct SparseCholesky {
 }
 
 impl SparseCholesky {
+    /// A copy with the same factor (`Factor::clone_box`) and counters: the copy's solves
+    /// give the same bits as the original's. Err(OutOfMemory) where the copy does not fit.
+    pub fn try_clone(&self) -> Result<SparseCholesky> {
+        Ok(SparseCholesky {
+            pattern: self.pattern.clone(),
+            backend: self.backend,
+            factor: self.factor.clone_box()?,
+            factorized: self.factorized,
+            n_factorizations: self.n_factorizations,
+            factor_s: self.factor_s,
+            n_solves: self.n_solves,
+            n_solve_columns: self.n_solve_columns,
+            solve_s: self.solve_s,
+        })
+    }
+
     /// faer's factorization on the AMD ordering.
     pub fn new(pattern: Pattern) -> Result<SparseCholesky> {
         Self::with_orderings(pattern, &OrderingCandidates::default(), Some(Backend::Faer))
@@ -120,7 +145,7 @@ impl SparseCholesky {
         }
         let backend = match (backend, best) {
             (Some(b), _) => b,
-            (None, Some((e, _))) if e <= symbolic.len_val() => Backend::Envelope,
+            (None, Some((e, _))) if e as f64 <= ENVELOPE_ENTRY_RATIO * symbolic.len_val() as f64 => Backend::Envelope,
             (None, _) => Backend::Faer,
         };
         let factor: Box<dyn Factor + Send> = match (backend, best) {
@@ -303,12 +328,12 @@ mod tests {
         assert!(solver.factorize(&v).is_err());
     }
 
-    /// The automatic choice: the envelope where its band ordering's envelope stores no
-    /// more entries than faer's factor (a slender grid in its natural, banded order),
-    /// faer's where it stores more (a square grid) or where no band ordering is
-    /// offered; the two backends solve the same system to rounding.
+    /// The automatic choice: the envelope where its band ordering's envelope stores at
+    /// most `ENVELOPE_ENTRY_RATIO` times the entries of faer's factor (a slender grid in
+    /// its natural, banded order), faer's where it stores more (a square grid) or where
+    /// no band ordering is offered; the two backends solve the same system to rounding.
     #[test]
-    fn the_envelope_is_chosen_only_where_it_stores_no_more_than_faers_factor() {
+    fn the_envelope_is_chosen_only_where_it_stores_at_most_the_ratio_times_faers_factor() {
         use crate::solvers::linalg::test_systems::grid_system;
         let band = |p: &Pattern| OrderingCandidates {
             custom: vec![(0..p.n).collect()],
@@ -326,11 +351,11 @@ mod tests {
         faer.solve_in_place(&mut y);
         let scale = y.iter().fold(0.0f64, |m, t| m.max(t.abs()));
         assert!(x.iter().zip(&y).all(|(a, c)| (a - c).abs() <= 1e-12 * scale));
-        let (q, _) = grid_system(30, 30, 2, 6);
+        let (q, _) = grid_system(90, 90, 2, 6);
         let square = SparseCholesky::with_orderings(q.clone(), &band(&q), None).unwrap();
         assert_eq!(square.backend(), Backend::Faer);
         let forced = SparseCholesky::with_orderings(q.clone(), &band(&q), Some(Backend::Envelope)).unwrap();
-        assert!(forced.factor_nnz() > square.factor_nnz());
+        assert!(forced.factor_nnz() as f64 > ENVELOPE_ENTRY_RATIO * square.factor_nnz() as f64);
         let none = SparseCholesky::with_orderings(p.clone(), &OrderingCandidates::default(), None).unwrap();
         assert_eq!(none.backend(), Backend::Faer);
         assert!(SparseCholesky::with_orderings(p, &OrderingCandidates::default(), Some(Backend::Envelope)).is_err());
