@@ -52,6 +52,22 @@ def test_a4_calibrated_c_t_meets_k_ic_at_s_05(a4_calibration):
     assert k_i == pytest.approx(2.8e-3, rel=0.01), (k_i, fresh["peak_force"], r["peak_force"])
 
 
+def test_a4_refinement_passes_resumed_from_the_checkpoint_give_the_curve_of_passes_from_zero():
+    # s = 1 keeps it quick; each refinement pass resumes at the bracket's start
+    resumed = notched_bending.run(1.0, refine=2)
+    from_zero = notched_bending.run(1.0, refine=2, resume=False)
+    assert [p["resumed_after_steps"] for p in from_zero["passes"]] == [0] * len(from_zero["passes"])
+    assert all(p["resumed_after_steps"] > 0 for p in resumed["passes"][1:]), resumed["passes"]
+    assert len(resumed["passes"]) == len(from_zero["passes"]) >= 2
+    for key in ("displacement", "force", "broken"):
+        assert np.array_equal(resumed[key], from_zero[key]), key
+    assert resumed["peak_force"] == from_zero["peak_force"]
+    assert resumed["failures"] == from_zero["failures"]
+    # the passes cover the same steps, of which the resumed ones took only those after
+    # their checkpoints
+    assert [p["steps"] for p in resumed["passes"]] == [p["steps"] for p in from_zero["passes"]]
+
+
 def test_a4_peak_is_insensitive_to_the_breakage_schedule():
     base = None
     for sch in notched_bending.SCHEDULES:

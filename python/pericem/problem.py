@@ -112,21 +112,105 @@ class StaticResult:
     failures: list
     constraint_names: list[str]
     info: dict = field(default_factory=dict)
+    # with keep_checkpoint or resume: the state before the peak step (`solve_static`)
+    checkpoint: Checkpoint | None = None
 
     def reaction(self, name: str) -> np.ndarray:
         """(steps, 2) force applied to the body by the named constraint."""
         return self.reactions[:, self.constraint_names.index(name), :]
 
 
-def solve_static(spec: dict, load_factors, stop_after_drop: tuple[str, int, float] | None = None) -> StaticResult:
+@dataclass
+class Checkpoint:
+    """The state of a static run before the step at which its stop rule's reaction
+    peaked (`solve_static(..., keep_checkpoint=True)`), with what a run resumed from it
+    needs to return a whole curve: the load factors and step records before it, and the
+    most breakage rounds any of those steps took (a run with a lower `max_rounds` takes
+    the same steps only if none of them reached it)."""
+
+    core: object
+    load_factors: np.ndarray
+    records: dict
+    max_rounds: int
+
+    def resumable(self, load_factors, max_rounds: int | None) -> bool:
+        """Whether a run over `load_factors` with that breakage cap would take this
+        checkpoint's steps: the same load factors before it, and no step that the cap
+        would have cut short."""
+        k = self.load_factors.size
+        lf = np.asarray(load_factors, dtype=float)
+        same = lf.size > k and np.array_equal(lf[:k], self.load_factors)
+        return bool(same and (max_rounds is None or self.max_rounds <= max_rounds))
+
+
+def _take(cols, k: int):
+    """The first k rows of a dict of columns (nested dicts of columns included)."""
+    if isinstance(cols, dict):
+        return {key: _take(v, k) for key, v in cols.items()}
+    return cols[:k]
+
+
+def _concat(a, b):
+    """Two dicts of columns, one after the other ({} stands for no rows)."""
+    if len(a) == 0:
+        return b
+    if len(b) == 0:
+        return a
+    if isinstance(a, dict):
+        return {key: _concat(a[key], b[key]) for key in a}
+    if isinstance(a, np.ndarray) and isinstance(b, np.ndarray):
+        return np.concatenate([a, b])
+    return list(a) + list(b)
+
+
+def _max_rounds(records: dict) -> int:
+    rounds = columns(records).get("report", {}).get("rounds", [])
+    return int(np.max(rounds)) if len(rounds) else 0
+
+
+def solve_static(
+    spec: dict,
+    load_factors,
+    stop_after_drop: tuple[str, int, float] | None = None,
+    *,
+    keep_checkpoint: bool = False,
+    resume: Checkpoint | None = None,
+) -> StaticResult:
     """Runs the load factors in turn. ``stop_after_drop = (constraint, component,
-    fraction)`` ends the run once that reaction falls below ``fraction`` of its peak."""
+    fraction)`` ends the run once that reaction falls below ``fraction`` of its peak.
+
+    With ``keep_checkpoint`` (and a stop rule) the result's ``checkpoint`` is the state
+    before the peak step. With ``resume`` the run continues from such a checkpoint
+    instead of from zero: ``load_factors`` is the whole run's, and must begin with the
+    checkpoint's (`Checkpoint.resumable`); the steps after it are taken from the
+    checkpoint's state, to the bit the steps a run from zero would take, and the result
+    holds every step's record. Its ``checkpoint`` is then the later of the two."""
     stop = None
     if stop_after_drop is not None:
         name, comp, frac = stop_after_drop
         idx = [c["name"] for c in spec["constraints"]].index(name)
         stop = json.dumps({"constraint": idx, "component": comp, "fraction": frac})
-    d = _core.solve_static(json.dumps(spec), [float(x) for x in load_factors], stop)
+    lf = [float(x) for x in load_factors]
+    if resume is not None:
+        if not resume.resumable(lf, None):
+            raise ValueError("solve_static: load_factors must begin with the checkpoint's and go beyond them")
+        d = _core.solve_static(json.dumps(spec), lf[resume.load_factors.size :], stop, resume=resume.core)
+        d["steps"] = _concat(resume.records, columns(d["steps"]))
+    else:
+        d = _core.solve_static(json.dumps(spec), lf, stop, keep_checkpoint=keep_checkpoint)
+    result = _static_result(d)
+    if keep_checkpoint or resume is not None:
+        core = d.get("checkpoint")
+        if core is None:
+            result.checkpoint = resume
+        else:
+            k = int(core.steps)
+            prefix = _take(columns(d["steps"]), k)
+            result.checkpoint = Checkpoint(core, np.asarray(lf[:k], dtype=float), prefix, _max_rounds(prefix))
+    return result
+
+
+def _static_result(d: dict) -> StaticResult:
     n = d["points"].size // 2
     names = list(d["constraint_names"])
     # one column per StepRecord field; none at all without steps

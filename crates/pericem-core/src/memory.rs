@@ -45,6 +45,31 @@ pub fn collect<T, I: ExactSizeIterator<Item = T>>(what: &str, iter: I) -> Result
     Ok(v)
 }
 
+/// `vec![0.0; len]` from zeroed memory, fallibly: the system maps the pages on first
+/// touch, so a large work array that is only ever partly written (a checkpoint's copy
+/// of scratch space) costs little until used.
+pub fn zeroed(what: &str, len: usize) -> Result<Vec<f64>> {
+    if len == 0 {
+        return Ok(Vec::new());
+    }
+    let layout = std::alloc::Layout::array::<f64>(len).map_err(|_| out_of_memory::<f64>(what, len))?;
+    // SAFETY: the layout has a non-zero size (len > 0); all-zero bits are the f64 0.0,
+    // so the memory holds `len` initialized values, and it was allocated by the global
+    // allocator with f64's layout and capacity `len`, as `Vec::from_raw_parts` requires
+    let ptr = unsafe { std::alloc::alloc_zeroed(layout) } as *mut f64;
+    if ptr.is_null() {
+        return Err(out_of_memory::<f64>(what, len));
+    }
+    Ok(unsafe { Vec::from_raw_parts(ptr, len, len) })
+}
+
+/// `v.to_vec()`, fallibly (a checkpoint's copy of a large array).
+pub fn copy<T: Clone>(what: &str, v: &[T]) -> Result<Vec<T>> {
+    let mut out = with_capacity(what, v.len())?;
+    out.extend_from_slice(v);
+    Ok(out)
+}
+
 /// Room for `extra` more elements in `v` (amortized growth, at least doubling, as
 /// `push` does), fallibly; call it before pushes whose number is not known in advance.
 pub fn reserve<T>(v: &mut Vec<T>, what: &str, extra: usize) -> Result<()> {

@@ -66,6 +66,20 @@ pub struct Model<L: BondLaw = LinearBrittle> {
     pub mechanics: Mechanics<L>,
 }
 
+impl<L: BondLaw + Clone> Model<L> {
+    /// A copy of the whole model (`Mechanics::try_clone`): solving on from it gives the
+    /// same bits as solving on from the original.
+    pub fn try_clone(&self) -> Result<Model<L>> {
+        Ok(Model {
+            fracture: self.fracture,
+            spec_breakage: self.spec_breakage.clone(),
+            body: self.body.clone(),
+            c: memory::copy("a copy of the solid state c", &self.c)?,
+            mechanics: self.mechanics.try_clone()?,
+        })
+    }
+}
+
 impl Model<LinearBrittle> {
     /// The model of a specification with the published law ([`ProblemSpec::validate`]
     /// first). A specification that names another law is refused here: build it with

@@ -383,8 +383,8 @@ fn a_point_left_with_two_bonds_is_held_by_the_detached_spring() {
 /// The load-step predictor (`SolverOptions::load_step_predictor`) changes where Newton
 /// starts, not the equilibrium: over eight equal steps of the elastic tension specimen
 /// the reactions with and without it agree to well within the residual tolerance, and
-/// from the third step on (two smooth steps to extrapolate from) Newton takes fewer
-/// iterations with it.
+/// from the third step on (two smooth steps to extrapolate from, three from the fourth)
+/// Newton takes fewer iterations with it.
 #[test]
 fn load_step_predictor_reaches_the_same_equilibria_in_fewer_iterations() {
     let steps: Vec<f64> = (1..=8).map(|k| k as f64 * 5.0).collect();

@@ -113,26 +113,74 @@ fn build_body<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyAn
     convert(py, &out)
 }
 
-/// Solves a quasi-static problem (ProblemSpec JSON) at each load factor.
+/// The state of a load-stepping run before the step at which its stop rule's reaction
+/// peaked (`solve_static(..., keep_checkpoint=True)`): `solve_static(..., resume=it)`
+/// continues from it exactly, to the bit, as the run it came from would have.
+/// `load_factor` (None: before the first step) and `steps` say where it stands.
+#[pyclass(module = "pericem._core")]
+struct StaticCheckpoint {
+    inner: std::sync::Mutex<static_driver::AnyStaticCheckpoint>,
+    #[pyo3(get)]
+    load_factor: Option<f64>,
+    #[pyo3(get)]
+    steps: usize,
+}
+
+/// Solves a quasi-static problem (ProblemSpec JSON) at each load factor. With
+/// `keep_checkpoint`, the result's "checkpoint" is a `StaticCheckpoint` before the stop
+/// rule's peak (None without a rule). With `resume`, the run continues from that
+/// checkpoint (the problem then gives the breakage schedule and must otherwise be the
+/// checkpoint's); its "checkpoint" is the new one where the peak moved to one of the
+/// new steps, else None.
 #[pyfunction]
-#[pyo3(signature = (problem_json, load_factors, stop_rule_json=None))]
+#[pyo3(signature = (problem_json, load_factors, stop_rule_json=None, keep_checkpoint=false, resume=None))]
 fn solve_static<'py>(
     py: Python<'py>,
     problem_json: &str,
     load_factors: Vec<f64>,
     stop_rule_json: Option<&str>,
+    keep_checkpoint: bool,
+    resume: Option<PyRef<'py, StaticCheckpoint>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let spec: String = problem_json.to_string();
     let stop: Option<String> = stop_rule_json.map(|s| s.to_string());
-    let out = guarded(py, move || {
+    let from = resume.as_ref().map(|r| &r.inner);
+    let (out, best) = guarded(py, move || {
         let s: model::ProblemSpec = parse(&spec)?;
         let stop: Option<static_driver::StopRule> = match stop {
             Some(j) => Some(parse(&j)?),
             None => None,
         };
-        static_driver::run_static_spec(&s, &load_factors, stop.as_ref())
+        match from {
+            Some(m) => {
+                let cp = m
+                    .lock()
+                    .map_err(|_| PericemError::LinearAlgebra("a checkpoint poisoned by a panic".into()))?;
+                static_driver::run_static_spec_resumable(&s, &load_factors, stop.as_ref(), true, Some(&cp))
+            }
+            None if keep_checkpoint => {
+                static_driver::run_static_spec_resumable(&s, &load_factors, stop.as_ref(), true, None)
+            }
+            None => Ok((static_driver::run_static_spec(&s, &load_factors, stop.as_ref())?, None)),
+        }
     })?;
-    convert(py, &out)
+    let d = convert(py, &out)?;
+    if keep_checkpoint || resume.is_some() {
+        let cp = match best {
+            Some(b) => Py::new(
+                py,
+                StaticCheckpoint {
+                    load_factor: b.load_factor,
+                    steps: b.steps,
+                    inner: std::sync::Mutex::new(b),
+                },
+            )?
+            .into_any(),
+            None => py.None(),
+        };
+        d.set_item("checkpoint", cp)?;
+    }
+    Ok(d)
 }
 
 /// run_coupled's result: every field of `CoupledOutcome`, and with snapshots the points
@@ -187,6 +235,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(lattice_stiffness, m)?)?;
     m.add_function(wrap_pyfunction!(build_body, m)?)?;
     m.add_function(wrap_pyfunction!(solve_static, m)?)?;
+    m.add_class::<StaticCheckpoint>()?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add_function(wrap_pyfunction!(run_coupled, m)?)?;
     transport_api::register(m)?;

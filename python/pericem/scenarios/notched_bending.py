@@ -160,13 +160,19 @@ def run_to_peak(
     refine_factor: int = 10,
     window: tuple[float, float] | None = None,
     probe_rounds: int | None = 25,
+    resume: bool = True,
 ) -> dict:
     """Load stepping that resolves the peak of -reaction[constraint][component].
 
     Pass 0 runs the coarse grid (plus fine steps of increment/refine_factor inside
     `window`, if given). Each next pass adds a grid `refine_factor` times finer on the
-    bracket (step before, step after) around the current peak, and re-runs from zero
-    (the core has no restart; the path up to the bracket is the same). Passes that only
+    bracket (step before, step after) around the current peak and runs it from the
+    checkpoint that the core kept before the peak step of the pass before
+    (`problem.solve_static`): the path up to the bracket's start is the same steps, so the
+    pass resumes there instead of repeating them, and its curve is to the bit the one a
+    pass from zero would give (a probe's checkpoint serves the final pass only if no step
+    before it reached the probes' round cap; else that pass starts from zero; `resume`
+    False runs every pass from zero). Passes that only
     locate the bracket ("probes") stop before the bracket's end and cap the breakage
     rounds per step at `probe_rounds` (the steps before the peak need at most 4 rounds,
     the crack run 50-90: the cap only makes the failing step cheaper, and a capped step
@@ -185,11 +191,17 @@ def run_to_peak(
     end = None
     final = refine == 0 or (window is not None and refine == 1)  # the planned grid already meets the target
     t_all = time.perf_counter()
+    checkpoint = None
     while True:
         steps = load_steps(increment, max_load, levels, end)
+        run_sp = sp if final else probe_sp
+        cap = (run_sp.get("breakage") or {}).get("max_rounds")
+        resumable = resume and checkpoint is not None and checkpoint.resumable(steps, cap)
+        start = checkpoint if resumable else None
         t0 = time.perf_counter()
-        res = solve_static(sp if final else probe_sp, steps, stop_after_drop=stop)
+        res = solve_static(run_sp, steps, stop_after_drop=stop, keep_checkpoint=resume, resume=start)
         wall = time.perf_counter() - t0
+        checkpoint = res.checkpoint
         lf = res.load_factor
         force = -res.reactions[:, res.constraint_names.index(constraint), component]
         ok = np.array([f is None for f in res.failures], dtype=bool)
@@ -210,6 +222,7 @@ def run_to_peak(
                 "steps": int(lf.size),
                 "wall_s": wall,
                 "final": final,
+                "resumed_after_steps": 0 if start is None else int(start.load_factors.size),
             }
         )
         resolved = local <= target or hi is None
@@ -259,17 +272,22 @@ def run(
     window: tuple[float, float] | None = None,
     neighbours: int = 20,
     solver: dict | None = None,
+    resume: bool = True,
 ) -> dict:
     """The A4 force-displacement curve with its peak resolved to increment/refine_factor**refine.
 
     `force`, `displacement`, `broken`: converged steps of the last pass (force per
     thickness [GPa cm] pushed by the pin; displacement [cm]). `wall_s`: all passes;
     `wall_last_pass_s`: the last pass alone (one curve). `solver`: solver options laid
-    over the scenario's (`SolverOptions` fields, e.g. ``{"load_step_predictor": False}``)."""
+    over the scenario's (`SolverOptions` fields, e.g. ``{"load_step_predictor": False}``).
+    `resume`: the refinement passes resume from the checkpoint before the peak
+    (`run_to_peak`); False repeats each pass from zero (the same curve, to the bit)."""
     sp = spec(spacing, coefficients, no_fail_radius, breakage, neighbours=neighbours)
     if solver:
         sp["solver"] = dict(sp.get("solver") or {}, **solver)
-    out = run_to_peak(sp, "load", 1, increment, max_displacement, stop_fraction, refine, refine_factor, window)
+    out = run_to_peak(
+        sp, "load", 1, increment, max_displacement, stop_fraction, refine, refine_factor, window, resume=resume
+    )
     res = out["result"]
     f_peak = out["peak"]
     k_i = float(stress_intensity_3pb(f_peak, NOTCH_DEPTH, bending.HEIGHT, bending.SPAN))

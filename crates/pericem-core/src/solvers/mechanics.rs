@@ -189,14 +189,15 @@ pub struct SolverOptions {
     /// trial.
     pub speculative_tangent_ratio: f64,
     /// Load stepping (`drivers/static_load.rs`) only: each step's Newton solve starts
-    /// from the secant extrapolation of the last two converged steps,
-    /// u_k + (lambda - lambda_k) / (lambda_k - lambda_(k-1)) (u_k - u_(k-1)), instead of
-    /// from u_k, when neither of them broke a bond (an extrapolation across a crack
-    /// advance would carry the jump on). On a nearly linear path the start is then
-    /// within the step's curvature of the equilibrium, so Newton needs fewer iterations
-    /// and its first PCG solve starts close. The equilibrium meets the same residual
-    /// test. The coupled (column) driver does not step a load and ignores it.
-    /// Default on.
+    /// from the polynomial extrapolation through the last converged steps (a quadratic
+    /// through three, a line through two) instead of from the last one, while none of
+    /// them broke a bond (an extrapolation across a crack advance would carry the jump
+    /// on). On a nearly linear path the start is then within the step's third-order
+    /// error of the equilibrium: on the elastic part of A4 at s = 0.25 Newton takes 1
+    /// iteration per step instead of 4, and the reused factorization lasts (4 instead
+    /// of 24 factorizations over 12 steps). The equilibrium meets the same residual
+    /// test. The coupled (column) driver does not step a load and ignores it. Default
+    /// on.
     pub load_step_predictor: bool,
 }
 
@@ -365,10 +366,30 @@ pub struct Mechanics<L: BondLaw> {
     law: L,
     options: SolverOptions,
     constraints: Vec<Constraint>,
-    layout: TangentLayout,
+    /// Built once and never changed: a checkpoint shares it.
+    layout: std::sync::Arc<TangentLayout>,
     state: MechanicalState,
     connectivity: ConnectivityTracker,
     newton: NewtonSolver,
+}
+
+impl<L: BondLaw + Clone> Mechanics<L> {
+    /// A checkpoint: a copy of the whole mechanical system (law, state, connectivity and
+    /// the Newton solver with its factorization and Woodbury correction). Solving on
+    /// from the copy gives the same bits as solving on from the original, so a run
+    /// resumed from it repeats the run it was taken from (`drivers/static_load.rs`).
+    /// Err(OutOfMemory) where the copy does not fit.
+    pub fn try_clone(&self) -> Result<Self> {
+        Ok(Mechanics {
+            law: self.law.clone(),
+            options: self.options.clone(),
+            constraints: self.constraints.clone(),
+            layout: self.layout.clone(),
+            state: self.state.clone(),
+            connectivity: self.connectivity.clone(),
+            newton: self.newton.try_clone()?,
+        })
+    }
 }
 
 impl<L: BondLaw> Mechanics<L> {
@@ -428,7 +449,7 @@ impl<L: BondLaw> Mechanics<L> {
             law,
             options,
             constraints,
-            layout,
+            layout: std::sync::Arc::new(layout),
             state,
             connectivity,
             newton,

@@ -68,7 +68,7 @@ pub struct BondLawInputs<'a> {
 }
 
 /// A bond law a specification can name and build.
-pub trait FromInputs: BondLaw + Sized + 'static {
+pub trait FromInputs: BondLaw + Clone + Sized + 'static {
     fn from_inputs(inputs: &BondLawInputs) -> Result<Self>;
 }
 

@@ -58,7 +58,9 @@ pub struct ProfileCholesky {
     /// For each stored entry of A's upper triangle (the pattern's order), its position
     /// in `l`.
     a_to_l: Vec<usize>,
-    l: Vec<f64>,
+    /// Shared with the copies a checkpoint took (`clone_box`) until the next
+    /// factorization, which writes a buffer of its own (`unique_l`).
+    l: std::sync::Arc<Vec<f64>>,
     inv_diag: Vec<f64>,
     /// Work space for whole solves: n x max_rhs permuted columns.
     x: Vec<f64>,
@@ -101,6 +103,18 @@ fn block_first(pattern: &Pattern, fwd: &[usize], inv: &[u32]) -> Vec<u32> {
     first
 }
 
+/// The factor's values to write: `l` itself when no checkpoint shares it, else a fresh
+/// zeroed buffer of the same size (the checkpoint keeps the old one; a factorization
+/// overwrites every entry). A failed allocation panics with its message (the binding
+/// turns it into an exception).
+fn unique_l(l: &mut std::sync::Arc<Vec<f64>>) -> &mut Vec<f64> {
+    if std::sync::Arc::get_mut(l).is_none() {
+        let fresh = memory::zeroed("a new factor beside a checkpoint's", l.len()).unwrap_or_else(|e| panic!("{e}"));
+        *l = std::sync::Arc::new(fresh);
+    }
+    std::sync::Arc::get_mut(l).expect("a buffer of its own")
+}
+
 impl ProfileCholesky {
     /// The envelope structure of `pattern` (upper triangle, original numbering) under
     /// the ordering `fwd`, with work space for `max_rhs` right-hand sides per solve.
@@ -134,7 +148,7 @@ impl ProfileCholesky {
             fwd: memory::collect("the envelope factor's ordering", fwd.iter().map(|&v| v as u32))?,
             inv,
             first,
-            l: memory::filled("the envelope factor", ptr[n], 0.0)?,
+            l: std::sync::Arc::new(memory::filled("the envelope factor", ptr[n], 0.0)?),
             ptr,
             a_to_l,
             inv_diag: memory::filled("the envelope factor's diagonal", n, 0.0)?,
@@ -187,9 +201,10 @@ impl ProfileCholesky {
     /// pattern's order). Err(row) at the first pivot that is not positive and finite.
     pub fn factorize(&mut self, values: &[f64]) -> Result<(), usize> {
         assert_eq!(values.len(), self.a_to_l.len());
-        self.l.iter_mut().for_each(|v| *v = 0.0);
+        let l = unique_l(&mut self.l);
+        l.iter_mut().for_each(|v| *v = 0.0);
         for (&p, &v) in self.a_to_l.iter().zip(values) {
-            self.l[p] = v;
+            l[p] = v;
         }
         #[cfg(target_arch = "x86_64")]
         if self.avx2_fma {
@@ -208,7 +223,8 @@ impl ProfileCholesky {
     #[inline(always)]
     fn factorize_rows<const SIMD: bool>(&mut self) -> Result<(), usize> {
         let n = self.n;
-        let (first, ptr, l, inv_diag) = (&self.first, &self.ptr, &mut self.l, &mut self.inv_diag);
+        let (first, ptr, inv_diag) = (&self.first, &self.ptr, &mut self.inv_diag);
+        let l = unique_l(&mut self.l);
         for i0 in (0..n).step_by(ROWS) {
             let nr = (i0 + ROWS).min(n) - i0;
             let fb = first[i0] as usize;
@@ -1048,6 +1064,22 @@ impl Factor for ProfileCholesky {
     }
     fn nnz(&self) -> usize {
         ProfileCholesky::nnz(self)
+    }
+
+    fn clone_box(&self) -> crate::error::Result<Box<dyn Factor + Send>> {
+        let what = "a copy of the factor";
+        Ok(Box::new(ProfileCholesky {
+            n: self.n,
+            fwd: self.fwd.clone(),
+            inv: self.inv.clone(),
+            first: self.first.clone(),
+            ptr: crate::memory::copy(what, &self.ptr)?,
+            a_to_l: crate::memory::copy(what, &self.a_to_l)?,
+            l: self.l.clone(),
+            inv_diag: self.inv_diag.clone(),
+            x: crate::memory::zeroed(what, self.x.len())?,
+            avx2_fma: self.avx2_fma,
+        }))
     }
 }
 

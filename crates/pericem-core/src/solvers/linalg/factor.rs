@@ -37,6 +37,9 @@ pub trait Factor {
     fn unpermute(&self, xp: &[f64], b: &mut [f64]);
     /// Stored entries of L.
     fn nnz(&self) -> usize;
+    /// A copy with the same structure and values (a checkpoint of the solver state:
+    /// solves with the copy give the same bits as with the original).
+    fn clone_box(&self) -> crate::error::Result<Box<dyn Factor + Send>>;
 }
 
 /// The numeric factorization used for a tangent, chosen once per pattern.

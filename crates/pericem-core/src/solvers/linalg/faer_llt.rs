@@ -20,12 +20,14 @@ use crate::solvers::linalg::factor::{Factor, MAX_RHS};
 use crate::solvers::linalg::pattern::Pattern;
 
 pub struct FaerLlt {
-    symbolic: SymbolicCholesky<usize>,
+    /// Shared by the copies of a checkpoint (`clone_box`): it never changes.
+    symbolic: std::sync::Arc<SymbolicCholesky<usize>>,
     n: usize,
     /// x_perm[i] = b[fwd[i]]; b[i] = x_perm[inv[i]].
     fwd: Vec<usize>,
     inv: Vec<usize>,
-    l_values: Vec<f64>,
+    /// Shared with a checkpoint's copy until the next factorization (as the envelope's).
+    l_values: std::sync::Arc<Vec<f64>>,
     factor_mem: MemBuffer,
     solve_mem: MemBuffer,
 }
@@ -60,7 +62,7 @@ impl FaerLlt {
             }
             None => (memory::collect(what, 0..n)?, memory::collect(what, 0..n)?),
         };
-        let l_values = memory::filled("the factor", symbolic.len_val(), 0.0)?;
+        let l_values = std::sync::Arc::new(memory::filled("the factor", symbolic.len_val(), 0.0)?);
         let factor_mem = scratch(
             "the factorization's work space",
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
@@ -70,7 +72,7 @@ impl FaerLlt {
             symbolic.solve_in_place_scratch::<f64>(MAX_RHS, Par::Seq),
         )?;
         Ok(FaerLlt {
-            symbolic,
+            symbolic: std::sync::Arc::new(symbolic),
             n,
             fwd,
             inv,
@@ -127,12 +129,22 @@ impl FaerLlt {
     }
 }
 
+/// The factor's values to write: its own buffer, or a fresh one where a checkpoint shares
+/// it (faer's numeric factorization writes every value).
+fn unique(l: &mut std::sync::Arc<Vec<f64>>) -> &mut Vec<f64> {
+    if std::sync::Arc::get_mut(l).is_none() {
+        let fresh = memory::zeroed("a new factor beside a checkpoint's", l.len()).unwrap_or_else(|e| panic!("{e}"));
+        *l = std::sync::Arc::new(fresh);
+    }
+    std::sync::Arc::get_mut(l).expect("a buffer of its own")
+}
+
 impl Factor for FaerLlt {
     fn factorize(&mut self, pattern: &Pattern, values: &[f64]) -> std::result::Result<(), usize> {
         let a = SparseColMatRef::new(pattern.faer_symbolic(), values);
         let stack = MemStack::new(&mut self.factor_mem);
         match self.symbolic.factorize_numeric_llt::<f64>(
-            &mut self.l_values,
+            unique(&mut self.l_values),
             a,
             Side::Upper,
             LltRegularization::default(),
@@ -190,5 +202,26 @@ impl Factor for FaerLlt {
 
     fn nnz(&self) -> usize {
         self.l_values.len()
+    }
+
+    /// The symbolic analysis is shared (reference-counted inside faer); the values and
+    /// the work spaces are new allocations.
+    fn clone_box(&self) -> Result<Box<dyn Factor + Send>> {
+        let symbolic = &self.symbolic;
+        Ok(Box::new(FaerLlt {
+            symbolic: self.symbolic.clone(),
+            n: self.n,
+            fwd: self.fwd.clone(),
+            inv: self.inv.clone(),
+            l_values: self.l_values.clone(),
+            factor_mem: scratch(
+                "the factorization's work space",
+                symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            )?,
+            solve_mem: scratch(
+                "the solve's work space",
+                symbolic.solve_in_place_scratch::<f64>(MAX_RHS, Par::Seq),
+            )?,
+        }))
     }
 }

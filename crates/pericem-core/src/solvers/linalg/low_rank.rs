@@ -96,6 +96,30 @@ impl LowRankUpdate {
         self.rank
     }
 
+    /// A copy holding the same correction (a checkpoint's): the `rank` columns of V in
+    /// use are copied, the rest of V and the work vectors are zeroed work space.
+    pub fn try_clone(&self) -> crate::error::Result<LowRankUpdate> {
+        let what = "a copy of the Woodbury columns V";
+        let mut v = crate::memory::zeroed(what, self.v.len())?;
+        v[..self.rank * self.n].copy_from_slice(&self.v[..self.rank * self.n]);
+        Ok(LowRankUpdate {
+            n: self.n,
+            max_rank: self.max_rank,
+            rank: self.rank,
+            sigma: self.sigma.clone(),
+            v,
+            start: self.start.clone(),
+            s: self.s.clone(),
+            lu: self.lu.clone(),
+            piv: self.piv.clone(),
+            lu_rank: self.lu_rank,
+            perm: self.perm.clone(),
+            exhausted: self.exhausted,
+            t: self.t.clone(),
+            w: crate::memory::zeroed(what, self.w.len())?,
+        })
+    }
+
     /// Whether a column could not be added (budget) or S is singular since the last
     /// `clear`: the correction is unusable until then.
     pub fn is_exhausted(&self) -> bool {

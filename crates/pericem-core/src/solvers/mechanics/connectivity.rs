@@ -37,6 +37,7 @@ fn point_bonds(body: &Body) -> Result<(Vec<u32>, Vec<u32>)> {
 
 /// The connectivity of the intact bonds: scratch of the union-find and of the bounded
 /// search, the point-to-bond lists, and the bonds broken since the last update.
+#[derive(Clone)]
 pub(crate) struct ConnectivityTracker {
     /// Scratch of `update` (union-find parents, anchored roots).
     uf_parent: Vec<u32>,

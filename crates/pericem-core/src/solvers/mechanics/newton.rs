@@ -83,6 +83,44 @@ impl NewtonSolver {
         })
     }
 
+    /// A copy of the solver with its factorization, Woodbury correction, queued breaks,
+    /// kept scan forces and counters: Newton continued from the copy takes the same
+    /// steps, to the bit, as from the original (`Mechanics::try_clone`). Between solves
+    /// the tangent's values, the Newton and PCG vectors and the trial state are work
+    /// space that every solve writes before it reads (the first evaluation assembles
+    /// the tangent): the copy gets them zeroed, not copied (the resume test compares
+    /// bits, so a read of one of them would show).
+    pub(super) fn try_clone(&self) -> Result<NewtonSolver> {
+        let what = "a copy of the Newton work space";
+        let n = self.grad.len();
+        let zeroed = |len: usize| memory::zeroed(what, len);
+        Ok(NewtonSolver {
+            solver: self.solver.try_clone()?,
+            values: zeroed(self.values.len())?,
+            values_trial: zeroed(self.values_trial.len())?,
+            grad: zeroed(n)?,
+            step: zeroed(n)?,
+            u_trial: memory::filled(what, self.u_trial.len(), [0.0; 2])?,
+            s_trial: self.s_trial.clone(),
+            pcg: [zeroed(n)?, zeroed(n)?, zeroed(n)?, zeroed(n)?],
+            low_rank: self.low_rank.try_clone()?,
+            pending_bonds: self.pending_bonds.clone(),
+            pending_points: self.pending_points.clone(),
+            lr_cols: Vec::new(),
+            scan_forces: if self.scan_forces_valid {
+                memory::copy(what, &self.scan_forces)?
+            } else {
+                memory::filled(what, self.scan_forces.len(), [0.0; 2])?
+            },
+            scan_forces_valid: self.scan_forces_valid,
+            n_solves: self.n_solves,
+            n_pcg_iterations: self.n_pcg_iterations,
+            n_evaluations: self.n_evaluations,
+            n_hessian_evaluations: self.n_hessian_evaluations,
+            assembly_s: self.assembly_s,
+        })
+    }
+
     /// Forgets the Woodbury correction and the queued breaks: a fresh factorization
     /// follows.
     pub(super) fn forget_corrections(&mut self) {

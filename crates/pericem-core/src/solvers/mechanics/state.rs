@@ -8,6 +8,7 @@ use crate::memory;
 
 use super::layout::TangentLayout;
 
+#[derive(Clone)]
 pub(crate) struct MechanicalState {
     /// Displacement of every point (0 for non-mechanical points).
     pub(super) u: Vec<P2>,
