@@ -18,6 +18,7 @@ A4 is also run once per spacing without the load-step predictor
 new time to the baseline's (``--baseline``), with the peak force of both.
 
     python benchmarks/bench_fine_lattices.py [--runs 3] [--with-120] [--baseline] [--plot fig.png]
+    python benchmarks/bench_fine_lattices.py --replot saved.json --plot fig.png
 """
 
 from __future__ import annotations
@@ -121,6 +122,7 @@ def a4_level(spacing: float, runs: int, baseline: bool, flops: float, bw: float)
 
 def plot(columns: list[dict], a4: list[dict], path: str) -> None:
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -135,8 +137,9 @@ def plot(columns: list[dict], a4: list[dict], path: str) -> None:
             ax.loglog(x, y, "o-", label=f"{name}: exponent {fit_exponent(x, y):.2f}")
         ax.set_xlabel(label)
         ax.set_ylabel("median wall time [s]")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="lower right")
     fig.suptitle("pericem cost against the lattice (2-core machine, one thread)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -150,7 +153,12 @@ def main() -> None:
     ap.add_argument("--no-a4", action="store_true")
     ap.add_argument("--no-column", action="store_true")
     ap.add_argument("--plot", default=None, help="write the cost figure here (PNG)")
+    ap.add_argument("--replot", default=None, help="only draw --plot from this run's saved JSON output")
     a = ap.parse_args()
+    if a.replot:
+        saved = json.loads(Path(a.replot).read_text())
+        plot(saved["column"], saved["a4"], a.plot)
+        return
     flops, bw = dgemm_rate(), cache_copy_bandwidth()
     lattices = [lv for lv in COLUMN_LATTICES if a.with_120 or lv[0] != 120]
     cols = [] if a.no_column else [column_level(n, s, a.runs, flops, bw) for n, s in lattices]
