@@ -28,6 +28,9 @@ class CoupledResult:
     #: point stiffness), participation (effective number of points), centre, peak point,
     #: slider share, and its shape (per point) when fields were asked for.
     failure_mode: dict | None = None
+    #: The time each requested crack length (the spec's ``run.crack_lengths``) was first
+    #: reached by the equivalent crack length, None where it was not.
+    t_crack: list = field(default_factory=list)
 
 
 def run_coupled(spec: dict) -> CoupledResult:
@@ -65,4 +68,5 @@ def run_coupled(spec: dict) -> CoupledResult:
         points,
         snaps,
         mode,
+        list(d["t_crack"]),
     )

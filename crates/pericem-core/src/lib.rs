@@ -43,6 +43,7 @@ pub mod solvers {
 
 pub mod drivers {
     pub mod coupled;
+    pub mod first_crack;
     pub mod reactive_transport;
     pub mod static_load;
     pub mod transport_only;

@@ -75,6 +75,7 @@ def spec(
     *,
     keep_fields: bool = False,
     snapshot_every_cycles: int | None = None,
+    crack_lengths=(),
     **options,
 ) -> dict:
     """The core's run spec. Fields are kept at `snapshot_times`, every
@@ -82,7 +83,8 @@ def spec(
     the events: first breakage, the last equilibrium and the failure state; with
     `keep_fields` also the final state of a censored run. The options and the material
     are checked first (`check_options`, `MaterialInputs.check_degradation`), before
-    any lattice is built."""
+    any lattice is built. `crack_lengths` [cm]: also the time the equivalent crack
+    length first reaches each (`CoupledResult.t_crack`; docs/CONVERGENCE.md)."""
     o = check_options(options)
     material.check_degradation()
     flaw = flaw_region(o["spacing"], o["flaw_radius"], o["flaw_selection"], o["neighbours"])
@@ -112,6 +114,7 @@ def spec(
         "slider_bound": o["slider_bound"],
         "snapshot_times": list(snapshot_times),
         "record_cycles": record_cycles,
+        "crack_lengths": [float(x) for x in crack_lengths],
     }
     if keep_fields:
         run_options["keep_fields"] = True

@@ -55,6 +55,7 @@ def run_row(neighbours: int, spacing: float, overrides: dict | None = None, **op
         "calibrated": calibrated,
         "t_f": r.t_f,
         "t_F": r.t_F,
+        "t_crack": list(r.t_crack),
         "criterion": r.criterion,
         "unknowns": int(r.stats["unknowns"]),
         "bonds": int(r.stats["bonds"]),

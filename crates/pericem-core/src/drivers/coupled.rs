@@ -27,11 +27,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::discretization::geometry::{Shape, P2};
+use crate::drivers::first_crack::FirstCrack;
 use crate::drivers::reactive_transport::{Conductances, ReactiveTransport};
 use crate::error::{input_err, PericemError, Result};
 use crate::memory;
 use crate::model::{Model, ProblemSpec};
 use crate::physics::bond_laws::{BondLaw, BondLawInputs, FromInputs, LinearBrittle, WithBondLaw};
+use crate::physics::measures::equivalent_crack_length;
 use crate::physics::reaction::Reaction;
 use crate::physics::reaction_laws::{FromMaterial, ReactionLaw, ReactionLawName, StepTrigger, WithReactionLaw};
 use crate::physics::transport::{SteppingPolicy, Transport};
@@ -95,6 +97,11 @@ pub struct RunOptions {
     /// Keep the per-cycle records (reactions, load, broken count).
     #[serde(default)]
     pub record_cycles: bool,
+    /// First cracking as cracks of these lengths [cm]: the time the equivalent crack
+    /// length first reaches each (`first_crack.rs`; `CoupledOutcome::t_crack`, in the
+    /// same order). Empty (the default): not measured, no cost.
+    #[serde(default)]
+    pub crack_lengths: Vec<f64>,
     /// Keep the event snapshots (first breakage, the last equilibrium and the failure
     /// state) even without requested times, and the final state of a censored run.
     #[serde(default)]
@@ -124,6 +131,9 @@ pub const MAX_CYCLES: f64 = 1.0e8;
 
 /// Most requested snapshot times.
 pub const MAX_SNAPSHOT_TIMES: usize = 100_000;
+
+/// Most requested crack lengths (`RunOptions::crack_lengths`).
+pub const MAX_CRACK_LENGTHS: usize = 100;
 
 impl TransportOptions {
     /// Checks `dt` (finite, > 0), `half_steps` (at most [`MAX_HALF_STEPS`]) and the
@@ -178,6 +188,23 @@ impl RunOptions {
                     self.snapshot_times.len()
                 ),
             );
+        }
+        if self.crack_lengths.len() > MAX_CRACK_LENGTHS {
+            return input_err(
+                "run.crack_lengths",
+                format!(
+                    "lists {} lengths; at most {MAX_CRACK_LENGTHS}",
+                    self.crack_lengths.len()
+                ),
+            );
+        }
+        for (k, &l) in self.crack_lengths.iter().enumerate() {
+            if !(l.is_finite() && l > 0.0) {
+                return input_err(
+                    &format!("run.crack_lengths[{k}]"),
+                    format!("must be finite and > 0 cm, got {l}"),
+                );
+            }
         }
         for (k, &t) in self.snapshot_times.iter().enumerate() {
             if !(t.is_finite() && t >= 0.0) {
@@ -274,6 +301,9 @@ pub struct CycleRecord {
     pub predictions: usize,
     pub solves: usize,
     pub newton_iterations: usize,
+    /// The equivalent crack length at this cycle's equilibrium [cm]
+    /// (`measures::equivalent_crack_length`).
+    pub crack_length: f64,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -313,6 +343,9 @@ pub struct RunStats {
 #[derive(Clone, Debug, Serialize)]
 pub struct CoupledOutcome {
     pub t_f: Option<f64>,
+    /// The time each of `RunOptions::crack_lengths` was first reached (None: not before
+    /// the run ended).
+    pub t_crack: Vec<Option<f64>>,
     pub t_failure: Option<f64>,
     pub criterion: Option<FailureCriterion>,
     pub censored: bool,
@@ -474,6 +507,12 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
         Ok(rep)
     }
 
+    /// The equivalent crack length of the state now [cm].
+    fn crack_length(&self) -> f64 {
+        let m = &self.model;
+        equivalent_crack_length(&m.body, m.mechanics.mech_bond(), m.mechanics.intact())
+    }
+
     /// A copy of the fields now (fallibly allocated: a long run that keeps many
     /// snapshots ends with `OutOfMemory`, not an abort).
     fn snapshot(&self, label: &str) -> Result<Snapshot> {
@@ -536,6 +575,7 @@ fn run<L: BondLaw, R: ReactionLaw>(
     let mut stats = RunStats::default();
     let mut out = CoupledOutcome {
         t_f: None,
+        t_crack: Vec::new(),
         t_failure: None,
         criterion: None,
         censored: false,
@@ -559,6 +599,13 @@ fn run<L: BondLaw, R: ReactionLaw>(
     stats.solves += rep.solves;
     stats.newton_iterations += rep.newton_iterations;
     out.preload_broken = sim.model.mechanics.broken_count();
+    // the crack length is read only where it is asked for (a length, or the cycle table)
+    let measure_crack = !ro.crack_lengths.is_empty() || ro.record_cycles;
+    let mut first_crack = FirstCrack::new(&ro.crack_lengths);
+    let mut crack_length = 0.0;
+    if measure_crack && rep.failure.is_none() {
+        crack_length = first_crack.observe(0.0, out.preload_broken, || sim.crack_length());
+    }
     if out.preload_broken > 0 {
         out.t_f = Some(0.0);
         if keep_fields {
@@ -644,11 +691,21 @@ fn run<L: BondLaw, R: ReactionLaw>(
                 if ro.stop_at_failure {
                     break;
                 }
-            } else if keep_fields && (broken != before || next_snap < snaps.len()) {
-                last_good = Some(sim.snapshot("last_equilibrium")?);
+            } else {
+                if measure_crack {
+                    crack_length = first_crack.observe(sim.time, broken, || sim.crack_length());
+                }
+                if keep_fields && (broken != before || next_snap < snaps.len()) {
+                    last_good = Some(sim.snapshot("last_equilibrium")?);
+                }
             }
         } else {
             stats.skipped_solves += 1;
+            if measure_crack && out.criterion.is_none() {
+                // the equilibrium is unchanged: the same length, known at a later time
+                let broken = sim.model.mechanics.broken_count();
+                crack_length = first_crack.observe(sim.time, broken, || sim.crack_length());
+            }
         }
         let tt = std::time::Instant::now();
         let reacted2 = sim.half_cycle()?;
@@ -666,6 +723,7 @@ fn run<L: BondLaw, R: ReactionLaw>(
                 predictions: work.1,
                 solves: work.2,
                 newton_iterations: work.3,
+                crack_length,
             });
         }
         if let Some(k) = ro.snapshot_every_cycles {
@@ -692,6 +750,7 @@ fn run<L: BondLaw, R: ReactionLaw>(
     if ro.keep_fields && out.censored {
         memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot("final")?)?;
     }
+    out.t_crack = first_crack.times().to_vec();
     stats.cycles = cycle;
     stats.bonds_broken = sim.model.mechanics.broken_count();
     stats.factorizations = sim.model.mechanics.n_factorizations();

@@ -75,6 +75,23 @@ pub fn damage(body: &Body, mech_bond: &[bool], intact: &[bool]) -> Vec<f64> {
         .collect()
 }
 
+/// The equivalent crack length [cm]: the length of a straight crack in the bulk that
+/// holds the body's damage, L = (3 pi / (4 h)) sum_I phi_I dV.
+///
+/// Why the factor: a straight crack cuts the bonds that cross it, so a point at distance
+/// d < h from it has lost the fraction of its horizon disk beyond the crack line,
+/// phi(d) = (acos(d/h) - (d/h) sqrt(1 - (d/h)^2)) / pi, and the damage per unit length of
+/// crack is the integral of phi over -h < d < h, 4 h / (3 pi). Dividing by it turns the
+/// damage integral, a lattice-independent area measure, into a length that does not
+/// carry the horizon either: the same crack gives the same L at any spacing and horizon
+/// (to the discrete family's approximation of the disk; tested), where the first broken
+/// bond, or the number of damaged points, belongs to the lattice. Distributed damage
+/// counts as the crack length that would hold it.
+pub fn equivalent_crack_length(body: &Body, mech_bond: &[bool], intact: &[bool]) -> f64 {
+    let phi_sum: f64 = damage(body, mech_bond, intact).iter().sum();
+    3.0 * std::f64::consts::PI / (4.0 * body.horizon) * phi_sum * body.dv
+}
+
 /// Independent components of C_ijkl = (k dV / (2 V_h)) sum_J |Xi_J| n_i n_j n_k n_l for
 /// an interior point: [C1111, C1122 (= C1212), C2222, C1112, C1222], per unit k.
 /// Depends on the lattice only through N and s (k is factored out). `spacing` must be
