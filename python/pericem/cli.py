@@ -315,6 +315,44 @@ def _cmd_run(a) -> int:
     return 0
 
 
+def _cmd_converge(a) -> int:
+    """A refinement study (`converge.py`): every input checked before the first level
+    runs (exit 2); the report to stdout (markdown, or strict JSON with --json) and with
+    --out to a folder: convergence.json, convergence.md and convergence.png."""
+    from . import converge
+
+    try:
+        levels = converge.parse_levels(a.levels) if a.levels else list(converge.DEFAULT_LEVELS[a.sequence])
+        converge.check_study(a.scenario, a.sequence, levels)
+        out = OutputDirectory.checked(a.out, flag="--out", overwrite=a.overwrite) if a.out is not None else None
+    except ValueError as e:
+        print(_input_error_line(e), file=sys.stderr)
+        return 2
+
+    def progress(k, level, values):
+        shown = ", ".join(
+            f"{q} {v:.6g}" if isinstance(v, float) else f"{q} {v}" for q, v in values.items() if not q.startswith("_")
+        )
+        print(
+            f"pericem: level {k + 1}/{len(levels)} (N = {level[0]}, s = {level[1]:.4g}): {shown}; "
+            f"{values['_wall_s']:.1f} s",
+            file=sys.stderr,
+        )
+
+    study = converge.run(a.scenario, a.sequence, levels, progress=progress)
+    if out is not None:
+
+        def fill(tmp: Path) -> None:
+            (tmp / "convergence.json").write_text(strict_json(study, indent=1) + "\n")
+            (tmp / "convergence.md").write_text(converge.table(study) + "\n")
+            converge.plot(study, tmp / "convergence.png")
+
+        out.write(fill, "pericem converge")
+        print(f"pericem: wrote {out.path}", file=sys.stderr)
+    print(strict_json(study["records"], indent=1) if a.json else converge.table(study))
+    return 0
+
+
 def _cmd_reproduce(a) -> int:
     from .reproduce import reproduce
 
@@ -376,6 +414,25 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--cycles", action="store_true", help="column with --out: write the per-cycle table cycles.csv")
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=_cmd_run)
+    g = sub.add_parser(
+        "converge",
+        help="a refinement study of one scenario: every QoI per level, its observed order and extrapolated value",
+    )
+    g.add_argument("scenario", help="column, bending (A4), compression (A5) or diffusion (A7)")
+    g.add_argument(
+        "--sequence",
+        choices=("horizon", "ratio"),
+        default="horizon",
+        help="horizon: the horizon fixed, N = 20, 44, 80 at s = 1/2, 1/3, 1/4 (default); "
+        "ratio: N = 20 fixed, s = 1/2, 1/3, 1/4",
+    )
+    g.add_argument("--levels", default=None, help="the lattices, coarse to fine, as N:s,N:s,... (e.g. 20:1/2,44:1/3)")
+    g.add_argument(
+        "--out", default=None, help="also write convergence.json, .md and .png to this folder (new or empty)"
+    )
+    g.add_argument("--overwrite", action="store_true", help="replace an earlier pericem output there")
+    g.add_argument("--json", action="store_true", help="the records as strict JSON")
+    g.set_defaults(func=_cmd_converge)
     q = sub.add_parser("reproduce", help="regenerate figures and a report")
     q.add_argument("--quick", action="store_true")
     q.add_argument("--out", default="results", help="output folder, new or empty (default results)")

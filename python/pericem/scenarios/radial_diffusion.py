@@ -195,6 +195,12 @@ def run(c_d: float | None = None, spacing: float = 0.5, neighbours: int = 20, pr
     }
 
 
+def error(c_d: float, spacing: float = 0.5, neighbours: int = 20) -> float:
+    """A7's error at ``c_d``: the largest judged |w - exact| over TIMES, the quantity
+    `calibrate_c_d` minimises (its residual)."""
+    return float(_Problem(spacing, neighbours, TIMES).errors(c_d)[1].max())
+
+
 def transport_dt(res, times) -> float:
     """The largest step the run took (yr)."""
     t = np.concatenate([[0.0], np.asarray(times)])
