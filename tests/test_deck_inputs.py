@@ -49,6 +49,8 @@ def test_the_column_defaults_are_the_nominal_ones():
         "subcycle": False,
         "linear_prediction": True,
         "converged_prediction": False,
+        "quadrature": "points",
+        "flaw_void": False,
     }
     model = get_model("column")
     assert {o.name: o.default for o in model.options} == column.DEFAULTS

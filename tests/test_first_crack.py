@@ -21,18 +21,30 @@ def run():
 
 
 def _crack_length(body: dict, mech: np.ndarray, intact: np.ndarray) -> float:
-    """3 pi / (4 h) sum_I phi_I dV, phi_I = 1 - intact bonds / mechanical bonds of I
-    (dV = s^2 / 2, the close-packed lattice's point volume)."""
+    """3 pi / (4 h) sum_I phi_I dV, phi_I = 1 - intact bonds / mechanical bonds of I,
+    each bond weighted by its quadrature fraction (dV = s^2 / 2, the close-packed
+    lattice's point volume)."""
     n = body["points"].shape[0]
     i, j = body["bonds"][:, 0], body["bonds"][:, 1]
-    init = np.bincount(i, mech, n) + np.bincount(j, mech, n)
-    now = np.bincount(i, intact, n) + np.bincount(j, intact, n)
+    f = np.asarray(body["fraction"], dtype=float)
+    init = np.bincount(i, mech * f, n) + np.bincount(j, mech * f, n)
+    now = np.bincount(i, intact * f, n) + np.bincount(j, intact * f, n)
     phi = np.where(init > 0, 1.0 - now / np.where(init > 0, init, 1.0), 0.0)
     return 3.0 * math.pi / (4.0 * body["horizon"]) * phi.sum() * body["dv"]
 
 
-def test_the_recorded_crack_length_is_the_damage_integral_of_the_fields(run):
-    body = build_body(rectangle(0, 0, column.WIDTH, column.HEIGHT), 0.5, 20)
+@pytest.fixture(scope="module")
+def partial_run():
+    return column.run(
+        snapshot_times=(0.1, 0.45, 0.5), record_cycles=True, crack_lengths=LENGTHS, quadrature="partial_volumes"
+    )
+
+
+@pytest.mark.parametrize("quadrature", ["points", "partial_volumes"])
+def test_the_recorded_crack_length_is_the_damage_integral_of_the_fields(quadrature, run, partial_run):
+    if quadrature == "partial_volumes":
+        run = partial_run
+    body = build_body(rectangle(0, 0, column.WIDTH, column.HEIGHT), 0.5, 20, quadrature=quadrature)
     snaps = {round(s["time"], 6): s for s in run.snapshots}
     mech = snaps[0.1]["intact"].astype(float)  # nothing is broken before t_f = 0.419
     assert mech.size == body["bonds"].shape[0]

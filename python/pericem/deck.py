@@ -190,6 +190,10 @@ COLUMN_FIELDS = {
     "subcycle": Field(bool, default=False),
     "linear_prediction": Field(bool, default=True),
     "converged_prediction": Field(bool, default=False),
+    # the horizon sums: "points" (the published) or "partial_volumes" (docs/CONVERGENCE.md)
+    "quadrature": Field(str, choices=("points", "partial_volumes"), default="points"),
+    # no bond crosses the flaw's disk (its physical radius): the flaw is a hole
+    "flaw_void": Field(bool, default=False),
 }
 
 #: every option of the column, the lattice's and `COLUMN_FIELDS`, with its default

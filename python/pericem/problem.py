@@ -78,10 +78,20 @@ def problem(
     compression_limit: bool = False,
     solver: dict | None = None,
     breakage: dict | None = None,
+    quadrature: str = "points",
+    voids: list[dict] | None = None,
 ) -> dict:
-    """A core ProblemSpec. Fracture limits are off unless asked for."""
+    """A core ProblemSpec. Fracture limits are off unless asked for. `quadrature`:
+    the horizon sums, "points" (the published; left out of the spec) or
+    "partial_volumes" (`BodySpec::quadrature`); `voids`: disks no bond may cross
+    (`BodySpec::voids`)."""
+    body = {"shape": shape, "spacing": spacing, "neighbours": neighbours, "slits": slits or []}
+    if quadrature != "points":
+        body["quadrature"] = quadrature
+    if voids:
+        body["voids"] = voids
     return {
-        "body": {"shape": shape, "spacing": spacing, "neighbours": neighbours, "slits": slits or []},
+        "body": body,
         "material": material.engine(),
         "coefficients": coefficients or _coefficients.values(),
         "constraints": constraints,
@@ -262,10 +272,13 @@ def _static_result(d: dict) -> StaticResult:
     )
 
 
-def build_body(shape: dict, spacing: float, neighbours: int = 20, slits: list[dict] | None = None) -> dict:
-    d = _core.build_body(
-        json.dumps({"shape": shape, "spacing": spacing, "neighbours": neighbours, "slits": slits or []})
-    )
+def build_body(
+    shape: dict, spacing: float, neighbours: int = 20, slits: list[dict] | None = None, quadrature: str = "points"
+) -> dict:
+    spec = {"shape": shape, "spacing": spacing, "neighbours": neighbours, "slits": slits or []}
+    if quadrature != "points":
+        spec["quadrature"] = quadrature
+    d = _core.build_body(json.dumps(spec))
     d["points"] = d["points"].reshape(-1, 2)
     d["bonds"] = d["bonds"].reshape(-1, 2).astype(np.int64)
     return d

@@ -92,6 +92,8 @@ COLUMN_OPTION_UNITS = {
     "subcycle": "-",
     "linear_prediction": "-",
     "converged_prediction": "-",
+    "quadrature": "-",
+    "flaw_void": "-",
 }
 
 #: the lattice record (`lattice`)

@@ -20,6 +20,7 @@ pub mod discretization {
     pub mod geometry;
     pub mod horizon;
     pub mod lattice;
+    pub mod partial_volumes;
 }
 
 pub mod physics {

@@ -23,6 +23,8 @@ fn body(spacing: f64, neighbours: usize) -> Body {
         neighbours,
         slits: vec![],
         anchor: None,
+        quadrature: Default::default(),
+        voids: vec![],
     })
     .unwrap()
 }

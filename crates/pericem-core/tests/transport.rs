@@ -22,6 +22,8 @@ fn rect(w: f64, h: f64) -> Body {
         neighbours: 20,
         slits: vec![],
         anchor: None,
+        quadrature: Default::default(),
+        voids: vec![],
     })
     .unwrap()
 }

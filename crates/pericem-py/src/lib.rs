@@ -81,12 +81,24 @@ fn lattice_stiffness(py: Python<'_>, neighbours: usize, spacing: f64) -> PyResul
     })
 }
 
+/// [C1111 / (h/8), C1122 / (h/24), g / (1/6)]: the horizon's bulk moments at h = m s
+/// relative to the continuum's, with point (`partial = False`) or partial-volume
+/// quadrature (`measures::horizon_moments`). Runs without the GIL.
+#[pyfunction]
+fn horizon_moments(py: Python<'_>, m: f64, spacing: f64, partial: bool) -> PyResult<Vec<f64>> {
+    guarded(py, move || {
+        measures::horizon_moments(m, spacing, partial).map(|c| c.to_vec())
+    })
+}
+
 /// build_body's result: the points, the bonds as pairs of point indices, and the
 /// lattice constants.
 #[derive(Serialize)]
 struct BodyOut<'a> {
     points: &'a [P2],
     bonds: Vec<[u32; 2]>,
+    /// Each bond's quadrature fraction (all 1 under point quadrature).
+    fraction: &'a [f64],
     dv: f64,
     horizon: f64,
     vh: f64,
@@ -106,6 +118,7 @@ fn build_body<'py>(py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyAn
     let out = BodyOut {
         points: &b.points,
         bonds,
+        fraction: &b.bonds.fraction,
         dv: b.dv,
         horizon: b.horizon,
         vh: b.vh,
@@ -233,6 +246,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(horizon_table, m)?)?;
     m.add_function(wrap_pyfunction!(quadrature_error, m)?)?;
     m.add_function(wrap_pyfunction!(lattice_stiffness, m)?)?;
+    m.add_function(wrap_pyfunction!(horizon_moments, m)?)?;
     m.add_function(wrap_pyfunction!(build_body, m)?)?;
     m.add_function(wrap_pyfunction!(solve_static, m)?)?;
     m.add_class::<StaticCheckpoint>()?;

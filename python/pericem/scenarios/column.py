@@ -102,6 +102,8 @@ def spec(
         no_fail=[disk(*BOTTOM, o["no_fail_radius"]), disk(*TOP, o["no_fail_radius"])],
         tension_limit=True,
         compression_limit=True,
+        quadrature=o["quadrature"],
+        voids=[disk(*FLAW_CENTRE, o["flaw_radius"])] if o["flaw_void"] else None,
     )
     if not o["linear_prediction"]:
         # the exact path: a full solve after every round of breaks (DECISIONS.md)

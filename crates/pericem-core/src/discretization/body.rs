@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::discretization::geometry::{check_point, Shape, Slit, P2};
 use crate::discretization::horizon::horizon_over_s;
 use crate::discretization::lattice::lattice_points;
+use crate::discretization::partial_volumes::neighbour_fraction;
 use crate::error::{input_err, PericemError, Result};
 use crate::memory;
 
@@ -38,10 +39,34 @@ pub struct BodySpec {
     /// Lattice anchor (defaults to the bounding-box centre).
     #[serde(default)]
     pub anchor: Option<P2>,
+    /// How a neighbour's volume enters the horizon's sums (`Quadrature`).
+    #[serde(default)]
+    pub quadrature: Quadrature,
+    /// Empty regions (disks) that no bond may cross: a bond between two points outside
+    /// a void whose segment passes through its interior is left out (line of sight, as
+    /// for a hole cut from the body). Bonds with an end inside a void are kept (the
+    /// column's flaw points stay, as water sources). Empty: none (the published body).
+    #[serde(default)]
+    pub voids: Vec<Shape>,
 }
 
 fn default_neighbours() -> usize {
     20
+}
+
+/// The quadrature of the horizon sums of the bond forces and the water fluxes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quadrature {
+    /// The published one: every neighbour within h counts with its whole volume dV, the
+    /// horizon tuned to the neighbour count N (MODEL.md section 2). Every bond's
+    /// fraction is 1.
+    #[default]
+    Points,
+    /// Each neighbour whose cell meets the horizon counts with the fraction of its cell
+    /// inside it (`partial_volumes.rs`); the bonds reach to h + s/2, the cell's
+    /// circumradius. The horizon is still h = (h/s)(N) s, so a level keeps its horizon.
+    PartialVolumes,
 }
 
 impl BodySpec {
@@ -87,6 +112,12 @@ impl BodySpec {
         if let Some(a) = self.anchor {
             check_point("body.anchor", a)?;
         }
+        for (k, v) in self.voids.iter().enumerate() {
+            if !matches!(v, Shape::Disk { .. }) {
+                return input_err(&format!("body.voids[{k}]"), "must be a disk");
+            }
+            v.validate(&format!("body.voids[{k}]"))?;
+        }
         let points = self.estimated_points();
         if !(points.is_finite() && points <= MAX_POINTS) {
             return input_err(
@@ -97,7 +128,15 @@ impl BodySpec {
                 ),
             );
         }
-        let bonds = points * self.neighbours as f64 / 2.0;
+        let per_point = match self.quadrature {
+            Quadrature::Points => self.neighbours as f64,
+            // the cells within h + s/2: pi (h + s/2)^2 / dV
+            Quadrature::PartialVolumes => {
+                let r = self.horizon()? + self.spacing / 2.0;
+                std::f64::consts::PI * r * r / (self.spacing * self.spacing / 2.0)
+            }
+        };
+        let bonds = points * per_point / 2.0;
         if bonds > MAX_BONDS {
             return input_err(
                 "body.neighbours",
@@ -120,6 +159,11 @@ pub struct Bonds {
     pub xi0: Vec<P2>,
     /// Reference length |X_j - X_i|.
     pub len0: Vec<f64>,
+    /// The bond's quadrature fraction beta in (0, 1]: the share of the neighbour's
+    /// volume the bond stands for (1 for every bond of `Quadrature::Points`). A bond law
+    /// multiplies its stiffness by it, the transport its conductance, so one bond
+    /// carries beta times the force and the flux of a whole neighbour.
+    pub fraction: Vec<f64>,
 }
 
 impl Bonds {
@@ -175,7 +219,13 @@ impl Body {
         if points.is_empty() {
             return input_err("body.shape", "contains no lattice point at this spacing");
         }
-        let bonds = find_bonds(&points, h, &spec.slits, spec.neighbours)?;
+        let mut bonds = match spec.quadrature {
+            Quadrature::Points => find_bonds(&points, h, &spec.slits, spec.neighbours)?,
+            Quadrature::PartialVolumes => partial_volume_bonds(&points, h, spec.spacing, &spec.slits, spec.neighbours)?,
+        };
+        if !spec.voids.is_empty() {
+            bonds = without_bonds_across(bonds, &points, &spec.voids, 1e-9 * spec.spacing)?;
+        }
         let adjacency = adjacency(points.len(), &bonds)?;
         let dv = spec.spacing * spec.spacing / 2.0;
         Ok(Body {
@@ -252,6 +302,7 @@ pub fn find_bonds(points: &[P2], h: f64, slits: &[Slit], neighbours: usize) -> R
         j: memory::with_capacity(what, expected)?,
         xi0: memory::with_capacity(what, expected)?,
         len0: memory::with_capacity(what, expected)?,
+        fraction: Vec::new(),
     };
     for (i, p) in points.iter().enumerate() {
         let (cx, cy) = cell_of(p);
@@ -290,6 +341,62 @@ pub fn find_bonds(points: &[P2], h: f64, slits: &[Slit], neighbours: usize) -> R
         j: memory::collect(what, order.iter().map(|&b| bonds.j[b]))?,
         xi0: memory::collect(what, order.iter().map(|&b| bonds.xi0[b]))?,
         len0: memory::collect(what, order.iter().map(|&b| bonds.len0[b]))?,
+        fraction: memory::filled(what, order.len(), 1.0)?,
+    })
+}
+
+/// `bonds` less those between two points outside a void whose segment passes through
+/// the void's interior (`BodySpec::voids`; disks: the segment's distance from the
+/// centre below the radius by more than `tol`).
+fn without_bonds_across(bonds: Bonds, points: &[P2], voids: &[Shape], tol: f64) -> Result<Bonds> {
+    let what = "the bond list";
+    let crosses = |b: usize| -> bool {
+        let (p, q) = (points[bonds.i[b] as usize], points[bonds.j[b] as usize]);
+        voids.iter().any(|v| match v {
+            Shape::Disk { centre, radius } => {
+                let inside = |x: P2| (x[0] - centre[0]).hypot(x[1] - centre[1]) <= radius + tol;
+                if inside(p) || inside(q) {
+                    return false;
+                }
+                let d = [q[0] - p[0], q[1] - p[1]];
+                let t = (((centre[0] - p[0]) * d[0] + (centre[1] - p[1]) * d[1]) / (d[0] * d[0] + d[1] * d[1]))
+                    .clamp(0.0, 1.0);
+                let c = [p[0] + t * d[0], p[1] + t * d[1]];
+                (c[0] - centre[0]).hypot(c[1] - centre[1]) < radius - tol
+            }
+            _ => false, // `validate` admits disks only
+        })
+    };
+    let mut idx: Vec<usize> = memory::with_capacity(what, bonds.len())?;
+    for b in (0..bonds.len()).filter(|&b| !crosses(b)) {
+        idx.push(b); // within the capacity reserved above
+    }
+    Ok(Bonds {
+        i: memory::collect(what, idx.iter().map(|&b| bonds.i[b]))?,
+        j: memory::collect(what, idx.iter().map(|&b| bonds.j[b]))?,
+        xi0: memory::collect(what, idx.iter().map(|&b| bonds.xi0[b]))?,
+        len0: memory::collect(what, idx.iter().map(|&b| bonds.len0[b]))?,
+        fraction: memory::collect(what, idx.iter().map(|&b| bonds.fraction[b]))?,
+    })
+}
+
+/// The bonds of partial-volume quadrature: every pair whose cells meet the horizon
+/// (within h + s/2, found by `find_bonds` at that radius), each with its fraction, the
+/// pairs of fraction 0 left out.
+fn partial_volume_bonds(points: &[P2], h: f64, spacing: f64, slits: &[Slit], neighbours: usize) -> Result<Bonds> {
+    let all = find_bonds(points, h + spacing / 2.0, slits, neighbours)?;
+    let what = "the bond list";
+    let beta: Vec<f64> = memory::collect(what, all.xi0.iter().map(|&x| neighbour_fraction(x, h, spacing)))?;
+    let mut idx: Vec<usize> = memory::with_capacity(what, all.len())?;
+    for b in (0..all.len()).filter(|&b| beta[b] > 0.0) {
+        idx.push(b); // within the capacity reserved above
+    }
+    Ok(Bonds {
+        i: memory::collect(what, idx.iter().map(|&b| all.i[b]))?,
+        j: memory::collect(what, idx.iter().map(|&b| all.j[b]))?,
+        xi0: memory::collect(what, idx.iter().map(|&b| all.xi0[b]))?,
+        len0: memory::collect(what, idx.iter().map(|&b| all.len0[b]))?,
+        fraction: memory::collect(what, idx.iter().map(|&b| beta[b]))?,
     })
 }
 
@@ -354,6 +461,8 @@ mod tests {
             neighbours: 20,
             slits: vec![],
             anchor: None,
+            quadrature: Default::default(),
+            voids: vec![],
         };
         let b = Body::build(&spec).unwrap();
         assert_eq!(b.bonds.len(), brute_force(&b.points, b.horizon));
@@ -381,6 +490,8 @@ mod tests {
                 neighbours: n,
                 slits: vec![],
                 anchor: None,
+                quadrature: Default::default(),
+                voids: vec![],
             };
             let b = Body::build(&spec).unwrap();
             let centre = (0..b.n_points())
@@ -415,6 +526,8 @@ mod tests {
             neighbours: 20,
             slits: vec![slit.clone()],
             anchor: None,
+            quadrature: Default::default(),
+            voids: vec![],
         };
         let b = Body::build(&spec).unwrap();
         for k in 0..b.bonds.len() {
@@ -460,6 +573,8 @@ mod tests {
             neighbours,
             slits: vec![],
             anchor: None,
+            quadrature: Default::default(),
+            voids: vec![],
         }
     }
 

@@ -48,30 +48,27 @@ pub fn deformation_gradient(body: &Body, u: &[P2]) -> Vec<[[f64; 2]; 2]> {
         .collect()
 }
 
-/// phi_I = 1 - intact / initial mechanical bonds (0 where a point had none).
+/// phi_I = 1 - intact / initial mechanical bonds (0 where a point had none), each bond
+/// counted with its quadrature fraction (`Bonds::fraction`; 1 under point quadrature,
+/// where the sums are the bond counts).
 pub fn damage(body: &Body, mech_bond: &[bool], intact: &[bool]) -> Vec<f64> {
     let n = body.n_points();
-    let mut init = vec![0u32; n];
-    let mut now = vec![0u32; n];
+    let mut init = vec![0.0f64; n];
+    let mut now = vec![0.0f64; n];
     for b in 0..body.bonds.len() {
         let (i, j) = (body.bonds.i[b] as usize, body.bonds.j[b] as usize);
+        let f = body.bonds.fraction[b];
         if mech_bond[b] {
-            init[i] += 1;
-            init[j] += 1;
+            init[i] += f;
+            init[j] += f;
         }
         if intact[b] {
-            now[i] += 1;
-            now[j] += 1;
+            now[i] += f;
+            now[j] += f;
         }
     }
     (0..n)
-        .map(|p| {
-            if init[p] == 0 {
-                0.0
-            } else {
-                1.0 - now[p] as f64 / init[p] as f64
-            }
-        })
+        .map(|p| if init[p] == 0.0 { 0.0 } else { 1.0 - now[p] / init[p] })
         .collect()
 }
 
@@ -127,6 +124,51 @@ pub fn lattice_stiffness(neighbours: usize, spacing: f64) -> Result<[f64; 5]> {
     Ok(c.map(|v| v * f))
 }
 
+/// The horizon's moments that set an interior point's elastic tensor and its bulk
+/// diffusivity, per unit bond constant, for a horizon h = `m` s, relative to the
+/// continuum disk's: [C1111 / (h/8), C1122 / (h/24), g / (1/6)] with
+/// C_ijkl = (1 / (2 V_h)) sum_J w_J |Xi_J| n_i n_j n_k n_l and the diffusivity factor
+/// g = sum_J w_J |Xi_J| / (4 V_h h) (`transport::lattice_diffusivity_factor`). The
+/// weights w_J are dV for the neighbours within h (point quadrature: `partial = false`;
+/// exact in the zeroth moment only at an admissible N, MODEL.md section 2) or
+/// beta_J dV with the cell's fraction inside the horizon (`partial = true`,
+/// `partial_volumes.rs`). 1 is the continuum: the distance from it is the quadrature's
+/// error in the bulk, which the lattice coefficients C_k and C_d otherwise absorb.
+pub fn horizon_moments(m: f64, spacing: f64, partial: bool) -> Result<[f64; 3]> {
+    if !(m.is_finite() && m > 0.5 && spacing.is_finite() && spacing > 0.0) {
+        return input_err(
+            "m",
+            format!("needs m > 0.5 and spacing > 0, got m = {m}, s = {spacing}"),
+        );
+    }
+    let h = m * spacing;
+    let dv = spacing * spacing / 2.0;
+    let vh = std::f64::consts::PI * h * h;
+    let offsets: Vec<(P2, f64)> = if partial {
+        crate::discretization::partial_volumes::neighbour_offsets(h, spacing)
+    } else {
+        crate::discretization::partial_volumes::neighbour_offsets(h + spacing, spacing)
+            .into_iter()
+            .filter(|(x, _)| (x[0] * x[0] + x[1] * x[1]).sqrt() <= h * (1.0 + 1e-9))
+            .map(|(x, _)| (x, 1.0))
+            .collect()
+    };
+    let (mut c1111, mut c1122, mut g) = (0.0, 0.0, 0.0);
+    for (x, beta) in offsets {
+        let r = (x[0] * x[0] + x[1] * x[1]).sqrt();
+        let (nx, ny) = (x[0] / r, x[1] / r);
+        let w = beta * dv;
+        c1111 += w * r * nx.powi(4);
+        c1122 += w * r * nx * nx * ny * ny;
+        g += w * r;
+    }
+    Ok([
+        c1111 / (2.0 * vh) / (h / 8.0),
+        c1122 / (2.0 * vh) / (h / 24.0),
+        g / (4.0 * vh * h) * 6.0,
+    ])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -144,6 +186,8 @@ mod tests {
             neighbours: 20,
             slits: vec![],
             anchor: None,
+            quadrature: Default::default(),
+            voids: vec![],
         })
         .unwrap();
         let g = [[1.01, 0.003], [-0.002, 0.995]];

@@ -110,8 +110,10 @@ pub struct Transport {
     /// makes the unchecked indexing of the step loop sound).
     bi: Vec<u32>,
     bj: Vec<u32>,
-    /// kappa_b [cm/yr].
+    /// kappa_b [cm/yr], times the bond's quadrature fraction.
     kappa: Vec<f64>,
+    /// The bonds' quadrature fractions (`Bonds::fraction`).
+    fraction: Vec<f64>,
     /// Current bond lengths |xi| (cm) and their inverses.
     len: Vec<f64>,
     inv_len: Vec<f64>,
@@ -155,7 +157,11 @@ impl Transport {
             return input_err("body", "too many points");
         }
         let nb = body.bonds.len();
-        if body.bonds.j.len() != nb || body.bonds.len0.len() != nb || body.bonds.xi0.len() != nb {
+        if body.bonds.j.len() != nb
+            || body.bonds.len0.len() != nb
+            || body.bonds.xi0.len() != nb
+            || body.bonds.fraction.len() != nb
+        {
             return input_err("body.bonds", "inconsistent bond arrays");
         }
         if body.bonds.i.iter().chain(body.bonds.j.iter()).any(|&p| p as usize >= n) {
@@ -170,6 +176,7 @@ impl Transport {
             bi: memory::collect(bonds, body.bonds.i.iter().copied())?,
             bj: memory::collect(bonds, body.bonds.j.iter().copied())?,
             kappa: memory::filled(bonds, nb, 0.0)?,
+            fraction: memory::collect(bonds, body.bonds.fraction.iter().copied())?,
             len: memory::collect(bonds, body.bonds.len0.iter().copied())?,
             inv_len: memory::collect(bonds, body.bonds.len0.iter().map(|l| 1.0 / l))?,
             g: memory::filled(bonds, nb, 0.0)?,
@@ -195,7 +202,7 @@ impl Transport {
                 format!("D(c = 1) must be >= 0, got {}", diffusivity.at(1.0)),
             );
         }
-        t.kappa.iter_mut().for_each(|x| *x = k);
+        t.kappa.iter_mut().zip(&t.fraction).for_each(|(x, &f)| *x = k * f);
         t.refresh_weights();
         Ok(t)
     }
@@ -266,19 +273,20 @@ impl Transport {
         let s = self.scale;
         let diag = &mut self.diag[..];
         diag.iter_mut().for_each(|x| *x = 0.0);
-        for ((((k, g), &il), &i), &j) in self
+        for (((((k, g), &il), &i), &j), &fr) in self
             .kappa
             .iter_mut()
             .zip(self.g.iter_mut())
             .zip(&self.inv_len)
             .zip(&self.bi)
             .zip(&self.bj)
+            .zip(&self.fraction)
         {
             let (i, j) = (i as usize, j as usize);
             // SAFETY: i, j < n (checked in `new`; `bi`, `bj` private and never modified);
             // c.len() == n checked above, diag.len() == n for the whole lifetime.
             unsafe {
-                let v = f * d.at(0.5 * (*c.get_unchecked(i) + *c.get_unchecked(j)));
+                let v = f * d.at(0.5 * (*c.get_unchecked(i) + *c.get_unchecked(j))) * fr;
                 *k = v;
                 let gv = s * v * il;
                 *g = gv;
@@ -608,6 +616,8 @@ mod tests {
             neighbours: 20,
             slits: vec![],
             anchor: None,
+            quadrature: Default::default(),
+            voids: vec![],
         })
         .unwrap()
     }
@@ -743,6 +753,8 @@ mod tests {
             neighbours: 20,
             slits: vec![],
             anchor: Some([0.0, 0.0]),
+            quadrature: Default::default(),
+            voids: vec![],
         })
         .unwrap();
         assert_eq!(b.n_points(), 2);

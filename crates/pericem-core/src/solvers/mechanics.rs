@@ -789,6 +789,8 @@ mod tests {
                 neighbours: 20,
                 slits: vec![],
                 anchor: None,
+                quadrature: Default::default(),
+                voids: vec![],
             },
             material: Material::nominal(),
             coefficients: Coefficients::continuum(),

@@ -17,6 +17,8 @@ pub fn spec(shape: Shape, spacing: f64, constraints: Vec<ConstraintSpec>) -> Pro
             neighbours: 20,
             slits: vec![],
             anchor: None,
+            quadrature: Default::default(),
+            voids: vec![],
         },
         material: Material::nominal(),
         coefficients: Coefficients::continuum(),

@@ -100,7 +100,8 @@ impl BondLaw for LinearBrittle {
         for b in 0..bonds.len() {
             let cb = 0.5 * (c[bonds.i[b] as usize] + c[bonds.j[b] as usize]);
             let e = m.youngs_modulus.at(cb);
-            let k = cf.c_k * e / horizon;
+            // the bond's quadrature fraction scales its force (1 for point quadrature)
+            let k = cf.c_k * e / horizon * bonds.fraction[b];
             let rest = (1.0 + m.alpha(cb)) * bonds.len0[b];
             self.params[b] = LinearBond {
                 k,

@@ -26,7 +26,9 @@ pub trait BondLaw: Send + Sync {
     /// The per-bond parameters the law derives from the point states.
     type Bond: Copy + Send + Sync;
     /// Recompute the per-bond parameters from the point fields (e.g. the bond state as
-    /// the mean of its end points' c). Never changes the bond pattern.
+    /// the mean of its end points' c). Never changes the bond pattern. A bond's force
+    /// and tangent scale with its quadrature fraction `bonds.fraction[b]` (the share of
+    /// the neighbour's volume it stands for; 1 under point quadrature), its limits do not.
     fn update(&mut self, bonds: &Bonds, horizon: f64, fields: &PointFields);
     /// The per-bond parameters, one per bond of the `Bonds` last given to `update`.
     fn bonds(&self) -> &[Self::Bond];

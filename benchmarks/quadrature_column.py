@@ -1,0 +1,64 @@
+"""The column at the fixed horizon (N = 20, 44, 80, 120 at s = 1/2 ... 1/5) with point and
+with partial-volume quadrature, both with bulk-consistent coefficients (C_k = 9.6 / r1111
+and C_d = 6 / r_g from `_core.horizon_moments`, C_t = C_c = 1), so that the two differ in
+the quadrature only (docs/CONVERGENCE.md, "Candidates"). One JSON line per run.
+
+    python benchmarks/quadrature_column.py [--levels 20:1/2,44:1/3] [--quadratures points] [--flaw-void] > rows.jsonl
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from pericem import _core
+from pericem.converge import parse_levels
+from pericem.coupled import run_coupled
+from pericem.scenarios import column
+from pericem.scenarios.column_horizon import horizon
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--levels", default="20:1/2,44:1/3,80:1/4,120:1/5")
+    ap.add_argument("--quadratures", default="points,partial_volumes")
+    ap.add_argument(
+        "--flaw-void", action="store_true", help="no bond crosses the flaw's disk (column option flaw_void)"
+    )
+    a = ap.parse_args()
+    for n, s in parse_levels(a.levels):
+        for q in a.quadratures.split(","):
+            m = horizon(n, s) / s
+            r1111, _, rg = _core.horizon_moments(m, 1.0, q == "partial_volumes")
+            coeffs = {"c_k": 9.6 / r1111, "c_t": 1.0, "c_c": 1.0, "c_d": 6.0 / rg}
+            sp = column.spec(
+                neighbours=n,
+                spacing=s,
+                subcycle=True,
+                quadrature=q,
+                flaw_void=a.flaw_void,
+                crack_lengths=(0.5, 1.0, 2.0),
+            )
+            sp["problem"]["coefficients"] = coeffs
+            r = run_coupled(sp)
+            mode = None if r.failure_mode is None else r.failure_mode["participation"] * s * s / 2
+            row = {
+                "N": n,
+                "s": s,
+                "quadrature": q,
+                "flaw_void": a.flaw_void,
+                "coefficients": coeffs,
+                "t_f": r.t_f,
+                "t_crack": r.t_crack,
+                "t_F": r.t_F,
+                "criterion": r.criterion,
+                "mode_area": mode,
+                "bonds": r.stats["bonds"],
+                "broken": r.stats["bonds_broken"],
+                "wall_s": r.stats["wall_s"],
+            }
+            print(json.dumps(row), flush=True)
+
+
+if __name__ == "__main__":
+    main()
