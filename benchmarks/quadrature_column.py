@@ -3,7 +3,8 @@ with partial-volume quadrature, both with bulk-consistent coefficients (C_k = 9.
 and C_d = 6 / r_g from `_core.horizon_moments`, C_t = C_c = 1), so that the two differ in
 the quadrature only (docs/CONVERGENCE.md, "Candidates"). One JSON line per run.
 
-    python benchmarks/quadrature_column.py [--levels 20:1/2,44:1/3] [--quadratures points] [--flaw-void] > rows.jsonl
+    python benchmarks/quadrature_column.py [--levels 20:1/2,44:1/3] [--quadratures points] [--flaw-void]
+        [--d-factors 0.99,0.995,1,1.005,1.01] > rows.jsonl
 """
 
 from __future__ import annotations
@@ -14,50 +15,55 @@ import json
 from pericem import _core
 from pericem.converge import parse_levels
 from pericem.coupled import run_coupled
+from pericem.materials import NOMINAL
 from pericem.scenarios import column
 from pericem.scenarios.column_horizon import horizon
+
+
+def run(n: int, s: float, quadrature: str, flaw_void: bool, d_factor: float) -> dict:
+    m = horizon(n, s) / s
+    r1111, _, rg = _core.horizon_moments(m, 1.0, quadrature == "partial_volumes")
+    coeffs = {"c_k": 9.6 / r1111, "c_t": 1.0, "c_c": 1.0, "c_d": 6.0 / rg}
+    sp = column.spec(
+        NOMINAL.with_(D=NOMINAL.D * d_factor),
+        neighbours=n,
+        spacing=s,
+        subcycle=True,
+        quadrature=quadrature,
+        flaw_void=flaw_void,
+        crack_lengths=(0.5, 1.0, 2.0),
+    )
+    sp["problem"]["coefficients"] = coeffs
+    r = run_coupled(sp)
+    return {
+        "N": n,
+        "s": s,
+        "quadrature": quadrature,
+        "flaw_void": flaw_void,
+        "D_factor": d_factor,
+        "coefficients": coeffs,
+        "t_f": r.t_f,
+        "t_crack": r.t_crack,
+        "t_F": r.t_F,
+        "criterion": r.criterion,
+        "mode_area": None if r.failure_mode is None else r.failure_mode["participation"] * s * s / 2,
+        "bonds": r.stats["bonds"],
+        "broken": r.stats["bonds_broken"],
+        "wall_s": r.stats["wall_s"],
+    }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--levels", default="20:1/2,44:1/3,80:1/4,120:1/5")
     ap.add_argument("--quadratures", default="points,partial_volumes")
-    ap.add_argument(
-        "--flaw-void", action="store_true", help="no bond crosses the flaw's disk (column option flaw_void)"
-    )
+    ap.add_argument("--flaw-void", action="store_true", help="no bond crosses the flaw's disk (option flaw_void)")
+    ap.add_argument("--d-factors", default="1", help="D times each factor, one run each (path noise): 0.99,1,1.01")
     a = ap.parse_args()
     for n, s in parse_levels(a.levels):
         for q in a.quadratures.split(","):
-            m = horizon(n, s) / s
-            r1111, _, rg = _core.horizon_moments(m, 1.0, q == "partial_volumes")
-            coeffs = {"c_k": 9.6 / r1111, "c_t": 1.0, "c_c": 1.0, "c_d": 6.0 / rg}
-            sp = column.spec(
-                neighbours=n,
-                spacing=s,
-                subcycle=True,
-                quadrature=q,
-                flaw_void=a.flaw_void,
-                crack_lengths=(0.5, 1.0, 2.0),
-            )
-            sp["problem"]["coefficients"] = coeffs
-            r = run_coupled(sp)
-            mode = None if r.failure_mode is None else r.failure_mode["participation"] * s * s / 2
-            row = {
-                "N": n,
-                "s": s,
-                "quadrature": q,
-                "flaw_void": a.flaw_void,
-                "coefficients": coeffs,
-                "t_f": r.t_f,
-                "t_crack": r.t_crack,
-                "t_F": r.t_F,
-                "criterion": r.criterion,
-                "mode_area": mode,
-                "bonds": r.stats["bonds"],
-                "broken": r.stats["bonds_broken"],
-                "wall_s": r.stats["wall_s"],
-            }
-            print(json.dumps(row), flush=True)
+            for f in a.d_factors.split(","):
+                print(json.dumps(run(n, s, q, a.flaw_void, float(f))), flush=True)
 
 
 if __name__ == "__main__":

@@ -366,8 +366,8 @@ pub struct Coupled<L: BondLaw = LinearBrittle, R: ReactionLaw = StepTrigger> {
     pub reactive: ReactiveTransport<R>,
     pub time: f64,
     opts: TransportOptions,
-    initial_bonds: Vec<u32>,
-    intact_buf: Vec<u32>,
+    initial_bonds: Vec<f64>,
+    intact_buf: Vec<f64>,
     work: Vec<(f64, u32)>,
     /// A point reacted after the last solve: the next solve is needed.
     reaction_pending: bool,
@@ -410,11 +410,12 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
             }
         }
         transport.update_properties(body, &model.c)?;
-        let mut initial_bonds = vec![0u32; body.n_points()];
+        let mut initial_bonds = vec![0.0f64; body.n_points()];
         for b in 0..body.bonds.len() {
             if model.mechanics.mech_bond()[b] {
-                initial_bonds[body.bonds.i[b] as usize] += 1;
-                initial_bonds[body.bonds.j[b] as usize] += 1;
+                let f = body.bonds.fraction[b];
+                initial_bonds[body.bonds.i[b] as usize] += f;
+                initial_bonds[body.bonds.j[b] as usize] += f;
             }
         }
         let n = body.n_points();
@@ -424,7 +425,7 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
             time: 0.0,
             opts: t.clone(),
             initial_bonds,
-            intact_buf: vec![0; n],
+            intact_buf: vec![0.0; n],
             work: Vec::new(),
             reaction_pending: false,
         })
@@ -484,12 +485,12 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
             &mut self.work,
         );
         if self.opts.infiltration && m.mechanics.broken_count() > before {
-            self.intact_buf.iter_mut().for_each(|v| *v = 0);
+            self.intact_buf.iter_mut().for_each(|v| *v = 0.0);
             let b = &m.body.bonds;
             for k in 0..b.len() {
                 if m.mechanics.intact()[k] {
-                    self.intact_buf[b.i[k] as usize] += 1;
-                    self.intact_buf[b.j[k] as usize] += 1;
+                    self.intact_buf[b.i[k] as usize] += b.fraction[k];
+                    self.intact_buf[b.j[k] as usize] += b.fraction[k];
                 }
             }
             for p in crate::physics::reaction::exposed_points(&self.intact_buf, &self.initial_bonds)? {

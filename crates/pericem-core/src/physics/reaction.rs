@@ -114,16 +114,20 @@ impl<L: ReactionLaw> Reaction<L> {
 
 /// Fracture-driven infiltration (MODEL.md section 6): the points that have lost at least
 /// half of their initial bonds, `intact <= initial / 2` (exactly: `2 intact <= initial`),
-/// in increasing order. The caller holds them at `w = 1`. Points with no initial bond
-/// (e.g. the column's flaw, which has no mechanical bond) never qualify: they have
-/// lost nothing. Holding a point twice is harmless, so the caller may pass every point.
-pub fn exposed_points(intact: &[u32], initial: &[u32]) -> Result<Vec<u32>> {
+/// in increasing order. The bonds are counted with their quadrature fractions
+/// (`Bonds::fraction`; under point quadrature the sums are the bond counts, exact in
+/// f64). The caller holds them at `w = 1`. Points with no initial bond (e.g. the
+/// column's flaw, which has no mechanical bond) never qualify: they have lost nothing.
+/// Holding a point twice is harmless, so the caller may pass every point.
+pub fn exposed_points(intact: &[f64], initial: &[f64]) -> Result<Vec<u32>> {
     if intact.len() != initial.len() {
         return input_err(
             "intact",
             format!("has {} values, initial has {}", intact.len(), initial.len()),
         );
     }
+    // the sums add the same fractions in the same bond order, so intact <= initial
+    // holds exactly wherever no bond is repaired (none is)
     if intact.iter().zip(initial).any(|(a, b)| a > b) {
         return input_err("intact", "exceeds the initial bond count at some point");
     }
@@ -131,7 +135,7 @@ pub fn exposed_points(intact: &[u32], initial: &[u32]) -> Result<Vec<u32>> {
         .iter()
         .zip(initial)
         .enumerate()
-        .filter(|(_, (&a, &b))| b > 0 && 2 * (a as u64) <= b as u64)
+        .filter(|(_, (&a, &b))| b > 0.0 && 2.0 * a <= b)
         .map(|(p, _)| p as u32)
         .collect())
 }
@@ -249,12 +253,14 @@ mod tests {
 
     #[test]
     fn exposure_at_half_the_initial_bonds() {
-        let initial = [20, 20, 20, 13, 13, 0, 7];
-        let intact = [20, 11, 10, 7, 6, 0, 3];
+        let initial = [20.0, 20.0, 20.0, 13.0, 13.0, 0.0, 7.0];
+        let intact = [20.0, 11.0, 10.0, 7.0, 6.0, 0.0, 3.0];
         // 11/20 kept: no; 10/20: exactly half lost: yes; 7/13 kept > half: no; 6/13: yes;
         // no initial bond: never; 3/7: yes
         assert_eq!(exposed_points(&intact, &initial).unwrap(), vec![2, 4, 6]);
         assert!(exposed_points(&intact[..2], &initial).is_err());
-        assert!(exposed_points(&[21], &[20]).is_err());
+        assert!(exposed_points(&[21.0], &[20.0]).is_err());
+        // fractions: 0.9 + 0.35 initial, 0.6 intact (> half) and 0.35 intact (<= half)
+        assert_eq!(exposed_points(&[0.9, 0.35], &[1.25, 1.25]).unwrap(), vec![1]);
     }
 }
