@@ -4,7 +4,7 @@ and C_d = 6 / r_g from `_core.horizon_moments`, C_t = C_c = 1), so that the two 
 the quadrature only (docs/CONVERGENCE.md, "Candidates"). One JSON line per run.
 
     python benchmarks/quadrature_column.py [--levels 20:1/2,44:1/3] [--quadratures points] [--flaw-void]
-        [--d-factors 0.99,0.995,1,1.005,1.01] > rows.jsonl
+        [--d-factors 0.99,0.995,1,1.005,1.01] [--no-infiltration] > rows.jsonl
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from pericem.scenarios import column
 from pericem.scenarios.column_horizon import horizon
 
 
-def run(n: int, s: float, quadrature: str, flaw_void: bool, d_factor: float) -> dict:
+def run(n: int, s: float, quadrature: str, flaw_void: bool, d_factor: float, infiltration: bool = True) -> dict:
     m = horizon(n, s) / s
     r1111, _, rg = _core.horizon_moments(m, 1.0, quadrature == "partial_volumes")
     coeffs = {"c_k": 9.6 / r1111, "c_t": 1.0, "c_c": 1.0, "c_d": 6.0 / rg}
@@ -34,6 +34,7 @@ def run(n: int, s: float, quadrature: str, flaw_void: bool, d_factor: float) -> 
         crack_lengths=(0.5, 1.0, 2.0),
     )
     sp["problem"]["coefficients"] = coeffs
+    sp["transport"]["infiltration"] = infiltration
     r = run_coupled(sp)
     return {
         "N": n,
@@ -41,6 +42,7 @@ def run(n: int, s: float, quadrature: str, flaw_void: bool, d_factor: float) -> 
         "quadrature": quadrature,
         "flaw_void": flaw_void,
         "D_factor": d_factor,
+        "infiltration": infiltration,
         "coefficients": coeffs,
         "t_f": r.t_f,
         "t_crack": r.t_crack,
@@ -59,11 +61,14 @@ def main() -> None:
     ap.add_argument("--quadratures", default="points,partial_volumes")
     ap.add_argument("--flaw-void", action="store_true", help="no bond crosses the flaw's disk (option flaw_void)")
     ap.add_argument("--d-factors", default="1", help="D times each factor, one run each (path noise): 0.99,1,1.01")
+    ap.add_argument(
+        "--no-infiltration", action="store_true", help="no fracture-driven infiltration (transport.infiltration)"
+    )
     a = ap.parse_args()
     for n, s in parse_levels(a.levels):
         for q in a.quadratures.split(","):
             for f in a.d_factors.split(","):
-                print(json.dumps(run(n, s, q, a.flaw_void, float(f))), flush=True)
+                print(json.dumps(run(n, s, q, a.flaw_void, float(f), not a.no_infiltration)), flush=True)
 
 
 if __name__ == "__main__":
