@@ -216,7 +216,8 @@ def run(scenario: str, sequence: str = "horizon", levels=None, progress=None) ->
             progress(k, (n, s), v)
     recs = records(scenario, sequence, levels, values)
     if sequence == "horizon":
-        coeffs = [{c: _coefficients.values(neighbours=n)[c] for c in COEFFICIENTS} for n, _ in levels]
+        files = {n: _coefficients.values(neighbours=n) for n, _ in levels}  # one read per N
+        coeffs = [{c: files[n][c] for c in COEFFICIENTS} for n, _ in levels]
         recs += records("coefficients", sequence, levels, coeffs)
     return {
         "scenario": scenario,

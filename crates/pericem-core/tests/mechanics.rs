@@ -131,41 +131,7 @@ fn tension_spec(beta: f64, spacing: f64) -> pericem_core::model::ProblemSpec {
     let mut sp = spec(
         rect(w, hgt),
         spacing,
-        vec![
-            cs(
-                "bottom",
-                Shape::Rectangle {
-                    min: [-1.0, -1.0],
-                    max: [w + 1.0, layer],
-                },
-                ConstraintKind::Roller {
-                    normal: [0.0, 1.0],
-                    value: 0.0,
-                },
-            ),
-            cs(
-                "top",
-                Shape::Rectangle {
-                    min: [-1.0, hgt - layer],
-                    max: [w + 1.0, hgt + 1.0],
-                },
-                ConstraintKind::Roller {
-                    normal: [0.0, 1.0],
-                    value: strain * hgt,
-                },
-            ),
-            cs(
-                "fix_x",
-                Shape::Disk {
-                    centre: [w / 2.0, 0.0],
-                    radius: 0.3,
-                },
-                ConstraintKind::Roller {
-                    normal: [1.0, 0.0],
-                    value: 0.0,
-                },
-            ),
-        ],
+        common::tension_rollers(w, hgt, layer, strain * hgt),
     );
     sp.solver.penalty_beta = beta;
     sp

@@ -4,56 +4,17 @@
 
 mod common;
 
-use common::{cs, rect, spec};
+use common::{rect, spec};
 use pericem_core::discretization::geometry::Shape;
 use pericem_core::drivers::static_load::{resume_static, run_static, run_static_checkpointed, StepRecord, StopRule};
 use pericem_core::model::{Model, ProblemSpec};
-use pericem_core::physics::constraints::ConstraintKind;
 
 /// A 4 x 6 cm specimen with an edge slit at mid-height, clamped in layers at the bottom
 /// and pulled at the top (1e-4 of the height per unit load factor): it cracks from the
 /// slit and the top reaction peaks, then falls.
 fn notched_tension() -> ProblemSpec {
     let (w, hgt, layer, strain) = (4.0, 6.0, 0.6, 1e-4);
-    let mut sp = spec(
-        rect(w, hgt),
-        0.5,
-        vec![
-            cs(
-                "bottom",
-                Shape::Rectangle {
-                    min: [-1.0, -1.0],
-                    max: [w + 1.0, layer],
-                },
-                ConstraintKind::Roller {
-                    normal: [0.0, 1.0],
-                    value: 0.0,
-                },
-            ),
-            cs(
-                "top",
-                Shape::Rectangle {
-                    min: [-1.0, hgt - layer],
-                    max: [w + 1.0, hgt + 1.0],
-                },
-                ConstraintKind::Roller {
-                    normal: [0.0, 1.0],
-                    value: strain * hgt,
-                },
-            ),
-            cs(
-                "fix_x",
-                Shape::Disk {
-                    centre: [w / 2.0, 0.0],
-                    radius: 0.3,
-                },
-                ConstraintKind::Roller {
-                    normal: [1.0, 0.0],
-                    value: 0.0,
-                },
-            ),
-        ],
-    );
+    let mut sp = spec(rect(w, hgt), 0.5, common::tension_rollers(w, hgt, layer, strain * hgt));
     sp.body.slits = vec![pericem_core::discretization::geometry::Slit {
         a: [-1.0, hgt / 2.0],
         b: [1.0, hgt / 2.0],

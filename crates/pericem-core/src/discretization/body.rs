@@ -170,6 +170,21 @@ impl Bonds {
     pub fn len(&self) -> usize {
         self.i.len()
     }
+    /// The bonds `keep` holds true for, in order (arrays allocated fallibly).
+    fn retain(&self, keep: impl Fn(usize) -> bool) -> Result<Bonds> {
+        let what = "the bond list";
+        let mut idx: Vec<usize> = memory::with_capacity(what, self.len())?;
+        for b in (0..self.len()).filter(|&b| keep(b)) {
+            idx.push(b); // within the capacity reserved above
+        }
+        Ok(Bonds {
+            i: memory::collect(what, idx.iter().map(|&b| self.i[b]))?,
+            j: memory::collect(what, idx.iter().map(|&b| self.j[b]))?,
+            xi0: memory::collect(what, idx.iter().map(|&b| self.xi0[b]))?,
+            len0: memory::collect(what, idx.iter().map(|&b| self.len0[b]))?,
+            fraction: memory::collect(what, idx.iter().map(|&b| self.fraction[b]))?,
+        })
+    }
     pub fn is_empty(&self) -> bool {
         self.i.is_empty()
     }
@@ -224,7 +239,7 @@ impl Body {
             Quadrature::PartialVolumes => partial_volume_bonds(&points, h, spec.spacing, &spec.slits, spec.neighbours)?,
         };
         if !spec.voids.is_empty() {
-            bonds = without_bonds_across(bonds, &points, &spec.voids, 1e-9 * spec.spacing)?;
+            bonds = without_bonds_across(&bonds, &points, &spec.voids, 1e-9 * spec.spacing)?;
         }
         let adjacency = adjacency(points.len(), &bonds)?;
         let dv = spec.spacing * spec.spacing / 2.0;
@@ -348,8 +363,7 @@ pub fn find_bonds(points: &[P2], h: f64, slits: &[Slit], neighbours: usize) -> R
 /// `bonds` less those between two points outside a void whose segment passes through
 /// the void's interior (`BodySpec::voids`; disks: the segment's distance from the
 /// centre below the radius by more than `tol`).
-fn without_bonds_across(bonds: Bonds, points: &[P2], voids: &[Shape], tol: f64) -> Result<Bonds> {
-    let what = "the bond list";
+fn without_bonds_across(bonds: &Bonds, points: &[P2], voids: &[Shape], tol: f64) -> Result<Bonds> {
     let crosses = |b: usize| -> bool {
         let (p, q) = (points[bonds.i[b] as usize], points[bonds.j[b] as usize]);
         voids.iter().any(|v| match v {
@@ -367,37 +381,18 @@ fn without_bonds_across(bonds: Bonds, points: &[P2], voids: &[Shape], tol: f64) 
             _ => false, // `validate` admits disks only
         })
     };
-    let mut idx: Vec<usize> = memory::with_capacity(what, bonds.len())?;
-    for b in (0..bonds.len()).filter(|&b| !crosses(b)) {
-        idx.push(b); // within the capacity reserved above
-    }
-    Ok(Bonds {
-        i: memory::collect(what, idx.iter().map(|&b| bonds.i[b]))?,
-        j: memory::collect(what, idx.iter().map(|&b| bonds.j[b]))?,
-        xi0: memory::collect(what, idx.iter().map(|&b| bonds.xi0[b]))?,
-        len0: memory::collect(what, idx.iter().map(|&b| bonds.len0[b]))?,
-        fraction: memory::collect(what, idx.iter().map(|&b| bonds.fraction[b]))?,
-    })
+    bonds.retain(|b| !crosses(b))
 }
 
 /// The bonds of partial-volume quadrature: every pair whose cells meet the horizon
 /// (within h + s/2, found by `find_bonds` at that radius), each with its fraction, the
 /// pairs of fraction 0 left out.
 fn partial_volume_bonds(points: &[P2], h: f64, spacing: f64, slits: &[Slit], neighbours: usize) -> Result<Bonds> {
-    let all = find_bonds(points, h + spacing / 2.0, slits, neighbours)?;
-    let what = "the bond list";
-    let beta: Vec<f64> = memory::collect(what, all.xi0.iter().map(|&x| neighbour_fraction(x, h, spacing)))?;
-    let mut idx: Vec<usize> = memory::with_capacity(what, all.len())?;
-    for b in (0..all.len()).filter(|&b| beta[b] > 0.0) {
-        idx.push(b); // within the capacity reserved above
+    let mut all = find_bonds(points, h + spacing / 2.0, slits, neighbours)?;
+    for (f, &x) in all.fraction.iter_mut().zip(&all.xi0) {
+        *f = neighbour_fraction(x, h, spacing);
     }
-    Ok(Bonds {
-        i: memory::collect(what, idx.iter().map(|&b| all.i[b]))?,
-        j: memory::collect(what, idx.iter().map(|&b| all.j[b]))?,
-        xi0: memory::collect(what, idx.iter().map(|&b| all.xi0[b]))?,
-        len0: memory::collect(what, idx.iter().map(|&b| all.len0[b]))?,
-        fraction: memory::collect(what, idx.iter().map(|&b| beta[b]))?,
-    })
+    all.retain(|b| all.fraction[b] > 0.0)
 }
 
 /// The point-to-bond adjacency (fallibly allocated); its `u32` offsets hold up to

@@ -79,10 +79,10 @@ pub fn neighbour_fraction(xi: P2, h: f64, spacing: f64) -> f64 {
     (disk_polygon_area([0.0, 0.0], h, &cell(xi, spacing)) / dv).clamp(0.0, 1.0)
 }
 
-/// The lattice offsets (a s/2, b s/2), a + b even, other than the origin, whose cells
-/// meet the horizon disk of radius `h`, with their fractions beta (> 0).
-pub fn neighbour_offsets(h: f64, spacing: f64) -> Vec<(P2, f64)> {
-    let m = ((h + spacing) / (spacing / 2.0)).ceil() as i64;
+/// The lattice offsets (a s/2, b s/2), a + b even, other than the origin, within
+/// `radius` (relative tolerance 1e-9).
+pub fn lattice_offsets(radius: f64, spacing: f64) -> Vec<P2> {
+    let m = (radius / (spacing / 2.0)).ceil() as i64 + 1;
     let mut out = Vec::new();
     for b in -m..=m {
         for a in -m..=m {
@@ -90,13 +90,22 @@ pub fn neighbour_offsets(h: f64, spacing: f64) -> Vec<(P2, f64)> {
                 continue;
             }
             let xi = [a as f64 * spacing / 2.0, b as f64 * spacing / 2.0];
-            let beta = neighbour_fraction(xi, h, spacing);
-            if beta > 0.0 {
-                out.push((xi, beta));
+            if xi[0].hypot(xi[1]) <= radius * (1.0 + 1e-9) {
+                out.push(xi);
             }
         }
     }
     out
+}
+
+/// The lattice offsets whose cells meet the horizon disk of radius `h` (within h + s/2,
+/// the cell's circumradius), with their fractions beta (> 0).
+pub fn neighbour_offsets(h: f64, spacing: f64) -> Vec<(P2, f64)> {
+    lattice_offsets(h + spacing / 2.0, spacing)
+        .into_iter()
+        .map(|xi| (xi, neighbour_fraction(xi, h, spacing)))
+        .filter(|&(_, beta)| beta > 0.0)
+        .collect()
 }
 
 #[cfg(test)]

@@ -144,14 +144,11 @@ pub fn horizon_moments(m: f64, spacing: f64, partial: bool) -> Result<[f64; 3]> 
     let h = m * spacing;
     let dv = spacing * spacing / 2.0;
     let vh = std::f64::consts::PI * h * h;
+    use crate::discretization::partial_volumes::{lattice_offsets, neighbour_offsets};
     let offsets: Vec<(P2, f64)> = if partial {
-        crate::discretization::partial_volumes::neighbour_offsets(h, spacing)
+        neighbour_offsets(h, spacing)
     } else {
-        crate::discretization::partial_volumes::neighbour_offsets(h + spacing, spacing)
-            .into_iter()
-            .filter(|(x, _)| (x[0] * x[0] + x[1] * x[1]).sqrt() <= h * (1.0 + 1e-9))
-            .map(|(x, _)| (x, 1.0))
-            .collect()
+        lattice_offsets(h, spacing).into_iter().map(|x| (x, 1.0)).collect()
     };
     let (mut c1111, mut c1122, mut g) = (0.0, 0.0, 0.0);
     for (x, beta) in offsets {

@@ -47,3 +47,36 @@ pub fn rect(w: f64, h: f64) -> Shape {
         max: [w, h],
     }
 }
+
+/// A strip of width `w` and height `hgt` in tension: rollers on the bottom and top layers
+/// (`layer` thick; the top one displaced by `top` along y) and one pinning x at the
+/// bottom centre.
+pub fn tension_rollers(w: f64, hgt: f64, layer: f64, top: f64) -> Vec<ConstraintSpec> {
+    let roller = |normal: [f64; 2], value: f64| ConstraintKind::Roller { normal, value };
+    vec![
+        cs(
+            "bottom",
+            Shape::Rectangle {
+                min: [-1.0, -1.0],
+                max: [w + 1.0, layer],
+            },
+            roller([0.0, 1.0], 0.0),
+        ),
+        cs(
+            "top",
+            Shape::Rectangle {
+                min: [-1.0, hgt - layer],
+                max: [w + 1.0, hgt + 1.0],
+            },
+            roller([0.0, 1.0], top),
+        ),
+        cs(
+            "fix_x",
+            Shape::Disk {
+                centre: [w / 2.0, 0.0],
+                radius: 0.3,
+            },
+            roller([1.0, 0.0], 0.0),
+        ),
+    ]
+}
