@@ -4,7 +4,8 @@ and C_d = 6 / r_g from `_core.horizon_moments`, C_t = C_c = 1), so that the two 
 the quadrature only (docs/CONVERGENCE.md, "Candidates"). One JSON line per run.
 
     python benchmarks/quadrature_column.py [--levels 20:1/2,44:1/3] [--quadratures points] [--flaw-void]
-        [--d-factors 0.99,0.995,1,1.005,1.01] [--no-infiltration] > rows.jsonl
+        [--d-factors 0.99,0.995,1,1.005,1.01] [--no-infiltration] [--infiltration-damage 0.5,0.3]
+        [--flaw-source region] [--flaw-alignment] > rows.jsonl
 """
 
 from __future__ import annotations
@@ -20,7 +21,17 @@ from pericem.scenarios import column
 from pericem.scenarios.column_horizon import horizon
 
 
-def run(n: int, s: float, quadrature: str, flaw_void: bool, d_factor: float, infiltration: bool = True) -> dict:
+def run(
+    n: int,
+    s: float,
+    quadrature: str,
+    flaw_void: bool,
+    d_factor: float,
+    infiltration: bool = True,
+    infiltration_damage: float = 0.5,
+    flaw_source: str = "points",
+    flaw_alignment: bool = False,
+) -> dict:
     m = horizon(n, s) / s
     r1111, _, rg = _core.horizon_moments(m, 1.0, quadrature == "partial_volumes")
     coeffs = {"c_k": 9.6 / r1111, "c_t": 1.0, "c_c": 1.0, "c_d": 6.0 / rg}
@@ -31,9 +42,12 @@ def run(n: int, s: float, quadrature: str, flaw_void: bool, d_factor: float, inf
         subcycle=True,
         quadrature=quadrature,
         flaw_void=flaw_void,
+        flaw_source=flaw_source,
+        flaw_alignment=flaw_alignment,
+        infiltration_damage=infiltration_damage,
         crack_lengths=(0.5, 1.0, 2.0),
+        coefficients=coeffs,
     )
-    sp["problem"]["coefficients"] = coeffs
     sp["transport"]["infiltration"] = infiltration
     r = run_coupled(sp)
     return {
@@ -41,8 +55,11 @@ def run(n: int, s: float, quadrature: str, flaw_void: bool, d_factor: float, inf
         "s": s,
         "quadrature": quadrature,
         "flaw_void": flaw_void,
+        "flaw_source": flaw_source,
+        "flaw_alignment": flaw_alignment,
         "D_factor": d_factor,
         "infiltration": infiltration,
+        "infiltration_damage": infiltration_damage,
         "coefficients": coeffs,
         "t_f": r.t_f,
         "t_crack": r.t_crack,
@@ -64,11 +81,30 @@ def main() -> None:
     ap.add_argument(
         "--no-infiltration", action="store_true", help="no fracture-driven infiltration (transport.infiltration)"
     )
+    ap.add_argument(
+        "--infiltration-damage",
+        default="0.5",
+        help="the damage at which a point is exposed (transport.infiltration_damage), one run each: 0.5,0.3",
+    )
+    ap.add_argument("--flaw-source", default="points", choices=("points", "region"), help="the column's flaw_source")
+    ap.add_argument("--flaw-alignment", action="store_true", help="a paste point on the flaw's edge (flaw_alignment)")
     a = ap.parse_args()
     for n, s in parse_levels(a.levels):
         for q in a.quadratures.split(","):
             for f in a.d_factors.split(","):
-                print(json.dumps(run(n, s, q, a.flaw_void, float(f), not a.no_infiltration)), flush=True)
+                for dmg in a.infiltration_damage.split(","):
+                    row = run(
+                        n,
+                        s,
+                        q,
+                        a.flaw_void,
+                        float(f),
+                        not a.no_infiltration,
+                        float(dmg),
+                        a.flaw_source,
+                        a.flaw_alignment,
+                    )
+                    print(json.dumps(row), flush=True)
 
 
 if __name__ == "__main__":

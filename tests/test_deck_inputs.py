@@ -51,6 +51,9 @@ def test_the_column_defaults_are_the_nominal_ones():
         "converged_prediction": False,
         "quadrature": "points",
         "flaw_void": False,
+        "flaw_source": "points",
+        "infiltration_damage": 0.5,
+        "flaw_alignment": False,
     }
     model = get_model("column")
     assert {o.name: o.default for o in model.options} == column.DEFAULTS

@@ -59,10 +59,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from . import _core
 from .materials import NOMINAL, UNITS, MaterialInputs, degradation_bound
 from .scenarios import geometry
 
-ADMISSIBLE_N = (4, 8, 20, 36, 44, 56, 60, 68, 80, 88, 96, 108, 120)
+#: the neighbour counts with an admissible horizon (MODEL.md section 2) up to h/s = 6,
+#: from the core's shell table: 4, 8, 20, ..., 120, 128, ..., 220
+ADMISSIBLE_N = tuple(n for n, _ in _core.horizon_table(6.0))
 SCENARIOS = ("tension", "bending", "shrinkage_cylinder", "column")
 VERIFICATION_SCENARIOS = ("tension", "bending", "shrinkage_cylinder")
 
@@ -194,6 +197,16 @@ COLUMN_FIELDS = {
     "quadrature": Field(str, choices=("points", "partial_volumes"), default="points"),
     # no bond crosses the flaw's disk (its physical radius): the flaw is a hole
     "flaw_void": Field(bool, default=False),
+    # the flaw as water: "points" (the published: its lattice points held at w = 1, their
+    # bonds conducting) or "region" (its physical disk, clipped by the body, gives each
+    # paste point the water of the part inside its horizon; docs/CONVERGENCE.md)
+    "flaw_source": Field(str, choices=("points", "region"), default="points"),
+    # fracture-driven infiltration holds a point at w = 1 from this damage on (published
+    # 1/2; below 1/2 a clean crack exposes a band of material width, docs/CONVERGENCE.md)
+    "infiltration_damage": Field(float, 0.01, 1.0, default=0.5),
+    # the flaw's centre moved along the surface by the least distance that puts a paste
+    # point on its edge (1e-6 s outside), the same on every lattice (docs/CONVERGENCE.md)
+    "flaw_alignment": Field(bool, default=False),
 }
 
 #: every option of the column, the lattice's and `COLUMN_FIELDS`, with its default

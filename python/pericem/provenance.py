@@ -94,6 +94,9 @@ COLUMN_OPTION_UNITS = {
     "converged_prediction": "-",
     "quadrature": "-",
     "flaw_void": "-",
+    "flaw_source": "-",
+    "infiltration_damage": "1",
+    "flaw_alignment": "-",
 }
 
 #: the lattice record (`lattice`)

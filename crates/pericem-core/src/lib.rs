@@ -21,6 +21,7 @@ pub mod discretization {
     pub mod horizon;
     pub mod lattice;
     pub mod partial_volumes;
+    pub mod source_regions;
 }
 
 pub mod physics {

@@ -10,6 +10,13 @@ whose volume is closest to the nominal half-disk pi flaw_radius^2 / 2
 `no_fail_radius` of the support/load points never break. dt = 0.001 yr, a solve every 2
 transport steps (m = 2 half-step pairs per cycle, cycles of 0.002 yr).
 
+Options beyond the spec's, for the refinement study (docs/CONVERGENCE.md; the defaults
+are the published model, bit for bit): `quadrature = "partial_volumes"`, `flaw_void`
+(the flaw is a hole no bond crosses), `flaw_source = "region"` (the flaw's disk, clipped
+by the body, is the water source as a region: each paste point receives the water of
+its part inside the horizon, `source_regions.rs`) and `infiltration_damage` (the damage
+at which fracture exposes a point; the published 1/2).
+
 Returns t_f (first bond breakage), t_F (no force-controlled equilibrium: Newton failure,
 loss of positive definiteness, or slider runaway; the criterion is recorded), a
 censoring flag at t_max, and solver statistics. Material inputs in table units.
@@ -62,6 +69,8 @@ def check_options(options: dict) -> dict:
     o = {**DEFAULTS, **{k: FIELDS[k].check(k, v) for k, v in options.items()}}
     if o["converged_prediction"] and not o["linear_prediction"]:
         raise ValueError("converged_prediction: iterates the linear prediction; it needs linear_prediction = true")
+    if o["flaw_alignment"] and o["flaw_selection"] != "radius":
+        raise ValueError("flaw_alignment: moves the spec's disk; it needs flaw_selection = 'radius'")
     check_spacing_divides("spacing", o["spacing"], (WIDTH, HEIGHT), f"the {WIDTH:g} x {HEIGHT:g} cm column")
     need = resources.column_estimate(WIDTH, HEIGHT, o["spacing"], o["neighbours"], o["t_max"], o["dt"], o["half_steps"])
     resources.check(need, f"the column run (N = {o['neighbours']}, s = {o['spacing']:g} cm)")
@@ -76,6 +85,7 @@ def spec(
     keep_fields: bool = False,
     snapshot_every_cycles: int | None = None,
     crack_lengths=(),
+    coefficients: dict | None = None,
     **options,
 ) -> dict:
     """The core's run spec. Fields are kept at `snapshot_times`, every
@@ -84,10 +94,15 @@ def spec(
     `keep_fields` also the final state of a censored run. The options and the material
     are checked first (`check_options`, `MaterialInputs.check_degradation`), before
     any lattice is built. `crack_lengths` [cm]: also the time the equivalent crack
-    length first reaches each (`CoupledResult.t_crack`; docs/CONVERGENCE.md)."""
+    length first reaches each (`CoupledResult.t_crack`; docs/CONVERGENCE.md).
+    `coefficients` (C_k, C_t, C_c, C_d): these instead of the calibrated file of N (a
+    lattice with no calibration, e.g. bulk-consistent values in a refinement study)."""
     o = check_options(options)
     material.check_degradation()
-    flaw = flaw_region(o["spacing"], o["flaw_radius"], o["flaw_selection"], o["neighbours"])
+    centre = (
+        aligned_flaw_centre(o["spacing"], o["flaw_radius"], o["neighbours"]) if o["flaw_alignment"] else FLAW_CENTRE
+    )
+    flaw = flaw_region(o["spacing"], o["flaw_radius"], o["flaw_selection"], o["neighbours"], centre)
     prob = problem(
         rectangle(0, 0, WIDTH, HEIGHT),
         o["spacing"],
@@ -97,13 +112,13 @@ def spec(
         ],
         neighbours=o["neighbours"],
         material=material,
-        coefficients=_coefficients.values(neighbours=o["neighbours"]),
+        coefficients=_coefficients.values(neighbours=o["neighbours"]) if coefficients is None else dict(coefficients),
         non_mechanical=[flaw],
         no_fail=[disk(*BOTTOM, o["no_fail_radius"]), disk(*TOP, o["no_fail_radius"])],
         tension_limit=True,
         compression_limit=True,
         quadrature=o["quadrature"],
-        voids=[disk(*FLAW_CENTRE, o["flaw_radius"])] if o["flaw_void"] else None,
+        voids=[disk(*centre, o["flaw_radius"])] if o["flaw_void"] else None,
     )
     if not o["linear_prediction"]:
         # the exact path: a full solve after every round of breaks (DECISIONS.md)
@@ -131,7 +146,9 @@ def spec(
             "non_reacting": [flaw],
             "infiltration": True,
             "subcycle": bool(o["subcycle"]),
-        },
+        }
+        | ({"sources_as_regions": True} if o["flaw_source"] == "region" else {})
+        | ({"infiltration_damage": o["infiltration_damage"]} if o["infiltration_damage"] != 0.5 else {}),
         "run": run_options,
     }
 
@@ -178,13 +195,40 @@ def _check_selection(selection: str) -> None:
         raise ValueError(f"flaw_selection: {selection!r} not allowed; allowed: {', '.join(FLAW_SELECTIONS)}")
 
 
-def flaw_region(spacing: float, flaw_radius: float, selection: str = "radius", neighbours: int = 20) -> dict:
+def flaw_region(
+    spacing: float, flaw_radius: float, selection: str = "radius", neighbours: int = 20, centre=FLAW_CENTRE
+) -> dict:
     """The flaw's region for the core: the spec's disk of `flaw_radius`, or (`"area"`)
-    the disk of `area_matched_radius`."""
+    the disk of `area_matched_radius`, about `centre` (default (4, 12))."""
     _check_selection(selection)
     if selection == "area":
-        return disk(*FLAW_CENTRE, area_matched_radius(spacing, flaw_radius, neighbours))
-    return disk(*FLAW_CENTRE, flaw_radius)
+        return disk(*centre, area_matched_radius(spacing, flaw_radius, neighbours))
+    return disk(*centre, flaw_radius)
+
+
+#: the gap between the flaw's edge and the paste point on it under `flaw_alignment`, in
+#: spacings: outside the region test's tolerance (1e-9 s), so the point stays paste
+EDGE_GAP = 1e-6
+
+
+def aligned_flaw_centre(spacing: float, flaw_radius: float, neighbours: int = 20) -> tuple[float, float]:
+    """The flaw centre of `flaw_alignment`: (4, 12 + dy) with the smallest |dy| that puts
+    a lattice point at distance flaw_radius + EDGE_GAP s, i.e. a paste point on the
+    flaw's edge. Why: the first paste point to wet, and so t_f and everything after it,
+    follows that point's distance from the source's edge (docs/CONVERGENCE.md, "What
+    sets t_f"); with the spec's fixed centre the distance is whatever the lattice
+    gives (0.207, 0.027, 0.030, 0.010 cm at N = 20, 44, 80, 120), here it is the same
+    (zero, to 1e-6 s) on every lattice, at the cost of moving the flaw by at most about
+    half a row along the surface, a shift that vanishes with s."""
+    import numpy as np
+
+    X = build_body(rectangle(0, 0, WIDTH, HEIGHT), spacing, neighbours)["points"]
+    r = flaw_radius + EDGE_GAP * spacing
+    dx = X[:, 0] - FLAW_CENTRE[0]
+    near = np.abs(dx) < r
+    half = np.sqrt(r * r - dx[near] ** 2)
+    dy = np.concatenate((X[near, 1] - FLAW_CENTRE[1] - half, X[near, 1] - FLAW_CENTRE[1] + half))
+    return (FLAW_CENTRE[0], FLAW_CENTRE[1] + float(dy[np.argmin(np.abs(dy))]))
 
 
 def flaw_geometry(**options) -> dict:

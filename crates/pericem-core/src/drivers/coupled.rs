@@ -26,7 +26,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::discretization::body::Body;
 use crate::discretization::geometry::{Shape, P2};
+use crate::discretization::source_regions::region_source_integrals;
 use crate::drivers::first_crack::FirstCrack;
 use crate::drivers::reactive_transport::{Conductances, ReactiveTransport};
 use crate::error::{input_err, PericemError, Result};
@@ -57,6 +59,17 @@ pub struct TransportOptions {
     /// Fracture-driven infiltration (MODEL.md section 6).
     #[serde(default = "yes")]
     pub infiltration: bool,
+    /// The sources as physical regions (`source_regions.rs`): each free point receives
+    /// the water of the part of every source shape (clipped by the body) inside its
+    /// horizon, exactly, and the source points' bonds carry none. `false` (the
+    /// published rule): the points a source selects are held at w = 1 and conduct
+    /// through their bonds.
+    #[serde(default)]
+    pub sources_as_regions: bool,
+    /// The damage at which a point becomes exposed (held at w = 1), in (0, 1]; the
+    /// published rule is 1/2 ("lost at least half of its initial bonds").
+    #[serde(default = "one_half")]
+    pub infiltration_damage: f64,
     /// Subcycle a dt above the stable bound (true) or refuse it (false).
     #[serde(default)]
     pub subcycle: bool,
@@ -65,8 +78,28 @@ pub struct TransportOptions {
     pub reaction_law: ReactionLawName,
 }
 
+/// The source regions' points and integrals (`source_regions.rs`), several regions
+/// merged: a point inside any is inside, and the others' integrals add.
+fn merged_region_sources(body: &Body, sources: &[Shape], body_shape: &Shape) -> (Vec<u32>, Vec<(u32, f64)>) {
+    let mut inside = std::collections::BTreeSet::new();
+    let mut sum = std::collections::BTreeMap::new();
+    for s in sources {
+        let (i, g) = region_source_integrals(body, s, body_shape);
+        inside.extend(i);
+        for (p, v) in g {
+            *sum.entry(p).or_insert(0.0) += v;
+        }
+    }
+    let integrals = sum.into_iter().filter(|(p, _)| !inside.contains(p)).collect();
+    (inside.into_iter().collect(), integrals)
+}
+
 fn yes() -> bool {
     true
+}
+
+fn one_half() -> f64 {
+    0.5
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -136,8 +169,9 @@ pub const MAX_SNAPSHOT_TIMES: usize = 100_000;
 pub const MAX_CRACK_LENGTHS: usize = 100;
 
 impl TransportOptions {
-    /// Checks `dt` (finite, > 0), `half_steps` (at most [`MAX_HALF_STEPS`]) and the
-    /// source and non-reacting regions (fields `transport.<name>`).
+    /// Checks `dt` (finite, > 0), `half_steps` (at most [`MAX_HALF_STEPS`]),
+    /// `infiltration_damage` (in (0, 1]) and the source and non-reacting regions (fields
+    /// `transport.<name>`).
     pub fn validate(&self) -> Result<()> {
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return input_err("transport.dt", format!("must be > 0 yr, got {}", self.dt));
@@ -146,6 +180,12 @@ impl TransportOptions {
             return input_err(
                 "transport.half_steps",
                 format!("must be in [0, {MAX_HALF_STEPS:e}], got {}", self.half_steps),
+            );
+        }
+        if !(self.infiltration_damage > 0.0 && self.infiltration_damage <= 1.0) {
+            return input_err(
+                "transport.infiltration_damage",
+                format!("must be in (0, 1], got {}", self.infiltration_damage),
             );
         }
         for (k, r) in self.sources.iter().enumerate() {
@@ -404,6 +444,10 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
                 transport.hold(p as usize)?;
             }
         }
+        if t.sources_as_regions && !t.sources.is_empty() {
+            let (inside, integrals) = merged_region_sources(body, &t.sources, &spec.problem.body.shape);
+            transport.set_region_source(&inside, integrals)?;
+        }
         for s in &t.non_reacting {
             for p in body.select(s) {
                 reaction.set_non_reacting(p as usize)?;
@@ -493,7 +537,11 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
                     self.intact_buf[b.j[k] as usize] += b.fraction[k];
                 }
             }
-            for p in crate::physics::reaction::exposed_points(&self.intact_buf, &self.initial_bonds)? {
+            for p in crate::physics::reaction::exposed_points(
+                &self.intact_buf,
+                &self.initial_bonds,
+                self.opts.infiltration_damage,
+            )? {
                 if !self.reactive.water().is_held(p as usize) {
                     self.reactive.water_mut().hold(p as usize)?;
                 }

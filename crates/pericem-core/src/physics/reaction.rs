@@ -112,18 +112,33 @@ impl<L: ReactionLaw> Reaction<L> {
     }
 }
 
-/// Fracture-driven infiltration (MODEL.md section 6): the points that have lost at least
-/// half of their initial bonds, `intact <= initial / 2` (exactly: `2 intact <= initial`),
-/// in increasing order. The bonds are counted with their quadrature fractions
-/// (`Bonds::fraction`; under point quadrature the sums are the bond counts, exact in
-/// f64). The caller holds them at `w = 1`. Points with no initial bond (e.g. the
-/// column's flaw, which has no mechanical bond) never qualify: they have lost nothing.
-/// Holding a point twice is harmless, so the caller may pass every point.
-pub fn exposed_points(intact: &[f64], initial: &[f64]) -> Result<Vec<u32>> {
+/// Fracture-driven infiltration (MODEL.md section 6): the points whose damage has reached
+/// `damage`, i.e. that have lost at least that share of their initial bonds,
+/// `intact <= (1 - damage) initial`, in increasing order. The published rule is
+/// `damage = 1/2` (exactly `2 intact <= initial`: scaling by 1/2 is exact in f64).
+/// The bonds are counted with their quadrature fractions (`Bonds::fraction`; under point
+/// quadrature the sums are the bond counts, exact in f64). The caller holds them at
+/// `w = 1`. Points with no initial bond (e.g. the column's flaw, which has no mechanical
+/// bond) never qualify: they have lost nothing. Holding a point twice is harmless, so
+/// the caller may pass every point.
+///
+/// Why the threshold is a parameter: next to a straight crack (every bond across a line
+/// broken) the continuum damage at distance d is (theta - sin theta cos theta) / pi with
+/// cos theta = d / h, which is 1/2 only on the line itself. The published threshold sits
+/// on that maximum, so whether a clean crack exposes any point is decided by the
+/// lattice; below 1/2 the exposed set is a band |d| < d*(damage) h around the crack,
+/// a material width (`tests/infiltration_band.rs`).
+pub fn exposed_points(intact: &[f64], initial: &[f64], damage: f64) -> Result<Vec<u32>> {
     if intact.len() != initial.len() {
         return input_err(
             "intact",
             format!("has {} values, initial has {}", intact.len(), initial.len()),
+        );
+    }
+    if !(damage > 0.0 && damage <= 1.0) {
+        return input_err(
+            "transport.infiltration_damage",
+            format!("must be in (0, 1], got {damage}"),
         );
     }
     // the sums add the same fractions in the same bond order, so intact <= initial
@@ -131,11 +146,12 @@ pub fn exposed_points(intact: &[f64], initial: &[f64]) -> Result<Vec<u32>> {
     if intact.iter().zip(initial).any(|(a, b)| a > b) {
         return input_err("intact", "exceeds the initial bond count at some point");
     }
+    let keep = 1.0 - damage;
     Ok(intact
         .iter()
         .zip(initial)
         .enumerate()
-        .filter(|(_, (&a, &b))| b > 0.0 && 2.0 * a <= b)
+        .filter(|(_, (&a, &b))| b > 0.0 && a <= keep * b)
         .map(|(p, _)| p as u32)
         .collect())
 }
@@ -257,10 +273,24 @@ mod tests {
         let intact = [20.0, 11.0, 10.0, 7.0, 6.0, 0.0, 3.0];
         // 11/20 kept: no; 10/20: exactly half lost: yes; 7/13 kept > half: no; 6/13: yes;
         // no initial bond: never; 3/7: yes
-        assert_eq!(exposed_points(&intact, &initial).unwrap(), vec![2, 4, 6]);
-        assert!(exposed_points(&intact[..2], &initial).is_err());
-        assert!(exposed_points(&[21.0], &[20.0]).is_err());
+        assert_eq!(exposed_points(&intact, &initial, 0.5).unwrap(), vec![2, 4, 6]);
+        assert!(exposed_points(&intact[..2], &initial, 0.5).is_err());
+        assert!(exposed_points(&[21.0], &[20.0], 0.5).is_err());
         // fractions: 0.9 + 0.35 initial, 0.6 intact (> half) and 0.35 intact (<= half)
-        assert_eq!(exposed_points(&[0.9, 0.35], &[1.25, 1.25]).unwrap(), vec![1]);
+        assert_eq!(exposed_points(&[0.9, 0.35], &[1.25, 1.25], 0.5).unwrap(), vec![1]);
+    }
+
+    #[test]
+    fn exposure_at_another_damage() {
+        let initial = [20.0, 20.0, 20.0, 10.0];
+        let intact = [20.0, 15.0, 14.0, 7.0];
+        // damage 0.3: kept <= 0.7 initial: 14/20 and 7/10 (exactly 0.7: 0.7 * 20 = 14
+        // and 0.7 * 10 = 7 in f64); 15/20 not
+        assert_eq!(exposed_points(&intact, &initial, 0.3).unwrap(), vec![2, 3]);
+        // damage 1: only points that lost every bond
+        assert_eq!(exposed_points(&[0.0, 1.0], &[3.0, 3.0], 1.0).unwrap(), vec![0]);
+        for bad in [0.0, -0.1, 1.5, f64::NAN] {
+            assert!(exposed_points(&intact, &initial, bad).is_err(), "{bad}");
+        }
     }
 }

@@ -98,7 +98,8 @@ pub struct AdvanceReport {
     pub substeps_per_step: usize,
     /// The substep length actually used (yr).
     pub substep: f64,
-    /// Water given by the held points during this call (`sum w dV` units).
+    /// Water given by the held points and the source regions during this call
+    /// (`sum w dV` units).
     pub inflow: f64,
 }
 
@@ -139,6 +140,12 @@ pub struct Transport {
     stable: f64,
     stale: bool,
     inflow: f64,
+    /// Source regions (`source_regions.rs`): (point, G_I = int dA / r over the region
+    /// inside its horizon [cm]), empty unless [`Transport::set_region_source`] was called.
+    region: Vec<(u32, f64)>,
+    /// Their weights (kappa_I / V_h) G_I [1/yr], kappa_I = C_d D((c_I + 1) / 2) / h (the
+    /// region is water, c = 1, as the published flaw's points are).
+    region_g: Vec<f64>,
 }
 
 impl Transport {
@@ -194,6 +201,8 @@ impl Transport {
             stable: f64::INFINITY,
             stale: true,
             inflow: 0.0,
+            region: Vec::new(),
+            region_g: Vec::new(),
         };
         let k = c_d * diffusivity.at(1.0) / body.horizon;
         if k.is_nan() || k < 0.0 {
@@ -241,7 +250,52 @@ impl Transport {
                 *diag.get_unchecked_mut(j as usize) += v;
             }
         }
+        for (&(p, _), &g) in self.region.iter().zip(&self.region_g) {
+            diag[p as usize] += g;
+        }
         self.stale = true;
+    }
+
+    /// Makes the points `inside` a source region's and the pairs `integrals` (point,
+    /// G_I, from [`crate::discretization::source_regions::region_source_integrals`]) its
+    /// flux: the bonds with an end inside carry no water from now on, and each listed
+    /// point receives (kappa_I / V_h) (1 - w_I) G_I instead (module docs of
+    /// `source_regions.rs`). The caller holds the points inside at w = 1 (they stay
+    /// water, isolated). Replaces any region set before.
+    pub fn set_region_source(&mut self, inside: &[u32], integrals: Vec<(u32, f64)>) -> Result<()> {
+        if let Some(&p) = inside
+            .iter()
+            .chain(integrals.iter().map(|(p, _)| p))
+            .find(|&&p| p as usize >= self.n)
+        {
+            return input_err("transport.sources", format!("point {p} out of range (n = {})", self.n));
+        }
+        if integrals.iter().any(|&(_, g)| !(g.is_finite() && g >= 0.0)) {
+            return input_err("transport.sources", "a region integral is negative or not finite");
+        }
+        let mut is_in = vec![false; self.n];
+        inside.iter().for_each(|&p| is_in[p as usize] = true);
+        if integrals.iter().any(|&(p, _)| is_in[p as usize]) {
+            return input_err("transport.sources", "a point inside the region has a region integral");
+        }
+        for (((f, k), &i), &j) in self
+            .fraction
+            .iter_mut()
+            .zip(self.kappa.iter_mut())
+            .zip(&self.bi)
+            .zip(&self.bj)
+        {
+            if is_in[i as usize] || is_in[j as usize] {
+                *f = 0.0;
+                *k = 0.0;
+            }
+        }
+        let k1 = self.c_d * self.diffusivity.at(1.0) / self.horizon;
+        let inv_vh = self.scale / self.dv;
+        self.region_g = integrals.iter().map(|&(_, g)| inv_vh * k1 * g).collect();
+        self.region = integrals;
+        self.refresh_weights();
+        Ok(())
     }
 
     /// Recomputes kappa_b = C_d D(c_b) / h, c_b = (c_I + c_J)/2 (P10), in place: one
@@ -294,6 +348,12 @@ impl Transport {
                 *diag.get_unchecked_mut(j) += gv;
             }
         }
+        let inv_vh = s / self.dv;
+        for (&(p, geo), g) in self.region.iter().zip(self.region_g.iter_mut()) {
+            let p = p as usize;
+            *g = inv_vh * f * d.at(0.5 * (c[p] + 1.0)) * geo;
+            diag[p] += *g;
+        }
         self.stale = true;
         Ok(())
     }
@@ -338,6 +398,10 @@ impl Transport {
                 *diag.get_unchecked_mut(i) += gv;
                 *diag.get_unchecked_mut(j) += gv;
             }
+        }
+        // the region integrals are over the reference configuration
+        for (&(p, _), &g) in self.region.iter().zip(&self.region_g) {
+            diag[p as usize] += g;
         }
         self.stale = true;
         if !check.is_finite() {
@@ -458,7 +522,8 @@ impl Transport {
         self.w.iter().sum::<f64>() * self.dv
     }
 
-    /// Cumulative water given by the held points to the free ones since construction
+    /// Cumulative water given by the held points and the source regions to the free
+    /// ones since construction
     /// (or the last [`Transport::reset_inflow`]).
     pub fn inflow(&self) -> f64 {
         self.inflow
@@ -566,13 +631,22 @@ impl Transport {
                 *flux.get_unchecked_mut(cur) += acc;
             }
         }
+        // source regions: free points only (a held point keeps its value, and its
+        // received flux would count against the inflow below)
+        let mut region_flux = 0.0;
+        for (&(p, _), &g) in self.region.iter().zip(&self.region_g) {
+            let p = p as usize;
+            let q = self.free[p] * g * (1.0 - w[p]);
+            flux[p] += q;
+            region_flux += q;
+        }
         // branch-free update: free = 1 moves, free = 0 (held) stays exactly (w + 0 = w)
         let mut held_flux = 0.0;
         for ((w, &f), &m) in w.iter_mut().zip(flux.iter()).zip(&self.free) {
             *w += (dt * m) * f;
             held_flux += (1.0 - m) * f;
         }
-        self.inflow -= dt * self.dv * held_flux;
+        self.inflow += dt * self.dv * (region_flux - held_flux);
     }
 }
 

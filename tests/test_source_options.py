@@ -1,0 +1,82 @@
+"""The column's water-source options for the refinement study (docs/CONVERGENCE.md):
+`flaw_source` and `infiltration_damage`, checked by their fields, passed to the core
+only when not the published values (so the published spec is unchanged), and refused by
+the core by name when a caller bypasses the Python checks."""
+
+import json
+
+import pytest
+
+from pericem import _core
+from pericem.scenarios import column
+
+
+def test_the_published_spec_has_neither_key():
+    t = column.spec()["transport"]
+    assert "sources_as_regions" not in t and "infiltration_damage" not in t
+
+
+def test_the_options_reach_the_core_spec():
+    t = column.spec(flaw_source="region", infiltration_damage=0.25)["transport"]
+    assert t["sources_as_regions"] is True
+    assert t["infiltration_damage"] == 0.25
+
+
+@pytest.mark.parametrize(
+    "options,field",
+    [
+        ({"flaw_source": "cells"}, "flaw_source"),
+        ({"infiltration_damage": 0.0}, "infiltration_damage"),
+        ({"infiltration_damage": 1.5}, "infiltration_damage"),
+    ],
+)
+def test_bad_values_name_their_field(options, field):
+    with pytest.raises(ValueError, match=field):
+        column.check_options(options)
+
+
+@pytest.mark.parametrize("value", [0.0, -0.25, 1.01])
+def test_the_core_refuses_an_infiltration_damage_outside_its_range(value):
+    sp = column.spec(t_max=0.01)
+    sp["transport"]["infiltration_damage"] = value
+    with pytest.raises(Exception, match=r"transport\.infiltration_damage: must be in \(0, 1\]"):
+        _core.run_coupled(json.dumps(sp))
+
+
+def test_a_region_source_wets_the_paste_from_the_flaw():
+    """With the flaw as a region the points inside stay water (w = 1) and the paste next
+    to it gets wet; the same run with no source stays dry (the region is the only
+    water)."""
+    r = column.run(snapshot_times=(0.05,), flaw_source="region", t_max=0.05)
+    w = r.snapshots[0]["w"]
+    x = r.points
+    inside = ((x[:, 0] - 4.0) ** 2 + (x[:, 1] - 12.0) ** 2) <= 0.25 + 1e-12
+    assert (w[inside] == 1.0).all()
+    near = ~inside & (((x[:, 0] - 4.0) ** 2 + (x[:, 1] - 12.0) ** 2) < 1.0)
+    assert w[near].min() > 0.0
+    dry = column.run(snapshot_times=(0.05,), flaw_source="region", water_source=False, t_max=0.05)
+    assert dry.snapshots[0]["w"].max() == 0.0
+
+
+@pytest.mark.parametrize("n,s", [(20, 0.5), (44, 1 / 3), (80, 0.25), (120, 0.2)])
+def test_flaw_alignment_puts_a_paste_point_on_the_flaws_edge(n, s):
+    """The aligned centre stays on the right surface, moves by at most half a spacing,
+    and the nearest point outside the disk lies EDGE_GAP s from its edge (distances
+    recomputed here from the lattice)."""
+    import numpy as np
+
+    from pericem.problem import build_body, rectangle
+
+    cx, cy = column.aligned_flaw_centre(s, 0.5, n)
+    assert cx == 4.0 and abs(cy - 12.0) <= 0.5 * s
+    x = build_body(rectangle(0, 0, 4, 24), s, n)["points"]
+    gap = np.hypot(x[:, 0] - cx, x[:, 1] - cy) - 0.5
+    outside = gap[gap > 1e-9 * s]
+    assert abs(outside.min() - column.EDGE_GAP * s) < 1e-9 * s
+    sp = column.spec(neighbours=n, spacing=s, flaw_alignment=True)
+    assert sp["transport"]["sources"][0]["centre"] == [cx, cy]
+
+
+def test_flaw_alignment_needs_the_radius_selection():
+    with pytest.raises(ValueError, match="flaw_alignment"):
+        column.check_options({"flaw_alignment": True, "flaw_selection": "area"})
