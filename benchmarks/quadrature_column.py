@@ -5,7 +5,7 @@ the quadrature only (docs/CONVERGENCE.md, "Candidates"). One JSON line per run.
 
     python benchmarks/quadrature_column.py [--levels 20:1/2,44:1/3] [--quadratures points] [--flaw-void]
         [--d-factors 0.99,0.995,1,1.005,1.01] [--no-infiltration] [--infiltration-damage 0.5,0.3]
-        [--flaw-source region] [--flaw-alignment] > rows.jsonl
+        [--flaw-source region] [--flaw-alignment] [--reaction-trigger cell] > rows.jsonl
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ def run(
     infiltration_damage: float = 0.5,
     flaw_source: str = "points",
     flaw_alignment: bool = False,
+    reaction_trigger: str = "point",
 ) -> dict:
     m = horizon(n, s) / s
     r1111, _, rg = _core.horizon_moments(m, 1.0, quadrature == "partial_volumes")
@@ -44,6 +45,7 @@ def run(
         flaw_void=flaw_void,
         flaw_source=flaw_source,
         flaw_alignment=flaw_alignment,
+        reaction_trigger=reaction_trigger,
         infiltration_damage=infiltration_damage,
         crack_lengths=(0.5, 1.0, 2.0),
         coefficients=coeffs,
@@ -57,6 +59,7 @@ def run(
         "flaw_void": flaw_void,
         "flaw_source": flaw_source,
         "flaw_alignment": flaw_alignment,
+        "reaction_trigger": reaction_trigger,
         "D_factor": d_factor,
         "infiltration": infiltration,
         "infiltration_damage": infiltration_damage,
@@ -88,6 +91,9 @@ def main() -> None:
     )
     ap.add_argument("--flaw-source", default="points", choices=("points", "region"), help="the column's flaw_source")
     ap.add_argument("--flaw-alignment", action="store_true", help="a paste point on the flaw's edge (flaw_alignment)")
+    ap.add_argument(
+        "--reaction-trigger", default="point", choices=("point", "cell"), help="the column's reaction_trigger"
+    )
     a = ap.parse_args()
     for n, s in parse_levels(a.levels):
         for q in a.quadratures.split(","):
@@ -103,6 +109,7 @@ def main() -> None:
                         float(dmg),
                         a.flaw_source,
                         a.flaw_alignment,
+                        a.reaction_trigger,
                     )
                     print(json.dumps(row), flush=True)
 

@@ -54,6 +54,7 @@ def test_the_column_defaults_are_the_nominal_ones():
         "flaw_source": "points",
         "infiltration_damage": 0.5,
         "flaw_alignment": False,
+        "reaction_trigger": "point",
     }
     model = get_model("column")
     assert {o.name: o.default for o in model.options} == column.DEFAULTS

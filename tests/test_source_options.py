@@ -11,15 +11,16 @@ from pericem import _core
 from pericem.scenarios import column
 
 
-def test_the_published_spec_has_neither_key():
+def test_the_published_spec_has_none_of_the_keys():
     t = column.spec()["transport"]
-    assert "sources_as_regions" not in t and "infiltration_damage" not in t
+    assert not {"sources_as_regions", "infiltration_damage", "cell_trigger"} & set(t)
 
 
 def test_the_options_reach_the_core_spec():
-    t = column.spec(flaw_source="region", infiltration_damage=0.25)["transport"]
+    t = column.spec(flaw_source="region", infiltration_damage=0.25, reaction_trigger="cell")["transport"]
     assert t["sources_as_regions"] is True
     assert t["infiltration_damage"] == 0.25
+    assert t["cell_trigger"] is True
 
 
 @pytest.mark.parametrize(
@@ -28,6 +29,7 @@ def test_the_options_reach_the_core_spec():
         ({"flaw_source": "cells"}, "flaw_source"),
         ({"infiltration_damage": 0.0}, "infiltration_damage"),
         ({"infiltration_damage": 1.5}, "infiltration_damage"),
+        ({"reaction_trigger": "smooth"}, "reaction_trigger"),
     ],
 )
 def test_bad_values_name_their_field(options, field):
@@ -80,3 +82,19 @@ def test_flaw_alignment_puts_a_paste_point_on_the_flaws_edge(n, s):
 def test_flaw_alignment_needs_the_radius_selection():
     with pytest.raises(ValueError, match="flaw_alignment"):
         column.check_options({"flaw_alignment": True, "flaw_selection": "area"})
+
+
+def test_the_cell_trigger_reacts_the_paste_next_to_the_flaw_first():
+    """A cell reacts once its face is wet, a point once its centre is: at 0.3 yr (N = 20,
+    partial volumes) the paste next to the flaw has started dissolving under the cell
+    trigger and not yet under the point trigger (its first point wets at ~0.42 yr), and
+    nowhere else."""
+    kw = {"quadrature": "partial_volumes", "t_max": 0.3}
+    cell = column.run(snapshot_times=(0.3,), reaction_trigger="cell", **kw)
+    point = column.run(snapshot_times=(0.3,), **kw)
+    x = cell.points
+    near = ((x[:, 0] - 4.0) ** 2 + (x[:, 1] - 12.0) ** 2) < 1.5**2
+    c_cell, c_point = cell.snapshots[0]["c"], point.snapshots[0]["c"]
+    assert (1 - c_cell[near]).sum() > 0.0
+    assert (c_point == 1.0).all()
+    assert (c_cell[~near] == 1.0).all()

@@ -207,6 +207,9 @@ COLUMN_FIELDS = {
     # the flaw's centre moved along the surface by the least distance that puts a paste
     # point on its edge (1e-6 s outside), the same on every lattice (docs/CONVERGENCE.md)
     "flaw_alignment": Field(bool, default=False),
+    # the reaction trigger: "point" (the published step H(w - 1/2) at each point) or
+    # "cell" (the wet share of each point's cell, `cell_trigger.rs`; docs/CONVERGENCE.md)
+    "reaction_trigger": Field(str, choices=("point", "cell"), default="point"),
 }
 
 #: every option of the column, the lattice's and `COLUMN_FIELDS`, with its default

@@ -97,6 +97,7 @@ COLUMN_OPTION_UNITS = {
     "flaw_source": "-",
     "infiltration_damage": "1",
     "flaw_alignment": "-",
+    "reaction_trigger": "-",
 }
 
 #: the lattice record (`lattice`)

@@ -26,6 +26,7 @@ pub mod discretization {
 
 pub mod physics {
     pub mod bond_laws;
+    pub mod cell_trigger;
     pub mod constraints;
     pub mod fields;
     pub mod measures;

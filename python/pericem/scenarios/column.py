@@ -15,7 +15,9 @@ are the published model, bit for bit): `quadrature = "partial_volumes"`, `flaw_v
 (the flaw is a hole no bond crosses), `flaw_source = "region"` (the flaw's disk, clipped
 by the body, is the water source as a region: each paste point receives the water of
 its part inside the horizon, `source_regions.rs`) and `infiltration_damage` (the damage
-at which fracture exposes a point; the published 1/2).
+at which fracture exposes a point; the published 1/2), `flaw_alignment` (a paste point
+on the flaw's edge) and `reaction_trigger = "cell"` (the wet share of each point's cell
+reacts, `cell_trigger.rs`).
 
 Returns t_f (first bond breakage), t_F (no force-controlled equilibrium: Newton failure,
 loss of positive definiteness, or slider runaway; the criterion is recorded), a
@@ -148,7 +150,8 @@ def spec(
             "subcycle": bool(o["subcycle"]),
         }
         | ({"sources_as_regions": True} if o["flaw_source"] == "region" else {})
-        | ({"infiltration_damage": o["infiltration_damage"]} if o["infiltration_damage"] != 0.5 else {}),
+        | ({"infiltration_damage": o["infiltration_damage"]} if o["infiltration_damage"] != 0.5 else {})
+        | ({"cell_trigger": True} if o["reaction_trigger"] == "cell" else {}),
         "run": run_options,
     }
 

@@ -35,6 +35,7 @@ use crate::error::{input_err, PericemError, Result};
 use crate::memory;
 use crate::model::{Model, ProblemSpec};
 use crate::physics::bond_laws::{BondLaw, BondLawInputs, FromInputs, LinearBrittle, WithBondLaw};
+use crate::physics::cell_trigger::CellTrigger;
 use crate::physics::measures::equivalent_crack_length;
 use crate::physics::reaction::Reaction;
 use crate::physics::reaction_laws::{FromMaterial, ReactionLaw, ReactionLawName, StepTrigger, WithReactionLaw};
@@ -66,6 +67,11 @@ pub struct TransportOptions {
     /// through their bonds.
     #[serde(default)]
     pub sources_as_regions: bool,
+    /// React by the wet share of each point's cell (`cell_trigger.rs`) instead of the
+    /// step at the point (false, the published trigger). Needs the published reaction
+    /// law (its rate on wet paste, K(c), times the share).
+    #[serde(default)]
+    pub cell_trigger: bool,
     /// The damage at which a point becomes exposed (held at w = 1), in (0, 1]; the
     /// published rule is 1/2 ("lost at least half of its initial bonds").
     #[serde(default = "one_half")]
@@ -439,9 +445,12 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
             transport.set_policy(SteppingPolicy::Subcycle { safety: 1.0 })?;
         }
         let mut reaction = Reaction::new(reaction_law, body.n_points());
+        // the sources' points: water, held, and out of the cell trigger's stencils
+        let mut inside_sources = vec![false; body.n_points()];
         for s in &t.sources {
             for p in body.select(s) {
                 transport.hold(p as usize)?;
+                inside_sources[p as usize] = true;
             }
         }
         if t.sources_as_regions && !t.sources.is_empty() {
@@ -463,9 +472,16 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
             }
         }
         let n = body.n_points();
+        let mut reactive = ReactiveTransport::new(transport, Some(reaction), Conductances::AtSolve);
+        if t.cell_trigger {
+            // held source points own their cells, which tile the paste's up to them;
+            // a source region's edge cuts the paste cells instead
+            let clip: &[Shape] = if t.sources_as_regions { &t.sources } else { &[] };
+            reactive.set_cell_trigger(CellTrigger::new(body, &spec.problem.body.shape, clip, &inside_sources)?);
+        }
         Ok(Coupled {
             model,
-            reactive: ReactiveTransport::new(transport, Some(reaction), Conductances::AtSolve),
+            reactive,
             time: 0.0,
             opts: t.clone(),
             initial_bonds,

@@ -26,6 +26,7 @@
 
 use crate::discretization::body::Body;
 use crate::error::Result;
+use crate::physics::cell_trigger::CellTrigger;
 use crate::physics::reaction::Reaction;
 use crate::physics::reaction_laws::ReactionLaw;
 use crate::physics::transport::Transport;
@@ -57,6 +58,9 @@ pub struct ReactiveTransport<R: ReactionLaw> {
     /// The reaction (None: transport only).
     pub reaction: Option<Reaction<R>>,
     conductances: Conductances,
+    /// The cell trigger (`cell_trigger.rs`) and its wet shares; None: the law's own
+    /// trigger at each point (the published step).
+    cell_trigger: Option<(CellTrigger, Vec<f64>)>,
 }
 
 impl<R: ReactionLaw> ReactiveTransport<R> {
@@ -66,7 +70,14 @@ impl<R: ReactionLaw> ReactiveTransport<R> {
             species: vec![water],
             reaction,
             conductances,
+            cell_trigger: None,
         }
+    }
+
+    /// Reacts by the wet share of each point's cell (`cell_trigger.rs`) from now on.
+    pub fn set_cell_trigger(&mut self, trigger: CellTrigger) {
+        let n = self.species[0].n_points();
+        self.cell_trigger = Some((trigger, vec![0.0; n]));
     }
 
     /// Adds a transported species (after the ones already there); returns its index.
@@ -115,8 +126,14 @@ impl<R: ReactionLaw> ReactiveTransport<R> {
         let mut reacted = false;
         if let Some(re) = &self.reaction {
             let w = self.species[0].w();
-            reacted = re.any_reacting(w, c);
-            re.advance(h, w, c)?;
+            if let Some((trigger, chi)) = &mut self.cell_trigger {
+                trigger.wet_fractions(w, chi);
+                reacted = re.any_reacting_fractions(chi, c);
+                re.advance_fractions(h, chi, c)?;
+            } else {
+                reacted = re.any_reacting(w, c);
+                re.advance(h, w, c)?;
+            }
             flush_subnormal(c);
             if self.conductances == Conductances::EveryStep {
                 self.refresh_conductances(body, c)?;

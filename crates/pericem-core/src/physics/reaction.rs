@@ -75,6 +75,52 @@ impl<L: ReactionLaw> Reaction<L> {
             .any(|((&on, &wi), &ci)| on && self.law.reacting(ci, wi))
     }
 
+    /// Whether any reacting point with solid left has a wet share `chi > 0` (the cell
+    /// trigger's counterpart of [`Reaction::any_reacting`]).
+    pub fn any_reacting_fractions(&self, chi: &[f64], c: &[f64]) -> bool {
+        self.reacts
+            .iter()
+            .zip(chi)
+            .zip(c)
+            .any(|((&on, &x), &ci)| on && x > 0.0 && ci > 0.0)
+    }
+
+    /// Advances (P11) with the cell trigger (`cell_trigger.rs`): at every reacting point
+    /// `c <- c exp(-r(c, 1) chi dt)`, the law's rate on wet paste times the wet share
+    /// `chi` of the point's cell, frozen at the step start. For the published law,
+    /// r(c, 1) = K(c). Checks as [`Reaction::advance`].
+    pub fn advance_fractions(&self, dt: f64, chi: &[f64], c: &mut [f64]) -> Result<()> {
+        if !(dt.is_finite() && dt >= 0.0) {
+            return input_err("dt", format!("must be a finite step >= 0 yr, got {dt}"));
+        }
+        let n = self.reacts.len();
+        if chi.len() != n || c.len() != n {
+            return input_err(
+                "c",
+                format!("chi has {} and c {} values for {} points", chi.len(), c.len(), n),
+            );
+        }
+        let mut ok = true;
+        for ((&ci, &x), &on) in c.iter().zip(chi).zip(&self.reacts) {
+            if on {
+                let r = self.law.rate(ci, 1.0) * x;
+                ok &= r >= 0.0 && r.is_finite();
+            }
+        }
+        if !ok {
+            return input_err("reaction.rate", "the law returned a negative or non-finite rate");
+        }
+        for ((ci, &x), &on) in c.iter_mut().zip(chi).zip(&self.reacts) {
+            if on && x > 0.0 {
+                let r = self.law.rate(*ci, 1.0) * x;
+                if r > 0.0 {
+                    *ci *= (-r * dt).exp();
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Advances (P11) by `dt` at every reacting point with the rate frozen at the step
     /// start: `c <- c exp(-r(c, w) dt)`. A negative or non-finite rate is an error
     /// naming `reaction.rate`, and `c` is left unchanged.
