@@ -13,12 +13,10 @@ from __future__ import annotations
 import argparse
 import json
 
-from pericem import _core
-from pericem.converge import parse_levels
+from pericem.converge import bulk_coefficients, parse_levels
 from pericem.coupled import run_coupled
 from pericem.materials import NOMINAL
 from pericem.scenarios import column
-from pericem.scenarios.column_horizon import horizon
 
 
 def run(
@@ -33,9 +31,7 @@ def run(
     flaw_alignment: bool = False,
     reaction_trigger: str = "point",
 ) -> dict:
-    m = horizon(n, s) / s
-    r1111, _, rg = _core.horizon_moments(m, 1.0, quadrature == "partial_volumes")
-    coeffs = {"c_k": 9.6 / r1111, "c_t": 1.0, "c_c": 1.0, "c_d": 6.0 / rg}
+    coeffs = bulk_coefficients(n, s, quadrature)
     sp = column.spec(
         NOMINAL.with_(D=NOMINAL.D * d_factor),
         neighbours=n,

@@ -147,3 +147,51 @@ def test_the_horizon_sequence_reports_each_levels_coefficients(capsys):
     assert recs[("diffusion", "error")]["levels"][1]["value"] == pytest.approx(
         coefficients.load(None, 44)["c_d"]["residual"], rel=1e-9
     )
+
+
+def test_the_columns_options_and_bulk_coefficients_are_checked_before_any_level(tmp_path, capsys):
+    for argv in (
+        ["converge", "bending", "--set", "quadrature=partial_volumes"],  # the column only
+        ["converge", "diffusion", "--coefficients", "bulk"],
+        ["converge", "column", "--set", "flaw_source=cells"],
+        ["converge", "column", "--set", "E=20"],  # a material input, not an option
+        ["converge", "column", "--set", "spacing=0.25"],  # the levels' own
+        ["converge", "column", "--levels", "20:1/2,136:4/21"],  # no calibration at N = 136
+    ):
+        assert main([*argv, "--out", str(tmp_path / "o")]) == 2, argv
+        assert "pericem" in capsys.readouterr().err
+        assert not (tmp_path / "o").exists()
+    # with bulk coefficients N = 136 needs no file: the check passes
+    converge.check_study("column", "horizon", [(20, 0.5), (136, 4 / 21)], {}, "bulk")
+
+
+def test_bulk_coefficients_follow_the_horizon_moments():
+    """Partial volumes hold the bulk moments within 2.4 % from N = 20 (CONVERGENCE.md),
+    so their bulk coefficients sit near the continuum's 9.6 and 6; point quadrature's
+    carry its -7 ... +10 % moment errors."""
+    for n, s in ((20, 0.5), (44, 1 / 3), (80, 0.25), (136, 4 / 21)):
+        c = converge.bulk_coefficients(n, s, "partial_volumes")
+        assert c["c_t"] == c["c_c"] == 1.0
+        assert abs(c["c_k"] / 9.6 - 1) < 0.025 and abs(c["c_d"] / 6.0 - 1) < 0.01, (n, c)
+    assert abs(converge.bulk_coefficients(44, 1 / 3)["c_k"] / 9.6 - 1) > 0.05
+
+
+def test_converge_column_with_options_and_bulk_coefficients(capsys):
+    argv = ["converge", "column", "--levels", "20:1/2,44:1/3", "--coefficients", "bulk",
+            "--set", "quadrature=partial_volumes", "--set", "t_max=0.45", "--json"]  # fmt: skip
+    assert main(argv) == 0
+    recs = {(r["scenario"], r["qoi"]): r for r in json.loads(capsys.readouterr().out)}
+    for c in converge.COEFFICIENTS:
+        got = [x["value"] for x in recs[("coefficients", c)]["levels"]]
+        assert got == [converge.bulk_coefficients(n, s, "partial_volumes")[c] for n, s in ((20, 0.5), (44, 1 / 3))]
+    # the N = 20 level is the column run with those coefficients and options
+    from pericem.scenarios import column
+
+    direct = column.run(
+        quadrature="partial_volumes",
+        t_max=0.45,
+        subcycle=True,
+        coefficients=converge.bulk_coefficients(20, 0.5, "partial_volumes"),
+    )
+    assert recs[("column", "t_f")]["levels"][0]["value"] == direct.t_f
+    assert recs[("column", "t_F")]["method"] == "missing value"  # censored at 0.45 yr

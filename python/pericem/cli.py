@@ -323,7 +323,10 @@ def _cmd_converge(a) -> int:
 
     try:
         levels = converge.parse_levels(a.levels) if a.levels else list(converge.DEFAULT_LEVELS[a.sequence])
-        converge.check_study(a.scenario, a.sequence, levels)
+        material, options = _parse_sets(a.set)
+        if material:
+            raise ValueError(f"--set {sorted(material)[0]}: converge takes the column's options, not material inputs")
+        converge.check_study(a.scenario, a.sequence, levels, options, a.coefficients)
         out = OutputDirectory.checked(a.out, flag="--out", overwrite=a.overwrite) if a.out is not None else None
     except ValueError as e:
         print(_input_error_line(e), file=sys.stderr)
@@ -339,7 +342,9 @@ def _cmd_converge(a) -> int:
             file=sys.stderr,
         )
 
-    study = converge.run(a.scenario, a.sequence, levels, progress=progress)
+    study = converge.run(
+        a.scenario, a.sequence, levels, progress=progress, options=options, coefficients=a.coefficients
+    )
     if out is not None:
 
         def fill(tmp: Path) -> None:
@@ -431,6 +436,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", default=None, help="also write convergence.json, .md and .png to this folder (new or empty)"
     )
     g.add_argument("--overwrite", action="store_true", help="replace an earlier pericem output there")
+    g.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="column: an option at every level (e.g. quadrature=partial_volumes, reaction_trigger=cell)",
+    )
+    g.add_argument(
+        "--coefficients",
+        choices=("calibrated", "bulk"),
+        default="calibrated",
+        help="column: each level's calibrated file (default) or the bulk-consistent values (any N)",
+    )
     g.add_argument("--json", action="store_true", help="the records as strict JSON")
     g.set_defaults(func=_cmd_converge)
     q = sub.add_parser("reproduce", help="regenerate figures and a report")

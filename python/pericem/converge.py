@@ -21,8 +21,17 @@ does not carry the lattice's point count, and the failure criterion, categorical
 bending (the peak force and K_I at the peak); A5 compression (the peak mean stress);
 A7 diffusion (its error, the largest judged |w - exact| over the compared times).
 
+Options (`--set`, the column only): any column option (docs/CONVERGENCE.md's
+candidates: `quadrature`, `flaw_source`, `flaw_alignment`, `infiltration_damage`,
+`reaction_trigger`, ...) applied at every level. Coefficients (`--coefficients`):
+``calibrated`` (each level's file, the default) or ``bulk``, the bulk-consistent values
+of each level's lattice and quadrature, C_k = 9.6 / r1111 and C_d = 6 / r_g from the
+horizon moments (`_core.horizon_moments`) with C_t = C_c = 1, which need no
+calibration, so that any admissible N runs and the levels differ in the lattice only.
+
 A level that cannot run (no coefficient file for its N, a spacing that does not divide
-the body) is refused before any level runs: the whole study is checked first.
+the body, an option out of range) is refused before any level runs: the whole study is
+checked first.
 """
 
 from __future__ import annotations
@@ -41,6 +50,7 @@ DEFAULT_LEVELS = {
     "ratio": ((20, 0.5), (20, 1.0 / 3.0), (20, 0.25)),
 }
 COEFFICIENTS = ("c_k", "c_t", "c_c", "c_d")
+COEFFICIENT_MODES = ("calibrated", "bulk")
 #: the column's first cracking as cracks of these lengths [cm] (`CoupledResult.t_crack`):
 #: the flaw's radius, twice it and half the column's width
 CRACK_LENGTHS = (0.5, 1.0, 2.0)
@@ -99,31 +109,58 @@ def horizon(neighbours: int, spacing: float) -> float:
     return _h(neighbours, spacing)
 
 
-def check_study(scenario: str, sequence: str, levels) -> None:
+def bulk_coefficients(neighbours: int, spacing: float, quadrature: str = "points") -> dict:
+    """The bulk-consistent coefficients of a lattice (module docs): C_k and C_d that give
+    an interior point the continuum's stiffness C1111 and diffusivity under the
+    lattice's own horizon sums, C_t = C_c = 1."""
+    from . import _core
+
+    m = horizon(neighbours, spacing) / spacing
+    r1111, _, rg = _core.horizon_moments(m, 1.0, quadrature == "partial_volumes")
+    return {"c_k": 9.6 / r1111, "c_t": 1.0, "c_c": 1.0, "c_d": 6.0 / rg}
+
+
+def check_study(
+    scenario: str, sequence: str, levels, options: dict | None = None, coefficients: str = "calibrated"
+) -> None:
     """Every level's inputs before any run: the scenario and sequence names, the levels,
     the coefficient file of each N (`coefficients.values` refuses a missing one for
-    N != 20, naming the command that makes it) and the column's spacing rule."""
+    N != 20, naming the command that makes it; none with ``bulk``), the column's
+    spacing rule and its options."""
     if scenario not in SCENARIOS:
         raise ValueError(f"scenario: {scenario!r} unknown; allowed: {', '.join(SCENARIOS)}")
     if sequence not in SEQUENCES:
         raise ValueError(f"--sequence: {sequence!r} unknown; allowed: {', '.join(SEQUENCES)}")
+    if coefficients not in COEFFICIENT_MODES:
+        raise ValueError(f"--coefficients: {coefficients!r} unknown; allowed: {', '.join(COEFFICIENT_MODES)}")
+    if scenario != "column" and (options or coefficients != "calibrated"):
+        raise ValueError("--set and --coefficients: only the column scenario takes them")
+    if options and ({"neighbours", "spacing"} & set(options)):
+        raise ValueError("--set: neighbours and spacing are the levels' (--levels), not options")
     check_levels(levels)
     for n, s in levels:
-        _coefficients.values(neighbours=n)
+        if coefficients == "calibrated":
+            _coefficients.values(neighbours=n)
         if scenario == "column":
             from .scenarios import column
 
-            column.check_options({"neighbours": n, "spacing": s, "subcycle": True})
+            column.check_options({**(options or {}), "neighbours": n, "spacing": s, "subcycle": True})
 
 
 def crack_qoi(length: float) -> str:
     return f"t_crack_{length:g}cm"
 
 
-def column_level(neighbours: int, spacing: float) -> dict:
-    from .scenarios.column_horizon import run_row
+def column_level(
+    neighbours: int, spacing: float, options: dict | None = None, coefficients: str = "calibrated"
+) -> dict:
+    options = dict(options or {})
+    if coefficients == "bulk":
+        r = _bulk_row(neighbours, spacing, options)
+    else:
+        from .scenarios.column_horizon import run_row
 
-    r = run_row(neighbours, spacing, crack_lengths=CRACK_LENGTHS)
+        r = run_row(neighbours, spacing, crack_lengths=CRACK_LENGTHS, **options)
     t_f, t_F = r["t_f"], r["t_F"]
     return {
         "t_f": t_f,
@@ -133,6 +170,32 @@ def column_level(neighbours: int, spacing: float) -> dict:
         "failure_mode_area": None if r["mode_points"] is None else r["mode_points"] * spacing**2 / 2.0,
         "criterion": r["criterion"] or "censored",
         "_wall_s": r["wall_s"],
+        "_coefficients": r["coefficients"],
+    }
+
+
+def _bulk_row(neighbours: int, spacing: float, options: dict) -> dict:
+    from .coupled import run_coupled
+    from .scenarios import column
+
+    coeffs = bulk_coefficients(neighbours, spacing, options.get("quadrature", "points"))
+    sp = column.spec(
+        neighbours=neighbours,
+        spacing=spacing,
+        subcycle=True,
+        crack_lengths=CRACK_LENGTHS,
+        coefficients=coeffs,
+        **options,
+    )
+    r = run_coupled(sp)
+    return {
+        "t_f": r.t_f,
+        "t_F": r.t_F,
+        "t_crack": list(r.t_crack),
+        "criterion": r.criterion,
+        "mode_points": None if r.failure_mode is None else float(r.failure_mode["participation"]),
+        "wall_s": float(r.stats["wall_s"]),
+        "coefficients": coeffs,
     }
 
 
@@ -202,26 +265,43 @@ def records(scenario: str, sequence: str, levels, values: list[dict]) -> list[di
     return out
 
 
-def run(scenario: str, sequence: str = "horizon", levels=None, progress=None) -> dict:
+def run(
+    scenario: str,
+    sequence: str = "horizon",
+    levels=None,
+    progress=None,
+    options: dict | None = None,
+    coefficients: str = "calibrated",
+) -> dict:
     """The study: every level run in order (coarse first), then the records. With the
     ``horizon`` sequence the coefficients of each level are QoIs too (scenario
-    ``coefficients``). `progress(k, level, values)` is called after each level."""
+    ``coefficients``: the calibrated ones, or the bulk ones that ran). `options` and
+    `coefficients`: the column's (module docs). `progress(k, level, values)` is called
+    after each level."""
     levels = list(levels or DEFAULT_LEVELS[sequence])
-    check_study(scenario, sequence, levels)
+    check_study(scenario, sequence, levels, options, coefficients)
     values = []
     for k, (n, s) in enumerate(levels):
-        v = RUNNERS[scenario](n, s)
+        if scenario == "column":
+            v = column_level(n, s, options, coefficients)
+        else:
+            v = RUNNERS[scenario](n, s)
         values.append(v)
         if progress is not None:
             progress(k, (n, s), v)
     recs = records(scenario, sequence, levels, values)
     if sequence == "horizon":
-        files = {n: _coefficients.values(neighbours=n) for n, _ in levels}  # one read per N
-        coeffs = [{c: files[n][c] for c in COEFFICIENTS} for n, _ in levels]
+        if coefficients == "bulk":
+            coeffs = [{c: v["_coefficients"][c] for c in COEFFICIENTS} for v in values]
+        else:
+            files = {n: _coefficients.values(neighbours=n) for n, _ in levels}  # one read per N
+            coeffs = [{c: files[n][c] for c in COEFFICIENTS} for n, _ in levels]
         recs += records("coefficients", sequence, levels, coeffs)
     return {
         "scenario": scenario,
         "sequence": sequence,
+        "options": dict(options or {}),
+        "coefficients": coefficients,
         "levels": [
             {"neighbours": n, "spacing": s, "horizon": horizon(n, s), "wall_s": v["_wall_s"]}
             for (n, s), v in zip(levels, values)
