@@ -151,7 +151,7 @@ def test_the_horizon_sequence_reports_each_levels_coefficients(capsys):
 
 def test_the_columns_options_and_bulk_coefficients_are_checked_before_any_level(tmp_path, capsys):
     for argv in (
-        ["converge", "bending", "--set", "quadrature=partial_volumes"],  # the column only
+        ["converge", "diffusion", "--set", "quadrature=partial_volumes"],  # the column and bending only
         ["converge", "diffusion", "--coefficients", "bulk"],
         ["converge", "column", "--set", "flaw_source=cells"],
         ["converge", "column", "--set", "E=20"],  # a material input, not an option
@@ -195,3 +195,18 @@ def test_converge_column_with_options_and_bulk_coefficients(capsys):
     )
     assert recs[("column", "t_f")]["levels"][0]["value"] == direct.t_f
     assert recs[("column", "t_F")]["method"] == "missing value"  # censored at 0.45 yr
+
+
+def test_bending_takes_the_quadrature_and_nothing_else(tmp_path, capsys):
+    for argv in (
+        ["converge", "bending", "--set", "flaw_source=region"],
+        ["converge", "bending", "--set", "quadrature=exact"],
+        ["converge", "compression", "--coefficients", "bulk"],
+    ):
+        assert main([*argv, "--out", str(tmp_path / "o")]) == 2, argv
+        assert "pericem" in capsys.readouterr().err
+    converge.check_study("bending", "horizon", [(20, 0.5), (44, 1 / 3)], {"quadrature": "partial_volumes"}, "bulk")
+    from pericem.scenarios import notched_bending
+
+    assert notched_bending.spec(0.5, quadrature="partial_volumes")["body"]["quadrature"] == "partial_volumes"
+    assert "quadrature" not in notched_bending.spec(0.5)["body"]

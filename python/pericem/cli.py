@@ -440,13 +440,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--set",
         action="append",
         metavar="NAME=VALUE",
-        help="column: an option at every level (e.g. quadrature=partial_volumes, reaction_trigger=cell)",
+        help="column: an option at every level (e.g. quadrature=partial_volumes, reaction_trigger=cell); "
+        "bending: quadrature",
     )
     g.add_argument(
         "--coefficients",
         choices=("calibrated", "bulk"),
         default="calibrated",
-        help="column: each level's calibrated file (default) or the bulk-consistent values (any N)",
+        help="column, bending: each level's calibrated file (default) or the bulk-consistent values (any N)",
     )
     g.add_argument("--json", action="store_true", help="the records as strict JSON")
     g.set_defaults(func=_cmd_converge)

@@ -21,7 +21,7 @@ does not carry the lattice's point count, and the failure criterion, categorical
 bending (the peak force and K_I at the peak); A5 compression (the peak mean stress);
 A7 diffusion (its error, the largest judged |w - exact| over the compared times).
 
-Options (`--set`, the column only): any column option (docs/CONVERGENCE.md's
+Options (`--set`; the column, and `quadrature` for bending): any column option (docs/CONVERGENCE.md's
 candidates: `quadrature`, `flaw_source`, `flaw_alignment`, `infiltration_damage`,
 `reaction_trigger`, ...) applied at every level. Coefficients (`--coefficients`):
 ``calibrated`` (each level's file, the default) or ``bulk``, the bulk-consistent values
@@ -51,6 +51,8 @@ DEFAULT_LEVELS = {
 }
 COEFFICIENTS = ("c_k", "c_t", "c_c", "c_d")
 COEFFICIENT_MODES = ("calibrated", "bulk")
+#: the options bending (A4) takes, with their values
+BENDING_OPTIONS = {"quadrature": ("points", "partial_volumes")}
 #: the column's first cracking as cracks of these lengths [cm] (`CoupledResult.t_crack`):
 #: the flaw's radius, twice it and half the column's width
 CRACK_LENGTHS = (0.5, 1.0, 2.0)
@@ -133,8 +135,17 @@ def check_study(
         raise ValueError(f"--sequence: {sequence!r} unknown; allowed: {', '.join(SEQUENCES)}")
     if coefficients not in COEFFICIENT_MODES:
         raise ValueError(f"--coefficients: {coefficients!r} unknown; allowed: {', '.join(COEFFICIENT_MODES)}")
-    if scenario != "column" and (options or coefficients != "calibrated"):
-        raise ValueError("--set and --coefficients: only the column scenario takes them")
+    if scenario not in ("column", "bending") and (options or coefficients != "calibrated"):
+        raise ValueError("--set and --coefficients: only the column and bending scenarios take them")
+    if scenario == "bending":
+        unknown = set(options or {}) - set(BENDING_OPTIONS)
+        if unknown:
+            raise ValueError(f"--set {sorted(unknown)[0]}: bending takes {', '.join(BENDING_OPTIONS)} only")
+        q = (options or {}).get("quadrature", "points")
+        if q not in BENDING_OPTIONS["quadrature"]:
+            raise ValueError(
+                f"--set quadrature: {q!r} not allowed; allowed: {', '.join(BENDING_OPTIONS['quadrature'])}"
+            )
     if options and ({"neighbours", "spacing"} & set(options)):
         raise ValueError("--set: neighbours and spacing are the levels' (--levels), not options")
     check_levels(levels)
@@ -199,11 +210,24 @@ def _bulk_row(neighbours: int, spacing: float, options: dict) -> dict:
     }
 
 
-def bending_level(neighbours: int, spacing: float) -> dict:
+def bending_level(
+    neighbours: int, spacing: float, options: dict | None = None, coefficients: str = "calibrated"
+) -> dict:
     from .scenarios import notched_bending
 
-    r = notched_bending.run(spacing, coefficients=_coefficients.values(neighbours=neighbours), neighbours=neighbours)
-    return {"peak_force": r["peak_force"], "K_I": r["K_I"], "_wall_s": r["wall_s"]}
+    quadrature = (options or {}).get("quadrature", "points")
+    coeffs = (
+        bulk_coefficients(neighbours, spacing, quadrature)
+        if coefficients == "bulk"
+        else _coefficients.values(neighbours=neighbours)
+    )
+    r = notched_bending.run(spacing, coefficients=coeffs, neighbours=neighbours, quadrature=quadrature)
+    return {
+        "peak_force": r["peak_force"],
+        "K_I": r["K_I"],
+        "_wall_s": r["wall_s"],
+        "_coefficients": {c: coeffs[c] for c in COEFFICIENTS},
+    }
 
 
 def compression_level(neighbours: int, spacing: float) -> dict:
@@ -284,6 +308,8 @@ def run(
     for k, (n, s) in enumerate(levels):
         if scenario == "column":
             v = column_level(n, s, options, coefficients)
+        elif scenario == "bending":
+            v = bending_level(n, s, options, coefficients)
         else:
             v = RUNNERS[scenario](n, s)
         values.append(v)

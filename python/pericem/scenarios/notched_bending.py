@@ -273,6 +273,7 @@ def run(
     neighbours: int = 20,
     solver: dict | None = None,
     resume: bool = True,
+    quadrature: str = "points",
 ) -> dict:
     """The A4 force-displacement curve with its peak resolved to increment/refine_factor**refine.
 
@@ -281,8 +282,9 @@ def run(
     `wall_last_pass_s`: the last pass alone (one curve). `solver`: solver options laid
     over the scenario's (`SolverOptions` fields, e.g. ``{"load_step_predictor": False}``).
     `resume`: the refinement passes resume from the checkpoint before the peak
-    (`run_to_peak`); False repeats each pass from zero (the same curve, to the bit)."""
-    sp = spec(spacing, coefficients, no_fail_radius, breakage, neighbours=neighbours)
+    (`run_to_peak`); False repeats each pass from zero (the same curve, to the bit).
+    `quadrature`: the horizon sums, "points" (the published) or "partial_volumes"."""
+    sp = spec(spacing, coefficients, no_fail_radius, breakage, neighbours=neighbours, quadrature=quadrature)
     if solver:
         sp["solver"] = dict(sp.get("solver") or {}, **solver)
     out = run_to_peak(
