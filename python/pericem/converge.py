@@ -165,13 +165,13 @@ def crack_qoi(length: float) -> str:
 def column_level(
     neighbours: int, spacing: float, options: dict | None = None, coefficients: str = "calibrated"
 ) -> dict:
-    options = dict(options or {})
-    if coefficients == "bulk":
-        r = _bulk_row(neighbours, spacing, options)
-    else:
-        from .scenarios.column_horizon import run_row
+    from .scenarios.column_horizon import run_row
 
-        r = run_row(neighbours, spacing, crack_lengths=CRACK_LENGTHS, **options)
+    options = dict(options or {})
+    bulk = (
+        bulk_coefficients(neighbours, spacing, options.get("quadrature", "points")) if coefficients == "bulk" else None
+    )
+    r = run_row(neighbours, spacing, coefficients=bulk, crack_lengths=CRACK_LENGTHS, **options)
     t_f, t_F = r["t_f"], r["t_F"]
     return {
         "t_f": t_f,
@@ -182,31 +182,6 @@ def column_level(
         "criterion": r["criterion"] or "censored",
         "_wall_s": r["wall_s"],
         "_coefficients": r["coefficients"],
-    }
-
-
-def _bulk_row(neighbours: int, spacing: float, options: dict) -> dict:
-    from .coupled import run_coupled
-    from .scenarios import column
-
-    coeffs = bulk_coefficients(neighbours, spacing, options.get("quadrature", "points"))
-    sp = column.spec(
-        neighbours=neighbours,
-        spacing=spacing,
-        subcycle=True,
-        crack_lengths=CRACK_LENGTHS,
-        coefficients=coeffs,
-        **options,
-    )
-    r = run_coupled(sp)
-    return {
-        "t_f": r.t_f,
-        "t_F": r.t_F,
-        "t_crack": list(r.t_crack),
-        "criterion": r.criterion,
-        "mode_points": None if r.failure_mode is None else float(r.failure_mode["participation"]),
-        "wall_s": float(r.stats["wall_s"]),
-        "coefficients": coeffs,
     }
 
 

@@ -4,7 +4,9 @@
 //! H x_f wherever the front is, while the published point trigger's wet set is a
 //! staircase that lags or leads by up to a column of points (area s H / 2).
 
-use pericem_core::discretization::body::{Body, BodySpec};
+mod common;
+
+use pericem_core::discretization::body::Body;
 use pericem_core::discretization::geometry::Shape;
 use pericem_core::physics::cell_trigger::{CellTrigger, THRESHOLD};
 
@@ -12,21 +14,7 @@ const W: f64 = 6.0;
 const H: f64 = 2.0;
 
 fn body(s: f64) -> (Body, Shape) {
-    let shape = Shape::Rectangle {
-        min: [0.0, 0.0],
-        max: [W, H],
-    };
-    let b = Body::build(&BodySpec {
-        shape: shape.clone(),
-        spacing: s,
-        neighbours: 20,
-        slits: vec![],
-        anchor: None,
-        quadrature: Default::default(),
-        voids: vec![],
-    })
-    .unwrap();
-    (b, shape)
+    (common::rect_body(W, H, s, 20, Default::default()), common::rect(W, H))
 }
 
 #[test]

@@ -7,24 +7,13 @@
 //! no point of a clean crack, or some, as the lattice decides, while a threshold below
 //! 1/2 exposes the band |d| < d*(phi) h, whose width is a material length.
 
-use pericem_core::discretization::body::{Body, BodySpec, Quadrature};
-use pericem_core::discretization::geometry::Shape;
+mod common;
+
+use pericem_core::discretization::body::{Body, Quadrature};
 use pericem_core::physics::reaction::exposed_points;
 
 fn body(spacing: f64, neighbours: usize, quadrature: Quadrature) -> Body {
-    Body::build(&BodySpec {
-        shape: Shape::Rectangle {
-            min: [0.0, 0.0],
-            max: [8.0, 6.0],
-        },
-        spacing,
-        neighbours,
-        slits: vec![],
-        anchor: None,
-        quadrature,
-        voids: vec![],
-    })
-    .unwrap()
+    common::rect_body(8.0, 6.0, spacing, neighbours, quadrature)
 }
 
 /// The continuum damage at distance d from a straight crack, horizon h.

@@ -3,8 +3,9 @@
 //! fractions integrate the horizon's area exactly), the continuum disk's moments, the
 //! conservation of water, and the published quadrature's bits.
 
-use pericem_core::discretization::body::{Body, BodySpec, Quadrature};
-use pericem_core::discretization::geometry::Shape;
+mod common;
+
+use pericem_core::discretization::body::{Body, Quadrature};
 use pericem_core::discretization::horizon::admissible_horizons;
 use pericem_core::discretization::partial_volumes::{cell, disk_polygon_area};
 use pericem_core::physics::measures::horizon_moments;
@@ -12,19 +13,7 @@ use pericem_core::physics::properties::Linear;
 use pericem_core::physics::transport::Transport;
 
 fn body(spacing: f64, neighbours: usize, quadrature: Quadrature) -> Body {
-    Body::build(&BodySpec {
-        shape: Shape::Rectangle {
-            min: [0.0, 0.0],
-            max: [8.0, 6.0],
-        },
-        spacing,
-        neighbours,
-        slits: vec![],
-        anchor: None,
-        quadrature,
-        voids: vec![],
-    })
-    .unwrap()
+    common::rect_body(8.0, 6.0, spacing, neighbours, quadrature)
 }
 
 /// Every interior point's bonds, with their fractions, plus its own cell's share, cover

@@ -3,7 +3,9 @@
 //! held lattice points' bond sums, whose limit the region integral is, and the
 //! conservation of water.
 
-use pericem_core::discretization::body::{Body, BodySpec, Quadrature};
+mod common;
+
+use pericem_core::discretization::body::{Body, Quadrature};
 use pericem_core::discretization::geometry::Shape;
 use pericem_core::discretization::source_regions::region_source_integrals;
 use pericem_core::physics::properties::Linear;
@@ -15,16 +17,7 @@ const BODY: Shape = Shape::Rectangle {
 };
 
 fn body(spacing: f64, neighbours: usize) -> Body {
-    Body::build(&BodySpec {
-        shape: BODY,
-        spacing,
-        neighbours,
-        slits: vec![],
-        anchor: None,
-        quadrature: Quadrature::PartialVolumes,
-        voids: vec![],
-    })
-    .unwrap()
+    common::rect_body(8.0, 6.0, spacing, neighbours, Quadrature::PartialVolumes)
 }
 
 /// Held points x <= 3 (a lattice column) stand for the half plane up to the mean edge of

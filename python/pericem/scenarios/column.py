@@ -156,10 +156,15 @@ def spec(
     }
 
 
+def _lattice(spacing: float, neighbours: int) -> dict:
+    """The column's lattice (points, point volume, ...), as the core builds it."""
+    return build_body(rectangle(0, 0, WIDTH, HEIGHT), spacing, neighbours)
+
+
 def _distances_to_flaw_centre(spacing: float, neighbours: int):
     import numpy as np
 
-    X = build_body(rectangle(0, 0, WIDTH, HEIGHT), spacing, neighbours)
+    X = _lattice(spacing, neighbours)
     return np.hypot(X["points"][:, 0] - FLAW_CENTRE[0], X["points"][:, 1] - FLAW_CENTRE[1]), X["dv"]
 
 
@@ -225,7 +230,7 @@ def aligned_flaw_centre(spacing: float, flaw_radius: float, neighbours: int = 20
     half a row along the surface, a shift that vanishes with s."""
     import numpy as np
 
-    X = build_body(rectangle(0, 0, WIDTH, HEIGHT), spacing, neighbours)["points"]
+    X = _lattice(spacing, neighbours)["points"]
     r = flaw_radius + EDGE_GAP * spacing
     dx = X[:, 0] - FLAW_CENTRE[0]
     near = np.abs(dx) < r

@@ -33,13 +33,20 @@ def horizon(neighbours: int, spacing: float) -> float:
     return dict(_core.horizon_table(8.0))[neighbours] * spacing
 
 
-def run_row(neighbours: int, spacing: float, overrides: dict | None = None, **options) -> dict:
+def run_row(
+    neighbours: int, spacing: float, overrides: dict | None = None, coefficients: dict | None = None, **options
+) -> dict:
     """One column run on the lattice (N, s) with the coefficients of N (the packaged file,
-    or $PERICEM_COEFFICIENTS; refused if calibrated at another N), each of `overrides`
-    replacing its calibrated value (a sensitivity row). The transport step is subcycled
-    where a finer lattice needs it (exact below the stability bound)."""
-    sp = column.spec(neighbours=neighbours, spacing=spacing, subcycle=True, **options)
-    calibrated = {k: bool(v.get("calibrated", False)) for k, v in _coefficients.load(None, neighbours).items()}
+    or $PERICEM_COEFFICIENTS; refused if calibrated at another N), or with `coefficients`
+    given (no file read, none counted as calibrated), each of `overrides` replacing its
+    value (a sensitivity row). The transport step is subcycled where a finer lattice
+    needs it (exact below the stability bound)."""
+    sp = column.spec(neighbours=neighbours, spacing=spacing, subcycle=True, coefficients=coefficients, **options)
+    calibrated = (
+        {k: False for k in sp["problem"]["coefficients"]}
+        if coefficients is not None
+        else {k: bool(v.get("calibrated", False)) for k, v in _coefficients.load(None, neighbours).items()}
+    )
     unknown = set(overrides or {}) - set(_coefficients.CONTINUUM)
     if unknown:
         raise ValueError(f"overrides: {sorted(unknown)} unknown; allowed: {sorted(_coefficients.CONTINUUM)}")

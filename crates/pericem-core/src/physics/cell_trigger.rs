@@ -26,6 +26,7 @@
 
 use crate::discretization::body::Body;
 use crate::discretization::geometry::{Shape, P2};
+use crate::discretization::partial_volumes::cell;
 use crate::error::{input_err, Result};
 
 /// The level of w at which paste reacts (P11).
@@ -42,9 +43,10 @@ struct Polygon {
 }
 
 impl Polygon {
-    fn diamond(half: f64) -> Polygon {
+    /// The lattice cell of spacing `s` about the origin (`partial_volumes::cell`).
+    fn diamond(s: f64) -> Polygon {
         let mut v = [[0.0; 2]; MAX_VERTICES];
-        v[..4].copy_from_slice(&[[half, 0.0], [0.0, half], [-half, 0.0], [0.0, -half]]);
+        v[..4].copy_from_slice(&cell([0.0, 0.0], s));
         Polygon { v, n: 4 }
     }
 
@@ -187,7 +189,7 @@ impl CellTrigger {
         let mut cells = Vec::with_capacity(n);
         let mut areas = Vec::with_capacity(n);
         for &x in &body.points {
-            let mut poly = Polygon::diamond(0.5 * s);
+            let mut poly = Polygon::diamond(s);
             // a paste cell that stops short of a source's edge is extended to it along
             // the normal: the strip between is paste that the source's own points'
             // cells held, and water reaches the paste at the edge, not at the cell
@@ -305,7 +307,7 @@ mod tests {
 
     #[test]
     fn clipping_a_diamond_by_lines_gives_the_exact_areas() {
-        let d = Polygon::diamond(0.5);
+        let d = Polygon::diamond(1.0);
         assert!((d.area() - 0.5).abs() < 1e-15);
         // x >= 0: half; x >= 0.25: the tip triangle, (0.25)^2 = 1/16
         assert!((d.clip([1.0, 0.0], 0.0).area() - 0.25).abs() < 1e-15);
@@ -331,7 +333,7 @@ mod tests {
             if !inner {
                 continue;
             }
-            let cell = Polygon::diamond(0.125);
+            let cell = Polygon::diamond(0.25);
             let exact = cell.clip(g, THRESHOLD - w[p]).area() / cell.area();
             assert!((chi[p] - exact).abs() < 1e-12, "point {p}: {} against {exact}", chi[p]);
             if exact > 0.0 && exact < 1.0 {
@@ -365,11 +367,11 @@ mod tests {
     fn a_swept_diamond_has_the_swept_area() {
         // diamond of area 0.5 swept by t: area 0.5 + |t x support width|; along x by
         // 0.3: the width across x is 1 (the diamond's height), so 0.5 + 0.3
-        let d = Polygon::diamond(0.5).extruded([0.3, 0.0]);
+        let d = Polygon::diamond(1.0).extruded([0.3, 0.0]);
         assert!((d.area() - 0.8).abs() < 1e-15, "{}", d.area());
         assert_eq!(d.n, 6);
         // along the diagonal by (0.2, 0.2): width across it 1 / sqrt(2), length 0.2 sqrt(2)
-        let e = Polygon::diamond(0.5).extruded([0.2, 0.2]);
+        let e = Polygon::diamond(1.0).extruded([0.2, 0.2]);
         assert!((e.area() - 0.7).abs() < 1e-15, "{}", e.area());
     }
 

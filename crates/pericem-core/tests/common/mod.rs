@@ -1,7 +1,7 @@
 //! Problem builders shared by the integration tests.
 #![allow(dead_code)]
 
-use pericem_core::discretization::body::BodySpec;
+use pericem_core::discretization::body::{Body, BodySpec, Quadrature};
 use pericem_core::discretization::geometry::Shape;
 use pericem_core::model::ProblemSpec;
 use pericem_core::physics::constraints::{ConstraintKind, ConstraintSpec};
@@ -39,6 +39,20 @@ pub fn cs(name: &str, region: Shape, kind: ConstraintKind) -> ConstraintSpec {
         region,
         kind,
     }
+}
+
+/// The lattice body of the rectangle [0, w] x [0, h] (no slits, voids or anchor).
+pub fn rect_body(w: f64, h: f64, spacing: f64, neighbours: usize, quadrature: Quadrature) -> Body {
+    Body::build(&BodySpec {
+        shape: rect(w, h),
+        spacing,
+        neighbours,
+        slits: vec![],
+        anchor: None,
+        quadrature,
+        voids: vec![],
+    })
+    .unwrap()
 }
 
 pub fn rect(w: f64, h: f64) -> Shape {
