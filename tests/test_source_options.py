@@ -21,12 +21,46 @@ def test_the_options_reach_the_core_spec():
     assert t["sources_as_regions"] is True
     assert t["infiltration_damage"] == 0.25
     assert t["cell_trigger"] is True
+    assert "cut_cells" not in t
+    t = column.spec(flaw_source="cut_cells")["transport"]
+    assert t["sources_as_regions"] is True and t["cut_cells"] is True
+
+
+def test_cut_cells_cannot_make_the_flaw_a_void():
+    with pytest.raises(ValueError, match="flaw_source"):
+        column.check_options({"flaw_source": "cut_cells", "flaw_void": True})
+
+
+def test_the_core_refuses_cut_cells_without_a_source_region():
+    sp = column.spec(t_max=0.01)
+    sp["transport"]["cut_cells"] = True
+    with pytest.raises(Exception, match=r"transport\.cut_cells: needs sources_as_regions"):
+        _core.run_coupled(json.dumps(sp))
+
+
+def test_cut_cells_wet_the_paste_beside_the_flaw_sooner_than_the_region_alone():
+    """With cut cells the paste points beside the flaw own the strip between their cells
+    and the disk, whose water the region alone leaves out: at 0.1 yr (N = 20) the paste
+    within 1 cm of the flaw's centre holds more water with cut cells, the points inside
+    stay water, and the paste 3 cm away is nearly dry in both."""
+    import numpy as np
+
+    region = column.run(snapshot_times=(0.1,), flaw_source="region", t_max=0.1)
+    cut = column.run(snapshot_times=(0.1,), flaw_source="cut_cells", t_max=0.1)
+    x = cut.points
+    d = np.hypot(x[:, 0] - 4.0, x[:, 1] - 12.0)
+    near = (d > 0.5 + 1e-9) & (d < 1.0)
+    w_r, w_c = region.snapshots[0]["w"], cut.snapshots[0]["w"]
+    assert (w_c[d <= 0.5] == 1.0).all()
+    assert w_c[near].sum() > w_r[near].sum()
+    assert w_c[d > 3.0].max() < 1e-3 and w_r[d > 3.0].max() < 1e-3
 
 
 @pytest.mark.parametrize(
     "options,field",
     [
         ({"flaw_source": "cells"}, "flaw_source"),
+        ({"flaw_source": "cut"}, "flaw_source"),
         ({"infiltration_damage": 0.0}, "infiltration_damage"),
         ({"infiltration_damage": 1.5}, "infiltration_damage"),
         ({"reaction_trigger": "smooth"}, "reaction_trigger"),

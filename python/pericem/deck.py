@@ -200,7 +200,7 @@ COLUMN_FIELDS = {
     # the flaw as water: "points" (the published: its lattice points held at w = 1, their
     # bonds conducting) or "region" (its physical disk, clipped by the body, gives each
     # paste point the water of the part inside its horizon; docs/CONVERGENCE.md)
-    "flaw_source": Field(str, choices=("points", "region"), default="points"),
+    "flaw_source": Field(str, choices=("points", "region", "cut_cells"), default="points"),
     # fracture-driven infiltration holds a point at w = 1 from this damage on (published
     # 1/2; below 1/2 a clean crack exposes a band of material width, docs/CONVERGENCE.md)
     "infiltration_damage": Field(float, 0.01, 1.0, default=0.5),

@@ -17,6 +17,7 @@
 
 pub mod discretization {
     pub mod body;
+    pub mod cut_cells;
     pub mod geometry;
     pub mod horizon;
     pub mod lattice;

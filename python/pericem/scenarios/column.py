@@ -14,7 +14,9 @@ Options beyond the spec's, for the refinement study (docs/CONVERGENCE.md; the de
 are the published model, bit for bit): `quadrature = "partial_volumes"`, `flaw_void`
 (the flaw is a hole no bond crosses), `flaw_source = "region"` (the flaw's disk, clipped
 by the body, is the water source as a region: each paste point receives the water of
-its part inside the horizon, `source_regions.rs`) and `infiltration_damage` (the damage
+its part inside the horizon, `source_regions.rs`; `"cut_cells"`: the same, and the paste
+points beside the disk own the paste between their cells and the disk, `cut_cells.rs`)
+and `infiltration_damage` (the damage
 at which fracture exposes a point; the published 1/2), `flaw_alignment` (a paste point
 on the flaw's edge) and `reaction_trigger = "cell"` (the wet share of each point's cell
 reacts, `cell_trigger.rs`).
@@ -71,6 +73,10 @@ def check_options(options: dict) -> dict:
     o = {**DEFAULTS, **{k: FIELDS[k].check(k, v) for k, v in options.items()}}
     if o["converged_prediction"] and not o["linear_prediction"]:
         raise ValueError("converged_prediction: iterates the linear prediction; it needs linear_prediction = true")
+    if o["flaw_source"] == "cut_cells" and o["flaw_void"]:
+        raise ValueError(
+            "flaw_source: 'cut_cells' makes the disk water beside the paste; it cannot be a void (flaw_void)"
+        )
     if o["flaw_alignment"] and o["flaw_selection"] != "radius":
         raise ValueError("flaw_alignment: moves the spec's disk; it needs flaw_selection = 'radius'")
     check_spacing_divides("spacing", o["spacing"], (WIDTH, HEIGHT), f"the {WIDTH:g} x {HEIGHT:g} cm column")
@@ -149,7 +155,8 @@ def spec(
             "infiltration": True,
             "subcycle": bool(o["subcycle"]),
         }
-        | ({"sources_as_regions": True} if o["flaw_source"] == "region" else {})
+        | ({"sources_as_regions": True} if o["flaw_source"] in ("region", "cut_cells") else {})
+        | ({"cut_cells": True} if o["flaw_source"] == "cut_cells" else {})
         | ({"infiltration_damage": o["infiltration_damage"]} if o["infiltration_damage"] != 0.5 else {})
         | ({"cell_trigger": True} if o["reaction_trigger"] == "cell" else {}),
         "run": run_options,

@@ -27,6 +27,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::discretization::body::Body;
+use crate::discretization::cut_cells::CutCells;
 use crate::discretization::geometry::{Shape, P2};
 use crate::discretization::source_regions::region_source_integrals;
 use crate::drivers::first_crack::FirstCrack;
@@ -67,6 +68,13 @@ pub struct TransportOptions {
     /// through their bonds.
     #[serde(default)]
     pub sources_as_regions: bool,
+    /// Cut cells at the source regions' edges (`cut_cells.rs`; needs
+    /// `sources_as_regions`, disk sources and a rectangular body): the paste points
+    /// beside a disk own the paste between their cells and the disk and none of the
+    /// disk, in their volumes, their bonds' fractions, their source integrals (the
+    /// cell's mean) and, with `cell_trigger`, their cells.
+    #[serde(default)]
+    pub cut_cells: bool,
     /// React by the wet share of each point's cell (`cell_trigger.rs`) instead of the
     /// step at the point (false, the published trigger). Needs the published reaction
     /// law (its rate on wet paste, K(c), times the share).
@@ -453,9 +461,22 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
                 inside_sources[p as usize] = true;
             }
         }
+        if t.cut_cells && !t.sources_as_regions {
+            return input_err("transport.cut_cells", "needs sources_as_regions = true");
+        }
+        let mut cuts = None;
         if t.sources_as_regions && !t.sources.is_empty() {
-            let (inside, integrals) = merged_region_sources(body, &t.sources, &spec.problem.body.shape);
-            transport.set_region_source(&inside, integrals)?;
+            let (inside, mut integrals) = merged_region_sources(body, &t.sources, &spec.problem.body.shape);
+            if t.cut_cells {
+                let shape = &spec.problem.body.shape;
+                let c = CutCells::from_sources(body, &t.sources, shape, &inside_sources)?;
+                let cut = c.transport_inputs(body, spec.problem.body.quadrature, &mut integrals, &t.sources, shape);
+                transport.set_region_source(&inside, integrals)?;
+                transport.set_cut_cells(&cut.volumes, &cut.fractions)?;
+                cuts = Some(c);
+            } else {
+                transport.set_region_source(&inside, integrals)?;
+            }
         }
         for s in &t.non_reacting {
             for p in body.select(s) {
@@ -476,8 +497,16 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
         if t.cell_trigger {
             // held source points own their cells, which tile the paste's up to them;
             // a source region's edge cuts the paste cells instead
-            let clip: &[Shape] = if t.sources_as_regions { &t.sources } else { &[] };
-            reactive.set_cell_trigger(CellTrigger::new(body, &spec.problem.body.shape, clip, &inside_sources)?);
+            let clip: &[Shape] = if t.sources_as_regions && cuts.is_none() {
+                &t.sources
+            } else {
+                &[]
+            };
+            let mut trigger = CellTrigger::new(body, &spec.problem.body.shape, clip, &inside_sources)?;
+            if let Some(c) = &cuts {
+                trigger.set_cut_cells(body, &spec.problem.body.shape, c);
+            }
+            reactive.set_cell_trigger(trigger);
         }
         Ok(Coupled {
             model,

@@ -25,6 +25,7 @@
 //! non-collinear neighbours (none in a lattice body) falls back to the step.
 
 use crate::discretization::body::Body;
+use crate::discretization::cut_cells::{CutCells, CutRegion};
 use crate::discretization::geometry::{Shape, P2};
 use crate::discretization::partial_volumes::cell;
 use crate::error::{input_err, Result};
@@ -136,6 +137,9 @@ pub struct CellTrigger {
     has_gradient: Vec<bool>,
     cells: Vec<Polygon>,
     areas: Vec<f64>,
+    /// Cut cells ([`CellTrigger::set_cut_cells`]): per point with one, its cell in the
+    /// body (absolute coordinates) and the centroid its value stands at.
+    cut: Vec<Option<(CutRegion, P2)>>,
 }
 
 impl CellTrigger {
@@ -235,7 +239,57 @@ impl CellTrigger {
             has_gradient,
             cells,
             areas,
+            cut: vec![None; n],
         })
+    }
+
+    /// Replaces the cells of the points that have a cut cell (`cut_cells.rs`) by it,
+    /// clipped to the body's rectangle: such a point's value is its cut cell's mean, so
+    /// it stands at the cell's centroid, and the reconstruction about it, and the
+    /// gradients of every stencil that holds such a point, use the centroids as the
+    /// values' positions. Build the trigger without source clipping (`sources` empty)
+    /// for this: the cut cells end at the disks' edges themselves.
+    pub fn set_cut_cells(&mut self, body: &Body, body_shape: &Shape, cuts: &CutCells) {
+        let n = body.n_points();
+        let mut pos = body.points.clone();
+        for cc in &cuts.cells {
+            let p = cc.point as usize;
+            let c = cc.region.centroid();
+            pos[p] = c;
+            let mut region = cc.region.clone();
+            if let Shape::Rectangle { min, max } = body_shape {
+                region = region
+                    .clipped([1.0, 0.0], min[0])
+                    .clipped([0.0, 1.0], min[1])
+                    .clipped([-1.0, 0.0], -max[0])
+                    .clipped([0.0, -1.0], -max[1]);
+            }
+            self.areas[p] = region.area();
+            self.cut[p] = Some((region, c));
+        }
+        for p in 0..n {
+            let (a, b) = (self.start[p] as usize, self.start[p + 1] as usize);
+            if a == b || (self.cut[p].is_none() && self.nbr[a..b].iter().all(|&q| self.cut[q as usize].is_none())) {
+                continue;
+            }
+            let off: Vec<P2> = self.nbr[a..b]
+                .iter()
+                .map(|&q| [pos[q as usize][0] - pos[p][0], pos[q as usize][1] - pos[p][1]])
+                .collect();
+            let (mut m00, mut m01, mut m11) = (0.0, 0.0, 0.0);
+            for x in &off {
+                m00 += x[0] * x[0];
+                m01 += x[0] * x[1];
+                m11 += x[1] * x[1];
+            }
+            let det = m00 * m11 - m01 * m01;
+            if !(det > 1e-12 * (m00 + m11).powi(2)) {
+                continue; // keep the lattice offsets' coefficients
+            }
+            for (k, x) in off.iter().enumerate() {
+                self.coef[a + k] = [(m11 * x[0] - m01 * x[1]) / det, (m00 * x[1] - m01 * x[0]) / det];
+            }
+        }
     }
 
     /// The area of point `p`'s paste cell P_p [cm^2].
@@ -263,6 +317,23 @@ impl CellTrigger {
             let dw = w[self.nbr[k] as usize] - wp;
             g[0] += self.coef[k][0] * dw;
             g[1] += self.coef[k][1] * dw;
+        }
+        if let Some((region, c)) = &self.cut[p] {
+            // w(y) = wp + g . (y - c) on the cut cell, within its polygon
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for v in &region.polygon {
+                let x = wp + g[0] * (v[0] - c[0]) + g[1] * (v[1] - c[1]);
+                lo = lo.min(x);
+                hi = hi.max(x);
+            }
+            if lo >= THRESHOLD {
+                return 1.0;
+            }
+            if hi < THRESHOLD {
+                return 0.0;
+            }
+            let b = THRESHOLD - wp + g[0] * c[0] + g[1] * c[1];
+            return (region.area_where(g, b) / self.areas[p]).clamp(0.0, 1.0);
         }
         let cell = &self.cells[p];
         // w is linear on the cell: its extremes are at vertices

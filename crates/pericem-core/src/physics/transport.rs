@@ -146,6 +146,8 @@ pub struct Transport {
     /// Their weights (kappa_I / V_h) G_I [1/yr], kappa_I = C_d D((c_I + 1) / 2) / h (the
     /// region is water, c = 1, as the published flaw's points are).
     region_g: Vec<f64>,
+    /// dV / V_I: 1 but at the points with a cut cell ([`Transport::set_cut_cells`]).
+    ratio: Vec<f64>,
 }
 
 impl Transport {
@@ -203,6 +205,7 @@ impl Transport {
             inflow: 0.0,
             region: Vec::new(),
             region_g: Vec::new(),
+            ratio: memory::filled(points, n, 1.0)?,
         };
         let k = c_d * diffusivity.at(1.0) / body.horizon;
         if k.is_nan() || k < 0.0 {
@@ -294,6 +297,49 @@ impl Transport {
         let inv_vh = self.scale / self.dv;
         self.region_g = integrals.iter().map(|&(_, g)| inv_vh * k1 * g).collect();
         self.region = integrals;
+        self.refresh_weights();
+        Ok(())
+    }
+
+    /// Gives the points `volumes` (point, V_I [cm^2]) their own cell volume and the bonds
+    /// `fractions` (bond, fraction) their own quadrature fraction (`cut_cells.rs`): the
+    /// water of point I is V_I w_I, and (P9) becomes
+    /// V_I dw_I/dt = sum_J (dV^2 / V_h) kappa_b fraction_b (w_J - w_I) / |xi| + V_I
+    /// (source), symmetric in I and J, so water is conserved whatever the volumes. A bond
+    /// with an end inside a source region keeps fraction 0. Every volume must be > 0 and
+    /// every fraction >= 0, finite; otherwise the call is an error and nothing changes.
+    pub fn set_cut_cells(&mut self, volumes: &[(u32, f64)], fractions: &[(usize, f64)]) -> Result<()> {
+        if let Some(&(p, v)) = volumes
+            .iter()
+            .find(|&&(p, v)| p as usize >= self.n || !(v.is_finite() && v > 0.0))
+        {
+            return input_err(
+                "transport.cut_cells",
+                format!("point {p}: volume {v} (needs a point < {} and V > 0)", self.n),
+            );
+        }
+        if let Some(&(b, f)) = fractions
+            .iter()
+            .find(|&&(b, f)| b >= self.bi.len() || !(f.is_finite() && f >= 0.0))
+        {
+            return input_err(
+                "transport.cut_cells",
+                format!(
+                    "bond {b}: fraction {f} (needs a bond < {} and a fraction >= 0)",
+                    self.bi.len()
+                ),
+            );
+        }
+        let k1 = self.c_d * self.diffusivity.at(1.0) / self.horizon;
+        for &(b, f) in fractions {
+            if self.fraction[b] > 0.0 {
+                self.fraction[b] = f;
+                self.kappa[b] = k1 * f;
+            }
+        }
+        for &(p, v) in volumes {
+            self.ratio[p as usize] = self.dv / v;
+        }
         self.refresh_weights();
         Ok(())
     }
@@ -498,7 +544,8 @@ impl Transport {
             .diag
             .iter()
             .zip(&self.free)
-            .fold(0.0f64, |m, (&d, &f)| if f != 0.0 { m.max(d) } else { m });
+            .zip(&self.ratio)
+            .fold(0.0f64, |m, ((&d, &f), &r)| if f != 0.0 { m.max(d * r) } else { m });
         if m > 0.0 {
             1.0 / m
         } else {
@@ -507,7 +554,7 @@ impl Transport {
     }
 
     /// The forward-Euler step guaranteed stable (and monotone) by the row sums,
-    /// `1 / max_{I free} a_I` (yr) (module docs);
+    /// `1 / max_{I free} a_I dV / V_I` (yr; V_I = dV but at cut cells) (module docs);
     /// infinite when no free point conducts.
     pub fn stable_dt(&self) -> f64 {
         if self.stale {
@@ -517,9 +564,9 @@ impl Transport {
         }
     }
 
-    /// Total water `sum_I w_I dV` over all points.
+    /// Total water `sum_I w_I V_I` over all points (V_I = dV but at cut cells).
     pub fn total_water(&self) -> f64 {
-        self.w.iter().sum::<f64>() * self.dv
+        self.w.iter().zip(&self.ratio).map(|(w, r)| w / r).sum::<f64>() * self.dv
     }
 
     /// Cumulative water given by the held points and the source regions to the free
@@ -642,8 +689,8 @@ impl Transport {
         }
         // branch-free update: free = 1 moves, free = 0 (held) stays exactly (w + 0 = w)
         let mut held_flux = 0.0;
-        for ((w, &f), &m) in w.iter_mut().zip(flux.iter()).zip(&self.free) {
-            *w += (dt * m) * f;
+        for (((w, &f), &m), &r) in w.iter_mut().zip(flux.iter()).zip(&self.free).zip(&self.ratio) {
+            *w += (dt * m * r) * f;
             held_flux += (1.0 - m) * f;
         }
         self.inflow += dt * self.dv * (region_flux - held_flux);
