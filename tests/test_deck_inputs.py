@@ -55,6 +55,7 @@ def test_the_column_defaults_are_the_nominal_ones():
         "infiltration_damage": 0.5,
         "flaw_alignment": False,
         "reaction_trigger": "point",
+        "edge_probes": 0,
     }
     model = get_model("column")
     assert {o.name: o.default for o in model.options} == column.DEFAULTS

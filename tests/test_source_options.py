@@ -132,3 +132,38 @@ def test_the_cell_trigger_reacts_the_paste_next_to_the_flaw_first():
     assert (1 - c_cell[near]).sum() > 0.0
     assert (c_point == 1.0).all()
     assert (c_cell[~near] == 1.0).all()
+
+
+def test_edge_probes_lie_on_the_flaws_edge_inside_the_column():
+    import numpy as np
+
+    p = np.array(column.edge_probe_points((4.0, 12.0), 0.5, 36))
+    assert p.shape == (36, 2)
+    assert np.allclose(np.hypot(p[:, 0] - 4.0, p[:, 1] - 12.0), 0.5, rtol=0, atol=1e-8)
+    assert (p[:, 0] < 4.0).all()
+    # symmetric about the flaw's centre line, the innermost point at 0 deg
+    assert np.allclose(p[:, 1] - 12.0, -(p[::-1, 1] - 12.0))
+    assert column.edge_probe_angles(2) == [-45.0, 45.0]
+
+
+def test_edge_probes_record_the_edge_wetting_and_change_nothing():
+    """Probes take water and give none: the run with probes has the same fields and
+    events bit for bit; every probe on the edge of the region source wets, before
+    the paste points do (the edge is nearer the water than any of them)."""
+    import numpy as np
+
+    kw = {"flaw_source": "region", "quadrature": "partial_volumes", "t_max": 0.45, "snapshot_times": (0.45,)}
+    with_probes = column.run(edge_probes=18, **kw)
+    without = column.run(**kw)
+    a, b = with_probes.snapshots[0], without.snapshots[0]
+    for k in ("u", "w", "c", "intact"):
+        assert np.array_equal(a[k], b[k])
+    assert with_probes.t_f == without.t_f
+    assert without.probe_wetting == []
+    wet = with_probes.probe_wetting
+    assert len(wet) == 18 and all(t is not None for t in wet)
+    d = np.hypot(with_probes.points[:, 0] - 4.0, with_probes.points[:, 1] - 12.0)
+    paste = d > 0.5 + 1e-9
+    series = column.run(snapshot_every_cycles=5, **{**kw, "snapshot_times": ()})
+    first_point = next((s["time"] for s in series.snapshots if s["w"][paste].max() >= 0.5), float("inf"))
+    assert min(wet) < min(first_point, 0.45)

@@ -14,8 +14,9 @@ The error model is f(s) = f* + C s^p in the spacing s in both: at a fixed horizo
 h/m up to the level's small horizon differences (0.874-0.892 cm, recorded per level).
 
 QoIs by scenario: the column (t_f, the first cracking times t_crack as cracks of 0.5,
-1 and 2 cm, `drivers/first_crack.rs`, t_F, t_F - t_f, the failure mode's area: its
-participation in points times the point volume dV = s^2 / 2 (the close-packed lattice,
+1 and 2 cm, `drivers/first_crack.rs`, t_edge_wet, the first time the paste on the
+flaw's edge reaches w = 1/2, by `EDGE_PROBES` probe points on the edge, t_F, t_F -
+t_f, the failure mode's area: its participation in points times the point volume dV = s^2 / 2 (the close-packed lattice,
 unit thickness), a measure of how much of the column moves in the failing mode that
 does not carry the lattice's point count, and the failure criterion, categorical); A4
 bending (the peak force and K_I at the peak); A5 compression (the peak mean stress);
@@ -56,11 +57,15 @@ BENDING_OPTIONS = {"quadrature": ("points", "partial_volumes")}
 #: the column's first cracking as cracks of these lengths [cm] (`CoupledResult.t_crack`):
 #: the flaw's radius, twice it and half the column's width
 CRACK_LENGTHS = (0.5, 1.0, 2.0)
+#: probe points on the column's flaw edge (2 deg apart) for t_edge_wet, unless the
+#: options set `edge_probes`; probes change no other QoI (`tests/probes.rs`)
+EDGE_PROBES = 90
 #: unit of each QoI, for the table and the figure
 UNITS = {
     "t_f": "yr",
     "t_F": "yr",
     "warning_time": "yr",
+    "t_edge_wet": "yr",
     "failure_mode_area": "cm^2",
     "criterion": "",
     "peak_force": "GPa cm",
@@ -171,11 +176,14 @@ def column_level(
     bulk = (
         bulk_coefficients(neighbours, spacing, options.get("quadrature", "points")) if coefficients == "bulk" else None
     )
+    options.setdefault("edge_probes", EDGE_PROBES)
     r = run_row(neighbours, spacing, coefficients=bulk, crack_lengths=CRACK_LENGTHS, **options)
     t_f, t_F = r["t_f"], r["t_F"]
+    wet = [t for t in r["probe_wetting"] if t is not None]
     return {
         "t_f": t_f,
         **{crack_qoi(x): t for x, t in zip(CRACK_LENGTHS, r["t_crack"])},
+        "t_edge_wet": min(wet) if wet else None,
         "t_F": t_F,
         "warning_time": None if t_f is None or t_F is None else t_F - t_f,
         "failure_mode_area": None if r["mode_points"] is None else r["mode_points"] * spacing**2 / 2.0,

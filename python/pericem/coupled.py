@@ -31,6 +31,9 @@ class CoupledResult:
     #: The time each requested crack length (the spec's ``run.crack_lengths``) was first
     #: reached by the equivalent crack length, None where it was not.
     t_crack: list = field(default_factory=list)
+    #: The first time each probe point (the spec's ``transport.probes``) reached
+    #: w = 1/2, None where it did not.
+    probe_wetting: list = field(default_factory=list)
 
 
 def run_coupled(spec: dict) -> CoupledResult:
@@ -69,4 +72,5 @@ def run_coupled(spec: dict) -> CoupledResult:
         snaps,
         mode,
         list(d["t_crack"]),
+        list(d["probe_wetting"]),
     )

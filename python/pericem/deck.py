@@ -199,7 +199,9 @@ COLUMN_FIELDS = {
     "flaw_void": Field(bool, default=False),
     # the flaw as water: "points" (the published: its lattice points held at w = 1, their
     # bonds conducting) or "region" (its physical disk, clipped by the body, gives each
-    # paste point the water of the part inside its horizon; docs/CONVERGENCE.md)
+    # paste point the water of the part inside its horizon; docs/CONVERGENCE.md) or
+    # "cut_cells" (the region, and the paste points beside it own the paste up to its
+    # edge, `cut_cells.rs`)
     "flaw_source": Field(str, choices=("points", "region", "cut_cells"), default="points"),
     # fracture-driven infiltration holds a point at w = 1 from this damage on (published
     # 1/2; below 1/2 a clean crack exposes a band of material width, docs/CONVERGENCE.md)
@@ -210,6 +212,9 @@ COLUMN_FIELDS = {
     # the reaction trigger: "point" (the published step H(w - 1/2) at each point) or
     # "cell" (the wet share of each point's cell, `cell_trigger.rs`; docs/CONVERGENCE.md)
     "reaction_trigger": Field(str, choices=("point", "cell"), default="point"),
+    # probe points on the flaw's edge (evenly in angle): each takes water from the field
+    # by the model's sum and gives none; the run records when each reaches w = 1/2
+    "edge_probes": Field(int, 0, 3600, default=0),
 }
 
 #: every option of the column, the lattice's and `COLUMN_FIELDS`, with its default

@@ -98,6 +98,7 @@ COLUMN_OPTION_UNITS = {
     "infiltration_damage": "1",
     "flaw_alignment": "-",
     "reaction_trigger": "-",
+    "edge_probes": "1",
 }
 
 #: the lattice record (`lattice`)

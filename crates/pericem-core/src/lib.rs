@@ -22,6 +22,7 @@ pub mod discretization {
     pub mod horizon;
     pub mod lattice;
     pub mod partial_volumes;
+    pub mod probes;
     pub mod source_regions;
 }
 

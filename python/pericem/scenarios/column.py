@@ -158,9 +158,30 @@ def spec(
         | ({"sources_as_regions": True} if o["flaw_source"] in ("region", "cut_cells") else {})
         | ({"cut_cells": True} if o["flaw_source"] == "cut_cells" else {})
         | ({"infiltration_damage": o["infiltration_damage"]} if o["infiltration_damage"] != 0.5 else {})
-        | ({"cell_trigger": True} if o["reaction_trigger"] == "cell" else {}),
+        | ({"cell_trigger": True} if o["reaction_trigger"] == "cell" else {})
+        | ({"probes": edge_probe_points(centre, o["flaw_radius"], o["edge_probes"])} if o["edge_probes"] else {}),
         "run": run_options,
     }
+
+
+def edge_probe_points(centre, radius: float, count: int) -> list[list[float]]:
+    """`count` probe points on the flaw's edge inside the column, at the midpoints of
+    `count` equal angles of the half circle from the corner below the flaw (angle
+    -90 deg, on the surface) through the innermost point (0 deg) to the corner above
+    (+90 deg); radius (1 + 1e-9) r, on the paste side. A probe takes water from the
+    field by the model's own sum and gives none (`discretization/probes.rs`), so it
+    measures when the paste at the edge wets whatever lattice points lie near it."""
+    out = []
+    for k in range(count):
+        a = math.radians(-90.0 + 180.0 * (k + 0.5) / count)
+        rr = radius * (1.0 + 1e-9)
+        out.append([centre[0] - rr * math.cos(a), centre[1] + rr * math.sin(a)])
+    return out
+
+
+def edge_probe_angles(count: int) -> list[float]:
+    """The angles [deg] of `edge_probe_points` (0: the innermost point of the rim)."""
+    return [-90.0 + 180.0 * (k + 0.5) / count for k in range(count)]
 
 
 def _lattice(spacing: float, neighbours: int) -> dict:

@@ -63,6 +63,7 @@ def run_row(
         "t_f": r.t_f,
         "t_F": r.t_F,
         "t_crack": list(r.t_crack),
+        "probe_wetting": list(r.probe_wetting),
         "criterion": r.criterion,
         "unknowns": int(r.stats["unknowns"]),
         "bonds": int(r.stats["bonds"]),

@@ -29,6 +29,7 @@ use serde::{Deserialize, Serialize};
 use crate::discretization::body::Body;
 use crate::discretization::cut_cells::CutCells;
 use crate::discretization::geometry::{Shape, P2};
+use crate::discretization::probes::{probe_bonds, probe_region_integral};
 use crate::discretization::source_regions::region_source_integrals;
 use crate::drivers::first_crack::FirstCrack;
 use crate::drivers::reactive_transport::{Conductances, ReactiveTransport};
@@ -75,6 +76,11 @@ pub struct TransportOptions {
     /// cell's mean) and, with `cell_trigger`, their cells.
     #[serde(default)]
     pub cut_cells: bool,
+    /// Probe points [cm] (`discretization/probes.rs`): virtual paste points that take
+    /// water from the field and give none; the outcome records the first time each
+    /// reaches w = 1/2 (`CoupledOutcome::probe_wetting`). They change nothing else.
+    #[serde(default)]
+    pub probes: Vec<P2>,
     /// React by the wet share of each point's cell (`cell_trigger.rs`) instead of the
     /// step at the point (false, the published trigger). Needs the published reaction
     /// law (its rate on wet paste, K(c), times the share).
@@ -400,6 +406,9 @@ pub struct CoupledOutcome {
     /// The time each of `RunOptions::crack_lengths` was first reached (None: not before
     /// the run ended).
     pub t_crack: Vec<Option<f64>>,
+    /// The first time each of `TransportOptions::probes` reached w = 1/2 (None: not
+    /// before the run ended).
+    pub probe_wetting: Vec<Option<f64>>,
     pub t_failure: Option<f64>,
     pub criterion: Option<FailureCriterion>,
     pub censored: bool,
@@ -477,6 +486,26 @@ impl<L: BondLaw, R: ReactionLaw> Coupled<L, R> {
             } else {
                 transport.set_region_source(&inside, integrals)?;
             }
+        }
+        if !t.probes.is_empty() {
+            let shape = &spec.problem.body.shape;
+            let (skip, regions): (Vec<bool>, &[Shape]) = if t.sources_as_regions {
+                (inside_sources.clone(), &t.sources)
+            } else {
+                (vec![false; body.n_points()], &[])
+            };
+            let q = spec.problem.body.quadrature;
+            let probes: Vec<_> = t
+                .probes
+                .iter()
+                .map(|&x| {
+                    (
+                        probe_bonds(body, q, cuts.as_ref(), &skip, x),
+                        probe_region_integral(body, regions, shape, x),
+                    )
+                })
+                .collect();
+            transport.set_probes(&probes)?;
         }
         for s in &t.non_reacting {
             for p in body.select(s) {
@@ -670,6 +699,7 @@ fn run<L: BondLaw, R: ReactionLaw>(
     let mut out = CoupledOutcome {
         t_f: None,
         t_crack: Vec::new(),
+        probe_wetting: Vec::new(),
         t_failure: None,
         criterion: None,
         censored: false,
@@ -845,6 +875,7 @@ fn run<L: BondLaw, R: ReactionLaw>(
         memory::push(&mut out.snapshots, "the field snapshots", sim.snapshot("final")?)?;
     }
     out.t_crack = first_crack.times().to_vec();
+    out.probe_wetting = sim.reactive.water().probe_wetting().to_vec();
     stats.cycles = cycle;
     stats.bonds_broken = sim.model.mechanics.broken_count();
     stats.factorizations = sim.model.mechanics.n_factorizations();

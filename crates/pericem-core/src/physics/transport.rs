@@ -148,7 +148,38 @@ pub struct Transport {
     region_g: Vec<f64>,
     /// dV / V_I: 1 but at the points with a cut cell ([`Transport::set_cut_cells`]).
     ratio: Vec<f64>,
+    /// Probes ([`Transport::set_probes`]): none unless set.
+    probes: Probes,
+    /// The sum of the Euler steps taken [yr] (the probes' clock).
+    clock: f64,
 }
+
+/// Probes: virtual paste points that take water from the lattice's field by (P9) and
+/// give none back, so they measure w where no lattice point is (the flaw's edge) and
+/// change nothing. Each probe's bonds are to lattice points, with the quadrature's
+/// fractions; its own c is 1 (unreacted paste) and its lengths the reference ones.
+#[derive(Clone, Debug, Default)]
+pub struct Probes {
+    /// Bonds of probe k: `nbr[start[k]..start[k + 1]]`, with `fraction`, `inv_len`, `g`.
+    start: Vec<u32>,
+    nbr: Vec<u32>,
+    fraction: Vec<f64>,
+    inv_len: Vec<f64>,
+    g: Vec<f64>,
+    /// Region integral G_k [cm] of each probe and its weight [1/yr].
+    geo: Vec<f64>,
+    src: Vec<f64>,
+    w: Vec<f64>,
+    /// The first time (transport clock) each probe reached `PROBE_LEVEL`, by linear
+    /// interpolation within the step.
+    wet: Vec<Option<f64>>,
+}
+
+/// The level of w whose first time a probe records (P11's threshold).
+pub const PROBE_LEVEL: f64 = 0.5;
+
+/// A probe's bond: (lattice point, quadrature fraction, reference length [cm]).
+pub type ProbeBond = (u32, f64, f64);
 
 impl Transport {
     /// Transport on `body` with `D(c) = diffusivity.at(c)` and `kappa = c_d D / h`;
@@ -206,6 +237,8 @@ impl Transport {
             region: Vec::new(),
             region_g: Vec::new(),
             ratio: memory::filled(points, n, 1.0)?,
+            probes: Probes::default(),
+            clock: 0.0,
         };
         let k = c_d * diffusivity.at(1.0) / body.horizon;
         if k.is_nan() || k < 0.0 {
@@ -344,6 +377,100 @@ impl Transport {
         Ok(())
     }
 
+    /// Sets the probes (the type's docs): per probe its bonds and its region integral G
+    /// [cm] (0 without source regions), w = 0. Replaces any set before. A bond to a point
+    /// out of range, a fraction < 0 (a cut cell's may exceed 1) or a length <= 0, or a
+    /// G < 0, is an error and nothing changes.
+    pub fn set_probes(&mut self, probes: &[(Vec<ProbeBond>, f64)]) -> Result<()> {
+        for (k, (bonds, geo)) in probes.iter().enumerate() {
+            if !(geo.is_finite() && *geo >= 0.0) {
+                return input_err("transport.probes", format!("probe {k}: region integral {geo}"));
+            }
+            if let Some(b) = bonds
+                .iter()
+                .find(|b| b.0 as usize >= self.n || !(b.1.is_finite() && b.1 >= 0.0) || !(b.2.is_finite() && b.2 > 0.0))
+            {
+                return input_err("transport.probes", format!("probe {k}: bond {b:?}"));
+            }
+        }
+        let mut p = Probes::default();
+        p.start.push(0);
+        for (bonds, geo) in probes {
+            for &(j, f, l) in bonds {
+                p.nbr.push(j);
+                p.fraction.push(f);
+                p.inv_len.push(1.0 / l);
+            }
+            p.start.push(p.nbr.len() as u32);
+            p.geo.push(*geo);
+        }
+        p.g = vec![0.0; p.nbr.len()];
+        p.src = vec![0.0; probes.len()];
+        p.w = vec![0.0; probes.len()];
+        p.wet = vec![None; probes.len()];
+        self.probes = p;
+        self.refresh_probe_weights(None);
+        Ok(())
+    }
+
+    /// The probes' bond weights (dV/V_h) C_d D((1 + c_J)/2) / h fraction / |xi| and source
+    /// weights (kappa(c = 1) / V_h) G, from the points' c (`None`: c = 1 everywhere).
+    fn refresh_probe_weights(&mut self, c: Option<&[f64]>) {
+        let p = &mut self.probes;
+        let (f, d, s) = (self.c_d / self.horizon, self.diffusivity, self.scale);
+        for k in 0..p.nbr.len() {
+            let cj = c.map_or(1.0, |c| c[p.nbr[k] as usize]);
+            p.g[k] = s * f * d.at(0.5 * (1.0 + cj)) * p.fraction[k] * p.inv_len[k];
+        }
+        let inv_vh = s / self.dv;
+        for (src, &geo) in p.src.iter_mut().zip(&p.geo) {
+            *src = inv_vh * f * d.at(1.0) * geo;
+        }
+    }
+
+    /// The probes' w.
+    pub fn probe_w(&self) -> &[f64] {
+        &self.probes.w
+    }
+
+    /// The first time each probe reached [`PROBE_LEVEL`] (the transport's clock: the sum
+    /// of its steps since construction), None if not yet.
+    pub fn probe_wetting(&self) -> &[Option<f64>] {
+        &self.probes.wet
+    }
+
+    /// Advances the probes over one step of `dt` from `clock`, the points' w held at
+    /// their values at the step's start (the explicit step's own state): forward Euler
+    /// in substeps of at most 1 / (the probe's row sum), so a probe is stable and
+    /// monotone wherever it sits (its row sum can exceed every point's: it sits on the
+    /// source's edge).
+    fn step_probes(&mut self, dt: f64, clock: f64) {
+        let p = &mut self.probes;
+        let w = &self.w;
+        for k in 0..p.w.len() {
+            let (a, b) = (p.start[k] as usize, p.start[k + 1] as usize);
+            let (mut inflow, mut row) = (p.src[k], p.src[k]);
+            for q in a..b {
+                inflow += p.g[q] * w[p.nbr[q] as usize];
+                row += p.g[q];
+            }
+            // dw/dt = inflow - row w, the neighbours frozen over the step
+            let sub = (dt * row).ceil().max(1.0);
+            let h = dt / sub;
+            let mut wk = p.w[k];
+            let mut t = clock;
+            for _ in 0..sub as usize {
+                let next = wk + h * (inflow - row * wk);
+                if p.wet[k].is_none() && wk < PROBE_LEVEL && next >= PROBE_LEVEL {
+                    p.wet[k] = Some(t + h * (PROBE_LEVEL - wk) / (next - wk));
+                }
+                wk = next;
+                t += h;
+            }
+            p.w[k] = wk;
+        }
+    }
+
     /// Recomputes kappa_b = C_d D(c_b) / h, c_b = (c_I + c_J)/2 (P10), in place: one
     /// pass over the points (validation) and one over the bonds, no allocation. `c` must
     /// be finite with `D >= 0` at its smallest and largest value (then `D(c_b) >= 0` on
@@ -401,6 +528,9 @@ impl Transport {
             diag[p] += *g;
         }
         self.stale = true;
+        if !self.probes.w.is_empty() {
+            self.refresh_probe_weights(Some(c));
+        }
         Ok(())
     }
 
@@ -644,6 +774,10 @@ impl Transport {
 
     /// One forward-Euler step of length `dt` (no stability check).
     fn euler_step(&mut self, dt: f64) {
+        if !self.probes.w.is_empty() {
+            self.step_probes(dt, self.clock);
+        }
+        self.clock += dt;
         let w = &mut self.w[..];
         let flux = &mut self.flux[..];
         debug_assert_eq!(w.len(), self.n);
