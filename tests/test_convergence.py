@@ -98,6 +98,15 @@ def test_a_categorical_qoi_reports_whether_its_last_levels_agree():
     assert [x["value"] for x in rec["levels"]] == ["no_convergence", "slider_bound", "no_convergence"]
 
 
+def test_records_carry_each_levels_horizon_or_the_fixed_one():
+    levels = [(20, 0.5), (44, 1 / 3), (80, 0.25)]
+    vals = [{"t_f": v} for v in (0.3, 0.31, 0.315)]
+    (tuned,) = converge.records("column", "horizon", levels, vals)
+    assert [x["horizon"] for x in tuned["levels"]] == [converge.horizon(n, s) for n, s in levels]
+    (fixed,) = converge.records("column", "horizon", levels, vals, 0.89)
+    assert [x["horizon"] for x in fixed["levels"]] == [0.89, 0.89, 0.89]
+
+
 def test_levels_parse_fractions_and_refuse_what_no_lattice_has():
     assert converge.parse_levels("20:1/2, 44:1/3") == [(20, 0.5), (44, 1 / 3)]
     for bad, said in (

@@ -56,6 +56,7 @@ def test_the_column_defaults_are_the_nominal_ones():
         "flaw_alignment": False,
         "reaction_trigger": "point",
         "edge_probes": 0,
+        "horizon": 0.0,
     }
     model = get_model("column")
     assert {o.name: o.default for o in model.options} == column.DEFAULTS

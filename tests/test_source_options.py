@@ -167,3 +167,27 @@ def test_edge_probes_record_the_edge_wetting_and_change_nothing():
     series = column.run(snapshot_every_cycles=5, **{**kw, "snapshot_times": ()})
     first_point = next((s["time"] for s in series.snapshots if s["w"][paste].max() >= 0.5), float("inf"))
     assert min(wet) < min(first_point, 0.45)
+
+
+def test_a_horizon_as_a_length_reaches_the_core_and_is_checked():
+    sp = column.spec(quadrature="partial_volumes", horizon=0.89, neighbours=44, spacing=1 / 3)
+    assert sp["problem"]["body"]["fixed_horizon"] == 0.89
+    assert "fixed_horizon" not in column.spec()["problem"]["body"]
+    with pytest.raises(ValueError, match="horizon: a horizon given as a length needs quadrature"):
+        column.check_options({"horizon": 0.89})
+    with pytest.raises(ValueError, match="horizon: must be 1 to 8 spacings"):
+        column.check_options({"horizon": 4.5, "quadrature": "partial_volumes"})
+
+
+def test_bulk_coefficients_follow_a_fixed_horizon():
+    """At N's own horizon the fixed and the tuned horizon give the same coefficients;
+    another horizon gives that horizon's (C_d from its own moments)."""
+    from pericem import converge
+
+    n, s = 44, 1 / 3
+    tuned = converge.horizon(n, s)
+    assert converge.bulk_coefficients(n, s, "partial_volumes", tuned) == converge.bulk_coefficients(
+        n, s, "partial_volumes"
+    )
+    other = converge.bulk_coefficients(n, s, "partial_volumes", 0.95)
+    assert other["c_d"] != converge.bulk_coefficients(n, s, "partial_volumes")["c_d"]

@@ -116,13 +116,16 @@ def horizon(neighbours: int, spacing: float) -> float:
     return _h(neighbours, spacing)
 
 
-def bulk_coefficients(neighbours: int, spacing: float, quadrature: str = "points") -> dict:
+def bulk_coefficients(
+    neighbours: int, spacing: float, quadrature: str = "points", fixed_horizon: float | None = None
+) -> dict:
     """The bulk-consistent coefficients of a lattice (module docs): C_k and C_d that give
     an interior point the continuum's stiffness C1111 and diffusivity under the
-    lattice's own horizon sums, C_t = C_c = 1."""
+    lattice's own horizon sums, C_t = C_c = 1. `fixed_horizon` [cm]: the horizon as a
+    length (the column's `horizon` option) instead of N's."""
     from . import _core
 
-    m = horizon(neighbours, spacing) / spacing
+    m = (fixed_horizon or horizon(neighbours, spacing)) / spacing
     r1111, _, rg = _core.horizon_moments(m, 1.0, quadrature == "partial_volumes")
     return {"c_k": 9.6 / r1111, "c_t": 1.0, "c_c": 1.0, "c_d": 6.0 / rg}
 
@@ -174,7 +177,9 @@ def column_level(
 
     options = dict(options or {})
     bulk = (
-        bulk_coefficients(neighbours, spacing, options.get("quadrature", "points")) if coefficients == "bulk" else None
+        bulk_coefficients(neighbours, spacing, options.get("quadrature", "points"), options.get("horizon"))
+        if coefficients == "bulk"
+        else None
     )
     options.setdefault("edge_probes", EDGE_PROBES)
     r = run_row(neighbours, spacing, coefficients=bulk, crack_lengths=CRACK_LENGTHS, **options)
@@ -236,7 +241,7 @@ RUNNERS = {
 }
 
 
-def records(scenario: str, sequence: str, levels, values: list[dict]) -> list[dict]:
+def records(scenario: str, sequence: str, levels, values: list[dict], fixed_horizon: float | None = None) -> list[dict]:
     """One record per (scenario, QoI) from the per-level values (`values[k]` of level k):
     the levels with their value and the estimates (`convergence.estimate`). A
     categorical QoI (the column's criterion) gets its levels and whether the last two
@@ -252,7 +257,8 @@ def records(scenario: str, sequence: str, levels, values: list[dict]) -> list[di
             "qoi": q,
             "unit": UNITS.get(q, ""),
             "levels": [
-                {"neighbours": n, "spacing": s, "horizon": horizon(n, s), "value": v} for (n, s), v in zip(levels, vals)
+                {"neighbours": n, "spacing": s, "horizon": fixed_horizon or horizon(n, s), "value": v}
+                for (n, s), v in zip(levels, vals)
             ],
         }
         if any(isinstance(v, str) for v in vals):
@@ -298,21 +304,22 @@ def run(
         values.append(v)
         if progress is not None:
             progress(k, (n, s), v)
-    recs = records(scenario, sequence, levels, values)
+    fixed = (options or {}).get("horizon") or None
+    recs = records(scenario, sequence, levels, values, fixed)
     if sequence == "horizon":
         if coefficients == "bulk":
             coeffs = [{c: v["_coefficients"][c] for c in COEFFICIENTS} for v in values]
         else:
             files = {n: _coefficients.values(neighbours=n) for n, _ in levels}  # one read per N
             coeffs = [{c: files[n][c] for c in COEFFICIENTS} for n, _ in levels]
-        recs += records("coefficients", sequence, levels, coeffs)
+        recs += records("coefficients", sequence, levels, coeffs, fixed)
     return {
         "scenario": scenario,
         "sequence": sequence,
         "options": dict(options or {}),
         "coefficients": coefficients,
         "levels": [
-            {"neighbours": n, "spacing": s, "horizon": horizon(n, s), "wall_s": v["_wall_s"]}
+            {"neighbours": n, "spacing": s, "horizon": fixed or horizon(n, s), "wall_s": v["_wall_s"]}
             for (n, s), v in zip(levels, values)
         ],
         "records": recs,

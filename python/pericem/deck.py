@@ -215,6 +215,9 @@ COLUMN_FIELDS = {
     # probe points on the flaw's edge (evenly in angle): each takes water from the field
     # by the model's sum and gives none; the run records when each reaches w = 1/2
     "edge_probes": Field(int, 0, 3600, default=0),
+    # the horizon as a length [cm], the same on every lattice of a refinement study (0:
+    # N's tuned horizon, the published); partial volumes only
+    "horizon": Field(float, 0.0, 10.0, unit="cm", default=0.0),
 }
 
 #: every option of the column, the lattice's and `COLUMN_FIELDS`, with its default

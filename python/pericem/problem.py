@@ -80,16 +80,20 @@ def problem(
     breakage: dict | None = None,
     quadrature: str = "points",
     voids: list[dict] | None = None,
+    horizon: float | None = None,
 ) -> dict:
     """A core ProblemSpec. Fracture limits are off unless asked for. `quadrature`:
     the horizon sums, "points" (the published; left out of the spec) or
     "partial_volumes" (`BodySpec::quadrature`); `voids`: disks no bond may cross
-    (`BodySpec::voids`)."""
+    (`BodySpec::voids`); `horizon` [cm]: the horizon as a length instead of N's
+    (`BodySpec::fixed_horizon`, partial volumes only)."""
     body = {"shape": shape, "spacing": spacing, "neighbours": neighbours, "slits": slits or []}
     if quadrature != "points":
         body["quadrature"] = quadrature
     if voids:
         body["voids"] = voids
+    if horizon is not None:
+        body["fixed_horizon"] = float(horizon)
     return {
         "body": body,
         "material": material.engine(),

@@ -99,6 +99,7 @@ COLUMN_OPTION_UNITS = {
     "flaw_alignment": "-",
     "reaction_trigger": "-",
     "edge_probes": "1",
+    "horizon": "cm",
 }
 
 #: the lattice record (`lattice`)

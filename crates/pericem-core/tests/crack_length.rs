@@ -25,6 +25,7 @@ fn body(spacing: f64, neighbours: usize) -> Body {
         anchor: None,
         quadrature: Default::default(),
         voids: vec![],
+        fixed_horizon: None,
     })
     .unwrap()
 }

@@ -1,6 +1,6 @@
-//! Probe points (`discretization/probes.rs`, `Transport::set_probes`) against the
-//! lattice's own points: a probe placed on a lattice point has that point's equation,
-//! so it must follow that point's w, and probes must change nothing.
+//! Probe points (`discretization/probes.rs`, `Transport::set_probes`): they change
+//! nothing, their weights integrate the kernel over the horizon wherever they sit, and
+//! they record when they cross 1/2.
 
 mod common;
 
@@ -35,8 +35,10 @@ fn transport(b: &Body, region: bool) -> (Transport, Vec<bool>, Shape) {
     (t, water, src)
 }
 
+/// Probes give nothing back: the field is bit for bit the one without probes, and the
+/// probes beside the source wet.
 #[test]
-fn a_probe_on_a_lattice_point_follows_that_point_and_changes_nothing() {
+fn probes_change_nothing() {
     for (q, region) in [
         (Quadrature::Points, false),
         (Quadrature::PartialVolumes, false),
@@ -45,24 +47,16 @@ fn a_probe_on_a_lattice_point_follows_that_point_and_changes_nothing() {
         let b = common::rect_body(4.0, 3.0, 0.25, 20, q);
         let (mut with, water, src) = transport(&b, region);
         let (mut without, _, _) = transport(&b, region);
-        // paste points near the source, and one far away
-        let chosen: Vec<usize> = (0..b.n_points())
-            .filter(|&p| {
-                let x = b.points[p];
-                !water[p] && ((x[0] - 4.0).hypot(x[1] - 1.5) < 0.9 || (x[0] - 1.0).hypot(x[1] - 1.5) < 0.13)
-            })
-            .collect();
-        assert!(chosen.len() > 5);
         let skip = if region {
             water.clone()
         } else {
             vec![false; b.n_points()]
         };
         let regions = if region { vec![src.clone()] } else { vec![] };
-        let probes: Vec<_> = chosen
-            .iter()
-            .map(|&p| {
-                let x = b.points[p];
+        let probes: Vec<_> = (0..12)
+            .map(|k| {
+                let a = (-90.0 + 15.0 * (k as f64 + 0.5)).to_radians();
+                let x = [4.0 - 0.4 * (1.0 + 1e-9) * a.cos(), 1.5 + 0.4 * (1.0 + 1e-9) * a.sin()];
                 (
                     probe_bonds(&b, q, None, &skip, x),
                     probe_region_integral(&b, &regions, &shape(), x),
@@ -71,26 +65,52 @@ fn a_probe_on_a_lattice_point_follows_that_point_and_changes_nothing() {
             .collect();
         with.set_probes(&probes).unwrap();
         let dt = with.stable_dt();
-        for _ in 0..60 {
-            with.advance(dt, 5).unwrap();
-            without.advance(dt, 5).unwrap();
-            for (k, &p) in chosen.iter().enumerate() {
-                let (a, b_) = (with.probe_w()[k], with.w()[p]);
-                assert!(
-                    (a - b_).abs() <= 1e-12 * b_.abs().max(1e-30) + 1e-300,
-                    "{q:?} {region}: probe {k}: {a} against {b_}"
-                );
-            }
-        }
-        // the field is bit for bit the same without probes
+        with.advance(dt, 300).unwrap();
+        without.advance(dt, 300).unwrap();
         assert!(with
             .w()
             .iter()
             .zip(without.w())
             .all(|(a, b)| a.to_bits() == b.to_bits()));
-        // and each near probe wetted when its point crossed 1/2, within the step
-        let near_wet = with.probe_wetting().iter().filter(|t| t.is_some()).count();
-        assert!(near_wet > 0, "{q:?} {region}: no probe wetted");
+        assert!(with.probe_wetting().iter().all(|t| t.is_some()), "{q:?} {region}");
+    }
+}
+
+/// A probe's weights are the kernel's integral over its horizon: with a whole horizon in
+/// the lattice, their sum is int_H dA / r = 2 pi h wherever the probe sits (on a lattice
+/// point, a hundredth of a spacing off one, between points): within 1 %, where the
+/// one-point weight of a point 0.01 s away would alone be 4.5 times the sum (partial
+/// volumes; under point quadrature whole cells enter and leave the horizon as a probe
+/// moves, and the sum jumps by 10 % over a cell: measured, the reason probes are for
+/// partial volumes).
+#[test]
+fn a_probes_weights_integrate_the_kernel_wherever_it_sits() {
+    for q in [Quadrature::Points, Quadrature::PartialVolumes] {
+        let b = common::rect_body(4.0, 3.0, 0.25, 20, q);
+        let skip = vec![false; b.n_points()];
+        let h = b.horizon;
+        let exact = 2.0 * std::f64::consts::PI * h;
+        let totals: Vec<f64> = [[0.0, 0.0], [0.0025, 0.0], [0.06, 0.03], [0.125, 0.0], [0.09, 0.11]]
+            .iter()
+            .map(|off| {
+                let x = [2.0 + off[0], 1.5 + off[1]];
+                probe_bonds(&b, q, None, &skip, x)
+                    .iter()
+                    .map(|&(_, f, l)| f * b.dv / l)
+                    .sum()
+            })
+            .collect();
+        let (lo, hi) = totals
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &t| (a.min(t), b.max(t)));
+        if q == Quadrature::PartialVolumes {
+            assert!(
+                totals.iter().all(|t| (t / exact - 1.0).abs() < 0.01),
+                "{totals:?} against {exact}"
+            );
+        } else {
+            assert!(hi / lo - 1.0 > 0.05, "{q:?}: {totals:?}");
+        }
     }
 }
 

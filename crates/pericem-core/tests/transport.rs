@@ -24,6 +24,7 @@ fn rect(w: f64, h: f64) -> Body {
         anchor: None,
         quadrature: Default::default(),
         voids: vec![],
+        fixed_horizon: None,
     })
     .unwrap()
 }

@@ -16,6 +16,7 @@ fn body(voids: Vec<Shape>) -> Body {
         anchor: None,
         quadrature: Default::default(),
         voids,
+        fixed_horizon: None,
     })
     .unwrap()
 }
@@ -67,6 +68,7 @@ fn a_void_must_be_a_disk() {
             min: [1.0, 1.0],
             max: [2.0, 2.0],
         }],
+        fixed_horizon: None,
     });
     assert!(format!("{:?}", e.err().unwrap()).contains("body.voids[0]"));
 }

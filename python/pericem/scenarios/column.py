@@ -73,6 +73,12 @@ def check_options(options: dict) -> dict:
     o = {**DEFAULTS, **{k: FIELDS[k].check(k, v) for k, v in options.items()}}
     if o["converged_prediction"] and not o["linear_prediction"]:
         raise ValueError("converged_prediction: iterates the linear prediction; it needs linear_prediction = true")
+    if o["horizon"] and o["quadrature"] != "partial_volumes":
+        raise ValueError("horizon: a horizon given as a length needs quadrature = 'partial_volumes'")
+    if o["horizon"] and not (o["spacing"] <= o["horizon"] <= 8 * o["spacing"]):
+        raise ValueError(
+            f"horizon: must be 1 to 8 spacings ({o['spacing']:g} to {8 * o['spacing']:g} cm), got {o['horizon']:g}"
+        )
     if o["flaw_source"] == "cut_cells" and o["flaw_void"]:
         raise ValueError(
             "flaw_source: 'cut_cells' makes the disk water beside the paste; it cannot be a void (flaw_void)"
@@ -127,6 +133,7 @@ def spec(
         compression_limit=True,
         quadrature=o["quadrature"],
         voids=[disk(*centre, o["flaw_radius"])] if o["flaw_void"] else None,
+        horizon=o["horizon"] or None,
     )
     if not o["linear_prediction"]:
         # the exact path: a full solve after every round of breaks (DECISIONS.md)

@@ -48,6 +48,12 @@ pub struct BodySpec {
     /// column's flaw points stay, as water sources). Empty: none (the published body).
     #[serde(default)]
     pub voids: Vec<Shape>,
+    /// The horizon as a length [cm] instead of N's (h/s)(N) s, for a refinement study at
+    /// one horizon exactly: partial-volume quadrature only (its sums hold for any
+    /// horizon; point quadrature needs the horizon tuned to N), 1 <= h/s <= 8. None:
+    /// N's horizon (the published).
+    #[serde(default)]
+    pub fixed_horizon: Option<f64>,
 }
 
 fn default_neighbours() -> usize {
@@ -70,9 +76,27 @@ pub enum Quadrature {
 }
 
 impl BodySpec {
-    /// The horizon `h = (h/s)(N) s` [cm]; an error naming `body.neighbours` when N is
-    /// not admissible (the admissible counts are listed).
+    /// The horizon `h = (h/s)(N) s` [cm], or `fixed_horizon`; an error naming
+    /// `body.neighbours` when N is not admissible (the admissible counts are listed), or
+    /// `body.fixed_horizon` outside its range.
     pub fn horizon(&self) -> Result<f64> {
+        if let Some(h) = self.fixed_horizon {
+            if self.quadrature != Quadrature::PartialVolumes {
+                return input_err("body.fixed_horizon", "needs quadrature = partial_volumes");
+            }
+            let m = h / self.spacing;
+            if !(m.is_finite() && (1.0..=8.0).contains(&m)) {
+                return input_err(
+                    "body.fixed_horizon",
+                    format!(
+                        "must be 1 to 8 spacings ({} to {} cm), got {h}",
+                        self.spacing,
+                        8.0 * self.spacing
+                    ),
+                );
+            }
+            return Ok(h);
+        }
         let h_over_s = horizon_over_s(self.neighbours).map_err(|e| match e {
             PericemError::Input { message, .. } => PericemError::Input {
                 field: "body.neighbours".into(),
@@ -458,6 +482,7 @@ mod tests {
             anchor: None,
             quadrature: Default::default(),
             voids: vec![],
+            fixed_horizon: None,
         };
         let b = Body::build(&spec).unwrap();
         assert_eq!(b.bonds.len(), brute_force(&b.points, b.horizon));
@@ -487,6 +512,7 @@ mod tests {
                 anchor: None,
                 quadrature: Default::default(),
                 voids: vec![],
+                fixed_horizon: None,
             };
             let b = Body::build(&spec).unwrap();
             let centre = (0..b.n_points())
@@ -523,6 +549,7 @@ mod tests {
             anchor: None,
             quadrature: Default::default(),
             voids: vec![],
+            fixed_horizon: None,
         };
         let b = Body::build(&spec).unwrap();
         for k in 0..b.bonds.len() {
@@ -570,6 +597,7 @@ mod tests {
             anchor: None,
             quadrature: Default::default(),
             voids: vec![],
+            fixed_horizon: None,
         }
     }
 
@@ -584,6 +612,49 @@ mod tests {
             assert!(
                 m.starts_with("invalid input: body.spacing: must be a finite length > 0 cm"),
                 "{m}"
+            );
+        }
+    }
+
+    /// A horizon given as a length is the body's horizon under partial volumes, its
+    /// fractions tile it (an interior point's bonds and its own cell: pi h^2, exactly),
+    /// and it is refused under point quadrature and outside 1-8 spacings, by name.
+    #[test]
+    fn a_fixed_horizon_is_the_bodys_under_partial_volumes_only() {
+        let mut sp = spec(0.25, 44);
+        sp.quadrature = Quadrature::PartialVolumes;
+        sp.fixed_horizon = Some(0.89);
+        let b = Body::build(&sp).unwrap();
+        assert_eq!(b.horizon, 0.89);
+        assert!((b.vh - std::f64::consts::PI * 0.89 * 0.89).abs() < 1e-15);
+        let p = b
+            .points
+            .iter()
+            .position(|x| (x[0] - 4.0).abs() < 1e-9 && (x[1] - 1.5).abs() < 1e-9)
+            .unwrap();
+        let sum: f64 = (0..b.bonds.len())
+            .filter(|&k| b.bonds.i[k] as usize == p || b.bonds.j[k] as usize == p)
+            .map(|k| b.bonds.fraction[k] * b.dv)
+            .sum();
+        let own = crate::discretization::partial_volumes::disk_polygon_area(
+            b.points[p],
+            0.89,
+            &crate::discretization::partial_volumes::cell(b.points[p], 0.25),
+        );
+        assert!(
+            (sum + own - b.vh).abs() < 1e-11 * b.vh,
+            "{} against {}",
+            sum + own,
+            b.vh
+        );
+        sp.quadrature = Quadrature::Points;
+        assert!(message(&sp).contains("body.fixed_horizon: needs quadrature = partial_volumes"));
+        sp.quadrature = Quadrature::PartialVolumes;
+        for bad in [0.2, 2.1, f64::NAN] {
+            sp.fixed_horizon = Some(bad);
+            assert!(
+                message(&sp).contains("body.fixed_horizon: must be 1 to 8 spacings"),
+                "{bad}"
             );
         }
     }

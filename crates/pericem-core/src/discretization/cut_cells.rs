@@ -192,6 +192,17 @@ impl CutRegion {
         (whole - inner).max(0.0)
     }
 
+    /// Whether `x` lies in the region (in the polygon, outside every disk).
+    pub fn contains(&self, x: P2) -> bool {
+        let n = self.polygon.len();
+        n >= 3
+            && self.disks.iter().all(|&(c, r)| (x[0] - c[0]).hypot(x[1] - c[1]) > r)
+            && (0..n).all(|k| {
+                let (p, q) = (self.polygon[k], self.polygon[(k + 1) % n]);
+                cross([q[0] - p[0], q[1] - p[1]], [x[0] - p[0], x[1] - p[1]]) >= 0.0
+            })
+    }
+
     /// The midpoints of a [`GRID`] x [`GRID`] grid over the bounding box that lie in the
     /// region, each standing for the same share of its area (an equal-weight quadrature
     /// of the region; its error is the grid's at the region's edges, O(1 / GRID)).
@@ -428,6 +439,7 @@ mod tests {
             anchor: None,
             quadrature: Default::default(),
             voids: vec![],
+            fixed_horizon: None,
         })
         .unwrap()
     }

@@ -371,6 +371,7 @@ mod tests {
             anchor: None,
             quadrature: Default::default(),
             voids: vec![],
+            fixed_horizon: None,
         })
         .unwrap();
         (b, shape)

@@ -185,6 +185,7 @@ mod tests {
             anchor: None,
             quadrature: Default::default(),
             voids: vec![],
+            fixed_horizon: None,
         })
         .unwrap();
         let g = [[1.01, 0.003], [-0.002, 0.995]];

@@ -873,6 +873,7 @@ mod tests {
             anchor: None,
             quadrature: Default::default(),
             voids: vec![],
+            fixed_horizon: None,
         })
         .unwrap()
     }
@@ -1010,6 +1011,7 @@ mod tests {
             anchor: Some([0.0, 0.0]),
             quadrature: Default::default(),
             voids: vec![],
+            fixed_horizon: None,
         })
         .unwrap();
         assert_eq!(b.n_points(), 2);

@@ -791,6 +791,7 @@ mod tests {
                 anchor: None,
                 quadrature: Default::default(),
                 voids: vec![],
+                fixed_horizon: None,
             },
             material: Material::nominal(),
             coefficients: Coefficients::continuum(),

@@ -19,6 +19,7 @@ pub fn spec(shape: Shape, spacing: f64, constraints: Vec<ConstraintSpec>) -> Pro
             anchor: None,
             quadrature: Default::default(),
             voids: vec![],
+            fixed_horizon: None,
         },
         material: Material::nominal(),
         coefficients: Coefficients::continuum(),
@@ -51,6 +52,7 @@ pub fn rect_body(w: f64, h: f64, spacing: f64, neighbours: usize, quadrature: Qu
         anchor: None,
         quadrature,
         voids: vec![],
+        fixed_horizon: None,
     })
     .unwrap()
 }
