@@ -191,3 +191,17 @@ def test_bulk_coefficients_follow_a_fixed_horizon():
     )
     other = converge.bulk_coefficients(n, s, "partial_volumes", 0.95)
     assert other["c_d"] != converge.bulk_coefficients(n, s, "partial_volumes")["c_d"]
+
+
+def test_the_run_summary_carries_the_edge_probes_when_asked():
+    from pericem.materials import NOMINAL
+    from pericem.scenarios import column_output
+
+    opts = {"flaw_source": "region", "quadrature": "partial_volumes", "t_max": 0.4, "edge_probes": 6}
+    r = column.run(**opts)
+    s = column_output.summary(NOMINAL, opts, r)
+    p = s["edge_probes"]
+    assert p["angles"] == column.edge_probe_angles(6) and p["wetting"] == r.probe_wetting
+    assert p["t_edge_wet"] == min(t for t in r.probe_wetting if t is not None)
+    plain = column_output.summary(NOMINAL, {"t_max": 0.05}, column.run(t_max=0.05))
+    assert "edge_probes" not in plain

@@ -122,6 +122,11 @@ COLUMN_RESULT_UNITS = {
     "criterion": "-",
     "censored": "-",
     "preload_broken": "1",
+    # probe points on the flaw's edge (option edge_probes): their angles from the
+    # innermost point, the first time each reached w = 1/2, the earliest
+    "edge_probes.angles": "deg",
+    "edge_probes.wetting": "yr",
+    "edge_probes.t_edge_wet": "yr",
     "flaw.selection": "-",
     "flaw.radius": "cm",
     "flaw.points": "1",

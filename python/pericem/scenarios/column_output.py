@@ -74,7 +74,19 @@ def summary(material: MaterialInputs, options: dict, result: CoupledResult) -> d
     if result.failure_mode is not None:
         mode = {k: (list(v) if isinstance(v, tuple) else v) for k, v in result.failure_mode.items() if k != "shape"}
     from ..provenance import column_record
+    from .column import edge_probe_angles
 
+    probes = {}
+    if options.get("edge_probes"):
+        wet = list(result.probe_wetting)
+        done = [t for t in wet if t is not None]
+        probes = {
+            "edge_probes": {
+                "angles": edge_probe_angles(int(options["edge_probes"])),
+                "wetting": wet,
+                "t_edge_wet": min(done) if done else None,
+            }
+        }
     return {
         "scenario": "column",
         "pericem_version": __version__,
@@ -89,7 +101,7 @@ def summary(material: MaterialInputs, options: dict, result: CoupledResult) -> d
         "failure_mode": mode,
         "stats": dict(result.stats),
         "provenance": column_record(material, options, result.stats),
-    }
+    } | probes
 
 
 def write_run(
