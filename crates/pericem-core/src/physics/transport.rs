@@ -148,6 +148,8 @@ pub struct Transport {
     region_g: Vec<f64>,
     /// dV / V_I: 1 but at the points with a cut cell ([`Transport::set_cut_cells`]).
     ratio: Vec<f64>,
+    /// Whether some V_I differs from dV (cut cells set).
+    cut_volumes: bool,
     /// Probes ([`Transport::set_probes`]): none unless set.
     probes: Probes,
     /// The sum of the Euler steps taken [yr] (the probes' clock).
@@ -237,6 +239,7 @@ impl Transport {
             region: Vec::new(),
             region_g: Vec::new(),
             ratio: memory::filled(points, n, 1.0)?,
+            cut_volumes: false,
             probes: Probes::default(),
             clock: 0.0,
         };
@@ -373,6 +376,7 @@ impl Transport {
         for &(p, v) in volumes {
             self.ratio[p as usize] = self.dv / v;
         }
+        self.cut_volumes = self.cut_volumes || !volumes.is_empty();
         self.refresh_weights();
         Ok(())
     }
@@ -762,8 +766,18 @@ impl Transport {
         }
         let h = dt / sub as f64;
         let before = self.inflow;
-        for _ in 0..steps * sub {
-            self.euler_step(h);
+        if self.probes.w.is_empty() {
+            for _ in 0..steps * sub {
+                self.euler_step(h);
+            }
+            self.clock += (steps * sub) as f64 * h;
+        } else {
+            // each probe step reads the field at the step's start, before the points move
+            for _ in 0..steps * sub {
+                self.step_probes(h, self.clock);
+                self.euler_step(h);
+                self.clock += h;
+            }
         }
         Ok(AdvanceReport {
             substeps_per_step: sub,
@@ -774,10 +788,6 @@ impl Transport {
 
     /// One forward-Euler step of length `dt` (no stability check).
     fn euler_step(&mut self, dt: f64) {
-        if !self.probes.w.is_empty() {
-            self.step_probes(dt, self.clock);
-        }
-        self.clock += dt;
         let w = &mut self.w[..];
         let flux = &mut self.flux[..];
         debug_assert_eq!(w.len(), self.n);
@@ -823,9 +833,17 @@ impl Transport {
         }
         // branch-free update: free = 1 moves, free = 0 (held) stays exactly (w + 0 = w)
         let mut held_flux = 0.0;
-        for (((w, &f), &m), &r) in w.iter_mut().zip(flux.iter()).zip(&self.free).zip(&self.ratio) {
-            *w += (dt * m * r) * f;
-            held_flux += (1.0 - m) * f;
+        if self.cut_volumes {
+            for (((w, &f), &m), &r) in w.iter_mut().zip(flux.iter()).zip(&self.free).zip(&self.ratio) {
+                *w += (dt * m * r) * f;
+                held_flux += (1.0 - m) * f;
+            }
+        } else {
+            // every V_I = dV: the loop without the volume ratio (the same values, r = 1)
+            for ((w, &f), &m) in w.iter_mut().zip(flux.iter()).zip(&self.free) {
+                *w += (dt * m) * f;
+                held_flux += (1.0 - m) * f;
+            }
         }
         self.inflow += dt * self.dv * (region_flux - held_flux);
     }
