@@ -23,8 +23,9 @@ bending (the peak force and K_I at the peak); A5 compression (the peak mean stre
 A7 diffusion (its error, the largest judged |w - exact| over the compared times).
 
 Options (`--set`; the column, and `quadrature` for bending): any column option (docs/CONVERGENCE.md's
-candidates: `quadrature`, `flaw_source`, `flaw_alignment`, `infiltration_damage`,
-`reaction_trigger`, ...) applied at every level. Coefficients (`--coefficients`):
+candidates: `quadrature`, `flaw_source` (points, region, cut_cells), `flaw_alignment`,
+`infiltration_damage`, `reaction_trigger`, `horizon` (one horizon on every level), ...)
+applied at every level. Coefficients (`--coefficients`):
 ``calibrated`` (each level's file, the default) or ``bulk``, the bulk-consistent values
 of each level's lattice and quadrature, C_k = 9.6 / r1111 and C_d = 6 / r_g from the
 horizon moments (`_core.horizon_moments`) with C_t = C_c = 1, which need no
