@@ -214,13 +214,6 @@ impl CutRegion {
                 hi[k] = hi[k].max(p[k]);
             }
         }
-        let n = self.polygon.len();
-        let inside_poly = |x: P2| {
-            (0..n).all(|k| {
-                let (p, q) = (self.polygon[k], self.polygon[(k + 1) % n]);
-                cross([q[0] - p[0], q[1] - p[1]], [x[0] - p[0], x[1] - p[1]]) >= 0.0
-            })
-        };
         let mut out = Vec::new();
         for a in 0..GRID {
             for b in 0..GRID {
@@ -228,8 +221,7 @@ impl CutRegion {
                     lo[0] + (a as f64 + 0.5) / GRID as f64 * (hi[0] - lo[0]),
                     lo[1] + (b as f64 + 0.5) / GRID as f64 * (hi[1] - lo[1]),
                 ];
-                let dry = self.disks.iter().all(|&(c, r)| (x[0] - c[0]).hypot(x[1] - c[1]) > r);
-                if dry && inside_poly(x) {
+                if self.contains(x) {
                     out.push(x);
                 }
             }

@@ -125,6 +125,27 @@ impl Polygon {
     }
 }
 
+/// The least-squares gradient's coefficients for a stencil of offsets x_k: g = sum_k
+/// c_k (w_k - w_0), c_k = M^-1 x_k with M = sum_k x_k x_k^T; None when M is singular
+/// (fewer than two non-collinear offsets).
+fn least_squares_coefficients(off: &[P2]) -> Option<Vec<P2>> {
+    let (mut m00, mut m01, mut m11) = (0.0, 0.0, 0.0);
+    for x in off {
+        m00 += x[0] * x[0];
+        m01 += x[0] * x[1];
+        m11 += x[1] * x[1];
+    }
+    let det = m00 * m11 - m01 * m01;
+    if !(det > 1e-12 * (m00 + m11).powi(2)) {
+        return None;
+    }
+    Some(
+        off.iter()
+            .map(|x| [(m11 * x[0] - m01 * x[1]) / det, (m00 * x[1] - m01 * x[0]) / det])
+            .collect(),
+    )
+}
+
 /// The cell trigger of a body (module docs): per point its stencil's least-squares
 /// coefficients and its paste cell.
 #[derive(Clone, Debug)]
@@ -174,19 +195,11 @@ impl CellTrigger {
         let mut has_gradient = vec![false; n];
         start.push(0u32);
         for (p, list) in lists.iter().enumerate() {
-            let (mut m00, mut m01, mut m11) = (0.0, 0.0, 0.0);
-            for &(_, x) in list {
-                m00 += x[0] * x[0];
-                m01 += x[0] * x[1];
-                m11 += x[1] * x[1];
-            }
-            let det = m00 * m11 - m01 * m01;
-            if det > 1e-12 * (m00 + m11).powi(2) {
+            let off: Vec<P2> = list.iter().map(|&(_, x)| x).collect();
+            if let Some(c) = least_squares_coefficients(&off) {
                 has_gradient[p] = true;
-                for &(q, x) in list {
-                    nbr.push(q);
-                    coef.push([(m11 * x[0] - m01 * x[1]) / det, (m00 * x[1] - m01 * x[0]) / det]);
-                }
+                nbr.extend(list.iter().map(|&(q, _)| q));
+                coef.extend(c);
             }
             start.push(nbr.len() as u32);
         }
@@ -276,18 +289,9 @@ impl CellTrigger {
                 .iter()
                 .map(|&q| [pos[q as usize][0] - pos[p][0], pos[q as usize][1] - pos[p][1]])
                 .collect();
-            let (mut m00, mut m01, mut m11) = (0.0, 0.0, 0.0);
-            for x in &off {
-                m00 += x[0] * x[0];
-                m01 += x[0] * x[1];
-                m11 += x[1] * x[1];
-            }
-            let det = m00 * m11 - m01 * m01;
-            if !(det > 1e-12 * (m00 + m11).powi(2)) {
-                continue; // keep the lattice offsets' coefficients
-            }
-            for (k, x) in off.iter().enumerate() {
-                self.coef[a + k] = [(m11 * x[0] - m01 * x[1]) / det, (m00 * x[1] - m01 * x[0]) / det];
+            // a degenerate stencil keeps the lattice offsets' coefficients
+            if let Some(c) = least_squares_coefficients(&off) {
+                self.coef[a..b].copy_from_slice(&c);
             }
         }
     }
